@@ -1,0 +1,1 @@
+# fflight: the command-line client.

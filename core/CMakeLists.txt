@@ -1,0 +1,22 @@
+# The core library: scene model, validation, codec, CPU reference, OpenCL
+# engine, dispatcher and the transport-free request handler.
+add_library(fflight_core STATIC
+    src/binary_frame.cpp
+    src/dispatcher.cpp
+    src/geometry.cpp
+    src/host_buffer.cpp
+    src/job_codec.cpp
+    src/kernel_records.cpp
+    src/opencl.cpp
+    src/opencl_engine.cpp
+    src/reference.cpp
+    src/reference_backend.cpp
+    src/request_handler.cpp
+    src/scene.cpp
+    src/validate.cpp
+    $<TARGET_OBJECTS:fflight_kernels>)
+target_include_directories(fflight_core PUBLIC include)
+target_compile_definitions(fflight_core PUBLIC CL_TARGET_OPENCL_VERSION=300 FFLIGHT_VERSION="${PROJECT_VERSION}")
+target_link_libraries(fflight_core
+    PUBLIC glm::glm OpenCL::OpenCL Threads::Threads
+    PRIVATE fflight_kernel_layout nlohmann_json::nlohmann_json simdjson::simdjson fflight_warnings)

@@ -1,0 +1,82 @@
+// The protocol codec: JSON text and binary frames to and from the typed
+// messages of protocol.hpp. The only place that knows JSON; simdjson parses
+// (fast on big vertex arrays), std::to_chars writes the bulk numbers, and
+// nlohmann-json builds the small objects.
+#pragma once
+
+#include <cstddef>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fflight/binary_frame.hpp"
+#include "fflight/protocol.hpp"
+
+namespace fflight {
+
+// Size limits the decoder enforces (too_large), named by the server's config.
+struct decode_limits {
+    std::size_t max_vertices = 1u << 24;
+    std::size_t max_lights = 4096;
+};
+
+// Bytes simdjson may read past the end of a text given as `padded`.
+inline constexpr std::size_t json_padding = 64;
+
+// ---- requests (server side) --------------------------------------------
+
+// One JSON request (without its '\n'). `padded`: json_padding readable bytes
+// follow the text. Throws fflight::error; `id` is set as soon as the id is
+// known, so an error response can echo it.
+request decode_json_request(std::string_view text, bool padded, const decode_limits& limits, std::string& id);
+
+// A binary request's section table: checks kinds, formats and sizes against
+// the limits and returns the vertex count and whether colors come along.
+struct binary_layout {
+    std::size_t vertices = 0;
+    bool colors = false;
+};
+binary_layout check_binary_request(const std::vector<binary::section>& sections, const decode_limits& limits);
+
+// A binary request's envelope (the job's non-bulk fields as JSON), with its
+// vertex arrays already received into `m`.
+request decode_binary_request(std::string_view envelope, mesh m, const decode_limits& limits, std::string& id);
+
+// The id of a request that is refused unread ("null" when there is none).
+std::string peek_id(std::string_view envelope);
+
+// ---- responses (server side) --------------------------------------------
+
+// One JSON line, '\n' included.
+std::string encode_json_response(const response& r);
+
+// A binary frame: `head` (header, table, envelope), then `sections` in order.
+// The sections point into r.colors, which must outlive the write.
+struct binary_message {
+    std::string head;
+    std::vector<std::span<const std::byte>> sections;
+    std::size_t size() const;
+};
+binary_message encode_binary_response(const response& r);
+
+// ---- the client side ------------------------------------------------------
+
+// A scene file: a job of JOB-FORMAT.md without the mesh (id and op allowed).
+scene decode_scene(std::string_view json);
+
+// Requests. `id` is JSON text (a number or a quoted string).
+std::string encode_json_request(std::string_view id, const job& j);
+binary_message encode_binary_request(std::string_view id, const job& j);
+std::string encode_simple_request(std::string_view id, op_kind op);  // health, info, stats
+
+// Responses as a client reads them. `colors` holds the sections of a binary
+// response, already received.
+response decode_json_response(std::string_view text);
+response decode_binary_response(std::string_view envelope, lit_colors colors);
+
+// Appends `count` floats as a JSON array ("[1,0.5]"): shortest round-trip
+// text, and ±FLT_MAX for infinities (JSON has no infinity).
+void append_json_floats(std::string& out, const float* values, std::size_t count);
+
+}  // namespace fflight

@@ -1,0 +1,78 @@
+// The messages of the protocol as typed values (docs/PROTOCOL.md): what the
+// codec decodes requests into and encodes responses from. Nothing here knows
+// about sockets or JSON text.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "fflight/compute_backend.hpp"
+#include "fflight/dispatcher.hpp"
+#include "fflight/error.hpp"
+#include "fflight/scene.hpp"
+
+namespace fflight {
+
+inline constexpr int protocol_version = 1;
+
+enum class wire_encoding { json, binary };
+enum class op_kind { light, health, info, stats };
+
+std::string_view to_string(op_kind op);
+
+struct request {
+    std::string id = "null";  // the request's id as JSON text, echoed verbatim
+    op_kind op = op_kind::light;
+    std::unique_ptr<fflight::job> job;  // op light only
+};
+
+struct health_status {
+    bool live = true;
+    bool ready = false;
+    std::string state;  // "starting", "ready", "draining"
+};
+
+struct server_info {
+    std::string version;
+    std::string device;  // "opencl" or "reference"
+    std::vector<device_description> devices;
+    std::vector<std::pair<std::string, std::uint64_t>> limits;  // name, value
+};
+
+// Named counters and gauges of a running server.
+struct stats_snapshot {
+    std::vector<std::pair<std::string, double>> values;
+};
+
+struct response {
+    std::string id = "null";
+    op_kind op = op_kind::light;
+    bool ok = true;
+    // !ok:
+    error_code code = error_code::internal;
+    std::string field;
+    std::string message;
+    // ok, by op:
+    std::optional<lit_colors> colors;  // light
+    std::size_t vertices = 0;          // light
+    job_stats stats;
+    std::variant<std::monostate, health_status, server_info, stats_snapshot> body;
+
+    static response failure(std::string id, op_kind op, const error& e) {
+        response r;
+        r.id = std::move(id);
+        r.op = op;
+        r.ok = false;
+        r.code = e.code();
+        r.field = e.field();
+        r.message = e.what();
+        return r;
+    }
+};
+
+}  // namespace fflight

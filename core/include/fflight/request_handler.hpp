@@ -1,0 +1,53 @@
+// Request in, response out, with no transport: decoding errors, limits,
+// health, info and stats answered at once, light jobs through the
+// dispatcher. The one place where exceptions become protocol errors.
+// Shared by `fflightd --stdio`, the TCP sessions and the tests.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <string_view>
+
+#include "fflight/dispatcher.hpp"
+#include "fflight/job_codec.hpp"
+#include "fflight/protocol.hpp"
+
+namespace fflight {
+
+enum class service_state { starting, ready, draining };
+
+class request_handler {
+public:
+    // Called exactly once per request: at once, or on a worker thread when
+    // its job completes.
+    using reply = std::function<void(response&&)>;
+
+    request_handler(dispatcher& d, decode_limits limits, server_info info);
+
+    void handle_json(std::string_view text, bool padded, reply done);
+    void handle_binary(std::string_view envelope, mesh m, reply done);
+    void handle(request&& r, reply done);
+
+    // An error response for a request that could not be read at all.
+    static response failure(std::string id, const error& e) { return response::failure(std::move(id), op_kind::light, e); }
+
+    void set_state(service_state s) { state_.store(s); }
+    service_state state() const { return state_.load(); }
+    health_status health() const;
+    void set_stats_source(std::function<stats_snapshot()> source) { stats_source_ = std::move(source); }
+
+    const decode_limits& limits() const { return limits_; }
+    const server_info& info() const { return info_; }
+    fflight::dispatcher& jobs() { return dispatcher_; }
+
+private:
+    void run_light(request&& r, reply done);
+
+    fflight::dispatcher& dispatcher_;
+    decode_limits limits_;
+    server_info info_;
+    std::atomic<service_state> state_{service_state::starting};
+    std::function<stats_snapshot()> stats_source_;
+};
+
+}  // namespace fflight

@@ -1,0 +1,839 @@
+// JSON and binary to and from the typed messages. Field paths in errors
+// follow the request's structure: `lights[3].spot_cutoff`, `mesh.normals[7]`.
+#include "fflight/job_codec.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include <nlohmann/json.hpp>
+#include <simdjson.h>
+
+#include "fflight/validate.hpp"
+
+namespace fflight {
+
+std::string_view to_string(error_code code) {
+    switch (code) {
+        case error_code::parse_error: return "parse_error";
+        case error_code::invalid_argument: return "invalid_argument";
+        case error_code::too_large: return "too_large";
+        case error_code::busy: return "busy";
+        case error_code::unavailable: return "unavailable";
+        case error_code::internal: return "internal";
+    }
+    return "internal";
+}
+
+std::string_view to_string(op_kind op) {
+    switch (op) {
+        case op_kind::light: return "light";
+        case op_kind::health: return "health";
+        case op_kind::info: return "info";
+        case op_kind::stats: return "stats";
+    }
+    return "light";
+}
+
+static_assert(json_padding >= simdjson::SIMDJSON_PADDING);
+
+namespace {
+
+using simdjson::dom::array;
+using simdjson::dom::element;
+using simdjson::dom::element_type;
+using simdjson::dom::object;
+
+// ---- reading typed values with their paths --------------------------------
+
+const char* type_name(element_type t) {
+    switch (t) {
+        case element_type::ARRAY: return "an array";
+        case element_type::OBJECT: return "an object";
+        case element_type::INT64:
+        case element_type::UINT64:
+        case element_type::DOUBLE: return "a number";
+        case element_type::STRING: return "a string";
+        case element_type::BOOL: return "true or false";
+        case element_type::NULL_VALUE: return "null";
+    }
+    return "something else";
+}
+
+[[noreturn]] void wrong_type(const std::string& path, const char* expected, element e) {
+    fail(path, std::string("expected ") + expected + ", got " + type_name(e.type()));
+}
+
+[[noreturn]] void unknown_field(const std::string& path) {
+    fail(path, "unknown field (a typo would otherwise silently become a default)");
+}
+
+std::string at(const std::string& path, std::size_t index) { return path + "[" + std::to_string(index) + "]"; }
+std::string member(const std::string& path, std::string_view key) {
+    return path.empty() ? std::string(key) : path + "." + std::string(key);
+}
+
+float to_float(double d, const std::string& path) {
+    const float f = static_cast<float>(d);
+    if (!std::isfinite(f)) fail(path, format_number(d) + " is beyond float32's finite range");
+    return f;
+}
+
+float read_number(element e, const std::string& path) {
+    double d;
+    if (e.get_double().get(d)) wrong_type(path, "a number", e);
+    return to_float(d, path);
+}
+
+bool read_bool(element e, const std::string& path) {
+    bool b;
+    if (e.get_bool().get(b)) wrong_type(path, "true or false", e);
+    return b;
+}
+
+std::string_view read_string(element e, const std::string& path) {
+    std::string_view s;
+    if (e.get_string().get(s)) wrong_type(path, "a string", e);
+    return s;
+}
+
+object read_object(element e, const std::string& path) {
+    object o;
+    if (e.get_object().get(o)) wrong_type(path, "an object", e);
+    return o;
+}
+
+array read_array(element e, const std::string& path) {
+    array a;
+    if (e.get_array().get(a)) wrong_type(path, "an array", e);
+    return a;
+}
+
+// simdjson saturates array sizes at 0xFFFFFF; count past that.
+std::size_t count(array a) {
+    std::size_t n = a.size();
+    if (n == 0xFFFFFF) {
+        n = 0;
+        for ([[maybe_unused]] element v : a) ++n;
+    }
+    return n;
+}
+
+template <int N>
+glm::vec<N, float> read_vec(element e, const std::string& path) {
+    const array a = read_array(e, path);
+    const std::size_t n = count(a);
+    if (n != N) fail(path, "expected " + std::to_string(N) + " numbers, got " + std::to_string(n));
+    glm::vec<N, float> v;
+    int i = 0;
+    for (element x : a) {
+        v[i] = read_number(x, at(path, static_cast<std::size_t>(i)));
+        ++i;
+    }
+    return v;
+}
+
+// The bulk arrays: one pass, straight into the padded mesh buffers.
+void read_floats(array a, const char* path, float* dst) {
+    std::size_t i = 0;
+    for (element v : a) {
+        double d;
+        if (v.get_double().get(d)) [[unlikely]]
+            wrong_type(at(path, i), "a number", v);
+        const float f = static_cast<float>(d);
+        if (!std::isfinite(f)) [[unlikely]]
+            fail(at(path, i), format_number(d) + " is beyond float32's finite range");
+        dst[i++] = f;
+    }
+}
+
+template <class Enum, std::size_t N>
+Enum read_enum(element e, const std::string& path, const std::pair<std::string_view, Enum> (&names)[N]) {
+    const std::string_view s = read_string(e, path);
+    std::string allowed;
+    for (const auto& [name, value] : names) {
+        if (s == name) return value;
+        allowed += (allowed.empty() ? "\"" : ", \"") + std::string(name) + "\"";
+    }
+    fail(path, "\"" + std::string(s) + "\" is not one of " + allowed);
+}
+
+// ---- the scene ----------------------------------------------------------
+
+void read_material(element e, const std::string& path, material& m) {
+    for (auto [key, v] : read_object(e, path)) {
+        const std::string p = member(path, key);
+        if (key == "emission") m.emission = read_vec<4>(v, p);
+        else if (key == "ambient") m.ambient = read_vec<4>(v, p);
+        else if (key == "diffuse") m.diffuse = read_vec<4>(v, p);
+        else if (key == "specular") m.specular = read_vec<4>(v, p);
+        else if (key == "shininess") m.shininess = read_number(v, p);
+        else unknown_field(p);
+    }
+}
+
+void read_light(element e, const std::string& path, light& l) {
+    for (auto [key, v] : read_object(e, path)) {
+        const std::string p = member(path, key);
+        if (key == "ambient") l.ambient = read_vec<4>(v, p);
+        else if (key == "diffuse") l.diffuse = read_vec<4>(v, p);
+        else if (key == "specular") l.specular = read_vec<4>(v, p);
+        else if (key == "position") l.position = read_vec<4>(v, p);
+        else if (key == "spot_direction") l.spot_direction = read_vec<3>(v, p);
+        else if (key == "spot_exponent") l.spot_exponent = read_number(v, p);
+        else if (key == "spot_cutoff") l.spot_cutoff = read_number(v, p);
+        else if (key == "attenuation") l.attenuation = read_vec<3>(v, p);
+        else unknown_field(p);
+    }
+}
+
+void read_lights(element e, const decode_limits& limits, std::vector<light>& lights) {
+    const array a = read_array(e, "lights");
+    const std::size_t n = count(a);
+    if (n > limits.max_lights) {
+        throw error(error_code::too_large, "lights",
+                    std::to_string(n) + " lights is over the limit of " + std::to_string(limits.max_lights));
+    }
+    lights.clear();
+    lights.reserve(n);
+    for (element v : a) {
+        light l = light::gl_default(lights.size());
+        read_light(v, at("lights", lights.size()), l);
+        lights.push_back(l);
+    }
+}
+
+constexpr std::pair<std::string_view, color_control> color_control_names[] = {
+    {"single_color", color_control::single_color},
+    {"separate_specular_color", color_control::separate_specular_color}};
+constexpr std::pair<std::string_view, face> face_names[] = {
+    {"front", face::front}, {"back", face::back}, {"front_and_back", face::front_and_back}};
+constexpr std::pair<std::string_view, color_material_mode> mode_names[] = {
+    {"emission", color_material_mode::emission},
+    {"ambient", color_material_mode::ambient},
+    {"diffuse", color_material_mode::diffuse},
+    {"specular", color_material_mode::specular},
+    {"ambient_and_diffuse", color_material_mode::ambient_and_diffuse}};
+constexpr std::pair<std::string_view, color_format> format_names[] = {{"float32", color_format::float32},
+                                                                      {"unorm8", color_format::unorm8}};
+constexpr std::pair<std::string_view, op_kind> op_names[] = {
+    {"light", op_kind::light}, {"health", op_kind::health}, {"info", op_kind::info}, {"stats", op_kind::stats}};
+
+template <class Enum, std::size_t N>
+std::string_view name_of(Enum value, const std::pair<std::string_view, Enum> (&names)[N]) {
+    for (const auto& [name, v] : names) {
+        if (v == value) return name;
+    }
+    return names[0].first;
+}
+
+// Reads one top-level job field into `s`; false when `key` is not one.
+bool read_scene_field(std::string_view key, element v, scene& s, const decode_limits& limits) {
+    const std::string p(key);
+    if (key == "modelview") {
+        const array a = read_array(v, p);
+        const std::size_t n = count(a);
+        if (n != 16) fail(p, "expected 16 numbers (column-major, as glLoadMatrixf), got " + std::to_string(n));
+        std::size_t i = 0;
+        for (element x : a) {
+            s.modelview[static_cast<int>(i / 4)][static_cast<int>(i % 4)] = read_number(x, at(p, i));
+            ++i;
+        }
+    } else if (key == "normalize") {
+        s.normalize = read_bool(v, p);
+    } else if (key == "rescale_normal") {
+        s.rescale_normal = read_bool(v, p);
+    } else if (key == "material") {
+        for (auto [k, m] : read_object(v, p)) {
+            if (k == "front") read_material(m, "material.front", s.front);
+            else if (k == "back") read_material(m, "material.back", s.back);
+            else unknown_field(member(p, k));
+        }
+    } else if (key == "lights") {
+        read_lights(v, limits, s.lights);
+    } else if (key == "light_model") {
+        for (auto [k, x] : read_object(v, p)) {
+            const std::string q = member(p, k);
+            if (k == "ambient") s.light_model.ambient = read_vec<4>(x, q);
+            else if (k == "local_viewer") s.light_model.local_viewer = read_bool(x, q);
+            else if (k == "two_side") s.light_model.two_side = read_bool(x, q);
+            else if (k == "color_control") s.light_model.color_control = read_enum(x, q, color_control_names);
+            else unknown_field(q);
+        }
+    } else if (key == "color_material") {
+        color_material cm;
+        for (auto [k, x] : read_object(v, p)) {
+            const std::string q = member(p, k);
+            if (k == "face") cm.face = read_enum(x, q, face_names);
+            else if (k == "mode") cm.mode = read_enum(x, q, mode_names);
+            else unknown_field(q);
+        }
+        s.color_material = cm;
+    } else if (key == "output") {
+        for (auto [k, x] : read_object(v, p)) {
+            const std::string q = member(p, k);
+            if (k == "clamp") s.output.clamp = read_bool(x, q);
+            else if (k == "format") s.output.format = read_enum(x, q, format_names);
+            else unknown_field(q);
+        }
+    } else {
+        return false;
+    }
+    return true;
+}
+
+mesh read_mesh(element e, const decode_limits& limits) {
+    element positions, normals, colors;
+    bool has_positions = false, has_normals = false, has_colors = false;
+    for (auto [key, v] : read_object(e, "mesh")) {
+        if (key == "positions") positions = v, has_positions = true;
+        else if (key == "normals") normals = v, has_normals = true;
+        else if (key == "colors") colors = v, has_colors = true;
+        else unknown_field(member("mesh", key));
+    }
+    if (!has_positions) fail("mesh.positions", "required (3 numbers per vertex)");
+    if (!has_normals) fail("mesh.normals", "required (3 numbers per vertex)");
+    const array pa = read_array(positions, "mesh.positions");
+    const std::size_t pn = count(pa);
+    if (pn % 3 != 0) fail("mesh.positions", std::to_string(pn) + " numbers is not 3 per vertex");
+    const std::size_t n = pn / 3;
+    if (n > limits.max_vertices) {
+        throw error(error_code::too_large, "mesh.positions",
+                    std::to_string(n) + " vertices is over the limit of " + std::to_string(limits.max_vertices));
+    }
+    const array na = read_array(normals, "mesh.normals");
+    const std::size_t nn = count(na);
+    if (nn != pn) {
+        fail("mesh.normals", std::to_string(nn) + " numbers, but positions has " + std::to_string(n) +
+                                 " vertices: expected " + std::to_string(pn));
+    }
+    array ca;
+    if (has_colors) {
+        ca = read_array(colors, "mesh.colors");
+        const std::size_t cn = count(ca);
+        if (cn != 4 * n) {
+            fail("mesh.colors", std::to_string(cn) + " numbers, but positions has " + std::to_string(n) +
+                                    " vertices: expected " + std::to_string(4 * n) + " (RGBA)");
+        }
+    }
+    mesh m = mesh::allocate(n, has_colors);
+    read_floats(pa, "mesh.positions", m.position_data());
+    read_floats(na, "mesh.normals", m.normal_data());
+    if (has_colors) read_floats(ca, "mesh.colors", m.color_data());
+    return m;
+}
+
+// The parser keeps its buffers between messages; a huge one is let go.
+simdjson::dom::parser& thread_parser() {
+    thread_local simdjson::dom::parser parser;
+    constexpr std::size_t keep = std::size_t{64} << 20;
+    if (parser.capacity() > keep) parser = simdjson::dom::parser();
+    return parser;
+}
+
+element parse(std::string_view text, bool padded) {
+    element root;
+    const auto err = thread_parser().parse(text.data(), text.size(), !padded).get(root);
+    if (err) {
+        std::string what = simdjson::error_message(err);
+        if (err == simdjson::NUMBER_ERROR) {
+            what += " (beyond double's range, or an integer literal beyond 64 bits: write it with an exponent)";
+        }
+        throw error(error_code::parse_error, "", "invalid JSON: " + what);
+    }
+    return root;
+}
+
+std::string id_text(element e) {
+    switch (e.type()) {
+        case element_type::STRING:
+        case element_type::INT64:
+        case element_type::UINT64:
+        case element_type::DOUBLE: return simdjson::minify(e);
+        default: wrong_type("id", "a string or a number", e);
+    }
+}
+
+// The envelope of every request: id, op, the job's fields, and (JSON only) the mesh.
+request decode_request(element root, const decode_limits& limits, std::string& id, mesh* binary_mesh) {
+    object o;
+    if (root.get_object().get(o)) fail("", std::string("a request is a JSON object, not ") + type_name(root.type()));
+    request r;
+    element id_value;
+    if (!o["id"].get(id_value)) id = r.id = id_text(id_value);
+    element op_value;
+    if (!o["op"].get(op_value)) r.op = read_enum(op_value, "op", op_names);
+
+    auto j = std::make_unique<job>();
+    bool has_mesh = false;
+    std::string first_job_field;
+    for (auto [key, v] : o) {
+        if (key == "id" || key == "op") continue;
+        if (key == "mesh") {
+            if (binary_mesh) fail("mesh", "in a binary frame the vertex arrays travel as sections, not in the envelope");
+            if (r.op == op_kind::light) j->mesh = read_mesh(v, limits);
+            has_mesh = true;
+        } else if (!read_scene_field(key, v, j->scene, limits)) {
+            unknown_field(std::string(key));
+        }
+        if (first_job_field.empty()) first_job_field = std::string(key);
+    }
+    if (r.op != op_kind::light) {
+        if (!first_job_field.empty()) {
+            fail(first_job_field, "op \"" + std::string(to_string(r.op)) + "\" takes no job fields");
+        }
+        return r;
+    }
+    if (binary_mesh) {
+        j->mesh = std::move(*binary_mesh);
+    } else if (!has_mesh) {
+        fail("mesh", "required for op \"light\"");
+    }
+    validate(*j);
+    r.job = std::move(j);
+    return r;
+}
+
+// ---- writing -------------------------------------------------------------
+
+void append_float(char*& p, float v) {
+    if (!std::isfinite(v)) [[unlikely]]
+        v = v > 0 ? std::numeric_limits<float>::max() : v < 0 ? -std::numeric_limits<float>::max() : 0.0f;
+    p = std::to_chars(p, p + 24, v).ptr;
+}
+
+void append_json_bytes(std::string& out, const unsigned char* values, std::size_t count) {
+    const std::size_t start = out.size();
+    out.resize(start + 2 + count * 4);
+    char* p = out.data() + start;
+    *p++ = '[';
+    for (std::size_t i = 0; i < count; ++i) {
+        if (i) *p++ = ',';
+        p = std::to_chars(p, p + 3, values[i]).ptr;
+    }
+    *p++ = ']';
+    out.resize(static_cast<std::size_t>(p - out.data()));
+}
+
+void append_colors(std::string& out, std::string_view name, const host_buffer& b, const lit_colors& c) {
+    out += ",\"";
+    out += name;
+    out += "\":";
+    if (c.format == color_format::unorm8) append_json_bytes(out, b.as<unsigned char>(), 4 * c.vertex_count);
+    else append_json_floats(out, b.as<float>(), 4 * c.vertex_count);
+}
+
+nlohmann::json stats_json(const response& r) {
+    return {{"vertices", r.vertices},
+            {"device", r.stats.device},
+            {"queue_us", r.stats.queue_us},
+            {"compute_us", r.stats.compute_us},
+            {"batch_size", r.stats.batch_size}};
+}
+
+nlohmann::json body_json(const response& r) {
+    nlohmann::json j = nlohmann::json::object();
+    if (const auto* h = std::get_if<health_status>(&r.body)) {
+        j["live"] = h->live;
+        j["ready"] = h->ready;
+        j["state"] = h->state;
+    } else if (const auto* info = std::get_if<server_info>(&r.body)) {
+        j["version"] = info->version;
+        j["protocol"] = protocol_version;
+        j["device"] = info->device;
+        nlohmann::json devices = nlohmann::json::array();
+        for (const auto& d : info->devices) {
+            devices.push_back({{"name", d.name},
+                               {"path", d.path},
+                               {"compute_units", d.compute_units},
+                               {"vector_width", d.vector_width}});
+        }
+        j["devices"] = devices;
+        nlohmann::json limits = nlohmann::json::object();
+        for (const auto& [name, value] : info->limits) limits[name] = value;
+        j["limits"] = limits;
+        j["encodings"] = {"json", "binary"};
+        j["color_formats"] = {"float32", "unorm8"};
+    } else if (const auto* s = std::get_if<stats_snapshot>(&r.body)) {
+        nlohmann::json values = nlohmann::json::object();
+        for (const auto& [name, value] : s->values) values[name] = value;
+        j["counters"] = values;
+    }
+    return j;
+}
+
+// `{"id":…,"ok":…` + members + `}`; `members` is a dumped object whose braces are dropped.
+std::string envelope(const response& r, bool with_colors) {
+    std::string out = "{\"id\":" + r.id + ",\"ok\":" + (r.ok ? "true" : "false");
+    if (!r.ok) {
+        nlohmann::json e = {{"code", to_string(r.code)}, {"message", r.message}};
+        if (!r.field.empty()) e["field"] = r.field;
+        out += ",\"error\":" + e.dump();
+    } else if (r.op == op_kind::light) {
+        if (r.colors && r.colors->format == color_format::unorm8) out += ",\"format\":\"unorm8\"";
+        if (with_colors && r.colors) {
+            const lit_colors& c = *r.colors;
+            out.reserve(out.size() + 4 * c.vertex_count * 12 * (1 + !c.back.empty()) + 256);
+            append_colors(out, "front", c.front, c);
+            if (!c.back.empty()) append_colors(out, "back", c.back, c);
+            if (!c.front_secondary.empty()) append_colors(out, "front_secondary", c.front_secondary, c);
+            if (!c.back_secondary.empty()) append_colors(out, "back_secondary", c.back_secondary, c);
+        }
+        out += ",\"stats\":" + stats_json(r).dump();
+    } else {
+        const std::string body = body_json(r).dump();
+        if (body.size() > 2) out += "," + body.substr(1, body.size() - 2);
+    }
+    out += '}';
+    return out;
+}
+
+nlohmann::json scene_json(const scene& s) {
+    auto vec = [](const auto& v) {
+        nlohmann::json a = nlohmann::json::array();
+        for (int i = 0; i < v.length(); ++i) a.push_back(v[i]);
+        return a;
+    };
+    auto mat = [&](const material& m) {
+        return nlohmann::json{{"emission", vec(m.emission)},
+                              {"ambient", vec(m.ambient)},
+                              {"diffuse", vec(m.diffuse)},
+                              {"specular", vec(m.specular)},
+                              {"shininess", m.shininess}};
+    };
+    nlohmann::json j;
+    nlohmann::json mv = nlohmann::json::array();
+    for (int c = 0; c < 4; ++c) {
+        for (int r = 0; r < 4; ++r) mv.push_back(s.modelview[c][r]);
+    }
+    j["modelview"] = mv;
+    j["normalize"] = s.normalize;
+    j["rescale_normal"] = s.rescale_normal;
+    j["material"] = {{"front", mat(s.front)}, {"back", mat(s.back)}};
+    nlohmann::json lights = nlohmann::json::array();
+    for (const light& l : s.lights) {
+        lights.push_back({{"ambient", vec(l.ambient)},
+                          {"diffuse", vec(l.diffuse)},
+                          {"specular", vec(l.specular)},
+                          {"position", vec(l.position)},
+                          {"spot_direction", vec(l.spot_direction)},
+                          {"spot_exponent", l.spot_exponent},
+                          {"spot_cutoff", l.spot_cutoff},
+                          {"attenuation", vec(l.attenuation)}});
+    }
+    j["lights"] = lights;
+    j["light_model"] = {{"ambient", vec(s.light_model.ambient)},
+                        {"local_viewer", s.light_model.local_viewer},
+                        {"two_side", s.light_model.two_side},
+                        {"color_control", name_of(s.light_model.color_control, color_control_names)}};
+    if (s.color_material) {
+        j["color_material"] = {{"face", name_of(s.color_material->face, face_names)},
+                               {"mode", name_of(s.color_material->mode, mode_names)}};
+    }
+    j["output"] = {{"clamp", s.output.clamp}, {"format", name_of(s.output.format, format_names)}};
+    return j;
+}
+
+// `{"id":…,"op":"light",<scene fields>` (no closing brace).
+std::string request_head(std::string_view id, const scene& s) {
+    const std::string fields = scene_json(s).dump();
+    return "{\"id\":" + std::string(id) + ",\"op\":\"light\"," + fields.substr(1, fields.size() - 2);
+}
+
+std::span<const std::byte> bytes_of(const host_buffer& b, std::size_t n) { return {b.data(), n}; }
+
+// ---- reading responses (client side) --------------------------------------
+
+job_stats read_stats(element e, std::size_t& vertices) {
+    job_stats s;
+    for (auto [key, v] : read_object(e, "stats")) {
+        std::uint64_t u = 0;
+        std::string_view str;
+        if (key == "device" && !v.get_string().get(str)) s.device = std::string(str);
+        else if (v.get_uint64().get(u)) continue;
+        else if (key == "queue_us") s.queue_us = u;
+        else if (key == "compute_us") s.compute_us = u;
+        else if (key == "batch_size") s.batch_size = u;
+        else if (key == "vertices") vertices = u;
+    }
+    return s;
+}
+
+host_buffer read_color_array(element e, const std::string& path, color_format format, std::size_t& vertices) {
+    const array a = read_array(e, path);
+    const std::size_t n = count(a);
+    if (n % 4 != 0) fail(path, std::to_string(n) + " numbers is not 4 per vertex");
+    vertices = n / 4;
+    host_buffer b(mesh::padded(vertices) * lit_colors::bytes_per_vertex(format));
+    if (format == color_format::float32) {
+        read_floats(a, path.c_str(), b.as<float>());
+    } else {
+        std::size_t i = 0;
+        for (element v : a) {
+            std::uint64_t u;
+            if (v.get_uint64().get(u) || u > 255) fail(at(path, i), "expected an integer in [0,255]");
+            b.as<unsigned char>()[i++] = static_cast<unsigned char>(u);
+        }
+    }
+    return b;
+}
+
+response read_response(element root, lit_colors* binary_colors) {
+    response r;
+    const object o = read_object(root, "");
+    element v;
+    if (!o["id"].get(v)) r.id = simdjson::minify(v);
+    if (!o["ok"].get(v)) r.ok = read_bool(v, "ok");
+    if (!r.ok) {
+        if (!o["error"].get(v)) {
+            const object e = read_object(v, "error");
+            element x;
+            std::string_view code;
+            if (!e["code"].get(x) && !x.get_string().get(code)) {
+                for (error_code c : {error_code::parse_error, error_code::invalid_argument, error_code::too_large,
+                                     error_code::busy, error_code::unavailable, error_code::internal}) {
+                    if (to_string(c) == code) r.code = c;
+                }
+            }
+            std::string_view s;
+            if (!e["field"].get(x) && !x.get_string().get(s)) r.field = std::string(s);
+            if (!e["message"].get(x) && !x.get_string().get(s)) r.message = std::string(s);
+        }
+        return r;
+    }
+    if (!o["live"].get(v)) {
+        r.op = op_kind::health;
+        health_status h;
+        h.live = read_bool(v, "live");
+        if (!o["ready"].get(v)) h.ready = read_bool(v, "ready");
+        if (!o["state"].get(v)) h.state = std::string(read_string(v, "state"));
+        r.body = h;
+        return r;
+    }
+    if (!o["version"].get(v)) {
+        r.op = op_kind::info;
+        server_info info;
+        info.version = std::string(read_string(v, "version"));
+        if (!o["device"].get(v)) info.device = std::string(read_string(v, "device"));
+        if (!o["devices"].get(v)) {
+            for (element d : read_array(v, "devices")) {
+                device_description dd;
+                element x;
+                std::string_view s;
+                std::uint64_t u;
+                if (!d["name"].get(x) && !x.get_string().get(s)) dd.name = std::string(s);
+                if (!d["path"].get(x) && !x.get_string().get(s)) dd.path = std::string(s);
+                if (!d["compute_units"].get(x) && !x.get_uint64().get(u)) dd.compute_units = static_cast<unsigned>(u);
+                if (!d["vector_width"].get(x) && !x.get_uint64().get(u)) dd.vector_width = static_cast<unsigned>(u);
+                info.devices.push_back(dd);
+            }
+        }
+        if (!o["limits"].get(v)) {
+            for (auto [key, x] : read_object(v, "limits")) {
+                std::uint64_t u;
+                if (!x.get_uint64().get(u)) info.limits.emplace_back(std::string(key), u);
+            }
+        }
+        r.body = info;
+        return r;
+    }
+    if (!o["counters"].get(v)) {
+        r.op = op_kind::stats;
+        stats_snapshot s;
+        {
+            for (auto [key, x] : read_object(v, "counters")) {
+                double d;
+                if (!x.get_double().get(d)) s.values.emplace_back(std::string(key), d);
+            }
+        }
+        r.body = s;
+        return r;
+    }
+    r.op = op_kind::light;
+    color_format format = color_format::float32;
+    if (!o["format"].get(v) && read_string(v, "format") == "unorm8") format = color_format::unorm8;
+    if (!o["stats"].get(v)) r.stats = read_stats(v, r.vertices);
+    if (binary_colors) {
+        r.colors = std::move(*binary_colors);
+        return r;
+    }
+    lit_colors c;
+    c.format = format;
+    std::size_t n = 0;
+    c.front = read_color_array(o["front"].value(), "front", format, n);
+    c.vertex_count = n;
+    if (!o["back"].get(v)) c.back = read_color_array(v, "back", format, n);
+    if (!o["front_secondary"].get(v)) c.front_secondary = read_color_array(v, "front_secondary", format, n);
+    if (!o["back_secondary"].get(v)) c.back_secondary = read_color_array(v, "back_secondary", format, n);
+    r.colors = std::move(c);
+    return r;
+}
+
+}  // namespace
+
+// ---- the public functions ---------------------------------------------------
+
+void append_json_floats(std::string& out, const float* values, std::size_t count) {
+    const std::size_t start = out.size();
+    out.resize(start + 2 + count * 26);
+    char* p = out.data() + start;
+    *p++ = '[';
+    for (std::size_t i = 0; i < count; ++i) {
+        if (i) *p++ = ',';
+        append_float(p, values[i]);
+    }
+    *p++ = ']';
+    out.resize(static_cast<std::size_t>(p - out.data()));
+}
+
+request decode_json_request(std::string_view text, bool padded, const decode_limits& limits, std::string& id) {
+    return decode_request(parse(text, padded), limits, id, nullptr);
+}
+
+binary_layout check_binary_request(const std::vector<binary::section>& sections, const decode_limits& limits) {
+    binary_layout layout;
+    std::uint64_t bytes[4] = {};
+    bool seen[4] = {};
+    for (const binary::section& s : sections) {
+        const auto k = static_cast<std::uint32_t>(s.kind);
+        if (k < 1 || k > 3) {
+            fail("sections", "section kind " + std::to_string(k) + " is not one of a request's (1 positions, 2 normals, 3 colors)");
+        }
+        const std::string name(binary::to_string(s.kind));
+        if (seen[k]) fail("mesh." + name, "given twice");
+        if (s.format != binary::section_format::float32) fail("mesh." + name, "a request's arrays are float32 (format 1)");
+        seen[k] = true;
+        bytes[k] = s.bytes;
+    }
+    if (!seen[1]) fail("mesh.positions", "required (a float32 section, 12 bytes per vertex)");
+    if (!seen[2]) fail("mesh.normals", "required (a float32 section, 12 bytes per vertex)");
+    if (bytes[1] % 12 != 0) fail("mesh.positions", std::to_string(bytes[1]) + " bytes is not 12 per vertex");
+    layout.vertices = bytes[1] / 12;
+    if (layout.vertices > limits.max_vertices) {
+        throw error(error_code::too_large, "mesh.positions",
+                    std::to_string(layout.vertices) + " vertices is over the limit of " +
+                        std::to_string(limits.max_vertices));
+    }
+    if (bytes[2] != bytes[1]) {
+        fail("mesh.normals", std::to_string(bytes[2]) + " bytes, but positions has " + std::to_string(bytes[1]));
+    }
+    if (seen[3]) {
+        layout.colors = true;
+        if (bytes[3] != layout.vertices * 16) {
+            fail("mesh.colors", std::to_string(bytes[3]) + " bytes for " + std::to_string(layout.vertices) +
+                                    " vertices: expected " + std::to_string(layout.vertices * 16) + " (RGBA float32)");
+        }
+    }
+    return layout;
+}
+
+request decode_binary_request(std::string_view envelope_text, mesh m, const decode_limits& limits, std::string& id) {
+    return decode_request(parse(envelope_text, false), limits, id, &m);
+}
+
+std::string peek_id(std::string_view envelope_text) {
+    try {
+        element root = parse(envelope_text, false);
+        element v;
+        if (root.type() == element_type::OBJECT && !root["id"].get(v)) return id_text(v);
+    } catch (const error&) {
+    }
+    return "null";
+}
+
+std::string encode_json_response(const response& r) {
+    std::string out = envelope(r, true);
+    out += '\n';
+    return out;
+}
+
+std::size_t binary_message::size() const {
+    std::size_t n = head.size();
+    for (const auto& s : sections) n += s.size();
+    return n;
+}
+
+binary_message encode_binary_response(const response& r) {
+    binary_message m;
+    std::vector<binary::section> table;
+    if (r.ok && r.op == op_kind::light && r.colors) {
+        const lit_colors& c = *r.colors;
+        const auto format = c.format == color_format::float32 ? binary::section_format::float32
+                                                              : binary::section_format::unorm8;
+        const std::size_t bytes = c.vertex_count * lit_colors::bytes_per_vertex(c.format);
+        const std::pair<binary::section_kind, const host_buffer*> parts[] = {
+            {binary::section_kind::front, &c.front},
+            {binary::section_kind::back, &c.back},
+            {binary::section_kind::front_secondary, &c.front_secondary},
+            {binary::section_kind::back_secondary, &c.back_secondary}};
+        for (const auto& [kind, buffer] : parts) {
+            if (buffer->empty() && kind != binary::section_kind::front) continue;
+            table.push_back({kind, format, bytes});
+            m.sections.push_back(bytes_of(*buffer, bytes));
+        }
+    }
+    m.head = binary::encode_head(table, envelope(r, false));
+    return m;
+}
+
+scene decode_scene(std::string_view json) {
+    const element root = parse(json, false);
+    object o;
+    if (root.get_object().get(o)) fail("", "a scene file is a JSON object");
+    scene s;
+    const decode_limits limits{std::numeric_limits<std::size_t>::max(), std::numeric_limits<std::size_t>::max()};
+    for (auto [key, v] : o) {
+        if (key == "id") continue;
+        if (key == "op") {
+            if (read_string(v, "op") != "light") fail("op", "a scene file describes a \"light\" job");
+            continue;
+        }
+        if (key == "mesh") fail("mesh", "a scene file has no mesh: the mesh comes from the mesh file");
+        if (!read_scene_field(key, v, s, limits)) unknown_field(std::string(key));
+    }
+    validate(s);
+    return s;
+}
+
+std::string encode_json_request(std::string_view id, const job& j) {
+    std::string out = request_head(id, j.scene);
+    const std::size_t n = j.mesh.vertex_count;
+    out.reserve(out.size() + n * (j.mesh.colors.empty() ? 6 : 10) * 14 + 64);
+    out += ",\"mesh\":{\"positions\":";
+    append_json_floats(out, j.mesh.position_data(), 3 * n);
+    out += ",\"normals\":";
+    append_json_floats(out, j.mesh.normal_data(), 3 * n);
+    if (!j.mesh.colors.empty()) {
+        out += ",\"colors\":";
+        append_json_floats(out, j.mesh.color_data(), 4 * n);
+    }
+    out += "}}\n";
+    return out;
+}
+
+binary_message encode_binary_request(std::string_view id, const job& j) {
+    const std::size_t n = j.mesh.vertex_count;
+    binary_message m;
+    std::vector<binary::section> table = {{binary::section_kind::positions, binary::section_format::float32, n * 12},
+                                          {binary::section_kind::normals, binary::section_format::float32, n * 12}};
+    m.sections = {bytes_of(j.mesh.positions, n * 12), bytes_of(j.mesh.normals, n * 12)};
+    if (!j.mesh.colors.empty()) {
+        table.push_back({binary::section_kind::colors, binary::section_format::float32, n * 16});
+        m.sections.push_back(bytes_of(j.mesh.colors, n * 16));
+    }
+    m.head = binary::encode_head(table, request_head(id, j.scene) + "}");
+    return m;
+}
+
+std::string encode_simple_request(std::string_view id, op_kind op) {
+    return "{\"id\":" + std::string(id) + ",\"op\":\"" + std::string(to_string(op)) + "\"}\n";
+}
+
+response decode_json_response(std::string_view text) { return read_response(parse(text, false), nullptr); }
+
+response decode_binary_response(std::string_view envelope_text, lit_colors colors) {
+    return read_response(parse(envelope_text, false), &colors);
+}
+
+}  // namespace fflight

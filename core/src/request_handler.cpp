@@ -1,0 +1,99 @@
+#include "fflight/request_handler.hpp"
+
+#include <memory>
+
+namespace fflight {
+
+request_handler::request_handler(fflight::dispatcher& d, decode_limits limits, server_info info)
+    : dispatcher_(d), limits_(limits), info_(std::move(info)) {}
+
+health_status request_handler::health() const {
+    const service_state s = state();
+    return {true, s == service_state::ready,
+            s == service_state::ready ? "ready" : s == service_state::starting ? "starting" : "draining"};
+}
+
+void request_handler::handle_json(std::string_view text, bool padded, reply done) {
+    std::string id = "null";
+    request r;
+    try {
+        r = decode_json_request(text, padded, limits_, id);
+    } catch (const error& e) {
+        done(failure(id, e));
+        return;
+    } catch (const std::bad_alloc&) {
+        done(failure(id, error(error_code::too_large, "", "out of memory while reading the request")));
+        return;
+    }
+    handle(std::move(r), std::move(done));
+}
+
+void request_handler::handle_binary(std::string_view envelope, mesh m, reply done) {
+    std::string id = "null";
+    request r;
+    try {
+        r = decode_binary_request(envelope, std::move(m), limits_, id);
+    } catch (const error& e) {
+        done(failure(id, e));
+        return;
+    }
+    handle(std::move(r), std::move(done));
+}
+
+void request_handler::handle(request&& r, reply done) {
+    response out;
+    out.id = r.id;
+    out.op = r.op;
+    switch (r.op) {
+        case op_kind::health: out.body = health(); break;
+        case op_kind::info: out.body = info_; break;
+        case op_kind::stats: out.body = stats_source_ ? stats_source_() : stats_snapshot{}; break;
+        case op_kind::light: run_light(std::move(r), std::move(done)); return;
+    }
+    done(std::move(out));
+}
+
+void request_handler::run_light(request&& r, reply done) {
+    const service_state s = state();
+    if (s != service_state::ready) {
+        done(response::failure(r.id, r.op,
+                               error(error_code::unavailable, "",
+                                     s == service_state::starting ? "the server is starting: not ready yet"
+                                                                  : "the server is shutting down")));
+        return;
+    }
+    auto reply_ptr = std::make_shared<reply>(std::move(done));
+    const std::string id = r.id;
+    const auto admitted = dispatcher_.submit(std::move(r.job), [id, reply_ptr](job_outcome&& o) {
+        if (o.error) {
+            std::string what = "the computation failed";
+            try {
+                std::rethrow_exception(o.error);
+            } catch (const std::exception& e) {
+                what += ": ";
+                what += e.what();
+            } catch (...) {
+            }
+            (*reply_ptr)(response::failure(id, op_kind::light, error(error_code::internal, "", what)));
+            return;
+        }
+        response out;
+        out.id = id;
+        out.op = op_kind::light;
+        out.vertices = o.colors.vertex_count;
+        out.colors = std::move(o.colors);
+        out.stats = std::move(o.stats);
+        (*reply_ptr)(std::move(out));
+    });
+    if (admitted == fflight::dispatcher::admission::busy) {
+        (*reply_ptr)(response::failure(
+            id, op_kind::light,
+            error(error_code::busy, "",
+                  "the job queue is full (" + std::to_string(dispatcher_.queued_jobs()) + " jobs, " +
+                      std::to_string(dispatcher_.pending_vertices()) + " vertices pending): retry later")));
+    } else if (admitted == fflight::dispatcher::admission::stopped) {
+        (*reply_ptr)(response::failure(id, op_kind::light, error(error_code::unavailable, "", "the server is shutting down")));
+    }
+}
+
+}  // namespace fflight

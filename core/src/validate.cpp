@@ -1,0 +1,134 @@
+// The rules of LIGHTING.md's "Decisions" section that make state invalid.
+#include "fflight/validate.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <string_view>
+
+#include "fflight/error.hpp"
+#include "fflight/geometry.hpp"
+
+namespace fflight {
+
+std::string format_number(double value) {
+    if (std::isnan(value)) return "NaN";
+    if (std::isinf(value)) return value > 0 ? "infinity" : "-infinity";
+    char buf[32];
+    auto r = std::to_chars(buf, buf + sizeof buf, value);
+    return std::string(buf, r.ptr);
+}
+
+namespace {
+
+void check_finite(float v, const std::string& field) {
+    if (!std::isfinite(v)) fail(field, format_number(v) + " is not a finite number");
+}
+
+template <int N>
+void check_finite(const glm::vec<N, float>& v, const std::string& field) {
+    for (int i = 0; i < N; ++i) {
+        if (!std::isfinite(v[i])) {
+            fail(field, "component " + std::to_string(i) + " is " + format_number(v[i]) +
+                            ", not a finite number");
+        }
+    }
+}
+
+void check_exponent(float v, const std::string& field) {
+    check_finite(v, field);
+    if (v < 0.0f || v > 128.0f) fail(field, format_number(v) + " is outside [0,128]");
+}
+
+void validate_material(const material& m, const std::string& path) {
+    check_finite(m.emission, path + ".emission");
+    check_finite(m.ambient, path + ".ambient");
+    check_finite(m.diffuse, path + ".diffuse");
+    check_finite(m.specular, path + ".specular");
+    check_exponent(m.shininess, path + ".shininess");
+}
+
+void validate_light(const light& l, const std::string& path) {
+    check_finite(l.ambient, path + ".ambient");
+    check_finite(l.diffuse, path + ".diffuse");
+    check_finite(l.specular, path + ".specular");
+    check_finite(l.position, path + ".position");
+    check_finite(l.spot_direction, path + ".spot_direction");
+    check_exponent(l.spot_exponent, path + ".spot_exponent");
+    check_finite(l.spot_cutoff, path + ".spot_cutoff");
+    if (l.spot_cutoff != 180.0f && (l.spot_cutoff < 0.0f || l.spot_cutoff > 90.0f)) {
+        fail(path + ".spot_cutoff", format_number(l.spot_cutoff) + " is outside [0,90] and is not 180");
+    }
+    check_finite(l.attenuation, path + ".attenuation");
+    for (int i = 0; i < 3; ++i) {
+        if (l.attenuation[i] < 0.0f) {
+            fail(path + ".attenuation", "coefficient " + std::to_string(i) + " is " +
+                                            format_number(l.attenuation[i]) + ", below 0");
+        }
+    }
+    if (l.attenuation == glm::vec3(0.0f)) {
+        fail(path + ".attenuation", "all three coefficients are 0: the light is infinite everywhere");
+    }
+}
+
+void validate_modelview(const glm::mat4& m) {
+    for (int c = 0; c < 4; ++c) {
+        for (int r = 0; r < 4; ++r) {
+            if (!std::isfinite(m[c][r])) {
+                fail("modelview", "element " + std::to_string(c * 4 + r) + " is " +
+                                      format_number(m[c][r]) + ", not a finite number");
+            }
+        }
+    }
+    if (m[0][3] != 0.0f || m[1][3] != 0.0f || m[2][3] != 0.0f || m[3][3] == 0.0f) {
+        fail("modelview",
+             "the last row (elements 3, 7, 11, 15) must be 0, 0, 0, w with w != 0: projective "
+             "modelviews are not supported");
+    }
+    if (!normal_matrix(m)) {
+        fail("modelview", "the upper-left 3x3 is not invertible, so normals cannot be transformed");
+    }
+}
+
+}  // namespace
+
+void validate_finite(std::span<const float> values, const std::string& field) {
+    // A branch-free pass first: the common case is all finite.
+    bool all_finite = true;
+    for (float v : values) all_finite &= std::isfinite(v);
+    if (all_finite) return;
+    for (std::size_t i = 0; i < values.size(); ++i) {
+        if (!std::isfinite(values[i])) {
+            fail(field + "[" + std::to_string(i) + "]",
+                 format_number(values[i]) + " is not a finite number");
+        }
+    }
+}
+
+void validate(const scene& s) {
+    validate_modelview(s.modelview);
+    validate_material(s.front, "material.front");
+    validate_material(s.back, "material.back");
+    for (std::size_t i = 0; i < s.lights.size(); ++i) {
+        validate_light(s.lights[i], "lights[" + std::to_string(i) + "]");
+    }
+    check_finite(s.light_model.ambient, "light_model.ambient");
+    if (s.output.format == color_format::unorm8 && !s.output.clamp) {
+        fail("output.format", "unorm8 colors need clamped output (output.clamp true)");
+    }
+}
+
+void validate(const job& j) {
+    validate(j.scene);
+    const std::size_t n = j.mesh.vertex_count;
+    if (j.scene.color_material && j.mesh.colors.empty()) {
+        fail("mesh.colors", "required when color_material is present");
+    }
+    if (!j.scene.color_material && !j.mesh.colors.empty()) {
+        fail("mesh.colors", "given without color_material, which is the only thing that uses them");
+    }
+    validate_finite({j.mesh.position_data(), 3 * n}, "mesh.positions");
+    validate_finite({j.mesh.normal_data(), 3 * n}, "mesh.normals");
+    if (!j.mesh.colors.empty()) validate_finite({j.mesh.color_data(), 4 * n}, "mesh.colors");
+}
+
+}  // namespace fflight

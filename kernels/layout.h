@@ -1,0 +1,61 @@
+/* The records the host packs and lighting.cl reads: one source of truth for
+ * both sides (this file is compiled as C++ by the host and prepended to the
+ * OpenCL program). Records are arrays of float4; integers travel as the bits
+ * of a float (as_int in the kernel, std::bit_cast on the host). */
+#ifndef FFLIGHT_KERNEL_LAYOUT_H
+#define FFLIGHT_KERNEL_LAYOUT_H
+
+/* One light, 8 float4s. */
+#define FFL_LIGHT_FLOAT4S 8
+#define FFL_L_POSITION 0 /* xyz: eye position P/w (positional) or VP = normalize(P.xyz)
+                            (directional); w: flags (FFL_LIGHT_*) */
+#define FFL_L_SPOT 1     /* xyz: spot direction ŝ (normalized); w: cos(cutoff) */
+#define FFL_L_PARAMS 2   /* x: spot exponent; y, z, w: k0, k1, k2 */
+#define FFL_L_AMBIENT 3  /* xyz: a_cli; w: spot factor of a directional light */
+#define FFL_L_DIFFUSE 4  /* xyz: d_cli */
+#define FFL_L_SPECULAR 5 /* xyz: s_cli */
+#define FFL_L_HALFWAY 6  /* xyz: ĥ of a directional light for the infinite viewer */
+
+#define FFL_LIGHT_POSITIONAL 1 /* P.w != 0 */
+#define FFL_LIGHT_SPOT 2       /* cutoff != 180 */
+#define FFL_LIGHT_ATTENUATED 4 /* positional and (k0,k1,k2) != (1,0,0) */
+#define FFL_LIGHT_UNBOUNDED 8  /* k0 so small that 1/denominator may overflow */
+#define FFL_LIGHT_SPECULAR 16  /* s_cli.rgb != 0: the highlight can contribute */
+
+/* One job of a batch, 20 float4s. */
+#define FFL_JOB_FLOAT4S 20
+#define FFL_J_MODELVIEW 0  /* 3 rows of M (affine), divided by M's w */
+#define FFL_J_NORMAL 3     /* 3 rows of the normal matrix, rescale folded in */
+#define FFL_J_SCENE_AMBIENT 6
+#define FFL_J_FRONT 7      /* emission, ambient, diffuse, specular */
+#define FFL_J_BACK 11      /* emission, ambient, diffuse, specular */
+#define FFL_J_SHININESS 15 /* x: front s_rm, y: back s_rm */
+#define FFL_J_CONTROL 16   /* x: flags (FFL_JOB_*), y: first light, z: light count,
+                              w: color material mode (FFL_CM_*) */
+
+#define FFL_JOB_TWO_SIDE 1
+#define FFL_JOB_SEPARATE_SPECULAR 2
+#define FFL_JOB_LOCAL_VIEWER 4
+#define FFL_JOB_NORMALIZE 8
+#define FFL_JOB_CLAMP 16
+#define FFL_JOB_CM_FRONT 32 /* color material applies to the front material */
+#define FFL_JOB_CM_BACK 64  /* ... and/or the back one */
+
+#define FFL_CM_EMISSION 0
+#define FFL_CM_AMBIENT 1
+#define FFL_CM_DIFFUSE 2
+#define FFL_CM_SPECULAR 3
+#define FFL_CM_AMBIENT_AND_DIFFUSE 4
+
+/* Compile-time switches (-D) of a kernel variant; a variant with a feature
+ * off must never see a job that uses it. */
+#define FFL_FEATURE_TWO_SIDE 1
+#define FFL_FEATURE_SEPARATE_SPECULAR 2
+#define FFL_FEATURE_LOCAL_VIEWER 4
+#define FFL_FEATURE_COLOR_MATERIAL 8
+#define FFL_FEATURE_SPOT 16
+#define FFL_FEATURE_ATTENUATION 32
+#define FFL_FEATURE_UNBOUNDED 64
+#define FFL_FEATURE_ALL 127
+
+#endif

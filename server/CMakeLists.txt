@@ -1,0 +1,17 @@
+# fflightd: the daemon (Boost.Asio coroutines, Beast for /metrics).
+add_library(fflight_server_lib STATIC
+    backend_factory.cpp
+    config.cpp
+    log.cpp
+    metrics.cpp
+    metrics_http.cpp
+    server.cpp
+    session.cpp
+    stdio_session.cpp)
+target_include_directories(fflight_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fflight_server_lib PUBLIC fflight_core Boost::headers PRIVATE fflight_warnings)
+target_compile_definitions(fflight_server_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)
+
+add_executable(fflightd main.cpp)
+target_link_libraries(fflightd PRIVATE fflight_server_lib fflight_warnings)
+install(TARGETS fflightd RUNTIME DESTINATION bin)

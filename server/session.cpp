@@ -1,0 +1,459 @@
+// The connection's two coroutines (reader and writer) and the frame reading.
+#include "session.hpp"
+
+#include <cstring>
+
+#include <boost/asio/as_tuple.hpp>
+#include <boost/asio/co_spawn.hpp>
+#include <boost/asio/detached.hpp>
+#include <boost/asio/experimental/awaitable_operators.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/read.hpp>
+#include <boost/asio/use_awaitable.hpp>
+#include <boost/asio/write.hpp>
+
+#include "fflight/binary_frame.hpp"
+#include "fflight/job_codec.hpp"
+#include "log.hpp"
+
+namespace fflight::server {
+
+namespace asio = boost::asio;
+using namespace asio::experimental::awaitable_operators;
+using clock_type = std::chrono::steady_clock;
+constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
+
+namespace {
+constexpr std::size_t initial_buffer = 64 * 1024;
+constexpr std::size_t max_id_envelope = 1 << 20;  // read an oversized frame's envelope for its id up to this
+
+bool is_space(char c) { return c == ' ' || c == '\n' || c == '\r' || c == '\t'; }
+
+std::uint64_t saturating_add(std::uint64_t a, std::uint64_t b) { return a + b < a ? UINT64_MAX : a + b; }
+}  // namespace
+
+session::session(tcp::socket socket, server_context& ctx)
+    : socket_(std::move(socket)),
+      ctx_(ctx),
+      read_timer_(socket_.get_executor()),
+      write_timer_(socket_.get_executor()),
+      writer_wakeup_(socket_.get_executor()),
+      reader_wakeup_(socket_.get_executor()),
+      buffer_(initial_buffer + json_padding),
+      last_activity_(clock_type::now()) {
+    boost::system::error_code ec;
+    const auto remote = socket_.remote_endpoint(ec);
+    peer_ = ec ? "?" : remote.address().to_string() + ":" + std::to_string(remote.port());
+    ctx_.metrics.connection_opened();
+}
+
+session::~session() { ctx_.metrics.connection_closed(); }
+
+void session::start() {
+    auto self = shared_from_this();
+    log_debug("connection from " + peer_);
+    asio::co_spawn(
+        socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->read_loop(); }, asio::detached);
+    asio::co_spawn(
+        socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->write_loop(); }, asio::detached);
+}
+
+void session::close() {
+    asio::post(socket_.get_executor(), [self = shared_from_this()] {
+        if (self->closed_) return;
+        self->closed_ = true;
+        boost::system::error_code ec;
+        self->socket_.shutdown(tcp::socket::shutdown_both, ec);
+        self->socket_.close(ec);
+        self->read_timer_.cancel();
+        self->write_timer_.cancel();
+        self->writer_wakeup_.cancel();
+        self->reader_wakeup_.cancel();
+    });
+}
+
+std::chrono::steady_clock::time_point session::read_deadline() const {
+    if (in_message_) return message_start_ + ctx_.cfg.read_timeout;
+    if (in_flight_.load() > 0) return clock_type::time_point::max();  // waiting on our answers is not idling
+    return last_activity_ + ctx_.cfg.idle_timeout;
+}
+
+void session::message_started() {
+    in_message_ = true;
+    message_start_ = clock_type::now();
+}
+
+// ---- reading ----------------------------------------------------------------
+
+asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
+    while (end_ - begin_ < bytes) {
+        if (closed_) co_return read_status::failed;
+        const std::size_t capacity = buffer_.size() - json_padding;
+        if (capacity - begin_ < bytes) {
+            // Grow, keeping the unread bytes at the front.
+            std::vector<char> bigger(std::max(bytes, capacity * 2) + json_padding);
+            std::memcpy(bigger.data(), buffer_.data() + begin_, end_ - begin_);
+            end_ -= begin_;
+            begin_ = 0;
+            buffer_ = std::move(bigger);
+        } else if (end_ == capacity) {
+            std::memmove(buffer_.data(), buffer_.data() + begin_, end_ - begin_);
+            end_ -= begin_;
+            begin_ = 0;
+        }
+        const auto deadline = read_deadline();
+        if (clock_type::now() >= deadline) {
+            log_debug("closing " + peer_ + ": " + (in_message_ ? "read timeout" : "idle timeout"));
+            co_return read_status::failed;
+        }
+        read_timer_.expires_at(deadline);
+        const std::size_t room = buffer_.size() - json_padding - end_;
+        auto r = co_await (socket_.async_read_some(asio::buffer(buffer_.data() + end_, room), use_tuple) ||
+                           read_timer_.async_wait(use_tuple));
+        if (r.index() == 1) continue;  // the deadline passed or moved: look again
+        auto [ec, n] = std::get<0>(r);
+        if (ec) co_return ec == asio::error::eof ? read_status::eof : read_status::failed;
+        end_ += n;
+        ctx_.metrics.add_bytes_in(n);
+        last_activity_ = clock_type::now();
+    }
+    co_return read_status::ok;
+}
+
+asio::awaitable<session::read_status> session::read_exact(std::byte* dst, std::size_t bytes) {
+    const std::size_t buffered = std::min(bytes, end_ - begin_);
+    std::memcpy(dst, buffer_.data() + begin_, buffered);
+    begin_ += buffered;
+    std::size_t got = buffered;
+    while (got < bytes) {
+        if (closed_) co_return read_status::failed;
+        const auto deadline = read_deadline();
+        if (clock_type::now() >= deadline) {
+            log_debug("closing " + peer_ + ": read timeout in a binary section");
+            co_return read_status::failed;
+        }
+        read_timer_.expires_at(deadline);
+        auto r = co_await (socket_.async_read_some(asio::buffer(dst + got, bytes - got), use_tuple) ||
+                           read_timer_.async_wait(use_tuple));
+        if (r.index() == 1) continue;
+        auto [ec, n] = std::get<0>(r);
+        if (ec) co_return read_status::failed;
+        got += n;
+        ctx_.metrics.add_bytes_in(n);
+        last_activity_ = clock_type::now();
+    }
+    co_return read_status::ok;
+}
+
+asio::awaitable<session::read_status> session::skip(std::uint64_t bytes) {
+    while (bytes > 0) {
+        const std::size_t buffered = static_cast<std::size_t>(std::min<std::uint64_t>(bytes, end_ - begin_));
+        begin_ += buffered;
+        bytes -= buffered;
+        if (bytes == 0) break;
+        begin_ = end_ = 0;
+        const std::size_t want = static_cast<std::size_t>(std::min<std::uint64_t>(bytes, buffer_.size() - json_padding));
+        if (co_await fill(want) != read_status::ok) co_return read_status::failed;
+    }
+    co_return read_status::ok;
+}
+
+asio::awaitable<void> session::wait_for_slot() {
+    while (!closed_ && in_flight_.load() >= ctx_.cfg.max_in_flight) {
+        reader_wakeup_.expires_at(clock_type::time_point::max());
+        co_await reader_wakeup_.async_wait(use_tuple);
+    }
+}
+
+asio::awaitable<void> session::read_loop() {
+    read_status status = read_status::ok;
+    while (status == read_status::ok && !closed_) {
+        co_await wait_for_slot();
+        while (begin_ < end_ && is_space(buffer_[begin_])) ++begin_;
+        if (begin_ == end_) {
+            begin_ = end_ = 0;
+            status = co_await fill(1);
+            continue;
+        }
+        message_started();
+        bool binary_frame = false;
+        if (binary::starts_frame(static_cast<unsigned char>(buffer_[begin_]))) {
+            // 'F' could begin garbage on a JSON connection: only the whole magic means binary.
+            status = co_await fill(std::min<std::size_t>(binary::magic.size(), ctx_.cfg.max_message_bytes));
+            if (status == read_status::eof) status = read_status::ok;  // a lone trailing 'F': treat as a line
+            binary_frame = end_ - begin_ >= binary::magic.size() &&
+                           std::memcmp(buffer_.data() + begin_, binary::magic.data(), binary::magic.size()) == 0;
+        }
+        if (status == read_status::ok) status = binary_frame ? co_await read_binary_frame() : co_await read_json_line();
+        in_message_ = false;
+    }
+    reading_done_ = true;
+    if (status == read_status::failed) {
+        close();
+    } else {
+        notify(writer_wakeup_);  // the writer closes once every answer is out
+    }
+}
+
+asio::awaitable<session::read_status> session::read_json_line() {
+    std::size_t scan = begin_;
+    for (;;) {
+        const void* nl = std::memchr(buffer_.data() + scan, '\n', end_ - scan);
+        if (nl != nullptr || peer_done_) {
+            const std::size_t pos = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - buffer_.data()) : end_;
+            std::size_t len = pos - begin_;
+            if (len > 0 && buffer_[begin_ + len - 1] == '\r') --len;
+            const std::string_view line(buffer_.data() + begin_, len);
+            begin_ = nl ? pos + 1 : end_;
+            ++in_flight_;
+            if (line.size() >= server_context::offload_bytes) {
+                // Decode off the I/O thread; the old buffer goes with the task.
+                auto owned = std::make_shared<std::vector<char>>(std::move(buffer_));
+                std::vector<char> fresh(std::max(initial_buffer, end_ - begin_) + json_padding);
+                std::memcpy(fresh.data(), owned->data() + begin_, end_ - begin_);
+                end_ -= begin_;
+                begin_ = 0;
+                buffer_ = std::move(fresh);
+                asio::post(ctx_.codec_pool, [owned, line, reply = make_reply(wire_encoding::json), this] {
+                    ctx_.handler.handle_json(line, true, reply);
+                });
+            } else {
+                ctx_.handler.handle_json(line, true, make_reply(wire_encoding::json));
+            }
+            co_return peer_done_ ? read_status::eof : read_status::ok;
+        }
+        scan = end_;
+        if (end_ - begin_ >= ctx_.cfg.max_message_bytes) {
+            // Too long: drop it up to its newline, answer, and carry on.
+            std::uint64_t dropped = end_ - begin_;
+            begin_ = end_ = 0;
+            for (;;) {
+                if (co_await fill(1) != read_status::ok) co_return read_status::failed;
+                const void* end_of_line = std::memchr(buffer_.data() + begin_, '\n', end_ - begin_);
+                if (end_of_line) {
+                    const auto pos = static_cast<std::size_t>(static_cast<const char*>(end_of_line) - buffer_.data());
+                    dropped += pos - begin_;
+                    begin_ = pos + 1;
+                    break;
+                }
+                dropped += end_ - begin_;
+                begin_ = end_ = 0;
+            }
+            ++in_flight_;
+            answer_now(wire_encoding::json,
+                       request_handler::failure("null", error(error_code::too_large, "",
+                                                              "the line is " + std::to_string(dropped) +
+                                                                  " bytes, over the limit of " +
+                                                                  std::to_string(ctx_.cfg.max_message_bytes))));
+            co_return read_status::ok;
+        }
+        const read_status st = co_await fill(end_ - begin_ + 1);
+        if (st == read_status::eof && end_ > begin_) {
+            peer_done_ = true;  // a last line without '\n': answer it, then stop reading
+            continue;
+        }
+        if (st != read_status::ok) co_return st;
+    }
+}
+
+asio::awaitable<session::read_status> session::read_binary_frame() {
+    // Any end of the stream inside a frame is a client that vanished mid-request.
+    if (co_await fill(binary::header_bytes) != read_status::ok) co_return read_status::failed;
+    binary::header h;
+    std::vector<binary::section> sections;
+    std::optional<error> unreadable;
+    try {
+        h = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
+            reinterpret_cast<const unsigned char*>(buffer_.data() + begin_), binary::header_bytes));
+        begin_ += binary::header_bytes;
+    } catch (const error& e) {
+        unreadable = e;
+    }
+    if (!unreadable) {
+        const std::size_t table = h.section_count * binary::section_entry_bytes;
+        if (co_await fill(table) != read_status::ok) co_return read_status::failed;
+        sections = binary::parse_sections(
+            std::span<const unsigned char>(reinterpret_cast<const unsigned char*>(buffer_.data() + begin_), table),
+            h.section_count);
+        begin_ += table;
+    } else {
+        // A header we cannot read: the stream cannot be resynchronized.
+        ++in_flight_;
+        answer_now(wire_encoding::binary, request_handler::failure("null", *unreadable));
+        log_debug(std::string("closing ") + peer_ + " after its answer: " + unreadable->what());
+        co_return read_status::eof;
+    }
+
+    std::uint64_t payload = 0;
+    for (const auto& s : sections) payload = saturating_add(payload, s.bytes);
+    const std::uint64_t total =
+        saturating_add(binary::header_bytes + sections.size() * binary::section_entry_bytes + h.envelope_bytes, payload);
+
+    ++in_flight_;
+    std::optional<error> refusal;
+    binary_layout layout;
+    if (total > ctx_.cfg.max_message_bytes) {
+        refusal = error(error_code::too_large, "",
+                        "the frame declares " + std::to_string(total) + " bytes, over the limit of " +
+                            std::to_string(ctx_.cfg.max_message_bytes));
+    } else {
+        try {
+            layout = check_binary_request(sections, ctx_.handler.limits());
+        } catch (const error& e) {
+            refusal = e;
+        }
+    }
+    if (refusal) {
+        // Read the envelope for the id when it is small, skip the rest, answer.
+        std::string id = "null";
+        std::uint64_t rest = saturating_add(h.envelope_bytes, payload);
+        if (h.envelope_bytes <= max_id_envelope) {
+            if (co_await fill(h.envelope_bytes) != read_status::ok) co_return read_status::failed;
+            id = peek_id(std::string_view(buffer_.data() + begin_, h.envelope_bytes));
+            begin_ += h.envelope_bytes;
+            rest = payload;
+        }
+        if (co_await skip(rest) != read_status::ok) co_return read_status::failed;
+        answer_now(wire_encoding::binary, request_handler::failure(id, *refusal));
+        co_return read_status::ok;
+    }
+
+    if (co_await fill(h.envelope_bytes) != read_status::ok) co_return read_status::failed;
+    std::string envelope(buffer_.data() + begin_, h.envelope_bytes);
+    begin_ += h.envelope_bytes;
+
+    mesh m;
+    bool out_of_memory = false;
+    try {
+        m = mesh::allocate(layout.vertices, layout.colors);
+    } catch (const std::bad_alloc&) {
+        out_of_memory = true;
+    }
+    if (out_of_memory) {
+        if (co_await skip(payload) != read_status::ok) co_return read_status::failed;
+        answer_now(wire_encoding::binary,
+                   request_handler::failure(peek_id(envelope), error(error_code::too_large, "", "out of memory for the mesh")));
+        co_return read_status::ok;
+    }
+    // The arrays go straight into the buffers the kernel reads.
+    for (const auto& s : sections) {
+        host_buffer& dst = s.kind == binary::section_kind::positions ? m.positions
+                           : s.kind == binary::section_kind::normals ? m.normals
+                                                                     : m.colors;
+        if (co_await read_exact(dst.data(), static_cast<std::size_t>(s.bytes)) != read_status::ok) {
+            co_return read_status::failed;
+        }
+    }
+    if (layout.vertices >= server_context::offload_vertices) {
+        auto env = std::make_shared<std::string>(std::move(envelope));
+        auto owned = std::make_shared<mesh>(std::move(m));
+        asio::post(ctx_.codec_pool, [env, owned, reply = make_reply(wire_encoding::binary), this] {
+            ctx_.handler.handle_binary(*env, std::move(*owned), reply);
+        });
+    } else {
+        ctx_.handler.handle_binary(envelope, std::move(m), make_reply(wire_encoding::binary));
+    }
+    co_return read_status::ok;
+}
+
+// ---- answering ----------------------------------------------------------------
+
+request_handler::reply session::make_reply(wire_encoding encoding) {
+    auto self = shared_from_this();
+    const auto received = clock_type::now();
+    auto gate = ctx_.gate;
+    return [self, encoding, received, gate](response&& r) {
+        gate->run([&] {
+            asio::post(self->socket_.get_executor(), [self, encoding, received, r = std::move(r)]() mutable {
+                self->on_response(encoding, received, std::move(r));
+            });
+        });
+    };
+}
+
+void session::answer_now(wire_encoding encoding, response&& r) { make_reply(encoding)(std::move(r)); }
+
+void session::on_response(wire_encoding encoding, clock_type::time_point received, response&& r) {
+    const double seconds = std::chrono::duration<double>(clock_type::now() - received).count();
+    ctx_.metrics.record(r.op, r.ok, r.code, seconds);
+    if (r.ok && r.op == op_kind::light) ctx_.metrics.record_job(r.vertices, r.stats);
+    if (ctx_.cfg.log_requests) {
+        log_info("request peer=" + peer_ + " id=" + r.id + " op=" + std::string(to_string(r.op)) +
+                 " encoding=" + (encoding == wire_encoding::json ? "json" : "binary") +
+                 " outcome=" + (r.ok ? std::string("ok") : std::string(to_string(r.code))) +
+                 " vertices=" + std::to_string(r.vertices) + " batch=" + std::to_string(r.stats.batch_size) +
+                 " queue_us=" + std::to_string(r.stats.queue_us) + " compute_us=" + std::to_string(r.stats.compute_us) +
+                 " total_us=" + std::to_string(static_cast<long long>(seconds * 1e6)) +
+                 (r.ok ? "" : " message=\"" + r.message + "\""));
+    }
+    if (closed_) {
+        --in_flight_;
+        return;
+    }
+    auto rp = std::make_shared<response>(std::move(r));
+    auto encode = [encoding, rp] {
+        outgoing m;
+        m.op = rp->op;
+        if (encoding == wire_encoding::json) {
+            m.head = encode_json_response(*rp);
+        } else {
+            binary_message b = encode_binary_response(*rp);
+            m.head = std::move(b.head);
+            m.sections = std::move(b.sections);
+            m.keep = rp;
+        }
+        return m;
+    };
+    if (encoding == wire_encoding::json && rp->vertices >= server_context::offload_vertices) {
+        asio::post(ctx_.codec_pool, [self = shared_from_this(), encode] {
+            outgoing m = encode();
+            asio::post(self->socket_.get_executor(), [self, m = std::move(m)]() mutable { self->enqueue(std::move(m)); });
+        });
+        return;
+    }
+    enqueue(encode());
+}
+
+void session::enqueue(outgoing&& m) {
+    if (closed_) {
+        --in_flight_;
+        return;
+    }
+    queue_.push_back(std::move(m));
+    notify(writer_wakeup_);
+}
+
+asio::awaitable<void> session::write_loop() {
+    std::vector<asio::const_buffer> buffers;
+    while (!closed_) {
+        if (queue_.empty()) {
+            if (reading_done_ && in_flight_.load() == 0) break;  // every request answered
+            writer_wakeup_.expires_at(clock_type::time_point::max());
+            co_await writer_wakeup_.async_wait(use_tuple);
+            continue;
+        }
+        outgoing m = std::move(queue_.front());
+        queue_.pop_front();
+        buffers.clear();
+        buffers.push_back(asio::buffer(m.head));
+        for (const auto& s : m.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
+        write_timer_.expires_after(ctx_.cfg.write_timeout);
+        auto r = co_await (asio::async_write(socket_, buffers, use_tuple) || write_timer_.async_wait(use_tuple));
+        if (r.index() == 1) {
+            log_debug("closing " + peer_ + ": write timeout");
+            break;
+        }
+        const auto [ec, written] = std::get<0>(r);
+        if (ec) {
+            log_debug("closing " + peer_ + ": write failed: " + ec.message());
+            break;
+        }
+        ctx_.metrics.add_bytes_out(written);
+        last_activity_ = clock_type::now();
+        if (--in_flight_ == 0) read_timer_.cancel();  // the idle clock starts now
+        notify(reader_wakeup_);
+    }
+    close();
+}
+
+}  // namespace fflight::server

@@ -1,0 +1,88 @@
+// One client connection: reads frames (JSON lines and binary frames, mixed
+// freely), keeps up to max_in_flight requests in flight, writes responses
+// as they complete (paired by id), and enforces the read, idle and write
+// timeouts. Runs on its own strand; never computes on it.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <boost/asio/awaitable.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+
+#include "server_context.hpp"
+
+namespace fflight::server {
+
+class session : public std::enable_shared_from_this<session> {
+public:
+    using tcp = boost::asio::ip::tcp;
+
+    session(tcp::socket socket, server_context& ctx);
+    ~session();
+
+    void start();
+    // Thread-safe: closes the connection now.
+    void close();
+    // Requests read but not yet answered.
+    std::size_t in_flight() const { return in_flight_.load(); }
+
+private:
+    struct outgoing {
+        std::string head;
+        std::vector<std::span<const std::byte>> sections;
+        std::shared_ptr<response> keep;  // owns what `sections` points into
+        op_kind op = op_kind::light;
+    };
+    enum class read_status { ok, eof, failed };
+
+    boost::asio::awaitable<void> read_loop();
+    boost::asio::awaitable<void> write_loop();
+
+    // Reads until at least `bytes` are buffered.
+    boost::asio::awaitable<read_status> fill(std::size_t bytes);
+    // Reads into `dst` directly (after what the buffer holds).
+    boost::asio::awaitable<read_status> read_exact(std::byte* dst, std::size_t bytes);
+    boost::asio::awaitable<read_status> skip(std::uint64_t bytes);
+    boost::asio::awaitable<read_status> read_json_line();
+    boost::asio::awaitable<read_status> read_binary_frame();
+    boost::asio::awaitable<void> wait_for_slot();
+
+    // The deadline for the next read: idle between messages, read_timeout
+    // within one.
+    std::chrono::steady_clock::time_point read_deadline() const;
+    void message_started();
+
+    request_handler::reply make_reply(wire_encoding encoding);
+    void answer_now(wire_encoding encoding, response&& r);
+    void on_response(wire_encoding encoding, std::chrono::steady_clock::time_point received, response&& r);
+    void enqueue(outgoing&& m);
+    void notify(boost::asio::steady_timer& t) { t.cancel(); }
+
+    tcp::socket socket_;
+    server_context& ctx_;
+    boost::asio::steady_timer read_timer_, write_timer_, writer_wakeup_, reader_wakeup_;
+    std::string peer_;
+
+    // The read buffer: [begin_, end_) holds unread bytes; json_padding
+    // readable bytes always follow the capacity, so simdjson reads in place.
+    std::vector<char> buffer_;
+    std::size_t begin_ = 0, end_ = 0;
+    std::chrono::steady_clock::time_point message_start_{};
+    bool in_message_ = false;
+    std::chrono::steady_clock::time_point last_activity_;
+
+    std::deque<outgoing> queue_;
+    std::atomic<std::size_t> in_flight_{0};
+    bool reading_done_ = false;
+    bool peer_done_ = false;  // the peer ended its side of the stream
+    bool closed_ = false;
+};
+
+}  // namespace fflight::server

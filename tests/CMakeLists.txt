@@ -1,0 +1,1 @@
+# Catch2 tests, registered with CTest.
