@@ -2,6 +2,8 @@
 # engine, dispatcher and the transport-free request handler.
 add_library(fflight_core STATIC
     src/binary_frame.cpp
+    src/compare.cpp
+    src/random_scene.cpp
     src/dispatcher.cpp
     src/geometry.cpp
     src/host_buffer.cpp

@@ -14,7 +14,8 @@
 #define FFL_L_AMBIENT 3  /* xyz: a_cli; w: spot factor of a directional light */
 #define FFL_L_DIFFUSE 4  /* xyz: d_cli */
 #define FFL_L_SPECULAR 5 /* xyz: s_cli */
-#define FFL_L_HALFWAY 6  /* xyz: ĥ of a directional light for the infinite viewer */
+#define FFL_L_HALFWAY 6  /* xyz: ĥ of a directional light for the infinite viewer; w: 1/|ĥ|² (0 for ĥ = 0) */
+#define FFL_L_SPOT_NORM 7 /* x: 1/|ŝ|² of the float ŝ */
 
 #define FFL_LIGHT_POSITIONAL 1 /* P.w != 0 */
 #define FFL_LIGHT_SPOT 2       /* cutoff != 180 */
@@ -32,6 +33,8 @@
 #define FFL_J_SHININESS 15 /* x: front s_rm, y: back s_rm */
 #define FFL_J_CONTROL 16   /* x: flags (FFL_JOB_*), y: first light, z: light count,
                               w: color material mode (FFL_CM_*) */
+#define FFL_J_NORMAL_LO 17 /* 3 rows: the normal matrix's rounding error (hi + lo = the
+                              double matrix), for the per-vertex normal in double */
 
 #define FFL_JOB_TWO_SIDE 1
 #define FFL_JOB_SEPARATE_SPECULAR 2

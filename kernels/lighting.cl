@@ -32,26 +32,93 @@
 
 /* ---- vector types and packed xyz / rgba access ------------------------- */
 
+#ifdef cl_khr_fp64
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+#define FFL_DOUBLE 1
+#else
+#define FFL_DOUBLE 0
+#endif
+
 #if FFL_WIDTH == 16
 typedef float16 real;
-typedef int16 mask;
+typedef int16 mask; /* also the integer vector */
 typedef uchar16 ureal;
 #define CONVERT_UNORM(x) convert_uchar16_sat_rte(x)
+#define AS_REAL(x) as_float16(x)
+#define AS_INT(x) as_int16(x)
+#define TO_REAL(x) convert_float16(x)
+#define TO_INT(x) convert_int16(x)
+#if FFL_DOUBLE
+typedef double16 dreal;
+typedef long16 lreal;
+#define AS_DREAL(x) as_double16(x)
+#define AS_LONG(x) as_long16(x)
+#define LONG_TO_DREAL(x) convert_double16(x)
+#define DREAL_TO_INT(x) convert_int16(x)
+#define LMASK(x) convert_int16(x) /* a double comparison as a float-sized mask */
+#define TO_DREAL(x) convert_double16(x)
+#define FROM_DREAL(x) convert_float16(x)
+#endif
 #elif FFL_WIDTH == 8
 typedef float8 real;
 typedef int8 mask;
 typedef uchar8 ureal;
 #define CONVERT_UNORM(x) convert_uchar8_sat_rte(x)
+#define AS_REAL(x) as_float8(x)
+#define AS_INT(x) as_int8(x)
+#define TO_REAL(x) convert_float8(x)
+#define TO_INT(x) convert_int8(x)
+#if FFL_DOUBLE
+typedef double8 dreal;
+typedef long8 lreal;
+#define AS_DREAL(x) as_double8(x)
+#define AS_LONG(x) as_long8(x)
+#define LONG_TO_DREAL(x) convert_double8(x)
+#define DREAL_TO_INT(x) convert_int8(x)
+#define LMASK(x) convert_int8(x) /* a double comparison as a float-sized mask */
+#define TO_DREAL(x) convert_double8(x)
+#define FROM_DREAL(x) convert_float8(x)
+#endif
 #elif FFL_WIDTH == 4
 typedef float4 real;
 typedef int4 mask;
 typedef uchar4 ureal;
 #define CONVERT_UNORM(x) convert_uchar4_sat_rte(x)
+#define AS_REAL(x) as_float4(x)
+#define AS_INT(x) as_int4(x)
+#define TO_REAL(x) convert_float4(x)
+#define TO_INT(x) convert_int4(x)
+#if FFL_DOUBLE
+typedef double4 dreal;
+typedef long4 lreal;
+#define AS_DREAL(x) as_double4(x)
+#define AS_LONG(x) as_long4(x)
+#define LONG_TO_DREAL(x) convert_double4(x)
+#define DREAL_TO_INT(x) convert_int4(x)
+#define LMASK(x) convert_int4(x) /* a double comparison as a float-sized mask */
+#define TO_DREAL(x) convert_double4(x)
+#define FROM_DREAL(x) convert_float4(x)
+#endif
 #elif FFL_WIDTH == 1
 typedef float real;
 typedef int mask;
 typedef uchar ureal;
 #define CONVERT_UNORM(x) convert_uchar_sat_rte(x)
+#define AS_REAL(x) as_float(x)
+#define AS_INT(x) as_int(x)
+#define TO_REAL(x) convert_float(x)
+#define TO_INT(x) convert_int(x)
+#if FFL_DOUBLE
+typedef double dreal;
+typedef long lreal;
+#define AS_DREAL(x) as_double(x)
+#define AS_LONG(x) as_long(x)
+#define LONG_TO_DREAL(x) convert_double(x)
+#define DREAL_TO_INT(x) convert_int(x)
+#define LMASK(x) convert_int(x) /* a double comparison as a float-sized mask */
+#define TO_DREAL(x) convert_double(x)
+#define FROM_DREAL(x) convert_float(x)
+#endif
 #else
 #error "FFL_WIDTH must be 1, 4, 8 or 16"
 #endif
@@ -192,18 +259,237 @@ static inline void store_rgba(__global float* p, int chunk, color4r c) {
 static inline real dot3(vec3r a, vec3r b) { return fma(a.x, b.x, fma(a.y, b.y, a.z * b.z)); }
 static inline real dot3u(vec3r a, float3 b) { return fma(a.x, b.x, fma(a.y, b.y, a.z * b.z)); }
 
+/* |a × b|², for Lagrange's identity (a·b)² = |a|²|b|² − |a × b|². */
+static inline real cross2(vec3r a, vec3r b) {
+    const real x = fma(a.y, b.z, -a.z * b.y), y = fma(a.z, b.x, -a.x * b.z), z = fma(a.x, b.y, -a.y * b.x);
+    return fma(x, x, fma(y, y, z * z));
+}
+static inline real cross2u(vec3r a, float3 b) {
+    const real x = fma(a.y, b.z, -a.z * b.y), y = fma(a.z, b.x, -a.x * b.z), z = fma(a.x, b.y, -a.y * b.x);
+    return fma(x, x, fma(y, y, z * z));
+}
+
 /* 1/|v|, and 0 for a zero-length v: normalizing a zero vector gives zero. */
 static inline real inv_length(real len2) { return select((real)0.0f, rsqrt(len2), len2 > 0.0f); }
 
-/* x^e for x >= 0 with LIGHTING.md's rule 0^0 = 1 (e is the same for every lane). */
-static inline real power(real x, float e) {
-    if (e == 0.0f) return (real)1.0f;
-    return select((real)0.0f, exp2(e * log2(x)), x > 0.0f);
+/* ---- powers ------------------------------------------------------------
+ * x^e = exp2(e · log2 x) in plain vector arithmetic: PoCL's log2 looks up a
+ * table lane by lane, three quarters of the kernel's time.
+ *
+ * Accuracy: exponents up to 128 multiply the base's relative error by 128,
+ * so a base computed as a dot product of rounded unit vectors would lose
+ * 1e-5 near x = 1, just where x^e matters. The base therefore arrives as its
+ * deficit 1 − x² = sin²θ, computed from a cross product (Lagrange's
+ * identity: (a·b)² = |a|²|b|² − |a × b|²), whose relative error stays small
+ * as x → 1; log2 x² is then taken without forming 1 − sin²θ. Far from x = 1
+ * the dot product is the accurate one, and is used instead. */
+
+/* log2(1 + f) for f in [√½ − 1, √2 − 1]: 2·atanh(s)/ln 2 with s = f/(2 + f). */
+static inline real log2_1p_reduced(real f) {
+    const real s = f / (2.0f + f);
+    const real z = s * s;
+    real p = fma(z, 1.0f / 11.0f, 1.0f / 9.0f);
+    p = fma(z, p, 1.0f / 7.0f);
+    p = fma(z, p, 1.0f / 5.0f);
+    p = fma(z, p, 1.0f / 3.0f);
+    p = fma(z, p, 1.0f);
+    return 2.8853900817779268f * s * p; /* 2/ln 2 */
 }
 
-/* a·b where an unbounded attenuation (+inf) meets a zero: 0, never NaN. */
+/* log2 x for x >= 0 (−inf at 0), given with its deficit 1 − x: near x = 1
+ * the deficit, exact where x − 1 would be rounded, carries the precision. */
+static inline real log2_deficit(real x, real deficit) {
+    const mask tiny = x < FLT_MIN; /* scale subnormals into the normal range */
+    const real xs = select(x, x * 16777216.0f, tiny);
+    const mask bits = AS_INT(xs);
+    mask k = ((bits >> 23) & 0xff) - 127 - (tiny & 24);
+    real m = AS_REAL((bits & 0x007fffff) | 0x3f800000); /* x = m · 2^k, m in [1, 2) */
+    const mask big = m > 1.41421356f;
+    m = select(m, 0.5f * m, big);
+    k = select(k, k + 1, big);
+    const mask near_one = (deficit > -0.41421356f) & (deficit < 0.29289322f);
+    const real f = select(m - 1.0f, -deficit, near_one);
+    k = select(k, (mask)0, near_one);
+    return select(TO_REAL(k) + log2_1p_reduced(f), (real)(-INFINITY), x <= 0.0f);
+}
+
+/* log2 of a squared cosine c² = 1 − s², from whichever of c² and s² is
+ * the accurate one: s² (a cross product) near c² = 1, c² (a dot product)
+ * elsewhere. */
+static inline real log2_cos2(real c2, real s2) {
+    const mask small_angle = s2 < 0.5f;
+    return log2_deficit(select(c2, 1.0f - s2, small_angle), select(1.0f - c2, s2, small_angle));
+}
+
+/* 2^y = p · 2^k with p in [√½, √2] and an integer k. */
+typedef struct {
+    real p;
+    mask k;
+} split_power;
+
+static inline split_power exp2_split(real y) {
+    y = fmin(fmax(y, -300.0f), 300.0f);
+    const real k = rint(y);
+    const real t = (y - k) * 0.69314718055994531f; /* |t| <= ln2 / 2 */
+    real p = fma(t, 1.0f / 5040.0f, 1.0f / 720.0f);
+    p = fma(t, p, 1.0f / 120.0f);
+    p = fma(t, p, 1.0f / 24.0f);
+    p = fma(t, p, 1.0f / 6.0f);
+    p = fma(t, p, 0.5f);
+    p = fma(t, p, 1.0f);
+    split_power r;
+    r.p = fma(t, p, 1.0f);
+    r.k = TO_INT(k);
+    return r;
+}
+
+/* x · 2^k, underflowing to 0 and overflowing to +inf. */
+static inline real scale2(real x, mask k) {
+    k = clamp(k, -252, 254);
+    const mask k1 = k >> 1, k2 = k - k1; /* in two steps: each within float's range */
+    return x * AS_REAL((k1 + 127) << 23) * AS_REAL((k2 + 127) << 23);
+}
+
+static inline real exp2_vector(real y) {
+    const split_power s = exp2_split(y);
+    return scale2(s.p, s.k);
+}
+
+/* x^e for an integer e (the same for every lane), x ≥ 0 given as x² = c2
+ * and its deficit s2 = 1 − x²: binary powers, carried as the deficit while
+ * it is small (squaring 1 − w is 1 − w(2 − w), no rounding of 1 − w) and as
+ * the value once the deficit passes ½ (where 1 − w is exact). */
+typedef struct {
+    real w, y; /* deficit, value */
+} power_pair;
+
+static inline power_pair pair_square(power_pair p) {
+    power_pair r;
+    r.w = p.w * (2.0f - p.w);
+    r.y = select(p.y * p.y, 1.0f - r.w, r.w < 0.5f);
+    return r;
+}
+
+static inline power_pair pair_times(power_pair a, power_pair b) {
+    power_pair r;
+    r.w = fma(-a.w, b.w, a.w + b.w);
+    r.y = select(a.y * b.y, 1.0f - r.w, r.w < 0.5f);
+    return r;
+}
+
+static inline real power_integer(real c2, real s2, int e) {
+    power_pair p; /* x² */
+    p.w = clamp(s2, 0.0f, 1.0f);
+    p.y = select(clamp(c2, 0.0f, 1.0f), 1.0f - p.w, p.w < 0.5f);
+    power_pair r;
+    r.w = (real)0.0f;
+    r.y = (real)1.0f;
+    if (e & 1) { /* x itself, deficit s2 / (1 + x) */
+        r.y = sqrt(p.y);
+        r.w = p.w / (1.0f + r.y);
+        r.y = select(r.y, 1.0f - r.w, r.w < 0.5f);
+    }
+    for (int k = e >> 1; k != 0; k >>= 1) {
+        if (k & 1) r = pair_times(r, p);
+        if (k > 1) p = pair_square(p);
+    }
+    return r.y;
+}
+
+/* x^e for x ≥ 0 given as x² = c2 and 1 − x² = s2, with LIGHTING.md's
+ * 0^0 = 1 (e is the same for every lane, in [0, 128]). */
+static inline real power_of_cos2(real c2, real s2, float e) {
+    if (e == 0.0f) return (real)1.0f;
+    if (e == rint(e)) return power_integer(c2, s2, (int)e);
+    return exp2_vector(0.5f * e * log2_cos2(c2, s2));
+}
+
+/* a·b where a zero meets an infinite factor (an unbounded attenuation, an
+ * overflowed highlight): 0, never NaN. */
 static inline real times(real a, real b) { return select(a * b, (real)0.0f, (a == 0.0f) | (b == 0.0f)); }
-static inline real times_u(real a, float b) { return b == 0.0f ? (real)0.0f : select(a * b, (real)0.0f, a == 0.0f); }
+
+/* The highlight's per-vertex factor |n|^s_rm as mantissa · 2^exponent (it
+ * can pass float's range while the highlight does not). */
+typedef struct {
+    real mantissa;
+    mask exponent;
+} scaled;
+
+static inline scaled unscaled(real x) {
+    scaled r;
+    r.mantissa = x;
+    r.exponent = (mask)0;
+    return r;
+}
+
+#if FFL_DOUBLE
+/* log2 x for x > 0, in double (once per vertex, for |n|²). */
+static inline dreal log2_double(dreal x) {
+    const lreal bits = AS_LONG(x);
+    lreal k = ((bits >> 52) & 0x7ff) - 1023;
+    dreal m = AS_DREAL((bits & 0x000fffffffffffffL) | 0x3ff0000000000000L); /* [1, 2) */
+    const lreal big = m > 1.4142135623730951;
+    m = big ? 0.5 * m : m;
+    k = big ? k + 1 : k;
+    const dreal f = m - 1.0, s = f / (2.0 + f), z = s * s;
+    dreal p = fma(z, 1.0 / 19, 1.0 / 17);
+    p = fma(z, p, 1.0 / 15);
+    p = fma(z, p, 1.0 / 13);
+    p = fma(z, p, 1.0 / 11);
+    p = fma(z, p, 1.0 / 9);
+    p = fma(z, p, 1.0 / 7);
+    p = fma(z, p, 1.0 / 5);
+    p = fma(z, p, 1.0 / 3);
+    p = fma(z, p, 1.0);
+    return LONG_TO_DREAL(k) + 2.8853900817779268 * s * p;
+}
+
+/* |n|^e from |n|² = len2 > 0, in double, as mantissa · 2^exponent. */
+static inline scaled power_of_length(dreal len2, float e) {
+    scaled r;
+    if (e == rint(e)) { /* binary powers of |n|² (and |n| for odd e) */
+        const int ie = (int)e;
+        dreal value = (ie & 1) ? sqrt(len2) : (dreal)1.0, p = len2;
+        for (int k = ie >> 1; k != 0; k >>= 1) {
+            if (k & 1) value *= p;
+            if (k > 1) p *= p;
+        }
+        const lreal bits = AS_LONG(value);
+        const lreal exponent = ((bits >> 52) & 0x7ff) - 1023;
+        r.mantissa = FROM_DREAL(AS_DREAL((bits & 0x000fffffffffffffL) | 0x3ff0000000000000L));
+        r.exponent = DREAL_TO_INT(LONG_TO_DREAL(exponent));
+        r.mantissa = select(r.mantissa, (real)0.0f, LMASK(value == 0.0));
+        r.exponent = select(r.exponent, (mask)300, LMASK(isinf(value)));
+    } else {
+        const dreal y = fmin(fmax(0.5 * e * log2_double(len2), -300.0), 300.0);
+        const dreal k = rint(y);
+        r.mantissa = exp2_vector(FROM_DREAL(y - k));
+        r.exponent = DREAL_TO_INT(k);
+    }
+    return r;
+}
+#endif
+
+/* att_spot · f_i · (n ⊙ ĥ)^s_rm, as att_spot · |n|^s_rm · cos^s_rm(n, h):
+ * the binary exponent of |n|^s_rm comes last, so that neither the highlight
+ * nor a factor of it leaves float's range while the weight does not. */
+static inline real highlight_weight(real att_spot, scaled n_power, real c2, real s2, float e, real n_dot_h,
+                                    real n_dot_VP) {
+    real w;
+    if (e == 0.0f) { /* 0^0 = 1, and |n|^0 = 1 */
+        w = att_spot;
+    } else {
+        if (e == rint(e) && !ANY((n_power.exponent < -20) | (n_power.exponent > 20))) {
+            w = scale2(times(att_spot, n_power.mantissa * power_integer(c2, s2, (int)e)), n_power.exponent);
+        } else {
+            /* cos^e = p · 2^k, joined to |n|^e's exponent unrounded */
+            const split_power c = exp2_split(0.5f * e * log2_cos2(c2, s2));
+            w = scale2(times(att_spot, n_power.mantissa * c.p), c.k + n_power.exponent);
+        }
+        w = select(w, (real)0.0f, n_dot_h <= 0.0f); /* n ⊙ ĥ = 0 */
+    }
+    return select((real)0.0f, w, n_dot_VP > 0.0f); /* f_i */
+}
 
 /* A material property for this face: the vertex color under color material,
  * else the job's constant. */
@@ -248,16 +534,12 @@ static inline sum3 zero3(void) {
     return s;
 }
 
-static inline void accumulate(sum3* s, real w, float3 color, int guarded) {
-    if (guarded) {
-        s->r += times_u(w, color.x);
-        s->g += times_u(w, color.y);
-        s->b += times_u(w, color.z);
-    } else {
-        s->r = fma(w, color.x, s->r);
-        s->g = fma(w, color.y, s->g);
-        s->b = fma(w, color.z, s->b);
-    }
+/* A zero light color (the same for every lane) is skipped, which is also
+ * LIGHTING.md's rule when the weight is infinite: 0 · inf contributes 0. */
+static inline void accumulate(sum3* s, real w, float3 color) {
+    if (color.x != 0.0f) s->r = fma(w, color.x, s->r);
+    if (color.y != 0.0f) s->g = fma(w, color.y, s->g);
+    if (color.z != 0.0f) s->b = fma(w, color.z, s->b);
 }
 
 /* Clamping (or not), and output that is never NaN: where unbounded terms of
@@ -324,25 +606,35 @@ __kernel void light_vertices(__global const float* positions, __global const flo
     const vec3r no = load_xyz(normals, chunk);
     const float4 m0 = J[FFL_J_MODELVIEW], m1 = J[FFL_J_MODELVIEW + 1], m2 = J[FFL_J_MODELVIEW + 2];
     vec3r V;
-    V.x = fma(m0.x, Vo.x, fma(m0.y, Vo.y, fma(m0.z, Vo.z, m0.w)));
-    V.y = fma(m1.x, Vo.x, fma(m1.y, Vo.y, fma(m1.z, Vo.z, m1.w)));
-    V.z = fma(m2.x, Vo.x, fma(m2.y, Vo.y, fma(m2.z, Vo.z, m2.w)));
-    const float4 q0 = J[FFL_J_NORMAL], q1 = J[FFL_J_NORMAL + 1], q2 = J[FFL_J_NORMAL + 2];
-    vec3r n;
-    n.x = dot3u(no, q0.xyz);
-    n.y = dot3u(no, q1.xyz);
-    n.z = dot3u(no, q2.xyz);
-    if (flags & FFL_JOB_NORMALIZE) {
-        const real inv = inv_length(dot3(n, n));
-        n.x *= inv;
-        n.y *= inv;
-        n.z *= inv;
-    }
-
     /* VP_e for the local viewer: unit vector from the vertex to the eye. */
     vec3r VPe;
     VPe.x = VPe.y = (real)0.0f;
     VPe.z = (real)1.0f;
+#if FFL_DOUBLE
+    {
+        /* Per vertex in double: V rounded once, and VP_e from it. */
+        const dreal x = TO_DREAL(Vo.x), y = TO_DREAL(Vo.y), z = TO_DREAL(Vo.z);
+        const double4 r0 = convert_double4(m0), r1 = convert_double4(m1), r2 = convert_double4(m2);
+        const dreal vx = fma(r0.x, x, fma(r0.y, y, fma(r0.z, z, r0.w)));
+        const dreal vy = fma(r1.x, x, fma(r1.y, y, fma(r1.z, z, r1.w)));
+        const dreal vz = fma(r2.x, x, fma(r2.y, y, fma(r2.z, z, r2.w)));
+        V.x = FROM_DREAL(vx);
+        V.y = FROM_DREAL(vy);
+        V.z = FROM_DREAL(vz);
+#if HAS(FFL_FEATURE_LOCAL_VIEWER)
+        if (local_viewer) {
+            const dreal len2 = fma(vx, vx, fma(vy, vy, vz * vz));
+            const dreal inv = len2 > 0.0 ? -1.0 / sqrt(len2) : (dreal)0.0;
+            VPe.x = FROM_DREAL(vx * inv);
+            VPe.y = FROM_DREAL(vy * inv);
+            VPe.z = FROM_DREAL(vz * inv);
+        }
+#endif
+    }
+#else
+    V.x = fma(m0.x, Vo.x, fma(m0.y, Vo.y, fma(m0.z, Vo.z, m0.w)));
+    V.y = fma(m1.x, Vo.x, fma(m1.y, Vo.y, fma(m1.z, Vo.z, m1.w)));
+    V.z = fma(m2.x, Vo.x, fma(m2.y, Vo.y, fma(m2.z, Vo.z, m2.w)));
 #if HAS(FFL_FEATURE_LOCAL_VIEWER)
     if (local_viewer) {
         const real inv = inv_length(dot3(V, V));
@@ -351,9 +643,61 @@ __kernel void light_vertices(__global const float* positions, __global const flo
         VPe.z = -V.z * inv;
     }
 #endif
-
+#endif
+    /* The normal is transformed in double (once per vertex): without
+     * normalize, the highlight's power raises |n| to s_rm, up to 128, which
+     * would amplify float32's rounding of n and |n|² beyond the tolerance. */
     const float shininess_front = J[FFL_J_SHININESS].x;
     const float shininess_back = J[FFL_J_SHININESS].y;
+    vec3r n;
+    scaled n_power_front, n_power_back; /* |n|^s_rm for each face, for the highlight */
+#if FFL_DOUBLE
+    {
+        const double4 q0 = convert_double4(J[FFL_J_NORMAL]) + convert_double4(J[FFL_J_NORMAL_LO]);
+        const double4 q1 = convert_double4(J[FFL_J_NORMAL + 1]) + convert_double4(J[FFL_J_NORMAL_LO + 1]);
+        const double4 q2 = convert_double4(J[FFL_J_NORMAL + 2]) + convert_double4(J[FFL_J_NORMAL_LO + 2]);
+        const dreal x = TO_DREAL(no.x), y = TO_DREAL(no.y), z = TO_DREAL(no.z);
+        dreal nx = fma(q0.x, x, fma(q0.y, y, q0.z * z));
+        dreal ny = fma(q1.x, x, fma(q1.y, y, q1.z * z));
+        dreal nz = fma(q2.x, x, fma(q2.y, y, q2.z * z));
+        const dreal len2 = fma(nx, nx, fma(ny, ny, nz * nz));
+        if (flags & FFL_JOB_NORMALIZE) {
+            const dreal inv = len2 > 0.0 ? 1.0 / sqrt(len2) : (dreal)0.0; /* a zero normal stays zero */
+            nx *= inv;
+            ny *= inv;
+            nz *= inv;
+            n_power_front = n_power_back = unscaled((real)1.0f); /* exactly unit (a zero normal has no highlight) */
+        } else {
+            const dreal safe = len2 > 0.0 ? len2 : (dreal)1.0; /* a zero normal has no highlight */
+            n_power_front = power_of_length(safe, shininess_front);
+            n_power_back = power_of_length(safe, shininess_back);
+        }
+        n.x = FROM_DREAL(nx);
+        n.y = FROM_DREAL(ny);
+        n.z = FROM_DREAL(nz);
+    }
+#else
+    {
+        const float4 q0 = J[FFL_J_NORMAL], q1 = J[FFL_J_NORMAL + 1], q2 = J[FFL_J_NORMAL + 2];
+        n.x = dot3u(no, q0.xyz);
+        n.y = dot3u(no, q1.xyz);
+        n.z = dot3u(no, q2.xyz);
+        const real len2 = dot3(n, n);
+        if (flags & FFL_JOB_NORMALIZE) {
+            const real inv = inv_length(len2);
+            n.x *= inv;
+            n.y *= inv;
+            n.z *= inv;
+            n_power_front = n_power_back = unscaled((real)1.0f);
+        } else {
+            const real lg_n2 = log2_deficit(len2, 1.0f - len2);
+            n_power_front = unscaled(shininess_front == 0.0f ? (real)1.0f : exp2_vector(0.5f * shininess_front * lg_n2));
+            n_power_back = unscaled(shininess_back == 0.0f ? (real)1.0f : exp2_vector(0.5f * shininess_back * lg_n2));
+        }
+    }
+#endif
+    const real inv_n2 = 1.0f / dot3(n, n);
+
 
     sum3 A = zero3();              /* Σ att·spot·a_cli */
     sum3 D = zero3(), S = zero3();  /* front: Σ att·spot·(n⊙VP)·d_cli, Σ att·spot·f·(n⊙ĥ)^s_rm·s_cli */
@@ -390,10 +734,15 @@ __kernel void light_vertices(__global const float* positions, __global const flo
 #endif
 #if HAS(FFL_FEATURE_SPOT)
             if (lflags & FFL_LIGHT_SPOT) {
-                /* x = P_pliV ⊙ ŝ_dli; the cone test uses the unclamped cosine. */
+                /* x = P_pliV ⊙ ŝ_dli; the cone test uses the unclamped cosine,
+                 * the power x^e takes x² = 1 − |d × ŝ|² / (|d|²|ŝ|²). */
                 const float4 spot_dir = L[FFL_L_SPOT];
                 const real x = -dot3u(VP, spot_dir.xyz);
-                const real spot = select((real)0.0f, power(fmax(x, 0.0f), L[FFL_L_PARAMS].x), x >= spot_dir.w);
+                const real scale = (inv_d * inv_d) * L[FFL_L_SPOT_NORM].x; /* 1/(|d|²|ŝ|²) */
+                const mask at_light = d2 == 0.0f;                         /* there x = 0 */
+                const real c2 = select(x * x * L[FFL_L_SPOT_NORM].x, (real)0.0f, at_light);
+                const real s2 = select(cross2u(d, spot_dir.xyz) * scale, (real)1.0f, at_light);
+                const real spot = select((real)0.0f, power_of_cos2(c2, s2, L[FFL_L_PARAMS].x), x >= spot_dir.w);
                 att_spot = guarded ? times(att_spot, spot) : att_spot * spot;
             }
 #endif
@@ -407,38 +756,44 @@ __kernel void light_vertices(__global const float* positions, __global const flo
         }
         if (!ANY(att_spot != 0.0f)) continue; /* outside every lane's cone */
 
-        accumulate(&A, att_spot, L[FFL_L_AMBIENT].xyz, guarded);
+        accumulate(&A, att_spot, L[FFL_L_AMBIENT].xyz);
 
         const real n_dot_VP = dot3(n, VP);
         accumulate(&D, guarded ? times(att_spot, fmax(n_dot_VP, 0.0f)) : att_spot * fmax(n_dot_VP, 0.0f),
-                   L[FFL_L_DIFFUSE].xyz, guarded);
+                   L[FFL_L_DIFFUSE].xyz);
 #if HAS(FFL_FEATURE_TWO_SIDE)
         if (two_side) {
             accumulate(&Db, guarded ? times(att_spot, fmax(-n_dot_VP, 0.0f)) : att_spot * fmax(-n_dot_VP, 0.0f),
-                       L[FFL_L_DIFFUSE].xyz, guarded);
+                       L[FFL_L_DIFFUSE].xyz);
         }
 #endif
 
         if (lflags & FFL_LIGHT_SPECULAR) {
-            /* n ⊙ ĥ with ĥ = h/|h|, h = VP_pli + VP_e (or + (0,0,1)). */
-            real n_dot_h;
+            /* n ⊙ ĥ with ĥ = h/|h|, h = VP_pli + VP_e (or + (0,0,1)); its
+             * square (n·ĥ)² = |n|²(1 − |n × h|²/(|n|²|h|²)). */
+            real n_dot_h, scale, sin2;
             if (!local_viewer && !(lflags & FFL_LIGHT_POSITIONAL)) {
-                n_dot_h = dot3u(n, L[FFL_L_HALFWAY].xyz);
+                const float4 h_hat = L[FFL_L_HALFWAY];
+                n_dot_h = dot3u(n, h_hat.xyz);
+                scale = inv_n2 * h_hat.w; /* 1/(|n|²|ĥ|²) */
+                sin2 = cross2u(n, h_hat.xyz) * scale;
             } else {
                 vec3r h;
                 h.x = VP.x + VPe.x;
                 h.y = VP.y + VPe.y;
                 h.z = VP.z + VPe.z;
-                n_dot_h = dot3(n, h) * inv_length(dot3(h, h)); /* |h| = 0: ĥ = 0 */
+                n_dot_h = dot3(n, h); /* |h| = 0: ĥ = 0, n ⊙ ĥ = 0 */
+                scale = inv_n2 / dot3(h, h);
+                sin2 = cross2(n, h) * scale;
             }
-            /* f_i: no highlight where n · VP <= 0 */
-            const real highlight = select((real)0.0f, power(fmax(n_dot_h, 0.0f), shininess_front), n_dot_VP > 0.0f);
-            accumulate(&S, guarded ? times(att_spot, highlight) : att_spot * highlight, L[FFL_L_SPECULAR].xyz, guarded);
+            const real c2 = n_dot_h * n_dot_h * scale; /* cos²(n, h) */
+            /* f_i: no highlight where n · VP <= 0; n ⊙ ĥ = 0 where n · h <= 0. */
+            accumulate(&S, highlight_weight(att_spot, n_power_front, c2, sin2, shininess_front, n_dot_h, n_dot_VP),
+                       L[FFL_L_SPECULAR].xyz);
 #if HAS(FFL_FEATURE_TWO_SIDE)
-            if (two_side) {
-                const real highlight_b = select((real)0.0f, power(fmax(-n_dot_h, 0.0f), shininess_back), n_dot_VP < 0.0f);
-                accumulate(&Sb, guarded ? times(att_spot, highlight_b) : att_spot * highlight_b,
-                           L[FFL_L_SPECULAR].xyz, guarded);
+            if (two_side) { /* the back face: −n, the same angle */
+                accumulate(&Sb, highlight_weight(att_spot, n_power_back, c2, sin2, shininess_back, -n_dot_h, -n_dot_VP),
+                           L[FFL_L_SPECULAR].xyz);
             }
 #endif
         }

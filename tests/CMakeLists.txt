@@ -1,1 +1,29 @@
-# Catch2 tests, registered with CTest.
+# Catch2 (Debian's catch2 2.13) tests, one executable per area, registered
+# with CTest and labelled by tag.
+find_package(Catch2 2 REQUIRED)
+
+add_library(fflight_test_main OBJECT catch_main.cpp)
+target_link_libraries(fflight_test_main PUBLIC Catch2::Catch2)
+
+add_library(fflight_test_support STATIC test_support.cpp)
+target_link_libraries(fflight_test_support PUBLIC fflight_core Catch2::Catch2 PRIVATE fflight_warnings)
+target_include_directories(fflight_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+# fflight_test(NAME sources... [LIBS libs...])
+function(fflight_test name)
+  cmake_parse_arguments(T "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${T_UNPARSED_ARGUMENTS} $<TARGET_OBJECTS:fflight_test_main>)
+  target_link_libraries(${name} PRIVATE fflight_test_support Catch2::Catch2 fflight_warnings ${T_LIBS})
+  add_test(NAME ${name} COMMAND ${name} --use-colour no)
+  set_tests_properties(${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
+    "FFLIGHTD=$<TARGET_FILE:fflightd>;FFLIGHT_TEST_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}")
+endfunction()
+
+fflight_test(test_reference test_reference.cpp)
+
+
+
+
+
+
+fflight_test(test_opencl test_opencl.cpp)

@@ -31,31 +31,37 @@ int light_flags(const light& l) {
     return f;
 }
 
+// Per-light constants, derived in double and rounded once.
 void append_light(std::vector<glm::vec4>& out, const light& l) {
     const std::size_t base = out.size();
     out.resize(base + FFL_LIGHT_FLOAT4S, glm::vec4(0.0f));
     glm::vec4* L = out.data() + base;
-    const glm::vec3 s_hat = safe_normalize(l.spot_direction);
-    L[FFL_L_SPOT] = glm::vec4(s_hat, spot_cosine(l.spot_cutoff));
+    const glm::vec3 s_hat(safe_normalize(glm::dvec3(l.spot_direction)));
+    const double s2 = glm::dot(glm::dvec3(s_hat), glm::dvec3(s_hat));
+    L[FFL_L_SPOT] = glm::vec4(s_hat, static_cast<float>(spot_cosine(l.spot_cutoff)));
+    L[FFL_L_SPOT_NORM] = glm::vec4(s2 > 0.0 ? static_cast<float>(1.0 / s2) : 0.0f, 0.0f, 0.0f, 0.0f);
     L[FFL_L_PARAMS] = glm::vec4(l.spot_exponent, l.attenuation);
     L[FFL_L_AMBIENT] = glm::vec4(glm::vec3(l.ambient), 1.0f);
     L[FFL_L_DIFFUSE] = glm::vec4(glm::vec3(l.diffuse), 0.0f);
     L[FFL_L_SPECULAR] = glm::vec4(glm::vec3(l.specular), 0.0f);
     const float flags = bits(light_flags(l));
+    const glm::dvec4 P(l.position);
     if (is_positional(l)) {
-        L[FFL_L_POSITION] = glm::vec4(glm::vec3(l.position) / l.position.w, flags);
+        L[FFL_L_POSITION] = glm::vec4(glm::vec3(glm::dvec3(P) / P.w), flags);
     } else {
         // Directional: VP, the spot factor and (infinite viewer) ĥ are the
         // same for every vertex.
-        const glm::vec3 VP = safe_normalize(glm::vec3(l.position));
-        L[FFL_L_POSITION] = glm::vec4(VP, flags);
-        float spot = 1.0f;
+        const glm::dvec3 VP = safe_normalize(glm::dvec3(P));
+        L[FFL_L_POSITION] = glm::vec4(glm::vec3(VP), flags);
+        double spot = 1.0;
         if (l.spot_cutoff != 180.0f) {
-            const float x = glm::dot(-VP, s_hat);
-            spot = x >= spot_cosine(l.spot_cutoff) ? power(std::max(x, 0.0f), l.spot_exponent) : 0.0f;
+            const double x = glm::dot(-VP, safe_normalize(glm::dvec3(l.spot_direction)));
+            spot = x >= spot_cosine(l.spot_cutoff) ? power(std::max(x, 0.0), l.spot_exponent) : 0.0;
         }
-        L[FFL_L_AMBIENT].w = spot;
-        L[FFL_L_HALFWAY] = glm::vec4(safe_normalize(VP + glm::vec3(0.0f, 0.0f, 1.0f)), 0.0f);
+        L[FFL_L_AMBIENT].w = static_cast<float>(spot);
+        const glm::vec3 h_hat(safe_normalize(VP + glm::dvec3(0.0, 0.0, 1.0)));
+        const double h2 = glm::dot(glm::dvec3(h_hat), glm::dvec3(h_hat));
+        L[FFL_L_HALFWAY] = glm::vec4(h_hat, h2 > 0.0 ? static_cast<float>(1.0 / h2) : 0.0f);
     }
 }
 
@@ -103,14 +109,18 @@ void kernel_records::append(const scene& s) {
     glm::vec4* J = jobs.data() + base;
 
     // Rows of the affine modelview, divided by its w so V = M·V_object / w.
-    const glm::mat4& M = s.modelview;
+    const glm::dmat4 M(s.modelview);
     for (int r = 0; r < 3; ++r) {
-        J[FFL_J_MODELVIEW + r] = glm::vec4(M[0][r], M[1][r], M[2][r], M[3][r]) / M[3][3];
+        J[FFL_J_MODELVIEW + r] = glm::vec4(glm::dvec4(M[0][r], M[1][r], M[2][r], M[3][r]) / M[3][3]);
     }
     // Rows of the normal matrix, GL_RESCALE_NORMAL's factor folded in.
-    glm::mat3 N = *normal_matrix(M);
-    if (s.rescale_normal) N *= rescale_factor(M);
-    for (int r = 0; r < 3; ++r) J[FFL_J_NORMAL + r] = glm::vec4(N[0][r], N[1][r], N[2][r], 0.0f);
+    glm::dmat3 N = *normal_matrix(s.modelview);
+    if (s.rescale_normal) N *= rescale_factor(s.modelview);
+    for (int r = 0; r < 3; ++r) {
+        const glm::dvec4 row(N[0][r], N[1][r], N[2][r], 0.0);
+        J[FFL_J_NORMAL + r] = glm::vec4(row);
+        J[FFL_J_NORMAL_LO + r] = glm::vec4(row - glm::dvec4(J[FFL_J_NORMAL + r]));
+    }
 
     J[FFL_J_SCENE_AMBIENT] = s.light_model.ambient;
     put_material(J + FFL_J_FRONT, s.front);

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
+#include <cstdio>
 #include <cstring>
 #include <future>
 #include <stdexcept>
@@ -138,6 +139,24 @@ unsigned choose_width(unsigned wanted, const std::vector<cl_device_id>& devices)
 
 constexpr unsigned default_work_group = 16;
 
+// The kernel sources: embedded at build time, or (kernel development)
+// read from FFLIGHT_KERNEL_DIR so they can be edited without a rebuild.
+std::pair<std::string, std::string> kernel_texts() {
+    const char* dir = std::getenv("FFLIGHT_KERNEL_DIR");
+    if (!dir || !*dir) return {std::string(kernel_sources::layout), std::string(kernel_sources::lighting)};
+    auto read = [&](const char* name) {
+        const std::string path = std::string(dir) + "/" + name;
+        std::FILE* f = std::fopen(path.c_str(), "rb");
+        if (!f) throw std::runtime_error("FFLIGHT_KERNEL_DIR: cannot read " + path);
+        std::string text;
+        char buf[65536];
+        for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
+        std::fclose(f);
+        return text;
+    };
+    return {read("layout.h"), read("lighting.cl")};
+}
+
 }  // namespace
 
 opencl_options opencl_options::from_environment() {
@@ -260,8 +279,9 @@ cl_program opencl_engine::program_for(program_key key) {
     }
     if (build) {
         try {
-            const char* sources[] = {kernel_sources::layout.data(), kernel_sources::lighting.data()};
-            const std::size_t lengths[] = {kernel_sources::layout.size(), kernel_sources::lighting.size()};
+            const auto [layout_text, lighting_text] = kernel_texts();
+            const char* sources[] = {layout_text.data(), lighting_text.data()};
+            const std::size_t lengths[] = {layout_text.size(), lighting_text.size()};
             cl_int status = CL_SUCCESS;
             auto program = std::make_shared<cl::handle<cl_program>>(
                 clCreateProgramWithSource(context_.get(), 2, sources, lengths, &status));

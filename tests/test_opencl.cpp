@@ -1,0 +1,222 @@
+// The OpenCL path against the equation (the hand-worked cases) and against
+// the CPU reference (random scenes over every feature), at every kernel
+// width, alone and batched, from 0 to millions of vertices and up to 1024
+// lights. Tolerance: fflight::color_tolerance (1e-5, relative above 1).
+#include <atomic>
+#include <cstdio>
+#include <future>
+#include <iostream>
+#include <random>
+#include <thread>
+
+#include "fflight/dispatcher.hpp"
+#include "fflight/random_scene.hpp"
+#include "fflight/reference.hpp"
+#include "hand_cases.hpp"
+#include "test_support.hpp"
+
+using namespace fflight;
+using namespace fflight::test;
+
+namespace {
+
+constexpr std::uint64_t base_seed = 20261213;
+
+// Random jobs for `seed`; returns the worst difference, printing it.
+color_difference check_random(opencl_engine& e, std::uint64_t seed, const random_scene_options& o) {
+    std::mt19937_64 rng(seed);
+    job j = random_job(rng, o);
+    std::vector<std::uint8_t> ill;
+    const lit_colors expected = run_reference(j, &ill);
+    const lit_colors got = run_engine(e, j);
+    return compare(expected, got, &ill);
+}
+
+}  // namespace
+
+TEST_CASE("OpenCL computes each hand-worked case, at every vector width", "[opencl]") {
+    for (unsigned width : {1u, 4u, 8u, 16u}) {
+        opencl_engine& e = engine(width);
+        for (const hand_case& c : hand_cases()) {
+            SECTION("width " + std::to_string(width) + ": " + c.name) {
+                job j = one_vertex(c.s, c.position, c.normal, c.color);
+                const lit_colors got = run_engine(e, j);
+                CHECK_COLOR(front_of(got), c.front);
+                if (c.back) CHECK_COLOR(back_of(got), *c.back);
+                if (c.front_secondary) CHECK_COLOR(front_secondary_of(got), *c.front_secondary);
+                if (c.back_secondary) CHECK_COLOR(back_secondary_of(got), *c.back_secondary);
+            }
+        }
+    }
+}
+
+TEST_CASE("OpenCL matches the reference on random scenes with every feature", "[opencl]") {
+    for (unsigned width : {1u, 4u, 8u, 16u}) {
+        opencl_engine& e = engine(width);
+        float worst = 0.0f;
+        std::size_t skipped = 0, vertices = 0;
+        random_scene_options o;
+        o.allow_unorm8 = false;
+        for (std::uint64_t k = 0; k < 60; ++k) {
+            const std::uint64_t seed = base_seed + k;
+            o.vertices = 1 + static_cast<std::size_t>((seed * 7919) % 997);  // odd sizes
+            const color_difference d = check_random(e, seed, o);
+            INFO("width " << width << ", seed " << seed << ": " << d.describe());
+            REQUIRE(d.within(color_tolerance));
+            worst = std::max(worst, d.worst);
+            skipped += d.skipped;
+            vertices += o.vertices;
+        }
+        std::cout << "random scenes, width " << width << ": 60 jobs, " << vertices << " vertices, worst difference "
+                  << worst << " (" << skipped << " ill-conditioned vertices skipped)\n";
+    }
+}
+
+TEST_CASE("OpenCL matches the reference on 8-bit colors within one step", "[opencl]") {
+    opencl_engine& e = engine();
+    random_scene_options o;
+    o.allow_unclamped = false;
+    o.allow_unorm8 = true;
+    for (std::uint64_t k = 0; k < 40; ++k) {
+        const std::uint64_t seed = base_seed + 1000 + k;
+        std::mt19937_64 rng(seed);
+        job j = random_job(rng, o);
+        j.scene.output.format = color_format::unorm8;
+        std::vector<std::uint8_t> ill;
+        const lit_colors expected = run_reference(j, &ill);
+        const color_difference d = compare(expected, run_engine(e, j), &ill);
+        INFO("seed " << seed << ": " << d.describe());
+        REQUIRE(d.within(1.0f));
+    }
+}
+
+TEST_CASE("OpenCL on big meshes and many lights", "[opencl]") {
+    opencl_engine& e = engine();
+    random_scene_options o;
+    SECTION("150001 vertices, 8 to 16 lights") {
+        o.vertices = 150001;
+        o.min_lights = 8;
+        o.max_lights = 16;
+        for (std::uint64_t seed : {base_seed + 2000, base_seed + 2001}) {
+            const color_difference d = check_random(e, seed, o);
+            INFO("seed " << seed << ": " << d.describe());
+            CHECK(d.within(color_tolerance));
+            std::cout << "150001 vertices, seed " << seed << ": worst difference " << d.worst << "\n";
+        }
+    }
+    SECTION("150 lights") {
+        o.vertices = 4099;
+        o.min_lights = o.max_lights = 150;
+        const color_difference d = check_random(e, base_seed + 2100, o);
+        INFO(d.describe());
+        CHECK(d.within(color_tolerance));
+        std::cout << "150 lights: worst difference " << d.worst << "\n";
+    }
+    SECTION("1024 lights") {
+        o.vertices = 777;
+        o.min_lights = o.max_lights = 1024;
+        o.allow_unclamped = false;
+        const color_difference d = check_random(e, base_seed + 2200, o);
+        INFO(d.describe());
+        CHECK(d.within(color_tolerance));
+        std::cout << "1024 lights: worst difference " << d.worst << "\n";
+    }
+    SECTION("2,000,003 vertices") {
+        o.vertices = 2000003;
+        o.min_lights = o.max_lights = 2;
+        const color_difference d = check_random(e, base_seed + 2300, o);
+        INFO(d.describe());
+        CHECK(d.within(color_tolerance));
+    }
+}
+
+TEST_CASE("OpenCL on 0, 1 and every size up to two vectors", "[opencl]") {
+    opencl_engine& e = engine();
+    random_scene_options o;
+    for (std::size_t n = 0; n <= 33; ++n) {
+        o.vertices = n;
+        const color_difference d = check_random(e, base_seed + 3000 + n, o);
+        INFO("vertices " << n << ": " << d.describe());
+        CHECK(d.within(color_tolerance));
+    }
+}
+
+TEST_CASE("a batch of different jobs in one launch matches each job alone", "[opencl]") {
+    opencl_engine& e = engine();
+    random_scene_options o;
+    std::vector<job> jobs;
+    std::vector<lit_colors> outputs;
+    std::mt19937_64 rng(base_seed + 4000);
+    for (int k = 0; k < 24; ++k) {
+        o.vertices = static_cast<std::size_t>(k * 37 % 200);  // includes 0
+        jobs.push_back(random_job(rng, o));
+        outputs.push_back(lit_colors::allocate(jobs.back().scene, jobs.back().mesh.vertex_count));
+    }
+    // The batch shares one output format: 8-bit jobs go in their own launch.
+    std::vector<job*> jp;
+    std::vector<lit_colors*> op;
+    for (std::size_t k = 0; k < jobs.size(); ++k) {
+        jp.push_back(&jobs[k]);
+        op.push_back(&outputs[k]);
+    }
+    e.run(0, jp, op);
+    for (std::size_t k = 0; k < jobs.size(); ++k) {
+        std::vector<std::uint8_t> ill;
+        const lit_colors expected = run_reference(jobs[k], &ill);
+        const color_difference d = compare(expected, outputs[k], &ill);
+        INFO("job " << k << " of the batch: " << d.describe());
+        CHECK(d.within(color_tolerance));
+    }
+}
+
+TEST_CASE("the engine is safe for concurrent callers through the dispatcher", "[opencl]") {
+    opencl_options options = opencl_options::from_environment();
+    options.devices = "auto:split";  // one sub-device per core: several devices
+    auto backend = std::make_unique<opencl_engine>(options);
+    const std::size_t devices = backend->device_count();
+    CHECK(devices >= 1);
+    dispatcher d(std::move(backend));
+    std::atomic<int> bad{0}, done{0};
+    std::vector<std::thread> clients;
+    for (int t = 0; t < 4; ++t) {
+        clients.emplace_back([&, t] {
+            random_scene_options o;
+            for (int k = 0; k < 25; ++k) {
+                const std::uint64_t seed = base_seed + 5000 + static_cast<std::uint64_t>(t * 100 + k);
+                std::mt19937_64 rng(seed);
+                o.vertices = 50 + static_cast<std::size_t>(k * 13);
+                auto j = std::make_unique<job>(random_job(rng, o));
+                auto ill = std::make_shared<std::vector<std::uint8_t>>();
+                auto expected = std::make_shared<lit_colors>(run_reference(*j, ill.get()));
+                std::promise<void> finished;
+                auto f = finished.get_future();
+                const auto admitted = d.submit(std::move(j), [&, expected, ill, seed](job_outcome&& out) {
+                    const color_difference diff = compare(*expected, out.colors, ill.get());
+                    if (out.error || !diff.within(color_tolerance)) {
+                        ++bad;
+                        std::printf("seed %llu: %s\n", static_cast<unsigned long long>(seed), diff.describe().c_str());
+                    }
+                    ++done;
+                    finished.set_value();
+                });
+                if (admitted != dispatcher::admission::accepted) {
+                    ++bad;
+                    continue;
+                }
+                f.wait();
+            }
+        });
+    }
+    for (auto& c : clients) c.join();
+    CHECK(bad.load() == 0);
+    CHECK(done.load() == 100);
+}
+
+TEST_CASE("programs are built once per variant and reused", "[opencl]") {
+    opencl_engine& e = engine();
+    const std::size_t before = e.program_count();
+    random_scene_options o;
+    for (std::uint64_t k = 0; k < 10; ++k) check_random(e, base_seed + 6000 + k, o);
+    // Only the 8-bit variant may be added by later jobs; float jobs reuse theirs.
+    CHECK(e.program_count() == before);
+}
