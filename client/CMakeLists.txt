@@ -1,1 +1,29 @@
-# fflight: the command-line client.
+# fflight: the command-line client. Its pieces other than main() live in fflight_client_lib so
+# the tests can link them.
+find_package(assimp REQUIRED)
+find_package(PNG REQUIRED)
+
+add_library(fflight_client_lib STATIC
+    bench_cmd.cpp
+    command_line.cpp
+    connection.cpp
+    default_scene.cpp
+    demo_mesh.cpp
+    health_cmd.cpp
+    histogram.cpp
+    job_builder.cpp
+    light_cmd.cpp
+    mesh_io.cpp
+    picture.cpp
+    ply.cpp
+    progress.cpp
+    verify_cmd.cpp)
+target_include_directories(fflight_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fflight_client_lib
+    PUBLIC fflight_core Boost::headers
+    PRIVATE assimp::assimp PNG::PNG nlohmann_json::nlohmann_json fflight_warnings)
+target_compile_definitions(fflight_client_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)
+
+add_executable(fflight main.cpp)
+target_link_libraries(fflight PRIVATE fflight_client_lib fflight_warnings)
+install(TARGETS fflight RUNTIME DESTINATION bin)

@@ -112,7 +112,10 @@ asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
                            read_timer_.async_wait(use_tuple));
         if (r.index() == 1) continue;  // the deadline passed or moved: look again
         auto [ec, n] = std::get<0>(r);
-        if (ec) co_return ec == asio::error::eof ? read_status::eof : read_status::failed;
+        if (ec) {
+            if (ec != asio::error::eof) log_debug("closing " + peer_ + ": read failed: " + ec.message());
+            co_return ec == asio::error::eof ? read_status::eof : read_status::failed;
+        }
         end_ += n;
         ctx_.metrics.add_bytes_in(n);
         last_activity_ = clock_type::now();
@@ -137,7 +140,10 @@ asio::awaitable<session::read_status> session::read_exact(std::byte* dst, std::s
                            read_timer_.async_wait(use_tuple));
         if (r.index() == 1) continue;
         auto [ec, n] = std::get<0>(r);
-        if (ec) co_return read_status::failed;
+        if (ec) {
+            log_debug("closing " + peer_ + ": read failed in a binary section: " + ec.message());
+            co_return read_status::failed;
+        }
         got += n;
         ctx_.metrics.add_bytes_in(n);
         last_activity_ = clock_type::now();
@@ -196,8 +202,9 @@ asio::awaitable<void> session::read_loop() {
 }
 
 asio::awaitable<session::read_status> session::read_json_line() {
-    std::size_t scan = begin_;
+    std::size_t scanned = 0;  // bytes after begin_ known to hold no '\n' (fill() may move begin_)
     for (;;) {
+        const std::size_t scan = begin_ + scanned;
         const void* nl = std::memchr(buffer_.data() + scan, '\n', end_ - scan);
         if (nl != nullptr || peer_done_) {
             const std::size_t pos = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - buffer_.data()) : end_;
@@ -222,7 +229,7 @@ asio::awaitable<session::read_status> session::read_json_line() {
             }
             co_return peer_done_ ? read_status::eof : read_status::ok;
         }
-        scan = end_;
+        scanned = end_ - begin_;
         if (end_ - begin_ >= ctx_.cfg.max_message_bytes) {
             // Too long: drop it up to its newline, answer, and carry on.
             std::uint64_t dropped = end_ - begin_;

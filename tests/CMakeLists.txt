@@ -27,3 +27,17 @@ fflight_test(test_reference test_reference.cpp)
 
 
 fflight_test(test_opencl test_opencl.cpp)
+fflight_test(test_validation test_validation.cpp)
+fflight_test(test_codec test_codec.cpp)
+fflight_test(test_stdio test_stdio.cpp)
+add_dependencies(test_stdio fflightd)
+
+# The CPU reference against Mesa's OpenGL (OSMesa), read back in feedback mode.
+if(FFLIGHT_MESA_TESTS)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+  fflight_test(test_mesa test_mesa.cpp LIBS PkgConfig::OSMESA)
+endif()
+fflight_test(test_server test_server.cpp server_process.cpp LIBS fflight_client_lib)
+add_dependencies(test_server fflightd)
+fflight_test(test_mesh_io test_mesh_io.cpp LIBS fflight_client_lib)

@@ -2,6 +2,7 @@
 // follow the request's structure: `lights[3].spot_cutoff`, `mesh.normals[7]`.
 #include "fflight/job_codec.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -400,6 +401,12 @@ request decode_request(element root, const decode_limits& limits, std::string& i
 void append_float(char*& p, float v) {
     if (!std::isfinite(v)) [[unlikely]]
         v = v > 0 ? std::numeric_limits<float>::max() : v < 0 ? -std::numeric_limits<float>::max() : 0.0f;
+    if (v == 0.0f && std::signbit(v)) [[unlikely]] {
+        // "-0" would read back as the integer 0: keep the sign with a fraction.
+        std::memcpy(p, "-0.0", 4);
+        p += 4;
+        return;
+    }
     p = std::to_chars(p, p + 24, v).ptr;
 }
 
@@ -565,7 +572,7 @@ host_buffer read_color_array(element e, const std::string& path, color_format fo
     const std::size_t n = count(a);
     if (n % 4 != 0) fail(path, std::to_string(n) + " numbers is not 4 per vertex");
     vertices = n / 4;
-    host_buffer b(mesh::padded(vertices) * lit_colors::bytes_per_vertex(format));
+    host_buffer b = lit_colors::output_buffer(format, vertices);
     if (format == color_format::float32) {
         read_floats(a, path.c_str(), b.as<float>());
     } else {
@@ -799,12 +806,12 @@ scene decode_scene(std::string_view json) {
 std::string encode_json_request(std::string_view id, const job& j) {
     std::string out = request_head(id, j.scene);
     const std::size_t n = j.mesh.vertex_count;
-    out.reserve(out.size() + n * (j.mesh.colors.empty() ? 6 : 10) * 14 + 64);
+    out.reserve(out.size() + n * (!j.mesh.has_colors ? 6 : 10) * 14 + 64);
     out += ",\"mesh\":{\"positions\":";
     append_json_floats(out, j.mesh.position_data(), 3 * n);
     out += ",\"normals\":";
     append_json_floats(out, j.mesh.normal_data(), 3 * n);
-    if (!j.mesh.colors.empty()) {
+    if (j.mesh.has_colors) {
         out += ",\"colors\":";
         append_json_floats(out, j.mesh.color_data(), 4 * n);
     }
@@ -818,7 +825,7 @@ binary_message encode_binary_request(std::string_view id, const job& j) {
     std::vector<binary::section> table = {{binary::section_kind::positions, binary::section_format::float32, n * 12},
                                           {binary::section_kind::normals, binary::section_format::float32, n * 12}};
     m.sections = {bytes_of(j.mesh.positions, n * 12), bytes_of(j.mesh.normals, n * 12)};
-    if (!j.mesh.colors.empty()) {
+    if (j.mesh.has_colors) {
         table.push_back({binary::section_kind::colors, binary::section_format::float32, n * 16});
         m.sections.push_back(bytes_of(j.mesh.colors, n * 16));
     }

@@ -347,7 +347,7 @@ void opencl_engine::run(std::size_t device, std::span<job* const> jobs, std::spa
     const std::size_t out_bpv = lit_colors::bytes_per_vertex(jobs.front()->scene.output.format);
     bool any_colors = false, any_back = false, any_secondary = false;
     for (job* j : jobs) {
-        any_colors |= !j->mesh.colors.empty();
+        any_colors |= j->mesh.has_colors;
         any_back |= j->scene.has_back();
         any_secondary |= j->scene.has_secondary();
     }
@@ -404,7 +404,7 @@ void opencl_engine::run(std::size_t device, std::span<job* const> jobs, std::spa
             const std::size_t n = (m.vertex_count + W - 1) / W * W;  // within the mesh's zero padding
             std::memcpy(positions + 3 * at, m.position_data(), n * 3 * sizeof(float));
             std::memcpy(normals + 3 * at, m.normal_data(), n * 3 * sizeof(float));
-            if (!m.colors.empty()) std::memcpy(colors + 4 * at, m.color_data(), n * 4 * sizeof(float));
+            if (m.has_colors && n != 0) std::memcpy(colors + 4 * at, m.color_data(), n * 4 * sizeof(float));
         }
         const bool wanted[4] = {true, any_back, any_secondary, any_back && any_secondary};
         for (int k = 0; k < 4; ++k) {

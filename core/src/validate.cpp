@@ -18,6 +18,13 @@ std::string format_number(double value) {
     return std::string(buf, r.ptr);
 }
 
+std::string format_number(float value) {
+    if (!std::isfinite(value)) return format_number(static_cast<double>(value));
+    char buf[32];
+    auto r = std::to_chars(buf, buf + sizeof buf, value);
+    return std::string(buf, r.ptr);
+}
+
 namespace {
 
 void check_finite(float v, const std::string& field) {
@@ -120,15 +127,15 @@ void validate(const scene& s) {
 void validate(const job& j) {
     validate(j.scene);
     const std::size_t n = j.mesh.vertex_count;
-    if (j.scene.color_material && j.mesh.colors.empty()) {
+    if (j.scene.color_material && !j.mesh.has_colors) {
         fail("mesh.colors", "required when color_material is present");
     }
-    if (!j.scene.color_material && !j.mesh.colors.empty()) {
+    if (!j.scene.color_material && j.mesh.has_colors) {
         fail("mesh.colors", "given without color_material, which is the only thing that uses them");
     }
     validate_finite({j.mesh.position_data(), 3 * n}, "mesh.positions");
     validate_finite({j.mesh.normal_data(), 3 * n}, "mesh.normals");
-    if (!j.mesh.colors.empty()) validate_finite({j.mesh.color_data(), 4 * n}, "mesh.colors");
+    if (j.mesh.has_colors) validate_finite({j.mesh.color_data(), 4 * n}, "mesh.colors");
 }
 
 }  // namespace fflight

@@ -87,9 +87,10 @@ struct mesh {
     static constexpr std::size_t pad_vertices = 16;
 
     std::size_t vertex_count = 0;
-    host_buffer positions;  // 3 floats per vertex
-    host_buffer normals;    // 3 floats per vertex
-    host_buffer colors;     // 4 floats per vertex, or empty
+    bool has_colors = false;  // whether the mesh carries colors (even with 0 vertices)
+    host_buffer positions;    // 3 floats per vertex
+    host_buffer normals;      // 3 floats per vertex
+    host_buffer colors;       // 4 floats per vertex when has_colors
 
     // Buffers sized (and zero-padded) for `vertices` vertices.
     static mesh allocate(std::size_t vertices, bool with_colors);
@@ -121,6 +122,9 @@ struct lit_colors {
 
     // Buffers for the outputs `s` asks for (padded like mesh arrays).
     static lit_colors allocate(const scene& s, std::size_t vertices);
+    // One output's buffer: padded, and never empty, even for 0 vertices, since
+    // an empty buffer means the output is absent.
+    static host_buffer output_buffer(color_format f, std::size_t vertices);
     static std::size_t bytes_per_vertex(color_format f) {
         return f == color_format::float32 ? 4 * sizeof(float) : 4;
     }

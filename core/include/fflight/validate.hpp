@@ -20,5 +20,7 @@ void validate_finite(std::span<const float> values, const std::string& field);
 
 // "12 is outside [0,128]"-style wording shared by the codec and validation.
 std::string format_number(double value);
+// A float32 as its shortest text: "179.9", not its double 179.89999389648438.
+std::string format_number(float value);
 
 }  // namespace fflight

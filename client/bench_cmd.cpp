@@ -1,0 +1,545 @@
+// fflight bench: a load generator in the manner of wrk2 and Triton's
+// perf_analyzer. Closed loop (--concurrency: each connection keeps one job
+// in flight) or open loop at a constant rate (--rate: job k is due at
+// start + k/R, and its latency counts from then, so a stalling server shows
+// instead of hiding behind a slower send rate: wrk2's correction of
+// coordinated omission; the uncorrected figure is reported too).
+//
+// One I/O thread, requests encoded once and only their id patched, responses
+// read without decoding the colors: the client shares the machine with the
+// server and reports its own CPU use.
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <unordered_map>
+
+#include <boost/asio.hpp>
+#include <boost/asio/experimental/awaitable_operators.hpp>
+#include <nlohmann/json.hpp>
+
+#include "command_line.hpp"
+#include "commands.hpp"
+#include "connection.hpp"
+#include "fflight/benchmark_scene.hpp"
+#include "fflight/job_codec.hpp"
+#include "histogram.hpp"
+#include "progress.hpp"
+
+namespace fflight::client {
+
+namespace {
+
+namespace asio = boost::asio;
+using tcp = asio::ip::tcp;
+using clock_type = std::chrono::steady_clock;
+using namespace asio::experimental::awaitable_operators;
+constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
+
+constexpr std::size_t id_digits = 12;
+
+// The request, encoded once, with the place of its id's digits.
+struct request_template {
+    std::string head;                                 // JSON line, or binary head (header, table, envelope)
+    std::vector<std::span<const std::byte>> sections;  // binary only
+    std::size_t id_at = 0;                            // offset of the id digits in head
+    std::size_t bytes = 0;
+
+    void stamp(std::string& out, std::uint64_t id) const {
+        out = head;
+        char* p = out.data() + id_at + id_digits;
+        for (std::size_t i = 0; i < id_digits; ++i) {
+            *--p = static_cast<char>('0' + id % 10);
+            id /= 10;
+        }
+    }
+};
+
+request_template make_template(const job& j, bool binary) {
+    const std::string placeholder = "\"b" + std::string(id_digits, '0') + "\"";
+    request_template t;
+    if (binary) {
+        binary_message m = encode_binary_request(placeholder, j);
+        t.head = std::move(m.head);
+        t.sections = std::move(m.sections);
+    } else {
+        t.head = encode_json_request(placeholder, j);
+    }
+    t.id_at = t.head.find(placeholder) + 2;
+    t.bytes = t.head.size();
+    for (const auto& s : t.sections) t.bytes += s.size();
+    return t;
+}
+
+// What the report is made of.
+struct tally {
+    histogram corrected, uncorrected;  // nanoseconds
+    std::uint64_t jobs = 0, bytes_out = 0, bytes_in = 0;
+    std::map<std::string, std::uint64_t> errors;
+    double queue_us = 0, compute_us = 0, batch = 0;  // sums over ok jobs
+};
+
+struct settings {
+    std::vector<server_address> servers;
+    bool open_loop = false;
+    double rate = 0;
+    std::size_t connections = 1;
+    double duration_s = 10, warmup_s = 1;
+    std::uint64_t requests = 0;  // 0: by duration
+    std::chrono::milliseconds timeout{30000};
+};
+
+// The fields of a response the bench needs, without decoding the colors.
+struct reply_summary {
+    std::uint64_t id = 0;
+    bool ok = false;
+    std::string code;
+    job_stats stats;
+};
+
+std::uint64_t id_from(std::string_view text) {
+    // {"id":"b000000000123",...
+    const auto at = text.find("\"b");
+    if (at == std::string_view::npos || at + 2 + id_digits > text.size()) return UINT64_MAX;
+    std::uint64_t id = 0;
+    for (std::size_t i = 0; i < id_digits; ++i) id = id * 10 + static_cast<std::uint64_t>(text[at + 2 + i] - '0');
+    return id;
+}
+
+std::uint64_t number_after(std::string_view text, std::string_view key) {
+    const auto at = text.rfind(key);
+    if (at == std::string_view::npos) return 0;
+    return std::strtoull(text.data() + at + key.size(), nullptr, 10);
+}
+
+reply_summary summarize(std::string_view text) {
+    reply_summary r;
+    r.id = id_from(text.substr(0, 64));
+    r.ok = text.substr(0, 64).find("\"ok\":true") != std::string_view::npos;
+    if (r.ok) {
+        const std::string_view tail = text.substr(text.size() > 400 ? text.size() - 400 : 0);
+        r.stats.queue_us = number_after(tail, "\"queue_us\":");
+        r.stats.compute_us = number_after(tail, "\"compute_us\":");
+        r.stats.batch_size = number_after(tail, "\"batch_size\":");
+    } else {
+        const response full = decode_json_response(text);
+        r.code = std::string(to_string(full.code));
+    }
+    return r;
+}
+
+class bench {
+public:
+    bench(settings s, request_template t) : s_(std::move(s)), t_(std::move(t)) {}
+
+    tally run(bool live) {
+        live_ = live;
+        start_ = clock_type::now();
+        measure_from_ = start_ + to_duration(s_.warmup_s);
+        stop_at_ = s_.requests ? clock_type::time_point::max() : measure_from_ + to_duration(s_.duration_s);
+        for (std::size_t c = 0; c < s_.connections; ++c) {
+            auto conn = std::make_shared<channel>(io_);
+            channels_.push_back(conn);
+            asio::co_spawn(io_, run_channel(conn, s_.servers[c % s_.servers.size()]), asio::detached);
+        }
+        if (s_.open_loop) asio::co_spawn(io_, schedule(), asio::detached);
+        asio::co_spawn(io_, report_progress(), asio::detached);
+        rusage before{};
+        getrusage(RUSAGE_SELF, &before);
+        io_.run();
+        rusage after{};
+        getrusage(RUSAGE_SELF, &after);
+        const auto cpu = [](const rusage& u) {
+            return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+                   static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
+        };
+        cpu_seconds_ = cpu(after) - cpu(before);
+        if (live_) std::fputs("\r\033[K", stderr);
+        return result_;
+    }
+
+    double measured_seconds() const { return std::chrono::duration<double>(measured_end_ - measure_from_).count(); }
+    double cpu_seconds() const { return cpu_seconds_; }
+
+private:
+    struct pending {
+        clock_type::time_point intended, sent;
+    };
+    struct channel {
+        explicit channel(asio::io_context& io) : socket(io), wakeup(io) { wakeup.expires_at(clock_type::time_point::max()); }
+        tcp::socket socket;
+        asio::steady_timer wakeup;
+        std::deque<std::pair<std::uint64_t, clock_type::time_point>> queue;  // open loop: id, intended time
+        std::unordered_map<std::uint64_t, pending> in_flight;
+        bool alive = true;
+    };
+
+    static clock_type::duration to_duration(double seconds) {
+        return std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(seconds));
+    }
+
+    bool issuing(clock_type::time_point now) const {
+        if (stopping_) return false;
+        if (s_.requests) return issued_ < s_.requests + warmup_requests();
+        return now < stop_at_;
+    }
+    std::uint64_t warmup_requests() const { return 0; }
+
+    void record(const reply_summary& r, const pending& p, clock_type::time_point now, std::size_t bytes_in) {
+        const bool measured = p.intended >= measure_from_ && p.intended < stop_at_;
+        if (!measured) return;
+        measured_end_ = std::max(measured_end_, now);
+        result_.bytes_in += bytes_in;
+        if (r.ok) {
+            ++result_.jobs;
+            result_.corrected.record(static_cast<std::uint64_t>((now - p.intended).count()));
+            result_.uncorrected.record(static_cast<std::uint64_t>((now - p.sent).count()));
+            result_.queue_us += static_cast<double>(r.stats.queue_us);
+            result_.compute_us += static_cast<double>(r.stats.compute_us);
+            result_.batch += static_cast<double>(r.stats.batch_size);
+        } else {
+            ++result_.errors[r.code];
+        }
+        if (s_.requests && result_.jobs + error_count() >= s_.requests) stop();
+    }
+
+    std::uint64_t error_count() const {
+        std::uint64_t n = 0;
+        for (const auto& [code, count] : result_.errors) n += count;
+        return n;
+    }
+
+    void stop() {
+        if (stopping_) return;
+        stopping_ = true;
+        for (auto& c : channels_) c->wakeup.cancel();
+    }
+
+    void fail(channel& c, const std::string& why) {
+        if (!c.alive) return;
+        c.alive = false;
+        const auto now = clock_type::now();
+        for (const auto& [id, p] : c.in_flight) {
+            if (p.intended >= measure_from_ && p.intended < stop_at_) ++result_.errors[why];
+        }
+        c.in_flight.clear();
+        boost::system::error_code ec;
+        c.socket.close(ec);
+        c.wakeup.cancel();
+        (void)now;
+        if (std::all_of(channels_.begin(), channels_.end(), [](const auto& ch) { return !ch->alive; })) stop();
+    }
+
+    // The open loop's clock: job k is due at start + k / rate.
+    asio::awaitable<void> schedule() {
+        asio::steady_timer timer(io_);
+        const double interval = 1.0 / s_.rate;
+        for (std::uint64_t k = 0;; ++k) {
+            const auto due = start_ + to_duration(static_cast<double>(k) * interval);
+            if (!issuing(due)) break;
+            timer.expires_at(due);
+            co_await timer.async_wait(use_tuple);
+            // Round-robin over the channels still alive.
+            for (std::size_t tries = 0; tries < channels_.size(); ++tries) {
+                channel& c = *channels_[(k + tries) % channels_.size()];
+                if (!c.alive) continue;
+                c.queue.emplace_back(next_id_++, due);
+                c.wakeup.cancel();
+                ++issued_;
+                break;
+            }
+        }
+        stop_issuing_ = true;
+        for (auto& c : channels_) c->wakeup.cancel();
+    }
+
+    asio::awaitable<void> run_channel(std::shared_ptr<channel> c, server_address server) {
+        try {
+            tcp::resolver resolver(io_);
+            auto [rec, endpoints] = co_await resolver.async_resolve(server.host, std::to_string(server.port), use_tuple);
+            if (rec) throw std::runtime_error("resolve " + server.to_string() + ": " + rec.message());
+            auto [cec, ep] = co_await asio::async_connect(c->socket, endpoints, use_tuple);
+            if (cec) throw std::runtime_error("connect " + server.to_string() + ": " + cec.message());
+            c->socket.set_option(tcp::no_delay(true));
+        } catch (const std::exception& e) {
+            if (!reported_connect_error_) std::cerr << "fflight bench: " << e.what() << "\n";
+            reported_connect_error_ = true;
+            fail(*c, "connection_error");
+            co_return;
+        }
+        asio::co_spawn(io_, read_responses(c), asio::detached);
+        std::string request;
+        std::vector<asio::const_buffer> buffers;
+        while (c->alive) {
+            std::uint64_t id;
+            clock_type::time_point intended;
+            if (s_.open_loop) {
+                if (c->queue.empty()) {
+                    if (stop_issuing_ || stopping_) break;
+                    c->wakeup.expires_at(clock_type::time_point::max());
+                    co_await c->wakeup.async_wait(use_tuple);
+                    continue;
+                }
+                std::tie(id, intended) = c->queue.front();
+                c->queue.pop_front();
+            } else {
+                if (!c->in_flight.empty()) {  // closed loop: one job at a time
+                    c->wakeup.expires_at(clock_type::time_point::max());
+                    co_await c->wakeup.async_wait(use_tuple);
+                    continue;
+                }
+                intended = clock_type::now();
+                if (!issuing(intended)) break;
+                id = next_id_++;
+                ++issued_;
+            }
+            t_.stamp(request, id);
+            buffers.clear();
+            buffers.push_back(asio::buffer(request));
+            for (const auto& s : t_.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
+            c->in_flight[id] = {intended, clock_type::now()};
+            auto [ec, n] = co_await asio::async_write(c->socket, buffers, use_tuple);
+            if (ec) {
+                fail(*c, "connection_error");
+                break;
+            }
+            if (intended >= measure_from_ && intended < stop_at_) result_.bytes_out += n;
+        }
+        // Let the answers to what was sent arrive, then close.
+        const auto deadline = clock_type::now() + s_.timeout;
+        while (c->alive && !c->in_flight.empty() && clock_type::now() < deadline) {
+            c->wakeup.expires_at(deadline);
+            co_await c->wakeup.async_wait(use_tuple);
+        }
+        if (c->alive && !c->in_flight.empty()) fail(*c, "timeout");
+        c->alive = false;
+        boost::system::error_code ec;
+        c->socket.close(ec);
+        if (std::all_of(channels_.begin(), channels_.end(), [](const auto& ch) { return !ch->alive; })) stop();
+    }
+
+    asio::awaitable<void> read_responses(std::shared_ptr<channel> c) {
+        std::vector<char> buf(1 << 16);
+        std::size_t begin = 0, end = 0;
+        auto fill = [&](std::size_t want) -> asio::awaitable<bool> {
+            while (end - begin < want) {
+                if (buf.size() - begin < want) {
+                    std::vector<char> bigger(std::max(want, buf.size() * 2));
+                    std::memcpy(bigger.data(), buf.data() + begin, end - begin);
+                    end -= begin;
+                    begin = 0;
+                    buf = std::move(bigger);
+                } else if (end == buf.size()) {
+                    std::memmove(buf.data(), buf.data() + begin, end - begin);
+                    end -= begin;
+                    begin = 0;
+                }
+                auto [ec, n] = co_await c->socket.async_read_some(asio::buffer(buf.data() + end, buf.size() - end), use_tuple);
+                if (ec) co_return false;
+                end += n;
+            }
+            co_return true;
+        };
+        while (c->alive) {
+            std::string_view text;
+            std::size_t bytes = 0;
+            if (!co_await fill(1)) break;
+            if (buf[begin] == 'F') {  // a binary frame: header, table, envelope, then skip the sections
+                if (!co_await fill(binary::header_bytes)) break;
+                const binary::header h = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
+                    reinterpret_cast<const unsigned char*>(buf.data() + begin), binary::header_bytes));
+                const std::size_t table = h.section_count * binary::section_entry_bytes;
+                if (!co_await fill(binary::header_bytes + table + h.envelope_bytes)) break;
+                const auto sections = binary::parse_sections(
+                    std::span<const unsigned char>(reinterpret_cast<const unsigned char*>(buf.data() + begin + 16), table),
+                    h.section_count);
+                std::size_t payload = 0;
+                for (const auto& s : sections) payload += s.bytes;
+                if (!co_await fill(binary::header_bytes + table + h.envelope_bytes + payload)) break;
+                text = std::string_view(buf.data() + begin + binary::header_bytes + table, h.envelope_bytes);
+                bytes = binary::header_bytes + table + h.envelope_bytes + payload;
+            } else {
+                std::size_t scanned = 0;
+                const char* nl = nullptr;
+                while (!(nl = static_cast<const char*>(std::memchr(buf.data() + begin + scanned, '\n', end - begin - scanned)))) {
+                    scanned = end - begin;
+                    if (!co_await fill(end - begin + 1)) co_return fail(*c, "connection_error");
+                }
+                bytes = static_cast<std::size_t>(nl - (buf.data() + begin)) + 1;
+                text = std::string_view(buf.data() + begin, bytes - 1);
+            }
+            const auto now = clock_type::now();
+            const reply_summary r = summarize(text);
+            begin += bytes;
+            const auto it = c->in_flight.find(r.id);
+            if (it == c->in_flight.end()) {
+                ++result_.errors["unmatched_response"];
+                continue;
+            }
+            const pending p = it->second;
+            c->in_flight.erase(it);
+            record(r, p, now, bytes);
+            c->wakeup.cancel();
+        }
+        fail(*c, "connection_error");
+    }
+
+    asio::awaitable<void> report_progress() {
+        asio::steady_timer timer(io_);
+        std::uint64_t last_jobs = 0;
+        for (int second = 1; !stopping_; ++second) {
+            timer.expires_at(start_ + std::chrono::seconds(second));
+            co_await timer.async_wait(use_tuple);
+            if (!live_ || stopping_) continue;
+            const std::uint64_t jobs = result_.jobs;
+            const bool warming = clock_type::now() < measure_from_;
+            std::fprintf(stderr, "\r\033[K[%3ds]%s %llu jobs/s, p50 %.2f ms, p99 %.2f ms, errors %llu", second,
+                         warming ? " warming up," : "", static_cast<unsigned long long>(jobs - last_jobs),
+                         static_cast<double>(result_.corrected.percentile(50)) / 1e6,
+                         static_cast<double>(result_.corrected.percentile(99)) / 1e6,
+                         static_cast<unsigned long long>(error_count()));
+            std::fflush(stderr);
+            last_jobs = jobs;
+        }
+    }
+
+    settings s_;
+    request_template t_;
+    asio::io_context io_{1};
+    std::vector<std::shared_ptr<channel>> channels_;
+    clock_type::time_point start_, measure_from_, stop_at_, measured_end_{};
+    std::uint64_t next_id_ = 0, issued_ = 0;
+    bool stopping_ = false, stop_issuing_ = false, live_ = false, reported_connect_error_ = false;
+    double cpu_seconds_ = 0;
+    tally result_;
+};
+
+double ms(std::uint64_t ns) { return static_cast<double>(ns) / 1e6; }
+
+}  // namespace
+
+int bench_command(int argc, char** argv) {
+    command_line cl("bench", "[--server a:1,b:2] [--concurrency C | --rate R] [--duration S | --requests N] [options]",
+                    {{"--server", "HOST:PORT,...", "server(s); connections are spread over them", "127.0.0.1:7878"},
+                     {"--concurrency", "C", "closed loop: C connections, one job in flight each", "16"},
+                     {"--rate", "R", "open loop: R jobs per second, latency from each job's due time", ""},
+                     {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
+                     {"--duration", "SECONDS", "how long to measure", "10"},
+                     {"--requests", "N", "measure N jobs instead of a duration", ""},
+                     {"--warmup", "SECONDS", "load before measuring, not counted", "1"},
+                     {"--vertices", "N", "vertices per job (the benchmark scene)", "1000"},
+                     {"--lights", "L", "lights per job", "8"},
+                     {"--encoding", "json|binary", "the wire encoding", "binary"},
+                     {"--format", "float32|unorm8", "the color format asked for", "float32"},
+                     {"--timeout", "SECONDS", "for answers still due at the end", "30"},
+                     {"--json", "", "print the report as JSON", ""}});
+    if (!cl.parse(argc, argv, 2)) return 0;
+    settings s;
+    s.servers = server_address::parse_list(cl.get("--server"));
+    s.open_loop = cl.has("--rate");
+    if (s.open_loop && cl.has("--concurrency")) throw usage_error("bench: --rate and --concurrency exclude each other");
+    if (s.open_loop) {
+        s.rate = cl.number("--rate");
+        if (!(s.rate > 0)) throw usage_error("bench: --rate must be positive");
+        s.connections = cl.count("--connections");
+    } else {
+        s.connections = cl.count("--concurrency");
+    }
+    if (s.connections == 0) throw usage_error("bench: at least one connection");
+    s.duration_s = cl.number("--duration");
+    s.warmup_s = cl.number("--warmup");
+    if (cl.has("--requests")) s.requests = cl.count("--requests");
+    s.timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
+    const std::string encoding = cl.get("--encoding"), format = cl.get("--format");
+    if (encoding != "json" && encoding != "binary") throw usage_error("bench: --encoding: '" + encoding + "' is not json or binary");
+    if (format != "float32" && format != "unorm8") throw usage_error("bench: --format: '" + format + "' is not float32 or unorm8");
+
+    const std::size_t vertices = cl.count("--vertices"), lights = cl.count("--lights");
+    job j = benchmark_job(vertices, lights);
+    if (format == "unorm8") j.scene.output.format = color_format::unorm8;
+    bench b(s, make_template(j, encoding == "binary"));
+    const tally t = b.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
+
+    const double seconds = std::max(b.measured_seconds(), 1e-9);
+    const double jobs_per_s = static_cast<double>(t.jobs) / seconds;
+    std::uint64_t errors = 0;
+    for (const auto& [code, n] : t.errors) errors += n;
+    const double n_ok = std::max<double>(1.0, static_cast<double>(t.jobs));
+    const histogram& h = t.corrected;
+    const histogram& u = t.uncorrected;
+
+    if (cl.has("--json")) {
+        nlohmann::json errs = nlohmann::json::object();
+        for (const auto& [code, n] : t.errors) errs[code] = n;
+        auto latency = [](const histogram& x) {
+            return nlohmann::json{{"min", ms(x.min())},          {"p50", ms(x.percentile(50))},
+                                  {"p90", ms(x.percentile(90))}, {"p99", ms(x.percentile(99))},
+                                  {"p999", ms(x.percentile(99.9))}, {"max", ms(x.max())},
+                                  {"mean", x.mean() / 1e6}};
+        };
+        nlohmann::json servers = nlohmann::json::array();
+        for (const auto& a : s.servers) servers.push_back(a.to_string());
+        const nlohmann::json report = {
+            {"servers", servers},
+            {"mode", s.open_loop ? "open" : "closed"},
+            {"rate", s.rate},
+            {"connections", s.connections},
+            {"encoding", encoding},
+            {"format", format},
+            {"vertices", vertices},
+            {"lights", lights},
+            {"seconds", seconds},
+            {"jobs", t.jobs},
+            {"jobs_per_s", jobs_per_s},
+            {"vertices_per_s", jobs_per_s * static_cast<double>(vertices)},
+            {"vertex_lights_per_s", jobs_per_s * static_cast<double>(vertices * lights)},
+            {"mb_per_s_out", static_cast<double>(t.bytes_out) / seconds / 1e6},
+            {"mb_per_s_in", static_cast<double>(t.bytes_in) / seconds / 1e6},
+            {"latency_ms", latency(h)},
+            {"latency_uncorrected_ms", latency(u)},
+            {"errors", errs},
+            {"server_mean_queue_us", t.queue_us / n_ok},
+            {"server_mean_compute_us", t.compute_us / n_ok},
+            {"server_mean_batch", t.batch / n_ok},
+            {"client_cpu_cores", b.cpu_seconds() / seconds}};
+        std::cout << report.dump(2) << "\n";
+    } else {
+        std::string servers;
+        for (const auto& a : s.servers) servers += (servers.empty() ? "" : ",") + a.to_string();
+        std::printf("fflight bench: %s, %s, %s, %zu vertices x %zu lights\n", servers.c_str(),
+                    s.open_loop ? ("open loop at " + std::to_string(static_cast<long long>(s.rate)) + " jobs/s over " +
+                                   std::to_string(s.connections) + " connections")
+                                      .c_str()
+                                : ("closed loop, concurrency " + std::to_string(s.connections)).c_str(),
+                    encoding.c_str(), vertices, lights);
+        std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors\n", seconds, s.warmup_s,
+                    static_cast<unsigned long long>(t.jobs), static_cast<unsigned long long>(errors));
+        for (const auto& [code, n] : t.errors) std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
+        std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n", jobs_per_s,
+                    jobs_per_s * static_cast<double>(vertices) / 1e6,
+                    jobs_per_s * static_cast<double>(vertices * lights) / 1e6);
+        std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n", static_cast<double>(t.bytes_out) / seconds / 1e6,
+                    static_cast<double>(t.bytes_in) / seconds / 1e6);
+        std::printf("  latency ms%s: min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n",
+                    s.open_loop ? " (from each job's due time)" : "", ms(h.min()), ms(h.percentile(50)),
+                    ms(h.percentile(90)), ms(h.percentile(99)), ms(h.percentile(99.9)), ms(h.max()));
+        if (s.open_loop) {
+            std::printf("  latency ms (uncorrected, from the actual send): min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  "
+                        "p99.9 %.3f  max %.3f\n",
+                        ms(u.min()), ms(u.percentile(50)), ms(u.percentile(90)), ms(u.percentile(99)),
+                        ms(u.percentile(99.9)), ms(u.max()));
+        }
+        std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n", t.queue_us / n_ok,
+                    t.compute_us / n_ok, t.batch / n_ok);
+        std::printf("  client: %.2f cores of CPU\n", b.cpu_seconds() / seconds);
+    }
+    return errors == 0 ? 0 : 1;
+}
+
+}  // namespace fflight::client

@@ -1,0 +1,97 @@
+#include "command_line.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+
+namespace fflight::client {
+
+command_line::command_line(std::string command, std::string synopsis, std::vector<option_spec> options,
+                           std::size_t max_positional)
+    : command_(std::move(command)),
+      synopsis_(std::move(synopsis)),
+      options_(std::move(options)),
+      max_positional_(max_positional) {}
+
+const option_spec* command_line::find(const std::string& name) const {
+    for (const auto& o : options_) {
+        if (o.name == name) return &o;
+    }
+    return nullptr;
+}
+
+bool command_line::parse(int argc, char** argv, int first) {
+    for (int i = first; i < argc; ++i) {
+        std::string arg = argv[i];
+        if (arg == "--help" || arg == "-h") {
+            std::fputs(help().c_str(), stdout);
+            return false;
+        }
+        if (arg.size() > 1 && arg[0] == '-') {
+            std::string value;
+            bool has_value = false;
+            if (const auto eq = arg.find('='); eq != std::string::npos) {
+                value = arg.substr(eq + 1);
+                arg = arg.substr(0, eq);
+                has_value = true;
+            }
+            const option_spec* o = find(arg);
+            if (!o) throw usage_error(command_ + ": unknown option '" + arg + "' (see fflight " + command_ + " --help)");
+            if (o->value_name.empty()) {
+                if (has_value) throw usage_error(command_ + ": " + arg + " takes no value");
+                values_[arg] = "1";
+            } else {
+                if (!has_value) {
+                    if (i + 1 >= argc) throw usage_error(command_ + ": " + arg + " needs a value (" + o->value_name + ")");
+                    value = argv[++i];
+                }
+                values_[arg] = value;
+            }
+        } else {
+            if (positional_.size() >= max_positional_) throw usage_error(command_ + ": unexpected argument '" + arg + "'");
+            positional_.push_back(arg);
+        }
+    }
+    return true;
+}
+
+bool command_line::has(const std::string& name) const { return values_.count(name) != 0; }
+
+std::string command_line::get(const std::string& name) const {
+    if (auto it = values_.find(name); it != values_.end()) return it->second;
+    const option_spec* o = find(name);
+    return o ? o->default_value : std::string();
+}
+
+double command_line::number(const std::string& name) const {
+    const std::string v = get(name);
+    char* end = nullptr;
+    const double d = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end != '\0') throw usage_error(command_ + ": " + name + ": '" + v + "' is not a number");
+    return d;
+}
+
+std::uint64_t command_line::count(const std::string& name) const {
+    const std::string v = get(name);
+    char* end = nullptr;
+    const unsigned long long n = std::strtoull(v.c_str(), &end, 10);
+    std::uint64_t scale = 1;
+    const std::string rest(end);
+    if (rest == "k") scale = 1000;
+    else if (rest == "M") scale = 1000000;
+    else if (!rest.empty() || v.empty() || v[0] == '-') {
+        throw usage_error(command_ + ": " + name + ": '" + v + "' is not a whole number (k and M suffixes allowed)");
+    }
+    return n * scale;
+}
+
+std::string command_line::help() const {
+    std::string h = "usage: fflight " + command_ + " " + synopsis_ + "\n\noptions:\n";
+    for (const auto& o : options_) {
+        std::string left = "  " + o.name + (o.value_name.empty() ? "" : " " + o.value_name);
+        left.resize(std::max<std::size_t>(left.size() + 2, 28), ' ');
+        h += left + o.help + (o.default_value.empty() ? "" : " (default " + o.default_value + ")") + "\n";
+    }
+    return h;
+}
+
+}  // namespace fflight::client

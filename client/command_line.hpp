@@ -1,0 +1,50 @@
+// A small, strict parser for one subcommand's options: every option is
+// declared with its help and default, unknown ones are errors naming them,
+// and --help prints the declarations.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace fflight::client {
+
+struct usage_error : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+struct option_spec {
+    std::string name;           // "--server"
+    std::string value_name;     // "HOST:PORT"; empty for a flag
+    std::string help;
+    std::string default_value;  // shown in --help; used when absent
+};
+
+class command_line {
+public:
+    command_line(std::string command, std::string synopsis, std::vector<option_spec> options,
+                 std::size_t max_positional = 0);
+
+    // Parses argv[first..]; throws usage_error. Returns false when --help was asked (help printed).
+    bool parse(int argc, char** argv, int first);
+
+    bool has(const std::string& name) const;
+    std::string get(const std::string& name) const;  // the value or the default
+    double number(const std::string& name) const;
+    std::uint64_t count(const std::string& name) const;
+    const std::vector<std::string>& positional() const { return positional_; }
+    std::string help() const;
+
+private:
+    const option_spec* find(const std::string& name) const;
+
+    std::string command_, synopsis_;
+    std::vector<option_spec> options_;
+    std::size_t max_positional_;
+    std::map<std::string, std::string> values_;
+    std::vector<std::string> positional_;
+};
+
+}  // namespace fflight::client

@@ -1,0 +1,126 @@
+// fflight light: a mesh file (or the demo mesh) and a scene in, the lit mesh
+// out as PLY with per-vertex colors, and optionally a picture.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "command_line.hpp"
+#include "commands.hpp"
+#include "connection.hpp"
+#include "default_scene.hpp"
+#include "demo_mesh.hpp"
+#include "fflight/job_codec.hpp"
+#include "job_builder.hpp"
+#include "mesh_io.hpp"
+#include "picture.hpp"
+#include "ply.hpp"
+#include "progress.hpp"
+
+namespace fflight::client {
+
+namespace {
+
+constexpr std::size_t binary_above_vertices = 10000;
+
+std::string read_file(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw std::runtime_error("cannot read " + path);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+double ms_since(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+
+// 4 floats per vertex in [0,1] from the chosen face's colors.
+std::vector<float> colors_of(const lit_colors& c, bool back) {
+    const host_buffer& b = back && !c.back.empty() ? c.back : c.front;
+    std::vector<float> rgba(4 * c.vertex_count);
+    for (std::size_t i = 0; i < rgba.size(); ++i) {
+        rgba[i] = c.format == color_format::unorm8 ? b.as<unsigned char>()[i] / 255.0f : b.as<float>()[i];
+    }
+    return rgba;
+}
+
+}  // namespace
+
+int light_command(int argc, char** argv) {
+    command_line cl("light", "[MESH] [--scene SCENE.json] [--server HOST:PORT] -o OUT.ply [--png OUT.png]",
+                    {{"--scene", "SCENE.json", "a job of JOB-FORMAT.md without the mesh: material, lights, ...", ""},
+                     {"--server", "HOST:PORT", "the fflightd to send the job to", "127.0.0.1:7878"},
+                     {"-o", "OUT.ply", "the lit mesh, PLY with per-vertex colors", "lit.ply"},
+                     {"--png", "OUT.png", "also a picture of the lit mesh", ""},
+                     {"--encoding", "auto|json|binary", "auto: binary above 10k vertices", "auto"},
+                     {"--face", "front|back", "the color written for two-sided scenes", "front"},
+                     {"--timeout", "SECONDS", "for the whole exchange", "300"}},
+                    1);
+    if (!cl.parse(argc, argv, 2)) return 0;
+    const std::string encoding = cl.get("--encoding");
+    if (encoding != "auto" && encoding != "json" && encoding != "binary") {
+        throw usage_error("light: --encoding: '" + encoding + "' is not auto, json or binary");
+    }
+    const auto timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
+    const bool tty = progress_bar::stderr_is_terminal();
+
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string mesh_name = cl.positional().empty() ? "the demo mesh" : cl.positional()[0];
+    const triangle_mesh geometry = cl.positional().empty() ? demo_mesh() : load_mesh(cl.positional()[0]);
+    const scene s = cl.has("--scene") ? decode_scene(read_file(cl.get("--scene"))) : default_scene(geometry);
+    const job j = make_job(geometry, s);
+    const double load_ms = ms_since(t0);
+
+    const bool binary = encoding == "binary" || (encoding == "auto" && j.mesh.vertex_count > binary_above_vertices);
+    const server_address server = server_address::parse(cl.get("--server"));
+    connection c = connection::open(server, std::chrono::seconds(10));
+
+    const auto t1 = std::chrono::steady_clock::now();
+    std::size_t sent = 0;
+    {
+        progress_bar bar("sending", tty && j.mesh.vertex_count > binary_above_vertices);
+        const auto on_progress = [&](std::size_t done, std::size_t total) { bar.update(done, total); };
+        if (binary) {
+            const binary_message m = encode_binary_request("1", j);
+            sent = m.size();
+            c.send(m, timeout, on_progress);
+        } else {
+            const std::string m = encode_json_request("1", j);
+            sent = m.size();
+            c.send(m, timeout, on_progress);
+        }
+    }
+    const double send_ms = ms_since(t1);
+    const auto t2 = std::chrono::steady_clock::now();
+    raw_message raw;
+    {
+        progress_bar bar("receiving", tty && j.mesh.vertex_count > binary_above_vertices);
+        raw = c.receive_raw(timeout, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+    }
+    const double receive_ms = ms_since(t2);
+    const std::size_t received = raw.bytes;
+    const response r = raw.encoding == wire_encoding::json ? decode_json_response(raw.text)
+                                                            : decode_binary_response(raw.text, std::move(raw.colors));
+    if (!r.ok) {
+        std::cerr << "fflight light: the server refused the job: " << to_string(r.code)
+                  << (r.field.empty() ? "" : " at " + r.field) << ": " << r.message << "\n";
+        return 1;
+    }
+    const std::vector<float> rgba = colors_of(*r.colors, cl.get("--face") == "back");
+    write_ply(cl.get("-o"), geometry, rgba.data());
+    if (cl.has("--png")) write_png(cl.get("--png"), geometry, rgba.data());
+
+    std::printf("lit %zu vertices of %s with %zu lights on %s (%s)\n", j.mesh.vertex_count, mesh_name.c_str(),
+                s.lights.size(), r.stats.device.c_str(), server.to_string().c_str());
+    std::printf("  load %.1f ms, send %.1f ms (%s %s), server: queue %.2f ms, compute %.2f ms, receive %.1f ms (%s)\n",
+                load_ms, send_ms, binary ? "binary" : "json", human_bytes(static_cast<double>(sent)).c_str(),
+                static_cast<double>(r.stats.queue_us) / 1000.0, static_cast<double>(r.stats.compute_us) / 1000.0,
+                receive_ms, human_bytes(static_cast<double>(received)).c_str());
+    std::printf("  wrote %s%s%s\n", cl.get("-o").c_str(), cl.has("--png") ? " and " : "",
+                cl.has("--png") ? cl.get("--png").c_str() : "");
+    return 0;
+}
+
+}  // namespace fflight::client

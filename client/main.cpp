@@ -1,0 +1,45 @@
+// fflight: the command-line client of fflightd.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <iostream>
+#include <string>
+
+#include "command_line.hpp"
+#include "commands.hpp"
+
+namespace {
+
+const char* usage =
+    "fflight: the client of fflightd (OpenGL fixed-function lighting as a service)\n\n"
+    "usage: fflight COMMAND [options]    (fflight COMMAND --help for its options)\n\n"
+    "commands:\n"
+    "  light   light a mesh file (OBJ, PLY, glTF) or the demo mesh; write PLY and PNG\n"
+    "  verify  check a server against the local CPU reference on random scenes\n"
+    "  bench   load-test one server or several (closed loop or constant rate)\n"
+    "  health  exit 0 when the server is ready\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    using namespace fflight::client;
+    if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
+        std::fputs(usage, argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    const std::string command = argv[1];
+    try {
+        if (command == "light") return light_command(argc, argv);
+        if (command == "verify") return verify_command(argc, argv);
+        if (command == "bench") return bench_command(argc, argv);
+        if (command == "health") return health_command(argc, argv);
+        std::cerr << "fflight: unknown command '" << command << "'\n\n" << usage;
+        return 2;
+    } catch (const usage_error& e) {
+        std::cerr << "fflight " << e.what() << "\n";
+        return 2;
+    } catch (const std::exception& e) {
+        std::cerr << "fflight " << command << ": " << e.what() << "\n";
+        return 1;
+    }
+}

@@ -1,0 +1,170 @@
+// The PNG picture: project with a framing camera, rasterize with a z-buffer at twice the
+// resolution (edges come out smooth after the box filter), write with libpng's simplified API
+// (no setjmp error handling to mix with C++).
+#include "picture.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+
+#include <png.h>
+#include <glm/gtc/matrix_transform.hpp>
+
+namespace fflight::client {
+
+namespace {
+
+constexpr int supersample = 2;  // per axis
+constexpr glm::vec3 background{0.08f, 0.09f, 0.11f};
+constexpr float fov_y = glm::radians(35.0f);
+
+// A perspective camera from front-above, far enough that the sphere around the bounding box's
+// centre through the farthest vertex fits both the vertical and the horizontal field of view.
+glm::mat4 framing_camera(const triangle_mesh& mesh, float aspect) {
+    glm::vec3 lo(0.0f), hi(0.0f);
+    if (!mesh.positions.empty()) lo = hi = mesh.positions[0];
+    for (const glm::vec3& p : mesh.positions) lo = glm::min(lo, p), hi = glm::max(hi, p);
+    const glm::vec3 centre = 0.5f * (lo + hi);
+    float radius = 0.0f;
+    for (const glm::vec3& p : mesh.positions) radius = std::max(radius, glm::distance(p, centre));
+    if (radius <= 0.0f) radius = 1.0f;
+
+    const float half_fov = std::atan(std::tan(0.5f * fov_y) * std::min(1.0f, aspect));
+    const float distance = 1.1f * radius / std::sin(half_fov);  // 10% margin
+    const glm::vec3 eye = centre + distance * glm::normalize(glm::vec3(0.0f, 0.5f, 1.0f));
+    const glm::mat4 view = glm::lookAt(eye, centre, glm::vec3(0.0f, 1.0f, 0.0f));
+    const glm::mat4 projection =
+        glm::perspective(fov_y, aspect, 0.5f * (distance - radius), distance + 2.0f * radius);
+    return projection * view;
+}
+
+std::vector<glm::vec3> vertex_colors(const triangle_mesh& mesh, const float* rgba) {
+    std::vector<glm::vec3> out(mesh.vertex_count(), glm::vec3(0.6f));
+    for (std::size_t v = 0; v < out.size(); ++v) {
+        if (rgba)
+            out[v] = glm::vec3(rgba[4 * v], rgba[4 * v + 1], rgba[4 * v + 2]);
+        else if (!mesh.colors.empty())
+            out[v] = glm::vec3(mesh.colors[v]);
+        out[v] = glm::clamp(out[v], 0.0f, 1.0f);
+    }
+    return out;
+}
+
+// A vertex in pixel coordinates, with what perspective-correct interpolation needs.
+struct screen_vertex {
+    glm::vec2 xy;
+    float z = 0.0f;      // NDC depth, -1 near to 1 far
+    float inv_w = 0.0f;  // 0: behind the eye, not drawn
+    glm::vec3 color_over_w{0.0f};
+};
+
+screen_vertex project(const glm::mat4& vp, const glm::vec3& p, const glm::vec3& color, int width,
+                      int height) {
+    const glm::vec4 clip = vp * glm::vec4(p, 1.0f);
+    screen_vertex s;
+    if (clip.w <= 0.0f) return s;
+    s.inv_w = 1.0f / clip.w;
+    const glm::vec3 ndc = glm::vec3(clip) * s.inv_w;
+    s.xy = {(0.5f + 0.5f * ndc.x) * static_cast<float>(width),
+            (0.5f - 0.5f * ndc.y) * static_cast<float>(height)};  // row 0 at the top
+    s.z = ndc.z;
+    s.color_over_w = color * s.inv_w;
+    return s;
+}
+
+struct raster {
+    int width = 0, height = 0;
+    std::vector<float> depth;
+    std::vector<glm::vec3> color;
+
+    raster(int w, int h)
+        : width(w), height(h), depth(std::size_t(w) * h, 1.0f), color(depth.size(), background) {}
+};
+
+float edge(const glm::vec2& a, const glm::vec2& b, const glm::vec2& p) {
+    return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
+}
+
+// Both windings are drawn: dividing by the signed area makes the weights positive inside.
+void draw_triangle(raster& r, const screen_vertex& a, const screen_vertex& b,
+                   const screen_vertex& c) {
+    if (a.inv_w == 0.0f || b.inv_w == 0.0f || c.inv_w == 0.0f) return;
+    const float area = edge(a.xy, b.xy, c.xy);
+    if (std::abs(area) < 1e-12f) return;
+    const glm::vec2 lo = glm::max(glm::floor(glm::min(a.xy, glm::min(b.xy, c.xy))), 0.0f);
+    const glm::vec2 hi = glm::min(glm::ceil(glm::max(a.xy, glm::max(b.xy, c.xy))),
+                                  glm::vec2(float(r.width - 1), float(r.height - 1)));
+    for (int y = int(lo.y); y <= int(hi.y); ++y) {
+        for (int x = int(lo.x); x <= int(hi.x); ++x) {
+            const glm::vec2 p(float(x) + 0.5f, float(y) + 0.5f);
+            const float wa = edge(b.xy, c.xy, p) / area, wb = edge(c.xy, a.xy, p) / area;
+            const float wc = 1.0f - wa - wb;
+            if (wa < 0.0f || wb < 0.0f || wc < 0.0f) continue;
+            const float z = wa * a.z + wb * b.z + wc * c.z;  // NDC depth is linear on screen
+            const std::size_t i = std::size_t(y) * r.width + x;
+            if (z < -1.0f || z >= r.depth[i]) continue;
+            const float inv_w = wa * a.inv_w + wb * b.inv_w + wc * c.inv_w;
+            r.depth[i] = z;
+            r.color[i] = (wa * a.color_over_w + wb * b.color_over_w + wc * c.color_over_w) / inv_w;
+        }
+    }
+}
+
+raster render(const triangle_mesh& mesh, const float* rgba, int width, int height) {
+    raster r(width, height);
+    const glm::mat4 vp = framing_camera(mesh, float(width) / float(height));
+    const std::vector<glm::vec3> colors = vertex_colors(mesh, rgba);
+    std::vector<screen_vertex> screen(mesh.vertex_count());
+    for (std::size_t v = 0; v < screen.size(); ++v)
+        screen[v] = project(vp, mesh.positions[v], colors[v], width, height);
+    for (std::size_t t = 0; t < mesh.triangle_count(); ++t)
+        draw_triangle(r, screen[mesh.indices[3 * t]], screen[mesh.indices[3 * t + 1]],
+                      screen[mesh.indices[3 * t + 2]]);
+    return r;
+}
+
+// Box-filters `factor`×`factor` blocks into 8-bit RGB.
+std::vector<std::uint8_t> downsample(const raster& r, int factor) {
+    const int w = r.width / factor, h = r.height / factor;
+    std::vector<std::uint8_t> rgb(std::size_t(w) * h * 3);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            glm::vec3 sum(0.0f);
+            for (int dy = 0; dy < factor; ++dy)
+                for (int dx = 0; dx < factor; ++dx)
+                    sum += r.color[std::size_t(y * factor + dy) * r.width + x * factor + dx];
+            const glm::vec3 c = glm::clamp(sum / float(factor * factor), 0.0f, 1.0f);
+            for (int k = 0; k < 3; ++k)
+                rgb[(std::size_t(y) * w + x) * 3 + k] =
+                    static_cast<std::uint8_t>(std::lround(c[k] * 255.0f));
+        }
+    }
+    return rgb;
+}
+
+void save_png(const std::string& path, int width, int height,
+              const std::vector<std::uint8_t>& rgb) {
+    png_image image{};
+    image.version = PNG_IMAGE_VERSION;
+    image.width = static_cast<png_uint_32>(width);
+    image.height = static_cast<png_uint_32>(height);
+    image.format = PNG_FORMAT_RGB;
+    if (!png_image_write_to_file(&image, path.c_str(), 0, rgb.data(), 0, nullptr))
+        throw std::runtime_error("cannot write " + path + ": " + image.message);
+}
+
+}  // namespace
+
+void write_png(const std::string& path, const triangle_mesh& mesh, const float* rgba, int width,
+               int height) {
+    check_mesh(mesh, "cannot write " + path);
+    constexpr int max_size = 16384;
+    if (width <= 0 || height <= 0 || width > max_size || height > max_size)
+        throw std::runtime_error("cannot write " + path + ": bad picture size " +
+                                 std::to_string(width) + "x" + std::to_string(height));
+    const raster r = render(mesh, rgba, width * supersample, height * supersample);
+    save_png(path, width, height, downsample(r, supersample));
+}
+
+}  // namespace fflight::client

@@ -1,0 +1,97 @@
+// fflight verify: random scenes covering every feature of LIGHTING.md, sent
+// to a server and compared with the local CPU reference.
+#include <cstdio>
+#include <iostream>
+#include <random>
+
+#include "command_line.hpp"
+#include "commands.hpp"
+#include "connection.hpp"
+#include "fflight/compare.hpp"
+#include "fflight/random_scene.hpp"
+#include "fflight/reference.hpp"
+
+namespace fflight::client {
+
+namespace {
+
+std::string describe(const scene& s) {
+    std::string d = std::to_string(s.lights.size()) + " lights";
+    if (s.light_model.two_side) d += ", two-sided";
+    if (s.light_model.local_viewer) d += ", local viewer";
+    if (s.has_secondary()) d += ", separate specular";
+    if (s.color_material) d += ", color material";
+    if (!s.output.clamp) d += ", unclamped";
+    if (s.output.format == color_format::unorm8) d += ", unorm8";
+    if (s.normalize) d += ", normalize";
+    return d;
+}
+
+}  // namespace
+
+int verify_command(int argc, char** argv) {
+    command_line cl("verify", "[--server HOST:PORT] [--seed N] [--jobs K]",
+                    {{"--server", "HOST:PORT", "the fflightd to check", "127.0.0.1:7878"},
+                     {"--seed", "N", "the first scene's seed (scene k uses N + k)", "1"},
+                     {"--jobs", "K", "how many random scenes", "20"},
+                     {"--vertices", "N", "vertices per scene", "2000"},
+                     {"--encoding", "json|binary|both", "both: alternate", "both"},
+                     {"--timeout", "SECONDS", "per job", "60"},
+                     {"--quiet", "", "only the summary line", ""}});
+    if (!cl.parse(argc, argv, 2)) return 0;
+    const std::uint64_t seed = cl.count("--seed"), jobs = cl.count("--jobs");
+    const std::string encoding = cl.get("--encoding");
+    if (encoding != "json" && encoding != "binary" && encoding != "both") {
+        throw usage_error("verify: --encoding: '" + encoding + "' is not json, binary or both");
+    }
+    const auto timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
+    const server_address server = server_address::parse(cl.get("--server"));
+    connection c = connection::open(server, std::chrono::seconds(10));
+
+    float worst = 0.0f;
+    std::size_t vertices = 0, skipped = 0, failures = 0;
+    for (std::uint64_t k = 0; k < jobs; ++k) {
+        std::mt19937_64 rng(seed + k);
+        random_scene_options o;
+        o.vertices = cl.count("--vertices");
+        o.allow_unorm8 = true;
+        const job j = random_job(rng, o);
+        const bool binary = encoding == "binary" || (encoding == "both" && k % 2 == 1);
+        const std::string id = std::to_string(seed + k);
+        if (binary) c.send(encode_binary_request(id, j), timeout);
+        else c.send(encode_json_request(id, j), timeout);
+        const response r = c.receive(timeout);
+
+        std::vector<std::uint8_t> ill;
+        lit_colors expected = lit_colors::allocate(j.scene, j.mesh.vertex_count);
+        reference_light(j, expected, &ill);
+        const float tolerance = j.scene.output.format == color_format::unorm8 ? 1.0f : color_tolerance;
+        std::string verdict;
+        if (!r.ok || !r.colors || r.id != id) {
+            verdict = "FAILED: " + (r.ok ? std::string("response for another id ") + r.id
+                                         : std::string(to_string(r.code)) + " " + r.field + ": " + r.message);
+            ++failures;
+        } else {
+            const color_difference d = compare(expected, *r.colors, &ill);
+            const bool ok = d.within(tolerance);
+            failures += ok ? 0 : 1;
+            if (j.scene.output.format == color_format::float32) worst = std::max(worst, d.worst);
+            skipped += d.skipped;
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%s worst %.3g", ok ? "ok" : "FAILED:", d.worst);
+            verdict = buf + std::string(ok ? "" : " (" + d.describe() + ")");
+        }
+        vertices += j.mesh.vertex_count;
+        if (!cl.has("--quiet")) {
+            std::printf("job %llu (seed %llu, %s, %s): %s\n", static_cast<unsigned long long>(k),
+                        static_cast<unsigned long long>(seed + k), binary ? "binary" : "json", describe(j.scene).c_str(),
+                        verdict.c_str());
+        }
+    }
+    std::printf("verify %s: %llu jobs, %zu vertices (%zu ill-conditioned skipped), worst difference %.3g, tolerance %.0e: %s\n",
+                server.to_string().c_str(), static_cast<unsigned long long>(jobs), vertices, skipped, worst,
+                static_cast<double>(color_tolerance), failures == 0 ? "PASS" : "FAIL");
+    return failures == 0 ? 0 : 1;
+}
+
+}  // namespace fflight::client

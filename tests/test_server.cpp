@@ -1,0 +1,427 @@
+// fflightd over TCP, started for real on 127.0.0.1 (port 0): both encodings
+// against the reference, concurrency and pipelining, batching, the queue
+// limit, every size limit and timeout, malformed and vanishing clients, and
+// a graceful SIGTERM.
+#include <signal.h>
+#include <sys/socket.h>
+
+#include <atomic>
+#include <cstring>
+#include <iostream>
+#include <map>
+#include <set>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "connection.hpp"
+#include "fflight/benchmark_scene.hpp"
+#include "fflight/random_scene.hpp"
+#include "fflight/reference.hpp"
+#include "server_process.hpp"
+#include "test_support.hpp"
+
+using namespace fflight;
+using namespace fflight::test;
+using namespace std::chrono_literals;
+using client::connection;
+
+namespace {
+
+constexpr std::uint64_t base_seed = 977;
+constexpr auto io_timeout = 60s;
+
+job make_job(std::uint64_t seed, std::size_t vertices, bool unorm8 = false) {
+    std::mt19937_64 rng(seed);
+    random_scene_options o;
+    o.vertices = vertices;
+    o.allow_unorm8 = unorm8;
+    o.allow_unclamped = !unorm8;
+    return random_job(rng, o);
+}
+
+void send_job(connection& c, const job& j, wire_encoding enc, const std::string& id) {
+    if (enc == wire_encoding::json) c.send(encode_json_request(id, j), io_timeout);
+    else c.send(encode_binary_request(id, j), io_timeout);
+}
+
+// The response's colors against the reference's, skipping ill-conditioned vertices.
+color_difference check(const job& j, const response& r) {
+    std::vector<std::uint8_t> ill;
+    const lit_colors expected = run_reference(j, &ill);
+    REQUIRE(r.ok);
+    REQUIRE(r.colors.has_value());
+    return compare(expected, *r.colors, &ill);
+}
+
+float tolerance_for(const job& j) { return j.scene.output.format == color_format::unorm8 ? 1.0f : color_tolerance; }
+
+// A small job with at most two lights (under every limit the tests set).
+std::string small_job_json(const std::string& id, std::size_t vertices = 3) {
+    job j = make_job(base_seed + vertices, vertices);
+    if (j.scene.lights.size() > 2) j.scene.lights.resize(2);
+    return encode_json_request(id, j);
+}
+
+job few_lights(job j) {
+    if (j.scene.lights.size() > 2) j.scene.lights.resize(2);
+    return j;
+}
+
+}  // namespace
+
+TEST_CASE("JSON and binary jobs agree with the CPU reference", "[server]") {
+    server_process s = server_process::start();
+    connection c = s.connect();
+    std::size_t k = 0;
+    for (std::size_t vertices : {0, 1, 17, 1000, 4099, 100003}) {
+        for (wire_encoding enc : {wire_encoding::json, wire_encoding::binary}) {
+            for (bool unorm8 : {false, true}) {
+                const job j = make_job(base_seed + k, vertices, unorm8);
+                const std::string id = "\"job-" + std::to_string(k++) + "\"";
+                send_job(c, j, enc, id);
+                const response r = c.receive(io_timeout);
+                INFO("vertices " << vertices << ", " << (enc == wire_encoding::json ? "json" : "binary")
+                                 << (unorm8 ? ", unorm8" : "") << ": " << r.message);
+                CHECK(r.id == id);
+                const color_difference d = check(j, r);
+                INFO(d.describe());
+                CHECK(d.within(tolerance_for(j)));
+                CHECK(r.vertices == vertices);
+                CHECK(r.stats.device.rfind("opencl:", 0) == 0);
+            }
+        }
+    }
+}
+
+TEST_CASE("--device reference serves the reference's colors exactly", "[server]") {
+    server_process s = server_process::start({"--device", "reference"});
+    connection c = s.connect();
+    const job j = make_job(base_seed + 50, 333);
+    send_job(c, j, wire_encoding::binary, "1");
+    const response r = c.receive(io_timeout);
+    CHECK(r.stats.device == "reference");
+    CHECK(check(j, r).worst == 0.0f);
+}
+
+TEST_CASE("64 concurrent connections with pipelined jobs of mixed sizes are all answered correctly", "[server]") {
+    server_process s = server_process::start();
+    constexpr int clients = 64, per_client = 6;
+    std::atomic<int> wrong{0}, answered{0};
+    std::mutex report;
+    std::vector<std::thread> threads;
+    for (int t = 0; t < clients; ++t) {
+        threads.emplace_back([&, t] {
+            try {
+                connection c = s.connect();
+                std::map<std::string, job> sent;
+                for (int k = 0; k < per_client; ++k) {
+                    const std::uint64_t seed = base_seed + 1000 + static_cast<std::uint64_t>(t * per_client + k);
+                    const std::size_t vertices = (seed * 2654435761u) % 5 == 0 ? 20000 : (seed * 7919) % 700;
+                    job j = make_job(seed, vertices);
+                    const std::string id = std::to_string(seed);
+                    send_job(c, j, (t + k) % 2 ? wire_encoding::binary : wire_encoding::json, id);
+                    sent.emplace(id, std::move(j));
+                }
+                for (int k = 0; k < per_client; ++k) {
+                    const response r = c.receive(io_timeout);
+                    const auto it = sent.find(r.id);
+                    std::vector<std::uint8_t> ill;
+                    const bool ok = r.ok && it != sent.end() && r.colors &&
+                                    compare(run_reference(it->second, &ill), *r.colors, &ill).within(color_tolerance);
+                    if (!ok) {
+                        std::lock_guard lock(report);
+                        std::cout << "client " << t << ": response " << r.id << " wrong: " << r.message << "\n";
+                        ++wrong;
+                    }
+                    if (it != sent.end()) sent.erase(it);
+                    ++answered;
+                }
+            } catch (const std::exception& e) {
+                std::lock_guard lock(report);
+                std::cout << "client " << t << ": " << e.what() << "\n";
+                ++wrong;
+            }
+        });
+    }
+    for (auto& t : threads) t.join();
+    CHECK(wrong.load() == 0);
+    CHECK(answered.load() == clients * per_client);
+}
+
+TEST_CASE("small jobs from many connections are batched into one launch", "[server]") {
+    server_process s = server_process::start({"--max-queue-delay-us", "2000"});
+    std::atomic<std::size_t> largest{0};
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 32; ++t) {
+        threads.emplace_back([&, t] {
+            connection c = s.connect();
+            for (int k = 0; k < 10; ++k) c.send(small_job_json(std::to_string(t * 100 + k), 64), io_timeout);
+            for (int k = 0; k < 10; ++k) {
+                const response r = c.receive(io_timeout);
+                std::size_t seen = largest.load();
+                while (r.stats.batch_size > seen && !largest.compare_exchange_weak(seen, r.stats.batch_size)) {
+                }
+            }
+        });
+    }
+    for (auto& t : threads) t.join();
+    std::cout << "largest batch: " << largest.load() << " jobs\n";
+    CHECK(largest.load() > 1);
+}
+
+TEST_CASE("a full queue answers busy at once, and every request is answered", "[server]") {
+    server_process s = server_process::start({"--max-queue", "1", "--max-batch", "1"});
+    // Heavy to compute, quick to send: jobs arrive faster than they run.
+    const job big = benchmark_job(200000, 64);
+    const binary_message request = encode_binary_request("0", big);
+    std::atomic<int> busy{0}, ok{0}, other{0};
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 8; ++t) {
+        threads.emplace_back([&] {
+            connection c = s.connect();
+            for (int k = 0; k < 3; ++k) c.send(request, io_timeout);
+            for (int k = 0; k < 3; ++k) {
+                const response r = c.receive(io_timeout);
+                if (r.ok) ++ok;
+                else if (r.code == error_code::busy) ++busy;
+                else ++other;
+            }
+        });
+    }
+    for (auto& t : threads) t.join();
+    std::cout << "full queue: " << ok.load() << " ok, " << busy.load() << " busy\n";
+    CHECK(busy.load() > 0);
+    CHECK(ok.load() > 0);
+    CHECK(other.load() == 0);
+    CHECK(ok.load() + busy.load() == 24);
+}
+
+TEST_CASE("every size limit gives its error and the connection stays usable", "[server]") {
+    server_process s = server_process::start(
+        {"--max-message-bytes", "200000", "--max-vertices", "1000", "--max-lights", "4", "--max-in-flight", "2"});
+    connection c = s.connect();
+    auto expect_error = [&](error_code code, const std::string& field) {
+        const response r = c.receive(io_timeout);
+        INFO("message: " << r.message);
+        CHECK_FALSE(r.ok);
+        CHECK(r.code == code);
+        CHECK(r.field == field);
+    };
+    auto expect_ok = [&] {
+        c.send(small_job_json("\"after\""), io_timeout);
+        const response r = c.receive(io_timeout);
+        CHECK(r.ok);
+        CHECK(r.id == "\"after\"");
+    };
+
+    SECTION("a JSON line over max message bytes") {
+        c.send("{\"id\": 1, \"padding\": \"" + std::string(300000, 'x') + "\"}\n", io_timeout);
+        expect_error(error_code::too_large, "");
+        expect_ok();
+    }
+    SECTION("a binary frame declaring more than max message bytes, sent whole") {
+        job j = make_job(base_seed, 20000);
+        c.send(encode_binary_request("5", j), io_timeout);
+        const response r = c.receive(io_timeout);
+        CHECK(r.code == error_code::too_large);
+        CHECK(r.id == "5");
+        expect_ok();
+    }
+    SECTION("more vertices than max vertices") {
+        c.send(encode_json_request("1", few_lights(make_job(base_seed, 1500))), io_timeout);
+        expect_error(error_code::too_large, "mesh.positions");
+        c.send(encode_binary_request("2", few_lights(make_job(base_seed, 1500))), io_timeout);
+        expect_error(error_code::too_large, "mesh.positions");
+        expect_ok();
+    }
+    SECTION("more lights than max lights") {
+        job j = few_lights(make_job(base_seed, 10));
+        j.scene.lights.resize(5, light::gl_default(1));
+        c.send(encode_json_request("3", j), io_timeout);
+        expect_error(error_code::too_large, "lights");
+        expect_ok();
+    }
+    SECTION("more pipelined requests than max in flight: reading pauses, all are answered") {
+        for (int k = 0; k < 20; ++k) c.send(small_job_json(std::to_string(k)), io_timeout);
+        std::set<std::string> ids;
+        for (int k = 0; k < 20; ++k) ids.insert(c.receive(io_timeout).id);
+        CHECK(ids.size() == 20);
+    }
+}
+
+TEST_CASE("the connection limit refuses extra connections with busy", "[server]") {
+    server_process s = server_process::start({"--max-connections", "3"});
+    std::vector<connection> open;
+    for (int k = 0; k < 3; ++k) {
+        open.push_back(s.connect());
+        open.back().send(encode_simple_request("1", op_kind::health), io_timeout);
+        CHECK(open.back().receive(io_timeout).ok);
+    }
+    connection extra = s.connect();
+    const response r = extra.receive(io_timeout);
+    CHECK(r.code == error_code::busy);
+    CHECK(extra.closed_by_peer(5s));
+    open.pop_back();  // a slot frees
+    std::this_thread::sleep_for(200ms);
+    connection again = s.connect();
+    again.send(encode_simple_request("2", op_kind::health), io_timeout);
+    CHECK(again.receive(io_timeout).ok);
+}
+
+TEST_CASE("read and idle timeouts close connections that hold resources", "[server]") {
+    server_process s = server_process::start({"--read-timeout", "1", "--idle-timeout", "2"});
+    SECTION("a message that trickles in is cut off by the read timeout") {
+        connection c = s.connect();
+        c.send("{\"id\": 1,", io_timeout);
+        const auto start = std::chrono::steady_clock::now();
+        CHECK(c.closed_by_peer(5s));
+        CHECK(std::chrono::steady_clock::now() - start < 4s);
+    }
+    SECTION("a connection that says nothing is closed by the idle timeout") {
+        connection c = s.connect();
+        CHECK(c.closed_by_peer(6s));
+    }
+    SECTION("the server keeps serving others") {
+        connection c = s.connect();
+        c.send(small_job_json("9"), io_timeout);
+        CHECK(c.receive(io_timeout).ok);
+    }
+}
+
+TEST_CASE("malformed and vanishing clients are answered or closed as documented", "[server]") {
+    server_process s = server_process::start();
+    connection bystander = s.connect();
+
+    SECTION("malformed JSON: parse_error, and the connection stays usable") {
+        connection c = s.connect();
+        c.send("{\"id\": 3, \"op\": \n", io_timeout);
+        const response r = c.receive(io_timeout);
+        CHECK(r.code == error_code::parse_error);
+        c.send(small_job_json("4"), io_timeout);
+        CHECK(c.receive(io_timeout).ok);
+    }
+    SECTION("an invalid job names its field, the next job on the connection runs") {
+        connection c = s.connect();
+        c.send("{\"id\":5,\"lights\":[{},{},{},{\"spot_cutoff\":95}],\"mesh\":{\"positions\":[0,0,0],\"normals\":[0,0,1]}}\n",
+               io_timeout);
+        const response r = c.receive(io_timeout);
+        CHECK(r.id == "5");
+        CHECK(r.code == error_code::invalid_argument);
+        CHECK(r.field == "lights[3].spot_cutoff");
+        c.send(small_job_json("6"), io_timeout);
+        CHECK(c.receive(io_timeout).ok);
+    }
+    SECTION("a binary header of another version: parse_error, then the server closes") {
+        connection c = s.connect();
+        std::string frame = binary::encode_head({}, "{}");
+        frame[4] = 9;
+        c.send(frame, io_timeout);
+        const response r = c.receive(io_timeout);
+        CHECK(r.code == error_code::parse_error);
+        CHECK(c.closed_by_peer(5s));
+    }
+    SECTION("a truncated binary frame from a client that vanishes") {
+        connection c = s.connect();
+        const job j = make_job(base_seed, 5000);
+        const binary_message m = encode_binary_request("7", j);
+        c.send(m.head, io_timeout);
+        c.send(std::string_view(reinterpret_cast<const char*>(m.sections[0].data()), 1000), io_timeout);
+        c.close();
+    }
+    SECTION("half a JSON line, then the client vanishes") {
+        connection c = s.connect();
+        c.send("{\"id\": 8, \"mesh\": {\"positions\": [0, 0,", io_timeout);
+        c.close();
+    }
+    // Whatever happened on the other connection, this one is served.
+    bystander.send(small_job_json("99", 500), io_timeout);
+    const response r = bystander.receive(io_timeout);
+    CHECK(r.ok);
+    CHECK(r.id == "99");
+}
+
+TEST_CASE("SIGTERM: accepted jobs are answered, new ones get unavailable, exit status 0", "[server]") {
+    server_process s = server_process::start();
+    std::vector<connection> clients;
+    std::vector<job> jobs;
+    for (int k = 0; k < 4; ++k) {
+        clients.push_back(s.connect());
+        jobs.push_back(make_job(base_seed + 300 + static_cast<std::uint64_t>(k), 200000));
+        send_job(clients.back(), jobs.back(), k % 2 ? wire_encoding::binary : wire_encoding::json, std::to_string(k));
+    }
+    connection late = s.connect();
+    late.send(encode_simple_request("0", op_kind::health), io_timeout);
+    REQUIRE(late.receive(io_timeout).ok);
+    std::this_thread::sleep_for(300ms);  // the jobs are read and accepted
+    s.signal(SIGTERM);
+    std::this_thread::sleep_for(100ms);
+    late.send(small_job_json("\"late\""), io_timeout);
+    for (int k = 0; k < 4; ++k) {
+        const response r = clients[k].receive(io_timeout);
+        CHECK(r.id == std::to_string(k));
+        const color_difference d = check(jobs[k], r);
+        CHECK(d.within(color_tolerance));
+    }
+    const response r = late.receive(io_timeout);
+    CHECK_FALSE(r.ok);
+    CHECK(r.code == error_code::unavailable);
+    CHECK(s.wait(60s) == 0);
+}
+
+TEST_CASE("health, info, stats, and the metrics endpoint", "[server]") {
+    server_process s = server_process::start({"--metrics-listen", "127.0.0.1:0"});
+    connection c = s.connect();
+    c.send(encode_simple_request("1", op_kind::health), io_timeout);
+    const response h = c.receive(io_timeout);
+    REQUIRE(std::holds_alternative<health_status>(h.body));
+    CHECK(std::get<health_status>(h.body).ready);
+
+    c.send(encode_simple_request("2", op_kind::info), io_timeout);
+    const response i = c.receive(io_timeout);
+    REQUIRE(std::holds_alternative<server_info>(i.body));
+    const server_info& info = std::get<server_info>(i.body);
+    CHECK(!info.devices.empty());
+    CHECK(info.device == "opencl");
+    bool has_limit = false;
+    for (const auto& [name, value] : info.limits) has_limit |= name == "max_message_bytes" && value > 0;
+    CHECK(has_limit);
+
+    c.send(small_job_json("3"), io_timeout);
+    CHECK(c.receive(io_timeout).ok);
+    c.send(encode_simple_request("4", op_kind::stats), io_timeout);
+    const response st = c.receive(io_timeout);
+    REQUIRE(std::holds_alternative<stats_snapshot>(st.body));
+    double jobs = -1;
+    for (const auto& [name, value] : std::get<stats_snapshot>(st.body).values) {
+        if (name == "jobs") jobs = value;
+    }
+    CHECK(jobs >= 1);
+
+    // The metrics port is in the log: "metrics on http://127.0.0.1:PORT/metrics".
+    const std::string log = s.log();
+    const auto at = log.find("metrics on http://");
+    REQUIRE(at != std::string::npos);
+    const auto colon = log.find(':', at + 18);
+    const auto address = client::server_address::parse(log.substr(at + 18, log.find('/', colon) - at - 18));
+    auto http_get = [&](const std::string& path) {
+        connection m = connection::open(address, 10s);
+        m.send("GET " + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n", io_timeout);
+        std::string text;
+        char buf[4096];
+        for (;;) {
+            const ssize_t n = ::recv(m.native_handle(), buf, sizeof buf, 0);
+            if (n > 0) text.append(buf, static_cast<std::size_t>(n));
+            else if (n == 0) break;
+            else std::this_thread::sleep_for(5ms);
+        }
+        return text;
+    };
+    const std::string metrics = http_get("/metrics");
+    CHECK(metrics.find("HTTP/1.1 200") == 0);
+    CHECK(metrics.find("fflight_requests_total{op=\"light\",outcome=\"ok\"} 1") != std::string::npos);
+    CHECK(metrics.find("fflight_queue_seconds_bucket") != std::string::npos);
+    CHECK(http_get("/readyz").find("HTTP/1.1 200") == 0);
+    CHECK(http_get("/healthz").find("HTTP/1.1 200") == 0);
+    CHECK(http_get("/nowhere").find("HTTP/1.1 404") == 0);
+}
