@@ -23,6 +23,7 @@
 #define FFL_LIGHT_UNBOUNDED 8  /* k0 so small that 1/denominator may overflow */
 #define FFL_LIGHT_SPECULAR 16  /* s_cli.rgb != 0: the highlight can contribute */
 
+
 /* One job of a batch, 20 float4s. */
 #define FFL_JOB_FLOAT4S 20
 #define FFL_J_MODELVIEW 0  /* 3 rows of M (affine), divided by M's w */

@@ -377,7 +377,34 @@ static inline power_pair pair_times(power_pair a, power_pair b) {
     return r;
 }
 
+/* How x^e is taken, by the exponent e (rounding of the base is amplified
+ * e/2 times): up to FFL_DIRECT_POWER_MAX from x² as a dot product gives it
+ * (a few ulps); up to FFL_PLAIN_POWER_MAX by plain squaring of x² taken as
+ * 1 − s2 near 1 (s2 from a cross product); above, squaring the deficit
+ * itself. Each stays under 3e-6. */
+#define FFL_DIRECT_POWER_MAX 16
+#define FFL_PLAIN_POWER_MAX 32
+
+/* x^e by plain squaring of x² (e the same for every lane). */
+static inline real power_of_square(real x2, int e) {
+    real r = (e & 1) ? sqrt(x2) : (real)1.0f, p = x2;
+    for (int k = e >> 1; k != 0; k >>= 1) {
+        if (k & 1) r *= p;
+        if (k > 1) p *= p;
+    }
+    return r;
+}
+
 static inline real power_integer(real c2, real s2, int e) {
+    if (e <= FFL_PLAIN_POWER_MAX) {
+        const real x2 = select(clamp(c2, 0.0f, 1.0f), 1.0f - s2, s2 < 0.5f); /* x², accurate near 1 */
+        real r = (e & 1) ? sqrt(x2) : (real)1.0f, p = x2;
+        for (int k = e >> 1; k != 0; k >>= 1) {
+            if (k & 1) r *= p;
+            if (k > 1) p *= p;
+        }
+        return r;
+    }
     power_pair p; /* x² */
     p.w = clamp(s2, 0.0f, 1.0f);
     p.y = select(clamp(c2, 0.0f, 1.0f), 1.0f - p.w, p.w < 0.5f);
@@ -473,14 +500,32 @@ static inline scaled power_of_length(dreal len2, float e) {
 /* att_spot · f_i · (n ⊙ ĥ)^s_rm, as att_spot · |n|^s_rm · cos^s_rm(n, h):
  * the binary exponent of |n|^s_rm comes last, so that neither the highlight
  * nor a factor of it leaves float's range while the weight does not. */
-static inline real highlight_weight(real att_spot, scaled n_power, real c2, real s2, float e, real n_dot_h,
-                                    real n_dot_VP) {
+/* Whether x^e can be taken directly from x² (see FFL_DIRECT_POWER_MAX). */
+static inline int direct_power(float e) { return e == rint(e) && e <= FFL_DIRECT_POWER_MAX; }
+
+/* What a face's |n|^s_rm needs: nothing (exponent 0 in every lane), a
+ * scaling, or the exponent carried through exp2. */
+typedef enum { power_unit, power_scaled, power_wide } power_range;
+
+static inline power_range range_of(scaled n_power) {
+    if (!ANY(n_power.exponent != 0)) return power_unit;
+    if (!ANY((n_power.exponent < -20) | (n_power.exponent > 20))) return power_scaled;
+    return power_wide;
+}
+
+static inline real highlight_weight(real att_spot, scaled n_power, power_range range, real c2, real s2, float e,
+                                    real n_dot_h, real n_dot_VP, const int guarded) {
     real w;
     if (e == 0.0f) { /* 0^0 = 1, and |n|^0 = 1 */
         w = att_spot;
     } else {
-        if (e == rint(e) && !ANY((n_power.exponent < -20) | (n_power.exponent > 20))) {
-            w = scale2(times(att_spot, n_power.mantissa * power_integer(c2, s2, (int)e)), n_power.exponent);
+        const int integer = e == rint(e);
+        if (integer && range != power_wide) {
+            const real p = n_power.mantissa *
+                           (e <= FFL_DIRECT_POWER_MAX ? power_of_square(clamp(c2, 0.0f, 1.0f), (int)e)
+                                                      : power_integer(c2, s2, (int)e));
+            w = range == power_unit ? (guarded ? times(att_spot, p) : att_spot * p)
+                                    : scale2(times(att_spot, p), n_power.exponent);
         } else {
             /* cos^e = p · 2^k, joined to |n|^e's exponent unrounded */
             const split_power c = exp2_split(0.5f * e * log2_cos2(c2, s2));
@@ -488,7 +533,9 @@ static inline real highlight_weight(real att_spot, scaled n_power, real c2, real
         }
         w = select(w, (real)0.0f, n_dot_h <= 0.0f); /* n ⊙ ĥ = 0 */
     }
-    return select((real)0.0f, w, n_dot_VP > 0.0f); /* f_i */
+    /* f_i; and an overflowed highlight kept finite, so that a zero light
+     * color still makes it 0 (LIGHTING.md: 0 · inf is 0) */
+    return select((real)0.0f, guarded ? w : fmin(w, FLT_MAX), n_dot_VP > 0.0f);
 }
 
 /* A material property for this face: the vertex color under color material,
@@ -534,12 +581,19 @@ static inline sum3 zero3(void) {
     return s;
 }
 
-/* A zero light color (the same for every lane) is skipped, which is also
- * LIGHTING.md's rule when the weight is infinite: 0 · inf contributes 0. */
-static inline void accumulate(sum3* s, real w, float3 color) {
-    if (color.x != 0.0f) s->r = fma(w, color.x, s->r);
-    if (color.y != 0.0f) s->g = fma(w, color.y, s->g);
-    if (color.z != 0.0f) s->b = fma(w, color.z, s->b);
+/* Σ w · color. Where the weight can be infinite (a guarded light, an
+ * overflowed highlight) a zero light color is skipped: LIGHTING.md's
+ * 0 · inf contributes 0; elsewhere w · 0 is 0 anyway. */
+static inline void accumulate(sum3* s, real w, float3 color, const int guarded) {
+    if (guarded) {
+        if (color.x != 0.0f) s->r = fma(w, color.x, s->r);
+        if (color.y != 0.0f) s->g = fma(w, color.y, s->g);
+        if (color.z != 0.0f) s->b = fma(w, color.z, s->b);
+    } else {
+        s->r = fma(w, color.x, s->r);
+        s->g = fma(w, color.y, s->g);
+        s->b = fma(w, color.z, s->b);
+    }
 }
 
 /* Clamping (or not), and output that is never NaN: where unbounded terms of
@@ -575,6 +629,153 @@ static inline color4r secondary_color(materialr m, sum3 S, int clamp_on) {
     c.b = finish(times(m.specular.b, S.b), clamp_on);
     c.a = (real)0.0f;
     return c;
+}
+
+/* ---- one light ------------------------------------------------------------ */
+
+/* What a vertex brings to every light. */
+typedef struct {
+    vec3r V, n, VPe;  /* eye position, eye normal, unit vector to the eye (local viewer) */
+    real inv_n2;      /* 1/|n|² */
+    scaled n_power_front, n_power_back;
+    power_range range_front, range_back;
+    float shininess_front, shininess_back;
+} vertex_state;
+
+/* How light L reaches the vertex: VP_pli and att_i · spot_i. */
+typedef struct {
+    vec3r d, VP;
+    real att_spot;
+} light_reach;
+
+/* The weights of light L's three terms (its colors multiply them). */
+typedef struct {
+    real ambient, diffuse, specular;  /* att·spot, att·spot·(n ⊙ VP), att·spot·f·(n ⊙ ĥ)^s_rm */
+    real diffuse_back, specular_back; /* the same with −n */
+} light_weights;
+
+/* The sums of weighted light colors, per term and face. */
+typedef struct {
+    sum3 A, D, S, Db, Sb;
+} light_sums;
+
+/* VP_pli, att_i and spot_i. `lflags` (FFL_LIGHT_*) and `guarded` are
+ * constants in specialized kernels, and the branches then vanish. */
+static inline light_reach reach(__global const float4* L, const int lflags, const vertex_state* v, const int guarded) {
+    light_reach r;
+    const float4 P = L[FFL_L_POSITION];
+    if (lflags & FFL_LIGHT_POSITIONAL) {
+        r.d.x = P.x - v->V.x;
+        r.d.y = P.y - v->V.y;
+        r.d.z = P.z - v->V.z;
+        const real d2 = dot3(r.d, r.d);
+        const real inv_d = inv_length(d2); /* at the light: VP = 0 */
+        r.VP.x = r.d.x * inv_d;
+        r.VP.y = r.d.y * inv_d;
+        r.VP.z = r.d.z * inv_d;
+        r.att_spot = (real)1.0f;
+#if HAS(FFL_FEATURE_ATTENUATION)
+        if (lflags & FFL_LIGHT_ATTENUATED) {
+            const float4 k = L[FFL_L_PARAMS];
+            const real dist = d2 * inv_d; /* the unnormalized distance */
+            const real denominator = fma(k.w, d2, fma(k.z, dist, k.y));
+            r.att_spot = 1.0f / denominator; /* +inf where it reaches 0 (guarded lights only) */
+        }
+#endif
+#if HAS(FFL_FEATURE_SPOT)
+        if (lflags & FFL_LIGHT_SPOT) {
+            /* x = P_pliV ⊙ ŝ_dli; the cone test uses the unclamped cosine,
+             * the power x^e takes x² = 1 − |d × ŝ|² / (|d|²|ŝ|²). */
+            const float4 spot_dir = L[FFL_L_SPOT];
+            const float e = L[FFL_L_PARAMS].x;
+            const real x = -dot3u(r.VP, spot_dir.xyz);
+            const real c2 = x * x * L[FFL_L_SPOT_NORM].x; /* cos²: ŝ need not be exactly unit; 0 at the light */
+            real power;
+            if (e == rint(e) && e <= FFL_DIRECT_POWER_MAX) {
+                power = power_of_square(fmin(c2, 1.0f), (int)e);
+            } else {
+                const real scale = (inv_d * inv_d) * L[FFL_L_SPOT_NORM].x; /* 1/(|d|²|ŝ|²) */
+                const real s2 = select(cross2u(r.d, spot_dir.xyz) * scale, (real)1.0f, d2 == 0.0f);
+                power = power_of_cos2(c2, s2, e);
+            }
+            const real spot = select((real)0.0f, power, x >= spot_dir.w);
+            r.att_spot = guarded ? times(r.att_spot, spot) : r.att_spot * spot;
+        }
+#endif
+    } else {
+        /* directional: VP is the light's direction, no attenuation, and the
+         * spot factor is the same for every vertex. */
+        r.VP.x = (real)P.x;
+        r.VP.y = (real)P.y;
+        r.VP.z = (real)P.z;
+        r.att_spot = (real)L[FFL_L_AMBIENT].w;
+    }
+    return r;
+}
+
+/* The ambient, diffuse and specular weights of a light that reaches the vertex. */
+static inline light_weights shade(__global const float4* L, const int lflags, light_reach r, const vertex_state* v,
+                                  const int two_side, const int local_viewer, const int guarded) {
+    light_weights w;
+    w.ambient = r.att_spot;
+    const real n_dot_VP = dot3(v->n, r.VP);
+    w.diffuse = guarded ? times(r.att_spot, fmax(n_dot_VP, 0.0f)) : r.att_spot * fmax(n_dot_VP, 0.0f);
+    w.diffuse_back = guarded ? times(r.att_spot, fmax(-n_dot_VP, 0.0f)) : r.att_spot * fmax(-n_dot_VP, 0.0f);
+    w.specular = w.specular_back = (real)0.0f;
+    if (lflags & FFL_LIGHT_SPECULAR) {
+        /* n ⊙ ĥ with ĥ = h/|h|, h = VP_pli + VP_e (or + (0,0,1)); its
+         * square (n·ĥ)² = |n|²(1 − |n × h|²/(|n|²|h|²)). */
+        /* sin²(n, h) from a cross product, only for the exponents that need it */
+        const int need_sin2 = !(direct_power(v->shininess_front) && v->range_front != power_wide) ||
+                              (two_side && !(direct_power(v->shininess_back) && v->range_back != power_wide));
+        real n_dot_h, scale, sin2 = (real)0.0f;
+        if (!local_viewer && !(lflags & FFL_LIGHT_POSITIONAL)) {
+            const float4 h_hat = L[FFL_L_HALFWAY];
+            n_dot_h = dot3u(v->n, h_hat.xyz);
+            scale = v->inv_n2 * h_hat.w; /* 1/(|n|²|ĥ|²) */
+            if (need_sin2) sin2 = cross2u(v->n, h_hat.xyz) * scale;
+        } else {
+            vec3r h;
+            h.x = r.VP.x + v->VPe.x;
+            h.y = r.VP.y + v->VPe.y;
+            h.z = r.VP.z + v->VPe.z;
+            n_dot_h = dot3(v->n, h); /* |h| = 0: ĥ = 0, n ⊙ ĥ = 0 */
+            scale = v->inv_n2 / dot3(h, h);
+            if (need_sin2) sin2 = cross2(v->n, h) * scale;
+        }
+        const real c2 = n_dot_h * n_dot_h * scale; /* cos²(n, h) */
+        /* f_i: no highlight where n · VP <= 0; n ⊙ ĥ = 0 where n · h <= 0. */
+        w.specular = highlight_weight(r.att_spot, v->n_power_front, v->range_front, c2, sin2, v->shininess_front,
+                                      n_dot_h, n_dot_VP, guarded);
+        if (two_side) { /* the back face: −n, the same angle */
+            w.specular_back = highlight_weight(r.att_spot, v->n_power_back, v->range_back, c2, sin2,
+                                               v->shininess_back, -n_dot_h, -n_dot_VP, guarded);
+        }
+    }
+    return w;
+}
+
+static inline void add_light(light_sums* s, light_weights w, __global const float4* L, const int two_side,
+                             const int guarded) {
+    accumulate(&s->A, w.ambient, L[FFL_L_AMBIENT].xyz, guarded);
+    accumulate(&s->D, w.diffuse, L[FFL_L_DIFFUSE].xyz, guarded);
+    accumulate(&s->S, w.specular, L[FFL_L_SPECULAR].xyz, guarded);
+    if (two_side) {
+        accumulate(&s->Db, w.diffuse_back, L[FFL_L_DIFFUSE].xyz, guarded);
+        accumulate(&s->Sb, w.specular_back, L[FFL_L_SPECULAR].xyz, guarded);
+    }
+}
+
+/* Lights [begin, end): the sums of their weighted colors. */
+static inline void light_loop(light_sums* s, __global const float4* lights, int begin, int end, const vertex_state* v,
+                              const int two_side, const int local_viewer) {
+    for (int i = begin; i < end; ++i) {
+        __global const float4* L = lights + i * FFL_LIGHT_FLOAT4S;
+        const int lflags = as_int(L[FFL_L_POSITION].w);
+        const int guarded = HAS(FFL_FEATURE_UNBOUNDED) && (lflags & FFL_LIGHT_UNBOUNDED);
+        const light_reach r = reach(L, lflags, v, guarded);
+        add_light(s, shade(L, lflags, r, v, two_side, local_viewer, guarded), L, two_side, guarded);
+    }
 }
 
 /* ---- the kernel ---------------------------------------------------------- */
@@ -647,8 +848,12 @@ __kernel void light_vertices(__global const float* positions, __global const flo
     /* The normal is transformed in double (once per vertex): without
      * normalize, the highlight's power raises |n| to s_rm, up to 128, which
      * would amplify float32's rounding of n and |n|² beyond the tolerance. */
-    const float shininess_front = J[FFL_J_SHININESS].x;
-    const float shininess_back = J[FFL_J_SHININESS].y;
+    vertex_state v;
+    v.V = V;
+    v.VPe = VPe;
+    v.shininess_front = J[FFL_J_SHININESS].x;
+    v.shininess_back = J[FFL_J_SHININESS].y;
+    const float shininess_front = v.shininess_front, shininess_back = v.shininess_back;
     vec3r n;
     scaled n_power_front, n_power_back; /* |n|^s_rm for each face, for the highlight */
 #if FFL_DOUBLE
@@ -696,108 +901,18 @@ __kernel void light_vertices(__global const float* positions, __global const flo
         }
     }
 #endif
-    const real inv_n2 = 1.0f / dot3(n, n);
+    v.n = n;
+    v.inv_n2 = 1.0f / dot3(n, n);
+    v.n_power_front = n_power_front;
+    v.n_power_back = n_power_back;
+    v.range_front = range_of(n_power_front);
+    v.range_back = two_side ? range_of(n_power_back) : power_unit;
 
-
-    sum3 A = zero3();              /* Σ att·spot·a_cli */
-    sum3 D = zero3(), S = zero3();  /* front: Σ att·spot·(n⊙VP)·d_cli, Σ att·spot·f·(n⊙ĥ)^s_rm·s_cli */
-    sum3 Db = zero3(), Sb = zero3(); /* back, with −n */
-
+    light_sums sums;
+    sums.A = sums.D = sums.S = sums.Db = sums.Sb = zero3();
     const int first = control.y, count = control.z;
-    for (int i = 0; i < count; ++i) {
-        __global const float4* L = lights + (first + i) * FFL_LIGHT_FLOAT4S;
-        const float4 P = L[FFL_L_POSITION];
-        const int lflags = as_int(P.w);
-        const int guarded = HAS(FFL_FEATURE_UNBOUNDED) && (lflags & FFL_LIGHT_UNBOUNDED);
-
-        /* VP_pli, att_i and spot_i */
-        vec3r VP;
-        real att_spot;
-        if (lflags & FFL_LIGHT_POSITIONAL) {
-            vec3r d;
-            d.x = P.x - V.x;
-            d.y = P.y - V.y;
-            d.z = P.z - V.z;
-            const real d2 = dot3(d, d);
-            const real inv_d = inv_length(d2); /* at the light: VP = 0 */
-            VP.x = d.x * inv_d;
-            VP.y = d.y * inv_d;
-            VP.z = d.z * inv_d;
-            att_spot = (real)1.0f;
-#if HAS(FFL_FEATURE_ATTENUATION)
-            if (lflags & FFL_LIGHT_ATTENUATED) {
-                const float4 k = L[FFL_L_PARAMS];
-                const real dist = d2 * inv_d; /* the unnormalized distance */
-                const real denominator = fma(k.w, d2, fma(k.z, dist, k.y));
-                att_spot = 1.0f / denominator; /* +inf where it reaches 0 (guarded lights only) */
-            }
-#endif
-#if HAS(FFL_FEATURE_SPOT)
-            if (lflags & FFL_LIGHT_SPOT) {
-                /* x = P_pliV ⊙ ŝ_dli; the cone test uses the unclamped cosine,
-                 * the power x^e takes x² = 1 − |d × ŝ|² / (|d|²|ŝ|²). */
-                const float4 spot_dir = L[FFL_L_SPOT];
-                const real x = -dot3u(VP, spot_dir.xyz);
-                const real scale = (inv_d * inv_d) * L[FFL_L_SPOT_NORM].x; /* 1/(|d|²|ŝ|²) */
-                const mask at_light = d2 == 0.0f;                         /* there x = 0 */
-                const real c2 = select(x * x * L[FFL_L_SPOT_NORM].x, (real)0.0f, at_light);
-                const real s2 = select(cross2u(d, spot_dir.xyz) * scale, (real)1.0f, at_light);
-                const real spot = select((real)0.0f, power_of_cos2(c2, s2, L[FFL_L_PARAMS].x), x >= spot_dir.w);
-                att_spot = guarded ? times(att_spot, spot) : att_spot * spot;
-            }
-#endif
-        } else {
-            /* directional: VP is the light's direction, no attenuation, and the
-             * spot factor is the same for every vertex. */
-            VP.x = (real)P.x;
-            VP.y = (real)P.y;
-            VP.z = (real)P.z;
-            att_spot = (real)L[FFL_L_AMBIENT].w;
-        }
-        if (!ANY(att_spot != 0.0f)) continue; /* outside every lane's cone */
-
-        accumulate(&A, att_spot, L[FFL_L_AMBIENT].xyz);
-
-        const real n_dot_VP = dot3(n, VP);
-        accumulate(&D, guarded ? times(att_spot, fmax(n_dot_VP, 0.0f)) : att_spot * fmax(n_dot_VP, 0.0f),
-                   L[FFL_L_DIFFUSE].xyz);
-#if HAS(FFL_FEATURE_TWO_SIDE)
-        if (two_side) {
-            accumulate(&Db, guarded ? times(att_spot, fmax(-n_dot_VP, 0.0f)) : att_spot * fmax(-n_dot_VP, 0.0f),
-                       L[FFL_L_DIFFUSE].xyz);
-        }
-#endif
-
-        if (lflags & FFL_LIGHT_SPECULAR) {
-            /* n ⊙ ĥ with ĥ = h/|h|, h = VP_pli + VP_e (or + (0,0,1)); its
-             * square (n·ĥ)² = |n|²(1 − |n × h|²/(|n|²|h|²)). */
-            real n_dot_h, scale, sin2;
-            if (!local_viewer && !(lflags & FFL_LIGHT_POSITIONAL)) {
-                const float4 h_hat = L[FFL_L_HALFWAY];
-                n_dot_h = dot3u(n, h_hat.xyz);
-                scale = inv_n2 * h_hat.w; /* 1/(|n|²|ĥ|²) */
-                sin2 = cross2u(n, h_hat.xyz) * scale;
-            } else {
-                vec3r h;
-                h.x = VP.x + VPe.x;
-                h.y = VP.y + VPe.y;
-                h.z = VP.z + VPe.z;
-                n_dot_h = dot3(n, h); /* |h| = 0: ĥ = 0, n ⊙ ĥ = 0 */
-                scale = inv_n2 / dot3(h, h);
-                sin2 = cross2(n, h) * scale;
-            }
-            const real c2 = n_dot_h * n_dot_h * scale; /* cos²(n, h) */
-            /* f_i: no highlight where n · VP <= 0; n ⊙ ĥ = 0 where n · h <= 0. */
-            accumulate(&S, highlight_weight(att_spot, n_power_front, c2, sin2, shininess_front, n_dot_h, n_dot_VP),
-                       L[FFL_L_SPECULAR].xyz);
-#if HAS(FFL_FEATURE_TWO_SIDE)
-            if (two_side) { /* the back face: −n, the same angle */
-                accumulate(&Sb, highlight_weight(att_spot, n_power_back, c2, sin2, shininess_back, -n_dot_h, -n_dot_VP),
-                           L[FFL_L_SPECULAR].xyz);
-            }
-#endif
-        }
-    }
+    light_loop(&sums, lights, first, first + count, &v, two_side, local_viewer);
+    const sum3 A = sums.A, D = sums.D, S = sums.S, Db = sums.Db, Sb = sums.Sb;
 
     /* Materials (color material replaces a property by the vertex color). */
     const int cm_mode = control.w;

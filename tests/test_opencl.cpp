@@ -214,9 +214,14 @@ TEST_CASE("the engine is safe for concurrent callers through the dispatcher", "[
 
 TEST_CASE("programs are built once per variant and reused", "[opencl]") {
     opencl_engine& e = engine();
-    const std::size_t before = e.program_count();
     random_scene_options o;
     for (std::uint64_t k = 0; k < 10; ++k) check_random(e, base_seed + 6000 + k, o);
-    // Only the 8-bit variant may be added by later jobs; float jobs reuse theirs.
-    CHECK(e.program_count() == before);
+    e.wait_for_builds();  // the variants these jobs asked for
+    const std::size_t built = e.program_count();
+    for (std::uint64_t k = 0; k < 10; ++k) {
+        const color_difference d = check_random(e, base_seed + 6000 + k, o);  // now on their own variants
+        INFO(d.describe());
+        CHECK(d.within(color_tolerance));
+    }
+    CHECK(e.program_count() == built);
 }

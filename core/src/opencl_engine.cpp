@@ -165,6 +165,7 @@ opencl_options opencl_options::from_environment() {
     o.devices = env_or("FFLIGHT_OPENCL_DEVICES", "auto");
     o.vector_width = env_unsigned("FFLIGHT_VECTOR_WIDTH", 0);
     o.work_group = env_unsigned("FFLIGHT_WORK_GROUP", 0);
+    o.specialize = env_unsigned("FFLIGHT_SPECIALIZE", 1) != 0;
     return o;
 }
 
@@ -216,6 +217,7 @@ opencl_engine::opencl_engine(const opencl_options& options) {
     for (auto& d : devices_) device_ids_.push_back(d->id);
 
     width_ = choose_width(options.vector_width, device_ids_);
+    specialize_ = options.specialize;
     work_group_ = options.work_group != 0 ? options.work_group : default_work_group;
     for (cl_device_id id : device_ids_) {
         const auto max_wg = cl::device_value<std::size_t>(id, CL_DEVICE_MAX_WORK_GROUP_SIZE);
@@ -241,14 +243,14 @@ opencl_engine::opencl_engine(const opencl_options& options) {
     }
 
     // The generic variant serves every job; build it now so the first job
-    // does not wait for the compiler.
+    // does not wait for the compiler, and the 8-bit one in the background.
     program_for({FFL_FEATURE_ALL, false});
+    program_ready({FFL_FEATURE_ALL, true});
 }
 
 opencl_engine::~opencl_engine() {
-    // Wait for background builds before the context goes.
-    std::lock_guard lock(programs_mutex_);
-    for (auto& [key, entry] : programs_) entry.wait();
+    // Background builds use the context: wait for them before it goes.
+    wait_for_builds();
 }
 
 const device_description& opencl_engine::device(std::size_t index) const { return devices_.at(index)->info; }
@@ -260,6 +262,31 @@ unsigned opencl_engine::batch_key(const job& j) const {
 std::size_t opencl_engine::program_count() const {
     std::lock_guard lock(programs_mutex_);
     return programs_.size();
+}
+
+cl::handle<cl_program> opencl_engine::build_program(program_key key) const {
+    const auto [layout_text, lighting_text] = kernel_texts();
+    const char* sources[] = {layout_text.data(), lighting_text.data()};
+    const std::size_t lengths[] = {layout_text.size(), lighting_text.size()};
+    cl_int status = CL_SUCCESS;
+    cl::handle<cl_program> program(clCreateProgramWithSource(context_.get(), 2, sources, lengths, &status));
+    cl::check(status, "clCreateProgramWithSource");
+    // Denormals flushed: high powers of small cosines land in float's
+    // denormal range, where x86 arithmetic takes microcode assists (the
+    // benchmark ran 1.65x slower); what is flushed is below 1.2e-38.
+    const std::string options = "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
+                                " -DFFL_FEATURES=" + std::to_string(key.features) +
+                                " -DFFL_UNORM8=" + std::to_string(key.unorm8 ? 1 : 0);
+    status = clBuildProgram(program.get(), static_cast<cl_uint>(device_ids_.size()), device_ids_.data(),
+                            options.c_str(), nullptr, nullptr);
+    if (status != CL_SUCCESS) {
+        std::size_t size = 0;
+        clGetProgramBuildInfo(program.get(), device_ids_.front(), CL_PROGRAM_BUILD_LOG, 0, nullptr, &size);
+        std::string log(size, '\0');
+        clGetProgramBuildInfo(program.get(), device_ids_.front(), CL_PROGRAM_BUILD_LOG, size, log.data(), nullptr);
+        throw cl::build_error(status, options, log);
+    }
+    return program;
 }
 
 cl_program opencl_engine::program_for(program_key key) {
@@ -279,32 +306,46 @@ cl_program opencl_engine::program_for(program_key key) {
     }
     if (build) {
         try {
-            const auto [layout_text, lighting_text] = kernel_texts();
-            const char* sources[] = {layout_text.data(), lighting_text.data()};
-            const std::size_t lengths[] = {layout_text.size(), lighting_text.size()};
-            cl_int status = CL_SUCCESS;
-            auto program = std::make_shared<cl::handle<cl_program>>(
-                clCreateProgramWithSource(context_.get(), 2, sources, lengths, &status));
-            cl::check(status, "clCreateProgramWithSource");
-            const std::string options = "-cl-std=CL1.2 -DFFL_WIDTH=" + std::to_string(width_) +
-                                        " -DFFL_FEATURES=" + std::to_string(key.features) +
-                                        " -DFFL_UNORM8=" + std::to_string(key.unorm8 ? 1 : 0);
-            status = clBuildProgram(program->get(), static_cast<cl_uint>(device_ids_.size()), device_ids_.data(),
-                                    options.c_str(), nullptr, nullptr);
-            if (status != CL_SUCCESS) {
-                std::size_t size = 0;
-                clGetProgramBuildInfo(program->get(), device_ids_.front(), CL_PROGRAM_BUILD_LOG, 0, nullptr, &size);
-                std::string log(size, '\0');
-                clGetProgramBuildInfo(program->get(), device_ids_.front(), CL_PROGRAM_BUILD_LOG, size, log.data(),
-                                      nullptr);
-                throw cl::build_error(status, options, log);
-            }
-            promise.set_value(std::move(program));
+            promise.set_value(std::make_shared<cl::handle<cl_program>>(build_program(key)));
         } catch (...) {
             promise.set_exception(std::current_exception());
         }
     }
     return entry.get()->get();
+}
+
+bool opencl_engine::program_ready(program_key key) {
+    std::lock_guard lock(programs_mutex_);
+    auto it = programs_.find(key);
+    if (it == programs_.end()) {
+        auto promise = std::make_shared<std::promise<program_ptr>>();
+        programs_.emplace(key, promise->get_future().share());
+        // Built off the dispatch path; the generic variant serves meanwhile.
+        std::thread([this, key, promise] {
+            try {
+                promise->set_value(std::make_shared<cl::handle<cl_program>>(build_program(key)));
+            } catch (...) {
+                promise->set_exception(std::current_exception());
+            }
+        }).detach();
+        return false;
+    }
+    if (it->second.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return false;
+    try {
+        it->second.get();
+        return true;
+    } catch (...) {
+        return false;  // a variant that does not build is never used; the generic one is
+    }
+}
+
+void opencl_engine::wait_for_builds() const {
+    std::vector<std::shared_future<program_ptr>> pending;
+    {
+        std::lock_guard lock(programs_mutex_);
+        for (const auto& [key, entry] : programs_) pending.push_back(entry);
+    }
+    for (auto& f : pending) f.wait();
 }
 
 cl_kernel opencl_engine::kernel_for(device_state& d, program_key key) {
@@ -434,7 +475,10 @@ void opencl_engine::run(std::size_t device, std::span<job* const> jobs, std::spa
     mem[5] = wrap(light_bytes ? d.light_table.data() : nullptr, light_bytes, CL_MEM_READ_ONLY);
     for (int k = 0; k < 4; ++k) mem[6 + k] = wrap(out[k], vertices * out_bpv, CL_MEM_WRITE_ONLY);
 
-    const cl_kernel kernel = kernel_for(d, {FFL_FEATURE_ALL, unorm8});
+    // The batch's own variant once built; the generic one until then.
+    const program_key exact{d.records.features, unorm8};
+    const bool use_exact = specialize_ && program_ready(exact);
+    const cl_kernel kernel = kernel_for(d, use_exact ? exact : program_key{FFL_FEATURE_ALL, unorm8});
     for (cl_uint a = 0; a < 10; ++a) {
         cl_mem m = mem[a].get();
         cl::check(clSetKernelArg(kernel, a, sizeof(cl_mem), &m), "clSetKernelArg");

@@ -26,9 +26,10 @@ struct opencl_options {
     std::string devices = "auto";
     unsigned vector_width = 0;  // vertices per work-item (1, 4, 8, 16); 0: the device's preference
     unsigned work_group = 0;    // work-items per work-group; 0: default
+    bool specialize = true;     // compile variants for the features batches use (else generic only)
 
     // FFLIGHT_OPENCL_PLATFORM, FFLIGHT_OPENCL_DEVICES, FFLIGHT_VECTOR_WIDTH,
-    // FFLIGHT_WORK_GROUP override the defaults.
+    // FFLIGHT_WORK_GROUP, FFLIGHT_SPECIALIZE (0 or 1) override the defaults.
     static opencl_options from_environment();
 };
 
@@ -46,8 +47,10 @@ public:
 
     const std::string& platform_name() const { return platform_name_; }
     unsigned work_group() const { return work_group_; }
-    // Kernel variants built so far (for info and tests).
+    // Kernel variants built or being built (for info and tests).
     std::size_t program_count() const;
+    // Waits for the variants being built in the background.
+    void wait_for_builds() const;
 
 private:
     struct device_state;
@@ -57,7 +60,12 @@ private:
         auto operator<=>(const program_key&) const = default;
     };
 
+    // The program for `key`, building it now if needed (blocking).
     cl_program program_for(program_key key);
+    // Whether `key`'s program is built; if it is not even started, starts
+    // building it in the background.
+    bool program_ready(program_key key);
+    cl::handle<cl_program> build_program(program_key key) const;
     cl_kernel kernel_for(device_state& d, program_key key);
 
     std::string platform_name_;
@@ -66,6 +74,7 @@ private:
     std::vector<cl_device_id> device_ids_;
     unsigned width_ = 16;
     unsigned work_group_ = 16;
+    bool specialize_ = true;
 
     mutable std::mutex programs_mutex_;
     using program_ptr = std::shared_ptr<cl::handle<cl_program>>;
