@@ -46,9 +46,9 @@ constexpr std::size_t id_digits = 12;
 
 // The request, encoded once, with the place of its id's digits.
 struct request_template {
-    std::string head;                                 // JSON line, or binary head (header, table, envelope)
+    std::string head;  // JSON line, or binary head (header, table, envelope)
     std::vector<std::span<const std::byte>> sections;  // binary only
-    std::size_t id_at = 0;                            // offset of the id digits in head
+    std::size_t id_at = 0;                             // offset of the id digits in head
     std::size_t bytes = 0;
 
     void stamp(std::string& out, std::uint64_t id) const {
@@ -108,7 +108,8 @@ std::uint64_t id_from(std::string_view text) {
     const auto at = text.find("\"b");
     if (at == std::string_view::npos || at + 2 + id_digits > text.size()) return UINT64_MAX;
     std::uint64_t id = 0;
-    for (std::size_t i = 0; i < id_digits; ++i) id = id * 10 + static_cast<std::uint64_t>(text[at + 2 + i] - '0');
+    for (std::size_t i = 0; i < id_digits; ++i)
+        id = id * 10 + static_cast<std::uint64_t>(text[at + 2 + i] - '0');
     return id;
 }
 
@@ -135,18 +136,20 @@ reply_summary summarize(std::string_view text) {
 }
 
 class bench {
-public:
+  public:
     bench(settings s, request_template t) : s_(std::move(s)), t_(std::move(t)) {}
 
     tally run(bool live) {
         live_ = live;
         start_ = clock_type::now();
         measure_from_ = start_ + to_duration(s_.warmup_s);
-        stop_at_ = s_.requests ? clock_type::time_point::max() : measure_from_ + to_duration(s_.duration_s);
+        stop_at_ = s_.requests ? clock_type::time_point::max()
+                               : measure_from_ + to_duration(s_.duration_s);
         for (std::size_t c = 0; c < s_.connections; ++c) {
             auto conn = std::make_shared<channel>(io_);
             channels_.push_back(conn);
-            asio::co_spawn(io_, run_channel(conn, s_.servers[c % s_.servers.size()]), asio::detached);
+            asio::co_spawn(io_, run_channel(conn, s_.servers[c % s_.servers.size()]),
+                           asio::detached);
         }
         if (s_.open_loop) asio::co_spawn(io_, schedule(), asio::detached);
         asio::co_spawn(io_, report_progress(), asio::detached);
@@ -164,24 +167,30 @@ public:
         return result_;
     }
 
-    double measured_seconds() const { return std::chrono::duration<double>(measured_end_ - measure_from_).count(); }
+    double measured_seconds() const {
+        return std::chrono::duration<double>(measured_end_ - measure_from_).count();
+    }
     double cpu_seconds() const { return cpu_seconds_; }
 
-private:
+  private:
     struct pending {
         clock_type::time_point intended, sent;
     };
     struct channel {
-        explicit channel(asio::io_context& io) : socket(io), wakeup(io) { wakeup.expires_at(clock_type::time_point::max()); }
+        explicit channel(asio::io_context& io) : socket(io), wakeup(io) {
+            wakeup.expires_at(clock_type::time_point::max());
+        }
         tcp::socket socket;
         asio::steady_timer wakeup;
-        std::deque<std::pair<std::uint64_t, clock_type::time_point>> queue;  // open loop: id, intended time
+        std::deque<std::pair<std::uint64_t, clock_type::time_point>>
+            queue;  // open loop: id, intended time
         std::unordered_map<std::uint64_t, pending> in_flight;
         bool alive = true;
     };
 
     static clock_type::duration to_duration(double seconds) {
-        return std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(seconds));
+        return std::chrono::duration_cast<clock_type::duration>(
+            std::chrono::duration<double>(seconds));
     }
 
     bool issuing(clock_type::time_point now) const {
@@ -191,7 +200,8 @@ private:
     }
     std::uint64_t warmup_requests() const { return 0; }
 
-    void record(const reply_summary& r, const pending& p, clock_type::time_point now, std::size_t bytes_in) {
+    void record(const reply_summary& r, const pending& p, clock_type::time_point now,
+                std::size_t bytes_in) {
         const bool measured = p.intended >= measure_from_ && p.intended < stop_at_;
         if (!measured) return;
         measured_end_ = std::max(measured_end_, now);
@@ -233,7 +243,9 @@ private:
         c.socket.close(ec);
         c.wakeup.cancel();
         (void)now;
-        if (std::all_of(channels_.begin(), channels_.end(), [](const auto& ch) { return !ch->alive; })) stop();
+        if (std::all_of(channels_.begin(), channels_.end(),
+                        [](const auto& ch) { return !ch->alive; }))
+            stop();
     }
 
     // The open loop's clock: job k is due at start + k / rate.
@@ -262,10 +274,13 @@ private:
     asio::awaitable<void> run_channel(std::shared_ptr<channel> c, server_address server) {
         try {
             tcp::resolver resolver(io_);
-            auto [rec, endpoints] = co_await resolver.async_resolve(server.host, std::to_string(server.port), use_tuple);
-            if (rec) throw std::runtime_error("resolve " + server.to_string() + ": " + rec.message());
+            auto [rec, endpoints] = co_await resolver.async_resolve(
+                server.host, std::to_string(server.port), use_tuple);
+            if (rec)
+                throw std::runtime_error("resolve " + server.to_string() + ": " + rec.message());
             auto [cec, ep] = co_await asio::async_connect(c->socket, endpoints, use_tuple);
-            if (cec) throw std::runtime_error("connect " + server.to_string() + ": " + cec.message());
+            if (cec)
+                throw std::runtime_error("connect " + server.to_string() + ": " + cec.message());
             c->socket.set_option(tcp::no_delay(true));
         } catch (const std::exception& e) {
             if (!reported_connect_error_) std::cerr << "fflight bench: " << e.what() << "\n";
@@ -290,7 +305,9 @@ private:
                 c->queue.pop_front();
             } else {
                 if (!c->in_flight.empty()) {  // closed loop: one job at a time
-                    c->wakeup.expires_at(clock_type::time_point::max());
+                    // At the end, the answer still due is awaited below, up to --timeout.
+                    if (!issuing(clock_type::now())) break;
+                    c->wakeup.expires_at(stop_at_);
                     co_await c->wakeup.async_wait(use_tuple);
                     continue;
                 }
@@ -321,7 +338,9 @@ private:
         c->alive = false;
         boost::system::error_code ec;
         c->socket.close(ec);
-        if (std::all_of(channels_.begin(), channels_.end(), [](const auto& ch) { return !ch->alive; })) stop();
+        if (std::all_of(channels_.begin(), channels_.end(),
+                        [](const auto& ch) { return !ch->alive; }))
+            stop();
     }
 
     asio::awaitable<void> read_responses(std::shared_ptr<channel> c) {
@@ -340,7 +359,8 @@ private:
                     end -= begin;
                     begin = 0;
                 }
-                auto [ec, n] = co_await c->socket.async_read_some(asio::buffer(buf.data() + end, buf.size() - end), use_tuple);
+                auto [ec, n] = co_await c->socket.async_read_some(
+                    asio::buffer(buf.data() + end, buf.size() - end), use_tuple);
                 if (ec) co_return false;
                 end += n;
             }
@@ -350,24 +370,31 @@ private:
             std::string_view text;
             std::size_t bytes = 0;
             if (!co_await fill(1)) break;
-            if (buf[begin] == 'F') {  // a binary frame: header, table, envelope, then skip the sections
+            if (buf[begin] ==
+                'F') {  // a binary frame: header, table, envelope, then skip the sections
                 if (!co_await fill(binary::header_bytes)) break;
-                const binary::header h = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
-                    reinterpret_cast<const unsigned char*>(buf.data() + begin), binary::header_bytes));
+                const binary::header h =
+                    binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
+                        reinterpret_cast<const unsigned char*>(buf.data() + begin),
+                        binary::header_bytes));
                 const std::size_t table = h.section_count * binary::section_entry_bytes;
                 if (!co_await fill(binary::header_bytes + table + h.envelope_bytes)) break;
                 const auto sections = binary::parse_sections(
-                    std::span<const unsigned char>(reinterpret_cast<const unsigned char*>(buf.data() + begin + 16), table),
+                    std::span<const unsigned char>(
+                        reinterpret_cast<const unsigned char*>(buf.data() + begin + 16), table),
                     h.section_count);
                 std::size_t payload = 0;
                 for (const auto& s : sections) payload += s.bytes;
-                if (!co_await fill(binary::header_bytes + table + h.envelope_bytes + payload)) break;
-                text = std::string_view(buf.data() + begin + binary::header_bytes + table, h.envelope_bytes);
+                if (!co_await fill(binary::header_bytes + table + h.envelope_bytes + payload))
+                    break;
+                text = std::string_view(buf.data() + begin + binary::header_bytes + table,
+                                        h.envelope_bytes);
                 bytes = binary::header_bytes + table + h.envelope_bytes + payload;
             } else {
                 std::size_t scanned = 0;
                 const char* nl = nullptr;
-                while (!(nl = static_cast<const char*>(std::memchr(buf.data() + begin + scanned, '\n', end - begin - scanned)))) {
+                while (!(nl = static_cast<const char*>(std::memchr(buf.data() + begin + scanned,
+                                                                   '\n', end - begin - scanned)))) {
                     scanned = end - begin;
                     if (!co_await fill(end - begin + 1)) co_return fail(*c, "connection_error");
                 }
@@ -399,8 +426,10 @@ private:
             if (!live_ || stopping_) continue;
             const std::uint64_t jobs = result_.jobs;
             const bool warming = clock_type::now() < measure_from_;
-            std::fprintf(stderr, "\r\033[K[%3ds]%s %llu jobs/s, p50 %.2f ms, p99 %.2f ms, errors %llu", second,
-                         warming ? " warming up," : "", static_cast<unsigned long long>(jobs - last_jobs),
+            std::fprintf(stderr,
+                         "\r\033[K[%3ds]%s %llu jobs/s, p50 %.2f ms, p99 %.2f ms, errors %llu",
+                         second, warming ? " warming up," : "",
+                         static_cast<unsigned long long>(jobs - last_jobs),
                          static_cast<double>(result_.corrected.percentile(50)) / 1e6,
                          static_cast<double>(result_.corrected.percentile(99)) / 1e6,
                          static_cast<unsigned long long>(error_count()));
@@ -420,30 +449,36 @@ private:
     tally result_;
 };
 
-double ms(std::uint64_t ns) { return static_cast<double>(ns) / 1e6; }
+double ms(std::uint64_t ns) {
+    return static_cast<double>(ns) / 1e6;
+}
 
 }  // namespace
 
 int bench_command(int argc, char** argv) {
-    command_line cl("bench", "[--server a:1,b:2] [--concurrency C | --rate R] [--duration S | --requests N] [options]",
-                    {{"--server", "HOST:PORT,...", "server(s); connections are spread over them", "127.0.0.1:7878"},
-                     {"--concurrency", "C", "closed loop: C connections, one job in flight each", "16"},
-                     {"--rate", "R", "open loop: R jobs per second, latency from each job's due time", ""},
-                     {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
-                     {"--duration", "SECONDS", "how long to measure", "10"},
-                     {"--requests", "N", "measure N jobs instead of a duration", ""},
-                     {"--warmup", "SECONDS", "load before measuring, not counted", "1"},
-                     {"--vertices", "N", "vertices per job (the benchmark scene)", "1000"},
-                     {"--lights", "L", "lights per job", "8"},
-                     {"--encoding", "json|binary", "the wire encoding", "binary"},
-                     {"--format", "float32|unorm8", "the color format asked for", "float32"},
-                     {"--timeout", "SECONDS", "for answers still due at the end", "30"},
-                     {"--json", "", "print the report as JSON", ""}});
+    command_line cl(
+        "bench",
+        "[--server a:1,b:2] [--concurrency C | --rate R] [--duration S | --requests N] [options]",
+        {{"--server", "HOST:PORT,...", "server(s); connections are spread over them",
+          "127.0.0.1:7878"},
+         {"--concurrency", "C", "closed loop: C connections, one job in flight each", "16"},
+         {"--rate", "R", "open loop: R jobs per second, latency from each job's due time", ""},
+         {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
+         {"--duration", "SECONDS", "how long to measure", "10"},
+         {"--requests", "N", "measure N jobs instead of a duration", ""},
+         {"--warmup", "SECONDS", "load before measuring, not counted", "1"},
+         {"--vertices", "N", "vertices per job (the benchmark scene)", "1000"},
+         {"--lights", "L", "lights per job", "8"},
+         {"--encoding", "json|binary", "the wire encoding", "binary"},
+         {"--format", "float32|unorm8", "the color format asked for", "float32"},
+         {"--timeout", "SECONDS", "for answers still due at the end", "30"},
+         {"--json", "", "print the report as JSON", ""}});
     if (!cl.parse(argc, argv, 2)) return 0;
     settings s;
     s.servers = server_address::parse_list(cl.get("--server"));
     s.open_loop = cl.has("--rate");
-    if (s.open_loop && cl.has("--concurrency")) throw usage_error("bench: --rate and --concurrency exclude each other");
+    if (s.open_loop && cl.has("--concurrency"))
+        throw usage_error("bench: --rate and --concurrency exclude each other");
     if (s.open_loop) {
         s.rate = cl.number("--rate");
         if (!(s.rate > 0)) throw usage_error("bench: --rate must be positive");
@@ -457,8 +492,10 @@ int bench_command(int argc, char** argv) {
     if (cl.has("--requests")) s.requests = cl.count("--requests");
     s.timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
     const std::string encoding = cl.get("--encoding"), format = cl.get("--format");
-    if (encoding != "json" && encoding != "binary") throw usage_error("bench: --encoding: '" + encoding + "' is not json or binary");
-    if (format != "float32" && format != "unorm8") throw usage_error("bench: --format: '" + format + "' is not float32 or unorm8");
+    if (encoding != "json" && encoding != "binary")
+        throw usage_error("bench: --encoding: '" + encoding + "' is not json or binary");
+    if (format != "float32" && format != "unorm8")
+        throw usage_error("bench: --format: '" + format + "' is not float32 or unorm8");
 
     const std::size_t vertices = cl.count("--vertices"), lights = cl.count("--lights");
     job j = benchmark_job(vertices, lights);
@@ -478,9 +515,12 @@ int bench_command(int argc, char** argv) {
         nlohmann::json errs = nlohmann::json::object();
         for (const auto& [code, n] : t.errors) errs[code] = n;
         auto latency = [](const histogram& x) {
-            return nlohmann::json{{"min", ms(x.min())},          {"p50", ms(x.percentile(50))},
-                                  {"p90", ms(x.percentile(90))}, {"p99", ms(x.percentile(99))},
-                                  {"p999", ms(x.percentile(99.9))}, {"max", ms(x.max())},
+            return nlohmann::json{{"min", ms(x.min())},
+                                  {"p50", ms(x.percentile(50))},
+                                  {"p90", ms(x.percentile(90))},
+                                  {"p99", ms(x.percentile(99))},
+                                  {"p999", ms(x.percentile(99.9))},
+                                  {"max", ms(x.max())},
                                   {"mean", x.mean() / 1e6}};
         };
         nlohmann::json servers = nlohmann::json::array();
@@ -513,33 +553,40 @@ int bench_command(int argc, char** argv) {
         std::string servers;
         for (const auto& a : s.servers) servers += (servers.empty() ? "" : ",") + a.to_string();
         std::printf("fflight bench: %s, %s, %s, %zu vertices x %zu lights\n", servers.c_str(),
-                    s.open_loop ? ("open loop at " + std::to_string(static_cast<long long>(s.rate)) + " jobs/s over " +
-                                   std::to_string(s.connections) + " connections")
-                                      .c_str()
-                                : ("closed loop, concurrency " + std::to_string(s.connections)).c_str(),
+                    s.open_loop
+                        ? ("open loop at " + std::to_string(static_cast<long long>(s.rate)) +
+                           " jobs/s over " + std::to_string(s.connections) + " connections")
+                              .c_str()
+                        : ("closed loop, concurrency " + std::to_string(s.connections)).c_str(),
                     encoding.c_str(), vertices, lights);
-        std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors\n", seconds, s.warmup_s,
-                    static_cast<unsigned long long>(t.jobs), static_cast<unsigned long long>(errors));
-        for (const auto& [code, n] : t.errors) std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
-        std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n", jobs_per_s,
-                    jobs_per_s * static_cast<double>(vertices) / 1e6,
+        std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors\n", seconds,
+                    s.warmup_s, static_cast<unsigned long long>(t.jobs),
+                    static_cast<unsigned long long>(errors));
+        for (const auto& [code, n] : t.errors)
+            std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
+        std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n",
+                    jobs_per_s, jobs_per_s * static_cast<double>(vertices) / 1e6,
                     jobs_per_s * static_cast<double>(vertices * lights) / 1e6);
-        std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n", static_cast<double>(t.bytes_out) / seconds / 1e6,
+        std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n",
+                    static_cast<double>(t.bytes_out) / seconds / 1e6,
                     static_cast<double>(t.bytes_in) / seconds / 1e6);
-        std::printf("  latency ms%s: min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n",
-                    s.open_loop ? " (from each job's due time)" : "", ms(h.min()), ms(h.percentile(50)),
-                    ms(h.percentile(90)), ms(h.percentile(99)), ms(h.percentile(99.9)), ms(h.max()));
+        std::printf(
+            "  latency ms%s: min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n",
+            s.open_loop ? " (from each job's due time)" : "", ms(h.min()), ms(h.percentile(50)),
+            ms(h.percentile(90)), ms(h.percentile(99)), ms(h.percentile(99.9)), ms(h.max()));
         if (s.open_loop) {
-            std::printf("  latency ms (uncorrected, from the actual send): min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  "
-                        "p99.9 %.3f  max %.3f\n",
-                        ms(u.min()), ms(u.percentile(50)), ms(u.percentile(90)), ms(u.percentile(99)),
-                        ms(u.percentile(99.9)), ms(u.max()));
+            std::printf(
+                "  latency ms (uncorrected, from the actual send): min %.3f  p50 %.3f  p90 %.3f  "
+                "p99 %.3f  "
+                "p99.9 %.3f  max %.3f\n",
+                ms(u.min()), ms(u.percentile(50)), ms(u.percentile(90)), ms(u.percentile(99)),
+                ms(u.percentile(99.9)), ms(u.max()));
         }
-        std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n", t.queue_us / n_ok,
-                    t.compute_us / n_ok, t.batch / n_ok);
+        std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n",
+                    t.queue_us / n_ok, t.compute_us / n_ok, t.batch / n_ok);
         std::printf("  client: %.2f cores of CPU\n", b.cpu_seconds() / seconds);
     }
-    return errors == 0 ? 0 : 1;
+    return errors == 0 && t.jobs > 0 ? 0 : 1;  // a run that measured no job proves nothing
 }
 
 }  // namespace fflight::client

@@ -44,7 +44,9 @@ std::uint64_t histogram::percentile(double p) const {
     if (count_ == 0) return 0;
     if (p <= 0.0) return min_;
     if (p >= 100.0) return max_;
-    const auto rank = static_cast<std::uint64_t>(std::ceil(p / 100.0 * static_cast<double>(count_)));
+    // Less a rounding error's worth: 0.07 * 100 is 7.000000000000001, and its ceiling 8.
+    const double exact = p / 100.0 * static_cast<double>(count_);
+    const auto rank = static_cast<std::uint64_t>(std::ceil(exact - exact * 1e-12));
     std::uint64_t seen = 0;
     for (std::size_t i = 0; i < counts_.size(); ++i) {
         seen += counts_[i];

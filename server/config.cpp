@@ -20,11 +20,19 @@ endpoint endpoint::parse(const std::string& text, const std::string& option) {
     e.host = text.substr(0, colon);
     if (e.host.size() >= 2 && e.host.front() == '[' && e.host.back() == ']') e.host = e.host.substr(1, e.host.size() - 2);
     if (e.host.empty()) e.host = "127.0.0.1";
-    const std::string port = text.substr(colon + 1);
-    char* end = nullptr;
-    const unsigned long p = std::strtoul(port.c_str(), &end, 10);
-    if (*end != '\0' || p > 65535) throw std::invalid_argument(option + ": '" + port + "' is not a port (0-65535)");
-    e.port = static_cast<std::uint16_t>(p);
+    const std::string ports = text.substr(colon + 1);
+    auto port_of = [&](const std::string& text_port) {
+        char* end = nullptr;
+        const unsigned long p = std::strtoul(text_port.c_str(), &end, 10);
+        if (text_port.empty() || *end != '\0' || p > 65535) {
+            throw std::invalid_argument(option + ": '" + text_port + "' is not a port (0-65535)");
+        }
+        return static_cast<std::uint16_t>(p);
+    };
+    const auto dash = ports.find('-');
+    e.port = port_of(ports.substr(0, dash));
+    e.last_port = dash == std::string::npos ? e.port : port_of(ports.substr(dash + 1));
+    if (e.last_port < e.port) throw std::invalid_argument(option + ": the range " + ports + " is empty");
     return e;
 }
 

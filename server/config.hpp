@@ -18,6 +18,7 @@ namespace fflight::server {
 struct endpoint {
     std::string host;
     std::uint16_t port = 0;
+    std::uint16_t last_port = 0;  // HOST:PORT-LAST: the first free port of the range
     std::string to_string() const;
     static endpoint parse(const std::string& text, const std::string& option);
 };

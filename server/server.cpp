@@ -86,7 +86,7 @@ public:
     }
 
     int run() {
-        open_acceptor(acceptor_, resolve(ioc_, cfg_.listen), "--listen");
+        listen_on_first_free(acceptor_, cfg_.listen);
         if (cfg_.metrics_listen) {
             open_acceptor(metrics_acceptor_, resolve(ioc_, *cfg_.metrics_listen), "--metrics-listen");
             asio::co_spawn(ioc_, serve_metrics_http(metrics_acceptor_, ctx_), asio::detached);
@@ -118,6 +118,23 @@ public:
     }
 
 private:
+    // HOST:PORT, or the first port of HOST:PORT-LAST that is free (replicas
+    // sharing the host's network, each on its own port).
+    void listen_on_first_free(tcp::acceptor& acceptor, const endpoint& e) {
+        for (std::uint32_t port = e.port;; ++port) {
+            endpoint one = e;
+            one.port = static_cast<std::uint16_t>(port);
+            try {
+                open_acceptor(acceptor, resolve(ioc_, one), "--listen");
+                return;
+            } catch (const std::exception&) {
+                boost::system::error_code ec;
+                acceptor.close(ec);
+                if (port >= e.last_port) throw;
+            }
+        }
+    }
+
     std::size_t threads() const {
         return cfg_.io_threads != 0 ? cfg_.io_threads : std::max(1u, std::thread::hardware_concurrency());
     }

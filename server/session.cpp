@@ -56,6 +56,8 @@ void session::start() {
         socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->read_loop(); }, asio::detached);
     asio::co_spawn(
         socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->write_loop(); }, asio::detached);
+    asio::co_spawn(
+        socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->watchdog(); }, asio::detached);
 }
 
 void session::close() {
@@ -85,6 +87,39 @@ void session::message_started() {
 
 // ---- reading ----------------------------------------------------------------
 
+// A plain read, with the watchdog armed for its deadline. (Racing the read
+// against a timer with || would drop bytes a read had already taken in when
+// the timer wins the race.)
+asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::read_some(asio::mutable_buffer b) {
+    reading_ = true;
+    arm_watchdog();
+    auto result = co_await socket_.async_read_some(b, use_tuple);
+    reading_ = false;
+    if (timed_out_) std::get<0>(result) = asio::error::timed_out;
+    co_return result;
+}
+
+void session::arm_watchdog() {
+    deadline_ = reading_ ? read_deadline() : clock_type::time_point::max();
+    read_timer_.cancel();  // the watchdog looks at deadline_ again
+}
+
+// Closes the connection when a read outlives its deadline: a client that
+// trickles a message in, or says nothing, does not hold a connection.
+asio::awaitable<void> session::watchdog() {
+    while (!closed_) {
+        read_timer_.expires_at(deadline_);
+        co_await read_timer_.async_wait(use_tuple);
+        if (closed_) break;
+        if (reading_ && clock_type::now() >= deadline_) {
+            timed_out_ = true;
+            log_debug("closing " + peer_ + ": " + (in_message_ ? "read timeout" : "idle timeout"));
+            close();
+            break;
+        }
+    }
+}
+
 asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
     while (end_ - begin_ < bytes) {
         if (closed_) co_return read_status::failed;
@@ -101,17 +136,8 @@ asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
             end_ -= begin_;
             begin_ = 0;
         }
-        const auto deadline = read_deadline();
-        if (clock_type::now() >= deadline) {
-            log_debug("closing " + peer_ + ": " + (in_message_ ? "read timeout" : "idle timeout"));
-            co_return read_status::failed;
-        }
-        read_timer_.expires_at(deadline);
         const std::size_t room = buffer_.size() - json_padding - end_;
-        auto r = co_await (socket_.async_read_some(asio::buffer(buffer_.data() + end_, room), use_tuple) ||
-                           read_timer_.async_wait(use_tuple));
-        if (r.index() == 1) continue;  // the deadline passed or moved: look again
-        auto [ec, n] = std::get<0>(r);
+        auto [ec, n] = co_await read_some(asio::buffer(buffer_.data() + end_, room));
         if (ec) {
             if (ec != asio::error::eof) log_debug("closing " + peer_ + ": read failed: " + ec.message());
             co_return ec == asio::error::eof ? read_status::eof : read_status::failed;
@@ -130,16 +156,7 @@ asio::awaitable<session::read_status> session::read_exact(std::byte* dst, std::s
     std::size_t got = buffered;
     while (got < bytes) {
         if (closed_) co_return read_status::failed;
-        const auto deadline = read_deadline();
-        if (clock_type::now() >= deadline) {
-            log_debug("closing " + peer_ + ": read timeout in a binary section");
-            co_return read_status::failed;
-        }
-        read_timer_.expires_at(deadline);
-        auto r = co_await (socket_.async_read_some(asio::buffer(dst + got, bytes - got), use_tuple) ||
-                           read_timer_.async_wait(use_tuple));
-        if (r.index() == 1) continue;
-        auto [ec, n] = std::get<0>(r);
+        auto [ec, n] = co_await read_some(asio::buffer(dst + got, bytes - got));
         if (ec) {
             log_debug("closing " + peer_ + ": read failed in a binary section: " + ec.message());
             co_return read_status::failed;
@@ -457,7 +474,7 @@ asio::awaitable<void> session::write_loop() {
         }
         ctx_.metrics.add_bytes_out(written);
         last_activity_ = clock_type::now();
-        if (--in_flight_ == 0) read_timer_.cancel();  // the idle clock starts now
+        if (--in_flight_ == 0) arm_watchdog();  // the idle clock starts now
         notify(reader_wakeup_);
     }
     close();

@@ -9,6 +9,7 @@
 #include <deque>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <boost/asio/awaitable.hpp>
@@ -45,6 +46,10 @@ private:
     boost::asio::awaitable<void> read_loop();
     boost::asio::awaitable<void> write_loop();
 
+    boost::asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> read_some(boost::asio::mutable_buffer b);
+    boost::asio::awaitable<void> watchdog();
+    void arm_watchdog();
+
     // Reads until at least `bytes` are buffered.
     boost::asio::awaitable<read_status> fill(std::size_t bytes);
     // Reads into `dst` directly (after what the buffer holds).
@@ -77,6 +82,9 @@ private:
     std::chrono::steady_clock::time_point message_start_{};
     bool in_message_ = false;
     std::chrono::steady_clock::time_point last_activity_;
+    std::chrono::steady_clock::time_point deadline_ = std::chrono::steady_clock::time_point::max();
+    bool reading_ = false;    // a read is pending: the watchdog may end it
+    bool timed_out_ = false;  // the watchdog closed the connection
 
     std::deque<outgoing> queue_;
     std::atomic<std::size_t> in_flight_{0};

@@ -1,0 +1,779 @@
+// The fflight client end to end: its latency histogram against known distributions, then every
+// subcommand run as a child process of the real `fflight` binary ($FFLIGHT) against a real
+// fflightd ($FFLIGHTD) started by the test: health, light (demo mesh, an OBJ file, a scene file),
+// verify, bench (closed loop, open loop, both encodings, two servers), open-loop latency under a
+// server stalled with SIGSTOP, and usage errors.
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <iostream>
+#include <random>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "connection.hpp"
+#include "demo_mesh.hpp"
+#include "fflight/job_codec.hpp"
+#include "histogram.hpp"
+#include "mesh_io.hpp"
+#include "ply.hpp"
+#include "server_process.hpp"
+
+extern char** environ;
+
+using namespace fflight;
+using namespace std::chrono_literals;
+using client::histogram;
+using test::server_process;
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+// ---- running the fflight binary -----------------------------------------------------------
+
+struct run_result {
+    int status = -1;  // the exit status, or 128 + the signal
+    bool timed_out = false;
+    std::string out, err;
+    std::string command;
+};
+
+std::ostream& operator<<(std::ostream& os, const run_result& r) {
+    return os << "$ " << r.command << "\nexit " << r.status << (r.timed_out ? " (timed out)" : "")
+              << "\n--- stdout:\n"
+              << r.out << "--- stderr:\n"
+              << r.err;
+}
+
+std::string fflight_path() {
+    const char* p = std::getenv("FFLIGHT");
+    if (!p || !*p) FAIL("set FFLIGHT to the fflight binary (ctest does)");
+    return p;
+}
+
+// Runs `exe args...` with stdin from /dev/null, capturing stdout and stderr; killed after
+// `timeout`.
+run_result run_program(const std::string& exe, const std::vector<std::string>& args,
+                       std::chrono::milliseconds timeout) {
+    run_result r;
+    r.command = exe;
+    for (const auto& a : args) r.command += " " + a;
+
+    int out[2], err[2];
+    if (::pipe2(out, O_CLOEXEC) != 0 || ::pipe2(err, O_CLOEXEC) != 0)
+        throw std::runtime_error("pipe failed");
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_adddup2(&actions, out[1], 1);
+    posix_spawn_file_actions_adddup2(&actions, err[1], 2);
+    std::vector<std::string> storage{exe};
+    storage.insert(storage.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& s : storage) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    pid_t pid = -1;
+    const int spawned = ::posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    ::close(out[1]);
+    ::close(err[1]);
+    if (spawned != 0) {
+        ::close(out[0]);
+        ::close(err[0]);
+        throw std::runtime_error("cannot run " + exe + ": " + std::strerror(spawned));
+    }
+
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    pollfd fds[2] = {{out[0], POLLIN, 0}, {err[0], POLLIN, 0}};
+    std::string* sinks[2] = {&r.out, &r.err};
+    int open = 2;
+    while (open > 0) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+            deadline - std::chrono::steady_clock::now());
+        if (left.count() <= 0) {
+            r.timed_out = true;
+            ::kill(pid, SIGKILL);
+            break;
+        }
+        const int n = ::poll(fds, 2, static_cast<int>(left.count()));
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) break;
+        for (int k = 0; k < 2; ++k) {
+            if (fds[k].fd < 0 || fds[k].revents == 0) continue;
+            char buf[65536];
+            const ssize_t got = ::read(fds[k].fd, buf, sizeof buf);
+            if (got > 0) {
+                sinks[k]->append(buf, static_cast<std::size_t>(got));
+            } else if (got == 0 || errno != EINTR) {
+                ::close(fds[k].fd);
+                fds[k].fd = -1;
+                --open;
+            }
+        }
+    }
+    for (auto& f : fds) {
+        if (f.fd >= 0) ::close(f.fd);
+    }
+    int status = 0;
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    r.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return r;
+}
+
+run_result run_fflight(const std::vector<std::string>& args,
+                       std::chrono::milliseconds timeout = 90s) {
+    return run_program(fflight_path(), args, timeout);
+}
+
+bool contains(const std::string& text, const std::string& part) {
+    return text.find(part) != std::string::npos;
+}
+
+// ---- files --------------------------------------------------------------------------------
+
+struct temp_dir {
+    fs::path path;
+
+    temp_dir() {
+        const auto seed =
+            std::random_device{}() ^ std::chrono::steady_clock::now().time_since_epoch().count();
+        path = fs::temp_directory_path() / ("fflight_client_" + std::to_string(seed));
+        fs::create_directories(path);
+    }
+    ~temp_dir() {
+        std::error_code ignored;
+        fs::remove_all(path, ignored);
+    }
+    std::string file(const std::string& name) const { return (path / name).string(); }
+};
+
+void write_file(const std::string& path, const std::string& content) {
+    std::ofstream out(path, std::ios::binary);
+    out << content;
+    REQUIRE(out.good());
+}
+
+// The 2×2×2 cube around the origin with a normal per face, faces counter-clockwise from outside.
+std::string cube_obj() {
+    const int faces[6][4] = {{1, 4, 3, 2}, {5, 6, 7, 8}, {1, 2, 6, 5},
+                             {4, 8, 7, 3}, {1, 5, 8, 4}, {2, 3, 7, 6}};
+    std::string obj =
+        "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n"
+        "vn 0 0 -1\nvn 0 0 1\nvn 0 -1 0\nvn 0 1 0\nvn -1 0 0\nvn 1 0 0\n";
+    for (int f = 0; f < 6; ++f) {
+        obj += "f";
+        for (const int v : faces[f]) obj += " " + std::to_string(v) + "//" + std::to_string(f + 1);
+        obj += "\n";
+    }
+    return obj;
+}
+
+bool has_png_signature(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    char head[8] = {};
+    in.read(head, 8);
+    return in.gcount() == 8 && std::memcmp(head, "\x89PNG\r\n\x1a\n", 8) == 0;
+}
+
+// The lit colors of a PLY written by `fflight light`: one per vertex, each channel a whole
+// number of 255ths in [0, 1], and not all the same.
+void check_lit_ply(const client::triangle_mesh& lit, std::size_t vertices) {
+    CHECK(lit.vertex_count() == vertices);
+    REQUIRE(lit.colors.size() == lit.vertex_count());
+    bool in_range = true, varied = false;
+    for (const auto& c : lit.colors) {
+        for (int k = 0; k < 4; ++k) {
+            const float v = c[k] * 255.0f;
+            in_range &= v >= 0.0f && v <= 255.0f && std::abs(v - std::round(v)) < 1e-3f;
+        }
+        varied |= c != lit.colors.front();
+    }
+    CHECK(in_range);
+    CHECK(varied);
+}
+
+// A port on 127.0.0.1 that nothing listens on (bound, then released).
+std::uint16_t free_port() {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    REQUIRE(fd >= 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    REQUIRE(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+    socklen_t len = sizeof a;
+    REQUIRE(::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0);
+    ::close(fd);
+    return ntohs(a.sin_port);
+}
+
+// ---- bench --------------------------------------------------------------------------------
+
+json bench_json(const run_result& r) {
+    INFO(r);
+    REQUIRE(r.status == 0);
+    json j;
+    REQUIRE_NOTHROW(j = json::parse(r.out));
+    return j;
+}
+
+void check_latency_order(const json& latency) {
+    INFO(latency.dump());
+    const double min = latency.at("min"), p50 = latency.at("p50"), p90 = latency.at("p90"),
+                 p99 = latency.at("p99"), p999 = latency.at("p999"), max = latency.at("max");
+    CHECK(min > 0.0);
+    CHECK(min <= p50);
+    CHECK(p50 <= p90);
+    CHECK(p90 <= p99);
+    CHECK(p99 <= p999);
+    CHECK(p999 <= max);
+}
+
+// A healthy run: jobs done, nothing failed, the percentiles in order.
+void check_healthy_bench(const json& report) {
+    INFO(report.dump(2));
+    CHECK(report.at("jobs").get<std::uint64_t>() > 0);
+    CHECK(report.at("jobs_per_s").get<double>() > 0.0);
+    CHECK(report.at("vertices_per_s").get<double>() > 0.0);
+    CHECK(report.at("errors").is_object());
+    CHECK(report.at("errors").empty());
+    check_latency_order(report.at("latency_ms"));
+    check_latency_order(report.at("latency_uncorrected_ms"));
+}
+
+double server_jobs(const server_process& s) {
+    client::connection c = s.connect();
+    c.send(encode_simple_request("1", op_kind::stats), 10s);
+    const response r = c.receive(10s);
+    REQUIRE(std::holds_alternative<stats_snapshot>(r.body));
+    for (const auto& [name, value] : std::get<stats_snapshot>(r.body).values) {
+        if (name == "jobs") return value;
+    }
+    FAIL("no \"jobs\" in the server's stats");
+    return -1;
+}
+
+}  // namespace
+
+// ---- the histogram ------------------------------------------------------------------------
+
+TEST_CASE("histogram: a uniform distribution's percentiles within 1/128", "[client]") {
+    histogram h;
+    for (std::uint64_t v = 1; v <= 100000; ++v) h.record(v);
+    CHECK(h.count() == 100000);
+    CHECK(h.min() == 1);
+    CHECK(h.max() == 100000);
+    CHECK(h.mean() == Approx(50000.5));
+    CHECK(h.percentile(0) == 1);
+    CHECK(h.percentile(100) == 100000);
+    for (const double p : {1.0, 10.0, 25.0, 50.0, 75.0, 90.0, 99.0, 99.9, 99.99}) {
+        const double exact = p * 1000.0;  // the smallest v with p% of the values <= v
+        const auto got = static_cast<double>(h.percentile(p));
+        INFO("p" << p << " = " << got << ", exactly " << exact);
+        CHECK(got >= exact - 1.0);
+        CHECK(got <= exact * (1.0 + 1.0 / 128.0));
+    }
+    std::uint64_t last = 0;
+    for (double p = 0; p <= 100.0; p += 0.5) {
+        CHECK(h.percentile(p) >= last);
+        last = h.percentile(p);
+    }
+}
+
+TEST_CASE("histogram: exact percentiles of small values, whatever the rounding of p / 100",
+          "[client]") {
+    // Values below 128 have a bucket each: the percentiles are exact.
+    histogram h;
+    for (std::uint64_t v = 1; v <= 100; ++v) h.record(v);
+    for (std::uint64_t p = 1; p <= 100; ++p) {
+        INFO("p" << p);
+        CHECK(h.percentile(static_cast<double>(p)) == p);  // 0.07 * 100 is 7.000000000000001
+    }
+    CHECK(h.percentile(0.5) == 1);
+    CHECK(h.percentile(99.5) == 100);
+
+    // 99.9% of 1000 values is 999 of them (99.9 / 100 * 1000 is 999.0000000000001).
+    histogram tail;
+    for (int k = 0; k < 999; ++k) tail.record(10);
+    tail.record(1000000);
+    CHECK(tail.percentile(99.9) == 10);
+    CHECK(tail.percentile(99.95) == 1000000);
+}
+
+TEST_CASE("histogram: a constant is every percentile exactly", "[client]") {
+    for (const std::uint64_t value : {std::uint64_t{0}, std::uint64_t{1}, std::uint64_t{127},
+                                      std::uint64_t{1234567}, std::uint64_t{987654321987}}) {
+        histogram h;
+        for (int k = 0; k < 1000; ++k) h.record(value);
+        INFO("value " << value);
+        CHECK(h.min() == value);
+        CHECK(h.max() == value);
+        CHECK(h.mean() == Approx(static_cast<double>(value)));
+        for (const double p : {0.0, 0.1, 50.0, 90.0, 99.0, 99.999, 100.0})
+            CHECK(h.percentile(p) == value);
+    }
+}
+
+TEST_CASE("histogram: a two-point distribution, 90% at 1 ms and 10% at 100 ms", "[client]") {
+    constexpr std::uint64_t fast = 1000000, slow = 100000000;  // ns
+    const auto near = [](std::uint64_t got, std::uint64_t want) {
+        return static_cast<double>(got) >= static_cast<double>(want) &&
+               static_cast<double>(got) <= static_cast<double>(want) * (1.0 + 1.0 / 128.0);
+    };
+    for (const std::uint64_t n : {10, 100, 1000, 12340, 100000}) {
+        histogram h;
+        for (std::uint64_t k = 0; k < n; ++k) h.record(k % 10 == 9 ? slow : fast);
+        INFO(n << " values: p50 " << h.percentile(50) << ", p90 " << h.percentile(90) << ", p91 "
+               << h.percentile(91));
+        CHECK(h.min() == fast);
+        CHECK(h.max() == slow);
+        CHECK(h.percentile(0) == fast);
+        CHECK(near(h.percentile(10), fast));
+        CHECK(near(h.percentile(50), fast));
+        CHECK(near(h.percentile(90), fast));
+        CHECK(near(h.percentile(91), slow));
+        CHECK(near(h.percentile(99), slow));
+        CHECK(near(h.percentile(99.9), slow));
+        CHECK(h.percentile(100) == slow);
+        CHECK(h.mean() == Approx(0.9 * fast + 0.1 * slow));
+    }
+}
+
+TEST_CASE("histogram: an empty one reports zeros", "[client]") {
+    const histogram h;
+    CHECK(h.count() == 0);
+    CHECK(h.min() == 0);
+    CHECK(h.max() == 0);
+    CHECK(h.mean() == 0.0);
+    for (const double p : {0.0, 50.0, 99.0, 100.0}) CHECK(h.percentile(p) == 0);
+
+    histogram merged;
+    merged.merge(h);
+    CHECK(merged.count() == 0);
+    CHECK(merged.min() == 0);
+    CHECK(merged.percentile(50) == 0);
+}
+
+TEST_CASE("histogram: merging two equals recording all values in one", "[client]") {
+    std::mt19937_64 rng(42);
+    std::lognormal_distribution<double> latency(std::log(2e6), 1.0);  // ns, around 2 ms
+    histogram a, b, all;
+    for (int k = 0; k < 50000; ++k) {
+        const auto v = static_cast<std::uint64_t>(latency(rng));
+        (k % 3 == 0 ? a : b).record(v);
+        all.record(v);
+    }
+    histogram empty_first;
+    empty_first.merge(a);
+    empty_first.merge(b);
+    a.merge(b);
+    for (const histogram* m : {&a, &empty_first}) {
+        CHECK(m->count() == all.count());
+        CHECK(m->min() == all.min());
+        CHECK(m->max() == all.max());
+        CHECK(m->mean() == Approx(all.mean()));
+        for (double p = 0; p <= 100.0; p += 0.25) {
+            INFO("p" << p);
+            CHECK(m->percentile(p) == all.percentile(p));
+        }
+        CHECK(m->percentile(99.99) == all.percentile(99.99));
+    }
+}
+
+TEST_CASE("histogram: values of hours in nanoseconds, and the largest value", "[client]") {
+    constexpr std::uint64_t hour = 3600ull * 1000000000ull;
+    histogram h;
+    const std::vector<std::uint64_t> values = {1, hour / 2, hour, 2 * hour, 5 * hour, 24 * hour};
+    for (const auto v : values) h.record(v);
+    CHECK(h.min() == 1);
+    CHECK(h.max() == 24 * hour);
+    CHECK(h.percentile(100) == 24 * hour);
+    CHECK(h.mean() == Approx((1.0 + 32.5 * static_cast<double>(hour)) / 6.0));
+    for (std::size_t k = 1; k < values.size(); ++k) {
+        const double p = 100.0 * static_cast<double>(k + 1) / static_cast<double>(values.size());
+        const auto got = static_cast<double>(h.percentile(p - 1e-9));
+        const auto want = static_cast<double>(values[k]);
+        INFO("p" << p << " = " << got << ", want " << want);
+        CHECK(got >= want);
+        CHECK(got <= want * (1.0 + 1.0 / 128.0));
+    }
+
+    histogram top;
+    top.record(UINT64_MAX);
+    top.record(UINT64_MAX - 1);
+    CHECK(top.max() == UINT64_MAX);
+    CHECK(top.min() == UINT64_MAX - 1);
+    CHECK(top.percentile(50) >= UINT64_MAX - 1);
+    CHECK(top.percentile(100) == UINT64_MAX);
+}
+
+// ---- the subcommands against a real server -------------------------------------------------
+
+TEST_CASE("fflight health: 0 when ready, 2 when nothing listens", "[client]") {
+    server_process s = server_process::start();
+    const run_result ready = run_fflight({"health", "--server", s.address().to_string()});
+    INFO(ready);
+    CHECK(ready.status == 0);
+    CHECK(contains(ready.out, "ready"));
+
+    const std::string nowhere = "127.0.0.1:" + std::to_string(free_port());
+    const run_result down = run_fflight({"health", "--server", nowhere, "--timeout", "2"});
+    INFO(down);
+    CHECK(down.status == 2);
+    CHECK(contains(down.out, nowhere));
+    CHECK(contains(down.out, "unreachable"));
+}
+
+TEST_CASE("fflight light: the demo mesh and an OBJ file, read back as PLY, with a PNG",
+          "[client]") {
+    server_process s = server_process::start();
+    temp_dir dir;
+    const std::string server = s.address().to_string();
+
+    SECTION("the demo mesh") {
+        const run_result r = run_fflight({"light", "--server", server, "-o", dir.file("demo.ply"),
+                                          "--png", dir.file("demo.png")});
+        INFO(r);
+        REQUIRE(r.status == 0);
+        CHECK(contains(r.out, "the demo mesh"));
+        const std::size_t vertices = client::demo_mesh().vertex_count();
+        check_lit_ply(client::read_ply(dir.file("demo.ply")), vertices);
+        CHECK(has_png_signature(dir.file("demo.png")));
+    }
+    SECTION("an OBJ file, in both encodings") {
+        write_file(dir.file("cube.obj"), cube_obj());
+        const client::triangle_mesh input = client::load_mesh(dir.file("cube.obj"));
+        REQUIRE(input.vertex_count() >= 8);
+        for (const std::string encoding : {"json", "binary"}) {
+            const std::string ply = dir.file("cube-" + encoding + ".ply");
+            const std::string png = dir.file("cube-" + encoding + ".png");
+            const run_result r = run_fflight({"light", dir.file("cube.obj"), "--server", server,
+                                              "--encoding", encoding, "-o", ply, "--png", png});
+            INFO(r);
+            REQUIRE(r.status == 0);
+            const client::triangle_mesh lit = client::read_ply(ply);
+            check_lit_ply(lit, input.vertex_count());
+            CHECK(lit.indices == input.indices);
+            CHECK(has_png_signature(png));
+        }
+    }
+}
+
+TEST_CASE("fflight light --scene: one red directional light and no ambient light", "[client]") {
+    server_process s = server_process::start();
+    temp_dir dir;
+    write_file(dir.file("cube.obj"), cube_obj());
+    write_file(dir.file("red.json"),
+               R"({"lights": [{"ambient": [0, 0, 0, 1], "diffuse": [1, 0, 0, 1],
+                               "specular": [0, 0, 0, 1], "position": [0, 0.6, 0.8, 0]}],
+                   "light_model": {"ambient": [0, 0, 0, 1]}})");
+    const run_result r =
+        run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("red.json"), "--server",
+                     s.address().to_string(), "-o", dir.file("red.ply")});
+    INFO(r);
+    REQUIRE(r.status == 0);
+    CHECK(contains(r.out, "1 lights"));
+    const client::triangle_mesh lit = client::read_ply(dir.file("red.ply"));
+    check_lit_ply(lit, client::load_mesh(dir.file("cube.obj")).vertex_count());
+    float red = 0.0f;
+    bool green_or_blue = false;
+    for (const auto& c : lit.colors) {
+        red = std::max(red, c.r);
+        green_or_blue |= c.g != 0.0f || c.b != 0.0f;
+    }
+    CHECK_FALSE(green_or_blue);
+    // The +z face: diffuse 0.8 × n·l 0.8.
+    CHECK(red == Approx(std::round(0.64f * 255.0f) / 255.0f));
+}
+
+TEST_CASE("fflight light --scene: an invalid field names itself and fails", "[client]") {
+    server_process s = server_process::start();
+    temp_dir dir;
+    write_file(dir.file("cube.obj"), cube_obj());
+    const std::string server = s.address().to_string();
+    const std::pair<std::string, std::string> cases[] = {
+        {R"({"lights": [{"spot_cutoff": 95}]})", "lights[0].spot_cutoff"},
+        {R"({"lights": [{}, {"spot_cutof": 45}]})", "lights[1].spot_cutof"},
+        {R"({"material": {"front": {"shininess": 200}}})", "material.front.shininess"},
+        {R"({"output": {"format": "rgb565"}})", "output.format"},
+    };
+    for (const auto& [text, field] : cases) {
+        write_file(dir.file("bad.json"), text);
+        const run_result r =
+            run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("bad.json"), "--server",
+                         server, "-o", dir.file("bad.ply")});
+        INFO(text << "\n" << r);
+        CHECK(r.status != 0);
+        CHECK_FALSE(r.timed_out);
+        CHECK(contains(r.err, field));
+        CHECK_FALSE(fs::exists(dir.file("bad.ply")));
+    }
+}
+
+TEST_CASE("fflight verify passes against a real server", "[client]") {
+    server_process s = server_process::start();
+    const run_result r = run_fflight(
+        {"verify", "--server", s.address().to_string(), "--jobs", "5", "--vertices", "500"});
+    INFO(r);
+    CHECK(r.status == 0);
+    CHECK(contains(r.out, "PASS"));
+    CHECK_FALSE(contains(r.out, "FAIL"));
+    CHECK(contains(r.out, "5 jobs"));
+}
+
+TEST_CASE("fflight bench against a healthy server: no errors, ordered percentiles", "[client]") {
+    server_process s = server_process::start();
+    const std::string server = s.address().to_string();
+    const std::vector<std::string> closed = {
+        "bench",         "--server", server,       "--duration", "2",         "--warmup", "0.5",
+        "--concurrency", "8",        "--vertices", "500",        "--timeout", "10",       "--json"};
+
+    SECTION("closed loop, binary") {
+        const json report = bench_json(run_fflight(closed));
+        check_healthy_bench(report);
+        CHECK(report.at("mode") == "closed");
+        CHECK(report.at("encoding") == "binary");
+        CHECK(report.at("connections") == 8);
+        CHECK(report.at("seconds").get<double>() == Approx(2.0).epsilon(0.25));
+    }
+    SECTION("closed loop, JSON") {
+        auto args = closed;
+        args.insert(args.end(), {"--encoding", "json"});
+        const json report = bench_json(run_fflight(args));
+        check_healthy_bench(report);
+        CHECK(report.at("encoding") == "json");
+    }
+    SECTION("closed loop, a number of requests") {
+        const json report = bench_json(
+            run_fflight({"bench", "--server", server, "--requests", "200", "--warmup", "0",
+                         "--concurrency", "4", "--vertices", "200", "--timeout", "10", "--json"}));
+        check_healthy_bench(report);
+        CHECK(report.at("jobs") == 200);
+    }
+    SECTION("open loop at 200 jobs/s") {
+        const json report = bench_json(
+            run_fflight({"bench", "--server", server, "--rate", "200", "--duration", "2",
+                         "--warmup", "0.5", "--vertices", "500", "--timeout", "10", "--json"}));
+        check_healthy_bench(report);
+        CHECK(report.at("mode") == "open");
+        CHECK(report.at("rate") == 200.0);
+        const auto jobs = report.at("jobs").get<std::uint64_t>();
+        CHECK(jobs >= 398);
+        CHECK(jobs <= 402);
+        CHECK(report.at("jobs_per_s").get<double>() == Approx(200.0).epsilon(0.15));
+    }
+    SECTION("the text report") {
+        const run_result r =
+            run_fflight({"bench", "--server", server, "--duration", "1", "--warmup", "0.2",
+                         "--concurrency", "2", "--vertices", "200", "--timeout", "10"});
+        INFO(r);
+        CHECK(r.status == 0);
+        CHECK(contains(r.out, "0 errors"));
+        CHECK(contains(r.out, "throughput:"));
+        CHECK(contains(r.out, "p99"));
+    }
+}
+
+TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
+    // Closed loop: each connection waits for its job's answer; at the end it waits --timeout
+    // more, then counts the job as timed out.
+    server_process s = server_process::start();
+    const auto start = std::chrono::steady_clock::now();
+    auto running = std::async(std::launch::async, [&] {
+        return run_fflight(
+            {"bench", "--server", s.address().to_string(), "--duration", "1", "--warmup", "0",
+             "--concurrency", "4", "--vertices", "200", "--timeout", "1", "--json"},
+            30s);
+    });
+    std::this_thread::sleep_for(500ms);
+    s.signal(SIGSTOP);
+    const run_result r = running.get();
+    const auto took = std::chrono::steady_clock::now() - start;
+    s.signal(SIGCONT);
+    INFO(r);
+    CHECK_FALSE(r.timed_out);
+    CHECK(r.status == 1);
+    CHECK(took < 8s);
+    json report;
+    REQUIRE_NOTHROW(report = json::parse(r.out));
+    CHECK(report.at("errors").value("timeout", 0) == 4);  // the one job in flight on each
+    CHECK(report.at("jobs").get<std::uint64_t>() > 0);    // before the stop
+}
+
+TEST_CASE("fflight bench spreads its connections over two servers", "[client]") {
+    server_process a = server_process::start(), b = server_process::start();
+    const double a_before = server_jobs(a), b_before = server_jobs(b);
+    const json report = bench_json(
+        run_fflight({"bench", "--server", a.address().to_string() + "," + b.address().to_string(),
+                     "--duration", "1.5", "--warmup", "0.3", "--concurrency", "4", "--vertices",
+                     "500", "--timeout", "10", "--json"}));
+    check_healthy_bench(report);
+    REQUIRE(report.at("servers").size() == 2);
+    CHECK(report.at("servers")[0] == a.address().to_string());
+    CHECK(report.at("servers")[1] == b.address().to_string());
+    const double a_jobs = server_jobs(a) - a_before, b_jobs = server_jobs(b) - b_before;
+    INFO("server A ran " << a_jobs << " jobs, server B " << b_jobs);
+    CHECK(a_jobs > 0);
+    CHECK(b_jobs > 0);
+    // Two connections each, one job in flight per connection: about the same load.
+    CHECK(std::min(a_jobs, b_jobs) > 0.5 * std::max(a_jobs, b_jobs));
+    CHECK(a_jobs + b_jobs >= report.at("jobs").get<double>());
+}
+
+// The open loop's latency from each job's due time (wrk2's correction of coordinated omission):
+// a server stopped with SIGSTOP for 1.5 s shows as 1.5 s of latency.
+namespace {
+
+constexpr auto stall = 1500ms;
+
+std::vector<std::string> bench_args(const server_process& s, std::vector<std::string> extra) {
+    std::vector<std::string> a = {"bench",     "--server", s.address().to_string(),
+                                  "--rate",    "100",      "--duration",
+                                  "4",         "--warmup", "0",
+                                  "--timeout", "10",       "--json"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+}
+
+// A short run of the same jobs first: the server builds its kernel variants for them (in the
+// background, too) before the measured run.
+void warm_up(const server_process& s, const std::vector<std::string>& extra) {
+    std::vector<std::string> a = bench_args(s, extra);
+    a.insert(a.end(), {"--duration", "1.5"});
+    const run_result r = run_fflight(a);
+    INFO(r);
+    REQUIRE(r.status <= 1);
+}
+
+double ms_at(const json& report, const char* which, const char* percentile) {
+    return report.at(which).at(percentile).get<double>();
+}
+
+}  // namespace
+
+TEST_CASE("open-loop latency grows by the time a server stalls", "[client]") {
+    const std::vector<std::string> small = {"--vertices", "500"};
+
+    server_process s = server_process::start();
+    warm_up(s, small);
+    const json steady = bench_json(run_fflight(bench_args(s, small)));
+    check_healthy_bench(steady);
+
+    // The jobs keep going out while the server is stopped (they fit in the sockets' buffers),
+    // and wait there.
+    auto running =
+        std::async(std::launch::async, [&] { return run_fflight(bench_args(s, small)); });
+    std::this_thread::sleep_for(1s);
+    s.signal(SIGSTOP);
+    std::this_thread::sleep_for(stall);
+    s.signal(SIGCONT);
+    const json stalled = bench_json(running.get());
+    check_healthy_bench(stalled);
+
+    INFO("without a stall: " << steady.at("latency_ms").dump() << "\nwith a stall of "
+                             << stall.count() << " ms: " << stalled.at("latency_ms").dump()
+                             << "\nuncorrected: " << stalled.at("latency_uncorrected_ms").dump());
+    CHECK(ms_at(steady, "latency_ms", "max") < 500.0);
+    CHECK(ms_at(stalled, "latency_ms", "max") >= 0.8 * static_cast<double>(stall.count()));
+    CHECK(ms_at(stalled, "latency_ms", "p99") >= 0.8 * static_cast<double>(stall.count()));
+    CHECK(ms_at(stalled, "latency_ms", "p99") >= ms_at(stalled, "latency_uncorrected_ms", "p99"));
+    CHECK(stalled.at("jobs") == 400);  // every job due was sent and answered
+    CHECK(steady.at("jobs") == 400);
+}
+
+TEST_CASE("open-loop latency is corrected for the jobs a stalled server keeps from being sent",
+          "[client]") {
+    // A job whose send starts while the server is stopped carries the whole stall in both
+    // measures, and the sockets take about 4 MB (net.ipv4.tcp_wmem's limit) before a send blocks:
+    // with jobs of 100k vertices (2.4 MB), two, against 4 for the top 1% of 400 jobs. The jobs
+    // due after those wait in the client, and only the latency from each job's due time sees
+    // how long they waited.
+    const std::vector<std::string> big = {"--connections", "1",  "--vertices", "100000",
+                                          "--lights",      "1",  "--format",   "unorm8",
+                                          "--rate",        "50", "--duration", "8"};
+    server_process s = server_process::start();
+    warm_up(s, big);
+    s.signal(SIGSTOP);
+    auto running = std::async(std::launch::async, [&] { return run_fflight(bench_args(s, big)); });
+    std::this_thread::sleep_for(stall);
+    s.signal(SIGCONT);
+    const json report = bench_json(running.get());
+    check_healthy_bench(report);
+
+    INFO("corrected: " << report.at("latency_ms").dump()
+                       << "\nuncorrected: " << report.at("latency_uncorrected_ms").dump());
+    const double stall_ms = static_cast<double>(stall.count());
+    CHECK(ms_at(report, "latency_ms", "max") >= 0.8 * stall_ms);
+    CHECK(ms_at(report, "latency_ms", "p99") >= 0.8 * stall_ms);
+    CHECK(ms_at(report, "latency_ms", "p99") > ms_at(report, "latency_uncorrected_ms", "p99"));
+    CHECK(ms_at(report, "latency_ms", "p90") > ms_at(report, "latency_uncorrected_ms", "p90"));
+    CHECK(ms_at(report, "latency_ms", "mean") > ms_at(report, "latency_uncorrected_ms", "mean"));
+    CHECK(report.at("jobs") == 400);
+}
+
+// ---- usage ------------------------------------------------------------------------------------
+
+TEST_CASE("fflight usage errors exit 2 naming the culprit; --help exits 0", "[client]") {
+    const run_result unknown = run_fflight({"frobnicate"});
+    INFO(unknown);
+    CHECK(unknown.status == 2);
+    CHECK(contains(unknown.err, "frobnicate"));
+
+    const run_result none = run_fflight({});
+    CHECK(none.status == 2);
+    CHECK(contains(none.err, "usage: fflight"));
+
+    const run_result help = run_fflight({"--help"});
+    CHECK(help.status == 0);
+    CHECK(contains(help.out, "bench"));
+
+    for (const std::string command : {"light", "verify", "bench", "health"}) {
+        const run_result bad = run_fflight({command, "--frobnicate", "1"});
+        INFO(bad);
+        CHECK(bad.status == 2);
+        CHECK(contains(bad.err, "--frobnicate"));
+
+        const run_result missing = run_fflight({command, "--server"});
+        INFO(missing);
+        CHECK(missing.status == 2);
+        CHECK(contains(missing.err, "--server"));
+
+        const run_result h = run_fflight({command, "--help"});
+        INFO(h);
+        CHECK(h.status == 0);
+        CHECK(contains(h.out, "usage: fflight " + command));
+        CHECK(contains(h.out, "--server"));
+    }
+
+    const run_result number = run_fflight({"bench", "--duration", "soon"});
+    INFO(number);
+    CHECK(number.status == 2);
+    CHECK(contains(number.err, "--duration"));
+
+    const run_result both = run_fflight({"bench", "--rate", "10", "--concurrency", "2"});
+    INFO(both);
+    CHECK(both.status == 2);
+    CHECK(contains(both.err, "--rate"));
+}
