@@ -1,1 +1,17 @@
-# Benchmarks.
+# Benchmarks (Google Benchmark, Debian's libbenchmark-dev) and the probe of
+# the machine's limits they are read against. scripts/bench.sh runs them.
+find_package(benchmark REQUIRED)
+
+add_library(fflight_machine_probe STATIC machine_probe.cpp)
+target_include_directories(fflight_machine_probe PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fflight_machine_probe PUBLIC Threads::Threads PRIVATE fflight_warnings)
+
+# fflight_bench: the reference, the kernel (resident and with copies) and
+# engine.run, for 1k..4M vertices x 1, 8, 64 lights.
+add_executable(fflight_bench bench_lighting.cpp)
+target_link_libraries(fflight_bench PRIVATE fflight_machine_probe fflight_core benchmark::benchmark Threads::Threads
+                                            fflight_warnings)
+
+# fflight_probe: prints the limits (--json for JSON).
+add_executable(fflight_probe probe_main.cpp)
+target_link_libraries(fflight_probe PRIVATE fflight_machine_probe Threads::Threads fflight_warnings)

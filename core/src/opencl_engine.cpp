@@ -8,6 +8,7 @@
 #include <cstring>
 #include <future>
 #include <stdexcept>
+#include <chrono>
 #include <thread>
 
 #include "layout.h"
@@ -512,6 +513,85 @@ void opencl_engine::run(std::size_t device, std::span<job* const> jobs, std::spa
             }
         }
     }
+}
+
+double opencl_engine::benchmark_kernel(std::size_t device, job& j, lit_colors& out, int launches, bool copy) {
+    device_state& d = *devices_.at(device);
+    std::lock_guard lock(d.mutex);
+    kernel_records records;
+    records.append(j.scene);
+    const std::size_t W = width_;
+    const std::size_t chunks = (j.mesh.vertex_count + W - 1) / W, vertices = chunks * W;
+    if (chunks == 0) return 0.0;
+    const bool unorm8 = j.scene.output.format == color_format::unorm8;
+    const program_key exact{records.features, unorm8};
+    if (specialize_) {
+        program_ready(exact);
+        wait_for_builds();
+    }
+    const cl_kernel kernel = kernel_for(d, specialize_ ? exact : program_key{FFL_FEATURE_ALL, unorm8});
+
+    host_buffer table = host_buffer::zeroed(chunks * sizeof(int));
+    const std::size_t out_bytes = vertices * lit_colors::bytes_per_vertex(out.format);
+    struct array {
+        void* host;
+        std::size_t bytes;
+        bool output;
+    };
+    const array arrays[10] = {
+        {j.mesh.position_data(), vertices * 3 * sizeof(float), false},
+        {j.mesh.normal_data(), vertices * 3 * sizeof(float), false},
+        {j.mesh.has_colors && j.mesh.vertex_count ? static_cast<void*>(j.mesh.color_data()) : d.dummy.data(),
+         j.mesh.has_colors && j.mesh.vertex_count ? vertices * 4 * sizeof(float) : d.dummy.size(), false},
+        {table.data(), chunks * sizeof(int), false},
+        {records.jobs.data(), records.jobs.size() * sizeof(glm::vec4), false},
+        {records.lights.empty() ? static_cast<void*>(d.dummy.data()) : records.lights.data(),
+         records.lights.empty() ? d.dummy.size() : records.lights.size() * sizeof(glm::vec4), false},
+        {out.front.data(), out_bytes, true},
+        {out.back.empty() ? d.dummy.data() : out.back.data(), out.back.empty() ? d.dummy.size() : out_bytes, true},
+        {out.front_secondary.empty() ? d.dummy.data() : out.front_secondary.data(),
+         out.front_secondary.empty() ? d.dummy.size() : out_bytes, true},
+        {out.back_secondary.empty() ? d.dummy.data() : out.back_secondary.data(),
+         out.back_secondary.empty() ? d.dummy.size() : out_bytes, true}};
+    cl_int status = CL_SUCCESS;
+    auto make_buffers = [&](cl::handle<cl_mem>* mem) {
+        for (int a = 0; a < 10; ++a) {
+            const cl_mem_flags flags = copy ? CL_MEM_READ_WRITE : (CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR);
+            mem[a].reset(clCreateBuffer(context_.get(), flags, arrays[a].bytes, copy ? nullptr : arrays[a].host, &status));
+            cl::check(status, "clCreateBuffer");
+            cl_mem m = mem[a].get();
+            cl::check(clSetKernelArg(kernel, static_cast<cl_uint>(a), sizeof(cl_mem), &m), "clSetKernelArg");
+        }
+        const cl_int n = static_cast<cl_int>(chunks);
+        cl::check(clSetKernelArg(kernel, 10, sizeof n, &n), "clSetKernelArg");
+    };
+    const std::size_t local = work_group_, global = (chunks + local - 1) / local * local;
+    cl::handle<cl_mem> mem[10];
+    make_buffers(mem);
+    auto launch = [&] {
+        if (copy) {
+            for (int a = 0; a < 10; ++a) {
+                if (arrays[a].output) continue;
+                cl::check(clEnqueueWriteBuffer(d.queue.get(), mem[a].get(), CL_FALSE, 0, arrays[a].bytes, arrays[a].host,
+                                               0, nullptr, nullptr),
+                          "clEnqueueWriteBuffer");
+            }
+        }
+        cl::check(clEnqueueNDRangeKernel(d.queue.get(), kernel, 1, nullptr, &global, &local, 0, nullptr, nullptr),
+                  "clEnqueueNDRangeKernel");
+        if (copy) {
+            for (int a = 6; a < 10; ++a) {
+                cl::check(clEnqueueReadBuffer(d.queue.get(), mem[a].get(), CL_FALSE, 0, arrays[a].bytes, arrays[a].host,
+                                              0, nullptr, nullptr),
+                          "clEnqueueReadBuffer");
+            }
+        }
+        cl::check(clFinish(d.queue.get()), "clFinish");
+    };
+    launch();  // warm: the work-group function is compiled at the first launch
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < launches; ++i) launch();
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / launches;
 }
 
 }  // namespace fflight

@@ -52,6 +52,14 @@ public:
     // Waits for the variants being built in the background.
     void wait_for_builds() const;
 
+    // For benchmarks: seconds per launch of the kernel alone on `device` for
+    // job `j` (its own specialized variant), over `launches` launches. With
+    // `copy` false the buffers are created once and stay resident; with
+    // `copy` true each launch copies the inputs in and the outputs out
+    // (clEnqueueWriteBuffer/ReadBuffer), as an engine without host
+    // pointers would.
+    double benchmark_kernel(std::size_t device, job& j, lit_colors& out, int launches, bool copy);
+
 private:
     struct device_state;
     struct program_key {

@@ -1,0 +1,332 @@
+// fflight_bench: the lighting paths on the benchmark scene
+// (fflight::benchmark_job: positional attenuated spotlights, specular
+// material), for 1k, 64k, 1M and 4M vertices × 1, 8 and 64 lights:
+//
+//   BM_reference/V/L        the CPU reference (double, one thread)
+//   BM_kernel_resident/V/L  the OpenCL kernel alone, buffers resident
+//   BM_kernel_copy/V/L      the kernel with the inputs written and outputs read back per launch
+//   BM_engine_run/V/L       opencl_engine::run as the server calls it (one job,
+//                           zero-copy host buffers wrapped per call)
+//
+// Every benchmark reports vertices_per_s and vertex_lights_per_s; the OpenCL
+// ones also gflops_fraction and bytes_fraction: their throughput as a
+// fraction of the machine's peak FMA rate and memory bandwidth, which
+// measure_machine() probes at start (printed first, and recorded in the JSON
+// context as machine_fma_gflops / machine_memory_gbs).
+//
+// Extra flag (before Google Benchmark's own): --probe_seconds=S, how long
+// each probe runs (default 0.5).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "fflight/benchmark_scene.hpp"
+#include "fflight/opencl_engine.hpp"
+#include "fflight/reference.hpp"
+#include "fflight/scene.hpp"
+#include "machine_probe.hpp"
+
+namespace {
+
+// Floating-point operations per vertex-light in kernels/lighting.cl, counted
+// by reading the per-light code (light_loop: reach, shade, add_light) that
+// the benchmark scene's specialized variant runs: positional light,
+// attenuated, spotlight of exponent 8, specular light color, material
+// shininess 32, infinite viewer, one-sided (the back-face terms are compiled
+// out), not guarded. Counting: add, sub, mul, div, rsqrt, sqrt = 1 flop;
+// fma = 2 flops (as the peak probe counts it); compares, selects,
+// min/max/clamp, negations and integer work = 0.
+//
+//   reach()
+//     d = P - V                                           3 sub        3
+//     d2 = |d|^2 (dot3: mul + 2 fma)                                   5
+//     inv_d = rsqrt(d2)                                                1
+//     VP = d * inv_d                                      3 mul        3
+//     dist = d2 * inv_d                                                1
+//     k0 + k1 dist + k2 d2                                2 fma        4
+//     att = 1 / denominator                                            1
+//     x = -(VP . s) (dot3)                                             5
+//     cos^2 = x * x * (1/|s|^2)                                        2
+//     x^8 = power_of_square(cos^2, 8): 2 squarings, 1 product          3
+//     att * spot                                                       1   = 29
+//   shade()
+//     n . VP (dot3)                                                    5
+//     diffuse weight att_spot * max(n . VP, 0)                         1
+//     h = VP + (0, 0, 1)                                  3 add        3
+//     n . h (dot3)                                                     5
+//     scale = (1/|n|^2) / (h . h) (dot3 + div)                         6
+//     sin^2 = |n x h|^2 * scale (3 x (mul + fma), dot3, mul)          15
+//     cos^2 = (n . h)^2 * scale                                        2
+//     power_integer(32): 1 - sin^2, 4 squarings, 1 product             6
+//     |n|^32 mantissa * power                                          1
+//     att_spot * p, then scale2's 2 multiplies (|n|^32 < 1 in some
+//       lane of nearly every 16-vertex chunk: the scaled branch)      3   = 47
+//   add_light()
+//     ambient, diffuse, specular sums: 3 rgb fma each     9 fma       18   = 18
+//   total                                                                  94
+//
+// (26 of the 68 operations are FMAs: 94 flops.) Per-vertex work (the
+// transforms and |n|^32 in double, the final color) is not included, so at 1
+// light the fraction understates the kernel's arithmetic; rsqrt and division
+// count 1 although PoCL expands them into several instructions.
+constexpr double FLOPS_PER_VERTEX_LIGHT = 94.0;
+
+// Bytes a vertex moves through memory at least: positions and normals in
+// (2 × 3 floats), float32 RGBA out (4 floats).
+constexpr double INPUT_BYTES_PER_VERTEX = 24.0;
+constexpr double OUTPUT_BYTES_PER_VERTEX = 16.0;
+
+// The reference runs at roughly 10-20 M vertex-lights/s on one thread; a
+// combination is benchmarked only if one iteration stays under ~3 s at the
+// slow end of that range: vertices × lights ≤ 32 M (so 1M×64, 4M×8 and
+// 4M×64 are skipped).
+constexpr double REFERENCE_MAX_VERTEX_LIGHTS = 32.0 * (1 << 20);
+
+// Kernel launches timed per benchmark iteration: enough that a call of
+// benchmark_kernel (which also creates the buffers and does a warm launch)
+// times at least ~4 M vertex-lights, at most 64 launches.
+int launches_for(std::size_t vertices, std::size_t lights) {
+    const double work = static_cast<double>(vertices) * static_cast<double>(lights);
+    return static_cast<int>(std::clamp(4.0 * (1 << 20) / work, 1.0, 64.0));
+}
+
+const std::size_t sizes[] = {std::size_t{1} << 10, std::size_t{64} << 10, std::size_t{1} << 20,
+                             std::size_t{4} << 20};
+const std::size_t light_counts[] = {1, 8, 64};
+
+fflight::bench::machine_limits limits;
+
+// Created once, at the first OpenCL benchmark; null (and every OpenCL
+// benchmark skipped with the error) if there is no usable device.
+fflight::opencl_engine* engine(benchmark::State& state) {
+    static std::string error;
+    static std::unique_ptr<fflight::opencl_engine> e = [] {
+        try {
+            auto made = std::make_unique<fflight::opencl_engine>();
+            const auto& d = made->device(0);
+            std::fprintf(
+                stderr,
+                "OpenCL: %s, device 0 of %zu: %s, %u compute units, %u vertices per work-item\n",
+                made->platform_name().c_str(), made->device_count(), d.name.c_str(),
+                d.compute_units, d.vector_width);
+            return made;
+        } catch (const std::exception& x) {
+            error = std::string("no OpenCL engine: ") + x.what();
+            return std::unique_ptr<fflight::opencl_engine>();
+        }
+    }();
+    if (!e) state.SkipWithError(error.c_str());
+    return e.get();
+}
+
+// The meshes, generated once per size (benchmark_job's mesh depends on the
+// vertex count only); the scene is set per lights count.
+struct work {
+    fflight::job job;
+    fflight::lit_colors out;
+};
+
+work& work_for(std::size_t vertices, std::size_t lights) {
+    static std::map<std::size_t, std::unique_ptr<work>> cache;
+    auto& w = cache[vertices];
+    if (!w) {
+        w = std::make_unique<work>();
+        w->job = fflight::benchmark_job(vertices, lights);
+        w->out = fflight::lit_colors::allocate(w->job.scene, vertices);
+        std::memset(w->out.front.data(), 0, w->out.front.size());  // first touch outside the timing
+    }
+    if (w->job.scene.lights.size() != lights) w->job.scene = fflight::benchmark_scene(lights);
+    return *w;
+}
+
+// Rates as Google Benchmark's kIsRate counters (divided by the benchmark's
+// own time: manual or real); the fractions are plain values computed from
+// `seconds`, the same time measured here, so that they print without "/s".
+void set_counters(benchmark::State& state, std::size_t vertices, std::size_t lights,
+                  double launches_per_iteration, double seconds, bool fractions) {
+    using benchmark::Counter;
+    const double v = static_cast<double>(state.iterations()) * launches_per_iteration *
+                     static_cast<double>(vertices);
+    const double vl = v * static_cast<double>(lights);
+    state.counters["vertices_per_s"] = Counter(v, Counter::kIsRate);
+    state.counters["vertex_lights_per_s"] = Counter(vl, Counter::kIsRate);
+    if (fractions && seconds > 0) {
+        state.counters["gflops_fraction"] =
+            vl / seconds * FLOPS_PER_VERTEX_LIGHT / (limits.fma_gflops * 1e9);
+        state.counters["bytes_fraction"] = v / seconds *
+                                           (INPUT_BYTES_PER_VERTEX + OUTPUT_BYTES_PER_VERTEX) /
+                                           (limits.memory_gbs * 1e9);
+    }
+    if (launches_per_iteration != 1.0) state.counters["launches_per_iter"] = launches_per_iteration;
+}
+
+double since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void BM_reference(benchmark::State& state) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)),
+               lights = static_cast<std::size_t>(state.range(1));
+    work& w = work_for(vertices, lights);
+    for (auto _ : state) {
+        fflight::reference_light(w.job, w.out);
+        benchmark::DoNotOptimize(w.out.front.data());
+        benchmark::ClobberMemory();
+    }
+    set_counters(state, vertices, lights, 1.0, 0.0, false);
+}
+
+// One iteration: `launches` launches timed by benchmark_kernel (its own
+// steady clock, excluding buffer creation and the warm launch), reported as
+// the iteration's manual time; Time is therefore per `launches` launches.
+void BM_kernel(benchmark::State& state, bool copy) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)),
+               lights = static_cast<std::size_t>(state.range(1));
+    work& w = work_for(vertices, lights);
+    fflight::opencl_engine* e = engine(state);
+    if (!e) return;
+    const int launches = launches_for(vertices, lights);
+    double seconds = 0;
+    for (auto _ : state) {
+        const double per_launch = e->benchmark_kernel(0, w.job, w.out, launches, copy);
+        state.SetIterationTime(per_launch * launches);
+        seconds += per_launch * launches;
+    }
+    set_counters(state, vertices, lights, launches, seconds, true);
+}
+
+void BM_kernel_resident(benchmark::State& state) {
+    BM_kernel(state, false);
+}
+void BM_kernel_copy(benchmark::State& state) {
+    BM_kernel(state, true);
+}
+
+void BM_engine_run(benchmark::State& state) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)),
+               lights = static_cast<std::size_t>(state.range(1));
+    work& w = work_for(vertices, lights);
+    fflight::opencl_engine* e = engine(state);
+    if (!e) return;
+    fflight::job* jobs[] = {&w.job};
+    fflight::lit_colors* outputs[] = {&w.out};
+    // Warm: the first run starts building the job's specialized variant in
+    // the background (and uses the generic one meanwhile); time the steady state.
+    e->run(0, jobs, outputs);
+    e->wait_for_builds();
+    e->run(0, jobs, outputs);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (auto _ : state) {
+        e->run(0, jobs, outputs);
+        benchmark::ClobberMemory();
+    }
+    set_counters(state, vertices, lights, 1.0, since(t0), true);
+}
+
+void register_benchmarks() {
+    using fn = void (*)(benchmark::State&);
+    struct family {
+        const char* name;
+        fn run;
+        bool manual_time;
+    };
+    const family families[] = {{"BM_reference", BM_reference, false},
+                               {"BM_kernel_resident", BM_kernel_resident, true},
+                               {"BM_kernel_copy", BM_kernel_copy, true},
+                               {"BM_engine_run", BM_engine_run, false}};
+    for (const family& f : families) {
+        auto* b = benchmark::RegisterBenchmark(f.name, f.run);
+        b->Unit(benchmark::kMicrosecond);
+        if (f.manual_time) {
+            b->UseManualTime();
+        } else {
+            // Wall time: engine.run's work runs on PoCL's threads (and for the
+            // one-thread reference, real time is its CPU time).
+            b->UseRealTime();
+        }
+        for (std::size_t v : sizes) {
+            for (std::size_t l : light_counts) {
+                if (f.run == BM_reference &&
+                    static_cast<double>(v) * static_cast<double>(l) > REFERENCE_MAX_VERTEX_LIGHTS) {
+                    continue;
+                }
+                b->Args({static_cast<long>(v), static_cast<long>(l)});
+            }
+        }
+    }
+}
+
+bool has_flag(int argc, char** argv, const char* prefix) {
+    for (int i = 1; i < argc; ++i) {
+        if (std::strncmp(argv[i], prefix, std::strlen(prefix)) == 0) return true;
+    }
+    return false;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    // Our own flag, removed before Google Benchmark sees the arguments.
+    double probe_seconds = 0.5;
+    std::vector<char*> args;
+    for (int i = 0; i < argc; ++i) {
+        if (i > 0 && std::strncmp(argv[i], "--probe_seconds=", 16) == 0) {
+            probe_seconds = std::atof(argv[i] + 16);
+        } else {
+            args.push_back(argv[i]);
+        }
+    }
+    int count = static_cast<int>(args.size());
+    args.push_back(nullptr);
+    // (Initialize removes the flags it knows: look at them first.)
+    const bool listing = has_flag(count, args.data(), "--benchmark_list_tests");
+    // With a machine-readable format on stdout, our text goes to stderr.
+    const bool text_stdout = !has_flag(count, args.data(), "--benchmark_format=json") &&
+                             !has_flag(count, args.data(), "--benchmark_format=csv");
+    benchmark::Initialize(&count, args.data());
+    if (benchmark::ReportUnrecognizedArguments(count, args.data())) return 1;
+
+    register_benchmarks();
+    if (!listing) {
+        limits = fflight::bench::measure_machine(probe_seconds > 0 ? probe_seconds : 0.5);
+        std::FILE* out = text_stdout ? stdout : stderr;
+        std::fprintf(out,
+                     "machine limits (measured now, %u threads): peak FMA %.1f GFLOP/s (%s), "
+                     "memory %.1f GB/s (triad)\n",
+                     limits.threads, limits.fma_gflops, limits.fma_isa.c_str(), limits.memory_gbs);
+        std::fprintf(
+            out,
+            "counting %.0f flops per vertex-light and %.0f bytes per vertex (%.0f in, %.0f out)\n",
+            FLOPS_PER_VERTEX_LIGHT, INPUT_BYTES_PER_VERTEX + OUTPUT_BYTES_PER_VERTEX,
+            INPUT_BYTES_PER_VERTEX, OUTPUT_BYTES_PER_VERTEX);
+        std::fflush(out);
+        auto num = [](double x) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%.6g", x);
+            return std::string(buf);
+        };
+        benchmark::AddCustomContext("machine_fma_gflops", num(limits.fma_gflops));
+        benchmark::AddCustomContext("machine_memory_gbs", num(limits.memory_gbs));
+        benchmark::AddCustomContext("machine_fma_isa", limits.fma_isa);
+        benchmark::AddCustomContext("machine_probe_threads", std::to_string(limits.threads));
+        benchmark::AddCustomContext("flops_per_vertex_light", num(FLOPS_PER_VERTEX_LIGHT));
+        benchmark::AddCustomContext("bytes_per_vertex",
+                                    num(INPUT_BYTES_PER_VERTEX + OUTPUT_BYTES_PER_VERTEX));
+    }
+    try {
+        benchmark::RunSpecifiedBenchmarks();
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "fflight_bench: %s\n", e.what());
+        benchmark::Shutdown();
+        return 1;
+    }
+    benchmark::Shutdown();
+    return 0;
+}

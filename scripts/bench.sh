@@ -1,0 +1,143 @@
+#!/usr/bin/env bash
+# The benchmarks, one command: sets up and builds (scripts/setup.sh), runs
+# build/bench/fflight_bench (machine limits, reference, kernel resident and
+# with copies, engine.run; Google Benchmark JSON), then the daemon end to end
+# over 127.0.0.1 with `fflight bench` (JSON and binary encodings), and
+# formats it all into docs/PERFORMANCE.md and docs/performance.png
+# (scripts/perf_report.py; gnuplot-nox is installed with apt-get if missing).
+#
+# Environment:
+#   BENCH_DURATION=S     seconds measured per end-to-end run (default 5; plus 1 s warm-up)
+#   BENCH_TIMEOUT=S      how long a run waits at its end for answers still due (default 30, quick 5)
+#   BENCH_QUICK=1        smoke test: 1k and 64k vertices only, 1 s runs; writes
+#                        out/perf-quick/ (report included) and leaves docs/ alone
+#   BENCH_FILTER=REGEX   Google Benchmark filter for fflight_bench (default: all)
+#   BENCH_BUILD_DIR=DIR  binaries from DIR instead of build/ (with BENCH_SKIP_SETUP=1,
+#                        an existing build, e.g. build-bench/)
+#   BENCH_SKIP_SETUP=1   do not run scripts/setup.sh
+#   BENCH_OUT=DIR        where the JSON reports go (default out/perf, quick: out/perf-quick)
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+quick=${BENCH_QUICK:-0}
+build=${BENCH_BUILD_DIR:-$root/build}
+[[ $build = /* ]] || build="$root/$build"
+sudo_cmd=()
+[[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
+
+if [[ $quick == 1 ]]; then
+  out=${BENCH_OUT:-$root/out/perf-quick}
+  doc="$out/PERFORMANCE.md"
+  png="$out/performance.png"
+  duration=${BENCH_DURATION:-1}
+  warmup=0.3
+  timeout=${BENCH_TIMEOUT:-5}
+  sizes=(1024 65536)
+  gbench_args=(--benchmark_filter="${BENCH_FILTER:-/(1024|65536)/(1|8)/}" --benchmark_min_time=0.05
+               --probe_seconds=0.2)
+else
+  out=${BENCH_OUT:-$root/out/perf}
+  doc="$root/docs/PERFORMANCE.md"
+  png="$root/docs/performance.png"
+  duration=${BENCH_DURATION:-5}
+  warmup=1
+  timeout=${BENCH_TIMEOUT:-30}
+  sizes=(1024 65536 1048576 4194304)
+  gbench_args=()
+  [[ -z ${BENCH_FILTER:-} ]] || gbench_args+=(--benchmark_filter="$BENCH_FILTER")
+fi
+
+[[ ${BENCH_SKIP_SETUP:-0} == 1 ]] || "$root/scripts/setup.sh"
+if ! command -v gnuplot >/dev/null 2>&1; then
+  echo "bench: installing gnuplot-nox (for the plot)" >&2
+  { "${sudo_cmd[@]}" apt-get update -qq &&
+    DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends gnuplot-nox >&2; } ||
+    echo "bench: could not install gnuplot-nox; the report will have no plot" >&2
+fi
+
+bench_bin="$build/bench/fflight_bench"
+server_bin="$build/server/fflightd"
+client_bin="$build/client/fflight"
+for b in "$bench_bin" "$server_bin" "$client_bin"; do
+  [[ -x $b ]] || { echo "bench: $b is missing (build it, or run without BENCH_SKIP_SETUP)" >&2; exit 1; }
+done
+
+mkdir -p "$out"
+rm -f "$out"/*.json "$out/commands.txt"
+# Every command that produces a figure, as run, for the report.
+record() {
+  local line="" a
+  for a in "$@"; do
+    a=${a//"$root"\//}
+    [[ $a =~ ^[A-Za-z0-9_./:=,+@%-]+$ ]] || a="'${a//\'/\'\\\'\'}'"
+    line+="${line:+ }$a"
+  done
+  echo "$line" >>"$out/commands.txt"
+}
+
+# ---- 1. fflight_bench: machine limits, reference, kernel, engine.run --------
+cmd=("$bench_bin" --benchmark_out="$out/kernels.json" --benchmark_out_format=json "${gbench_args[@]}")
+record "${cmd[@]}"
+echo "bench: ${cmd[*]}" >&2
+"${cmd[@]}"
+
+# ---- 2. end to end: fflightd on 127.0.0.1, `fflight bench` ------------------
+log="$out/fflightd.log"
+listen_out=$(mktemp)
+record "$server_bin" --listen 127.0.0.1:0
+"$server_bin" --listen 127.0.0.1:0 >"$listen_out" 2>"$log" &
+server=$!
+trap 'kill -TERM $server 2>/dev/null || true; rm -f "$listen_out"' EXIT
+address=""
+for _ in $(seq 300); do
+  address=$(sed -n 's/^listening on //p' "$listen_out")
+  [[ -n $address ]] && break
+  kill -0 $server 2>/dev/null || { echo "bench: fflightd exited:" >&2; cat "$log" >&2; exit 1; }
+  sleep 0.1
+done
+[[ -n $address ]] || { echo "bench: fflightd did not report its address" >&2; exit 1; }
+ready=0
+for _ in $(seq 600); do
+  if "$client_bin" health --server "$address" >/dev/null 2>&1; then ready=1; break; fi
+  kill -0 $server 2>/dev/null || { echo "bench: fflightd exited:" >&2; cat "$log" >&2; exit 1; }
+  sleep 0.1
+done
+[[ $ready == 1 ]] || { echo "bench: fflightd at $address never became healthy" >&2; exit 1; }
+echo "bench: fflightd is listening on $address" >&2
+
+# e2e NAME ENCODING VERTICES LIGHTS CONCURRENCY: one `fflight bench` run, its
+# JSON report in $out/NAME.json (kept when the run had errors: they are in it).
+e2e() {
+  local name=$1 encoding=$2 vertices=$3 lights=$4 concurrency=$5 status=0
+  local cmd=("$client_bin" bench --server "$address" --json --concurrency "$concurrency" --duration "$duration"
+             --warmup "$warmup" --timeout "$timeout" --vertices "$vertices" --lights "$lights" --encoding "$encoding")
+  record "${cmd[@]/#$address/127.0.0.1:PORT}"
+  echo "bench: end to end, $encoding, $vertices vertices x $lights lights, concurrency $concurrency, ${duration} s" >&2
+  "${cmd[@]}" >"$out/$name.json" || status=$?
+  if ((status != 0)); then
+    echo "bench: fflight bench exited with $status (errors are counted in $out/$name.json)" >&2
+    [[ -s $out/$name.json ]] || rm -f "$out/$name.json"
+  fi
+}
+concurrency_for() { if (($1 <= 1024)); then echo 64; else echo 2; fi; }
+
+for encoding in json binary; do
+  for v in "${sizes[@]}"; do
+    e2e "e2e_${encoding}_${v}x8" "$encoding" "$v" 8 "$(concurrency_for "$v")"
+  done
+  if [[ $quick != 1 ]]; then
+    for l in 1 64; do e2e "e2e_${encoding}_1048576x${l}" "$encoding" 1048576 "$l" 2; done
+  fi
+done
+# The small-jobs target: 1k vertices x 8 lights, 64 connections, binary.
+e2e small_binary_1024x8_c64 binary 1024 8 64
+
+kill -TERM $server
+wait $server || echo "bench: fflightd exited with $? (its log: $log)" >&2
+trap 'rm -f "$listen_out"' EXIT
+echo "bench: fflightd stopped; its log is in ${log#"$root"/}" >&2
+
+# ---- 3. the report ------------------------------------------------------------
+mode=full
+[[ $quick == 1 ]] && mode=quick
+[[ -f $doc ]] || cp "$root/docs/PERFORMANCE.md" "$doc"
+python3 "$root/scripts/perf_report.py" --perf "$out" --doc "$doc" --png "$png" --mode "$mode"
