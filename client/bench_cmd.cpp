@@ -119,18 +119,23 @@ std::uint64_t number_after(std::string_view text, std::string_view key) {
     return std::strtoull(text.data() + at + key.size(), nullptr, 10);
 }
 
-reply_summary summarize(std::string_view text) {
+// From a response's first bytes (id, ok) and last bytes (stats, or the
+// error's code: error responses are short, so the tail holds all of them).
+reply_summary summarize(std::string_view head, std::string_view tail) {
     reply_summary r;
-    r.id = id_from(text.substr(0, 64));
-    r.ok = text.substr(0, 64).find("\"ok\":true") != std::string_view::npos;
+    r.id = id_from(head.substr(0, 64));
+    r.ok = head.substr(0, 64).find("\"ok\":true") != std::string_view::npos;
     if (r.ok) {
-        const std::string_view tail = text.substr(text.size() > 400 ? text.size() - 400 : 0);
-        r.stats.queue_us = number_after(tail, "\"queue_us\":");
-        r.stats.compute_us = number_after(tail, "\"compute_us\":");
-        r.stats.batch_size = number_after(tail, "\"batch_size\":");
+        const std::string_view end = tail.substr(tail.size() > 400 ? tail.size() - 400 : 0);
+        r.stats.queue_us = number_after(end, "\"queue_us\":");
+        r.stats.compute_us = number_after(end, "\"compute_us\":");
+        r.stats.batch_size = number_after(end, "\"batch_size\":");
     } else {
-        const response full = decode_json_response(text);
-        r.code = std::string(to_string(full.code));
+        constexpr std::string_view key = "\"code\":\"";
+        const auto at = tail.find(key);
+        r.code = at == std::string_view::npos ? "unreadable_error"
+                                              : std::string(tail.substr(at + key.size(),
+                                                                        tail.find('"', at + key.size()) - at - key.size()));
     }
     return r;
 }
@@ -343,67 +348,88 @@ class bench {
             stop();
     }
 
+    // Reads responses through one fixed buffer, keeping only what the
+    // report needs: a binary frame's envelope, a JSON line's first and last
+    // bytes (id and ok at the start, stats at the end). The colors stream
+    // through without being stored: the bench shares the machine with the
+    // server, and must not spend it copying 16 MB responses.
     asio::awaitable<void> read_responses(std::shared_ptr<channel> c) {
-        std::vector<char> buf(1 << 16);
+        constexpr std::size_t buffer_bytes = 1 << 20, head_bytes = 128, tail_bytes = 512;
+        std::unique_ptr<char[]> storage(new char[buffer_bytes]);
+        char* buf = storage.get();
         std::size_t begin = 0, end = 0;
+        // Makes `want` bytes (at most buffer_bytes) available at buf + begin.
         auto fill = [&](std::size_t want) -> asio::awaitable<bool> {
             while (end - begin < want) {
-                if (buf.size() - begin < want) {
-                    std::vector<char> bigger(std::max(want, buf.size() * 2));
-                    std::memcpy(bigger.data(), buf.data() + begin, end - begin);
-                    end -= begin;
-                    begin = 0;
-                    buf = std::move(bigger);
-                } else if (end == buf.size()) {
-                    std::memmove(buf.data(), buf.data() + begin, end - begin);
+                if (buffer_bytes - begin < want) {
+                    std::memmove(buf, buf + begin, end - begin);
                     end -= begin;
                     begin = 0;
                 }
-                auto [ec, n] = co_await c->socket.async_read_some(
-                    asio::buffer(buf.data() + end, buf.size() - end), use_tuple);
+                auto [ec, n] = co_await c->socket.async_read_some(asio::buffer(buf + end, buffer_bytes - end), use_tuple);
                 if (ec) co_return false;
                 end += n;
             }
             co_return true;
         };
+        // Drops `bytes` of the stream.
+        auto skip = [&](std::uint64_t bytes) -> asio::awaitable<bool> {
+            while (bytes > 0) {
+                const std::size_t here = static_cast<std::size_t>(std::min<std::uint64_t>(bytes, end - begin));
+                begin += here;
+                bytes -= here;
+                if (bytes == 0) break;
+                begin = end = 0;
+                if (!co_await fill(1)) co_return false;
+            }
+            co_return true;
+        };
+        std::string head, tail;
         while (c->alive) {
-            std::string_view text;
-            std::size_t bytes = 0;
             if (!co_await fill(1)) break;
-            if (buf[begin] ==
-                'F') {  // a binary frame: header, table, envelope, then skip the sections
+            std::size_t bytes = 0;
+            reply_summary r;
+            if (buf[begin] == 'F') {  // a binary frame: keep the envelope, skip the sections
                 if (!co_await fill(binary::header_bytes)) break;
-                const binary::header h =
-                    binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
-                        reinterpret_cast<const unsigned char*>(buf.data() + begin),
-                        binary::header_bytes));
+                const binary::header h = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
+                    reinterpret_cast<const unsigned char*>(buf + begin), binary::header_bytes));
                 const std::size_t table = h.section_count * binary::section_entry_bytes;
                 if (!co_await fill(binary::header_bytes + table + h.envelope_bytes)) break;
                 const auto sections = binary::parse_sections(
-                    std::span<const unsigned char>(
-                        reinterpret_cast<const unsigned char*>(buf.data() + begin + 16), table),
+                    std::span<const unsigned char>(reinterpret_cast<const unsigned char*>(buf + begin + 16), table),
                     h.section_count);
-                std::size_t payload = 0;
-                for (const auto& s : sections) payload += s.bytes;
-                if (!co_await fill(binary::header_bytes + table + h.envelope_bytes + payload))
-                    break;
-                text = std::string_view(buf.data() + begin + binary::header_bytes + table,
-                                        h.envelope_bytes);
+                std::uint64_t payload = 0;
+                for (const auto& sec : sections) payload += sec.bytes;
+                const std::string_view envelope(buf + begin + binary::header_bytes + table, h.envelope_bytes);
+                r = summarize(envelope, envelope);
                 bytes = binary::header_bytes + table + h.envelope_bytes + payload;
-            } else {
-                std::size_t scanned = 0;
-                const char* nl = nullptr;
-                while (!(nl = static_cast<const char*>(std::memchr(buf.data() + begin + scanned,
-                                                                   '\n', end - begin - scanned)))) {
-                    scanned = end - begin;
-                    if (!co_await fill(end - begin + 1)) co_return fail(*c, "connection_error");
+                begin += binary::header_bytes + table + h.envelope_bytes;
+                if (!co_await skip(payload)) break;
+            } else {  // a JSON line: its head, its tail, and the length in between
+                head.clear();
+                tail.clear();
+                bool ended = false;
+                while (!ended) {
+                    const char* at = buf + begin;
+                    const char* nl = static_cast<const char*>(std::memchr(at, '\n', end - begin));
+                    const std::size_t take = nl ? static_cast<std::size_t>(nl - at) : end - begin;
+                    if (head.size() < head_bytes) head.append(at, std::min(take, head_bytes - head.size()));
+                    tail.append(at, take);
+                    if (tail.size() > 2 * tail_bytes) tail.erase(0, tail.size() - tail_bytes);
+                    bytes += take;
+                    begin += take;
+                    if (nl) {
+                        ++begin;
+                        ++bytes;
+                        ended = true;
+                    } else {
+                        begin = end = 0;
+                        if (!co_await fill(1)) co_return fail(*c, "connection_error");
+                    }
                 }
-                bytes = static_cast<std::size_t>(nl - (buf.data() + begin)) + 1;
-                text = std::string_view(buf.data() + begin, bytes - 1);
+                r = summarize(head, tail);
             }
             const auto now = clock_type::now();
-            const reply_summary r = summarize(text);
-            begin += bytes;
             const auto it = c->in_flight.find(r.id);
             if (it == c->in_flight.end()) {
                 ++result_.errors["unmatched_response"];

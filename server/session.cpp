@@ -126,18 +126,18 @@ asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
         const std::size_t capacity = buffer_.size() - json_padding;
         if (capacity - begin_ < bytes) {
             // Grow, keeping the unread bytes at the front.
-            std::vector<char> bigger(std::max(bytes, capacity * 2) + json_padding);
-            std::memcpy(bigger.data(), buffer_.data() + begin_, end_ - begin_);
+            host_buffer bigger(std::max(bytes, capacity * 2) + json_padding);
+            std::memcpy(bigger.data(), buf() + begin_, end_ - begin_);
             end_ -= begin_;
             begin_ = 0;
             buffer_ = std::move(bigger);
         } else if (end_ == capacity) {
-            std::memmove(buffer_.data(), buffer_.data() + begin_, end_ - begin_);
+            std::memmove(buf(), buf() + begin_, end_ - begin_);
             end_ -= begin_;
             begin_ = 0;
         }
         const std::size_t room = buffer_.size() - json_padding - end_;
-        auto [ec, n] = co_await read_some(asio::buffer(buffer_.data() + end_, room));
+        auto [ec, n] = co_await read_some(asio::buffer(buf() + end_, room));
         if (ec) {
             if (ec != asio::error::eof) log_debug("closing " + peer_ + ": read failed: " + ec.message());
             co_return ec == asio::error::eof ? read_status::eof : read_status::failed;
@@ -151,7 +151,7 @@ asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
 
 asio::awaitable<session::read_status> session::read_exact(std::byte* dst, std::size_t bytes) {
     const std::size_t buffered = std::min(bytes, end_ - begin_);
-    std::memcpy(dst, buffer_.data() + begin_, buffered);
+    std::memcpy(dst, buf() + begin_, buffered);
     begin_ += buffered;
     std::size_t got = buffered;
     while (got < bytes) {
@@ -192,7 +192,7 @@ asio::awaitable<void> session::read_loop() {
     read_status status = read_status::ok;
     while (status == read_status::ok && !closed_) {
         co_await wait_for_slot();
-        while (begin_ < end_ && is_space(buffer_[begin_])) ++begin_;
+        while (begin_ < end_ && is_space(buf()[begin_])) ++begin_;
         if (begin_ == end_) {
             begin_ = end_ = 0;
             status = co_await fill(1);
@@ -200,12 +200,12 @@ asio::awaitable<void> session::read_loop() {
         }
         message_started();
         bool binary_frame = false;
-        if (binary::starts_frame(static_cast<unsigned char>(buffer_[begin_]))) {
+        if (binary::starts_frame(static_cast<unsigned char>(buf()[begin_]))) {
             // 'F' could begin garbage on a JSON connection: only the whole magic means binary.
             status = co_await fill(std::min<std::size_t>(binary::magic.size(), ctx_.cfg.max_message_bytes));
             if (status == read_status::eof) status = read_status::ok;  // a lone trailing 'F': treat as a line
             binary_frame = end_ - begin_ >= binary::magic.size() &&
-                           std::memcmp(buffer_.data() + begin_, binary::magic.data(), binary::magic.size()) == 0;
+                           std::memcmp(buf() + begin_, binary::magic.data(), binary::magic.size()) == 0;
         }
         if (status == read_status::ok) status = binary_frame ? co_await read_binary_frame() : co_await read_json_line();
         in_message_ = false;
@@ -222,19 +222,19 @@ asio::awaitable<session::read_status> session::read_json_line() {
     std::size_t scanned = 0;  // bytes after begin_ known to hold no '\n' (fill() may move begin_)
     for (;;) {
         const std::size_t scan = begin_ + scanned;
-        const void* nl = std::memchr(buffer_.data() + scan, '\n', end_ - scan);
+        const void* nl = std::memchr(buf() + scan, '\n', end_ - scan);
         if (nl != nullptr || peer_done_) {
-            const std::size_t pos = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - buffer_.data()) : end_;
+            const std::size_t pos = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - buf()) : end_;
             std::size_t len = pos - begin_;
-            if (len > 0 && buffer_[begin_ + len - 1] == '\r') --len;
-            const std::string_view line(buffer_.data() + begin_, len);
+            if (len > 0 && buf()[begin_ + len - 1] == '\r') --len;
+            const std::string_view line(buf() + begin_, len);
             begin_ = nl ? pos + 1 : end_;
             ++in_flight_;
             if (line.size() >= server_context::offload_bytes) {
                 // Decode off the I/O thread; the old buffer goes with the task.
-                auto owned = std::make_shared<std::vector<char>>(std::move(buffer_));
-                std::vector<char> fresh(std::max(initial_buffer, end_ - begin_) + json_padding);
-                std::memcpy(fresh.data(), owned->data() + begin_, end_ - begin_);
+                auto owned = std::make_shared<host_buffer>(std::move(buffer_));
+                host_buffer fresh(std::max(initial_buffer, end_ - begin_) + json_padding);
+                std::memcpy(fresh.data(), owned->as<char>() + begin_, end_ - begin_);
                 end_ -= begin_;
                 begin_ = 0;
                 buffer_ = std::move(fresh);
@@ -253,9 +253,9 @@ asio::awaitable<session::read_status> session::read_json_line() {
             begin_ = end_ = 0;
             for (;;) {
                 if (co_await fill(1) != read_status::ok) co_return read_status::failed;
-                const void* end_of_line = std::memchr(buffer_.data() + begin_, '\n', end_ - begin_);
+                const void* end_of_line = std::memchr(buf() + begin_, '\n', end_ - begin_);
                 if (end_of_line) {
-                    const auto pos = static_cast<std::size_t>(static_cast<const char*>(end_of_line) - buffer_.data());
+                    const auto pos = static_cast<std::size_t>(static_cast<const char*>(end_of_line) - buf());
                     dropped += pos - begin_;
                     begin_ = pos + 1;
                     break;
@@ -288,7 +288,7 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
     std::optional<error> unreadable;
     try {
         h = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
-            reinterpret_cast<const unsigned char*>(buffer_.data() + begin_), binary::header_bytes));
+            reinterpret_cast<const unsigned char*>(buf() + begin_), binary::header_bytes));
         begin_ += binary::header_bytes;
     } catch (const error& e) {
         unreadable = e;
@@ -297,7 +297,7 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
         const std::size_t table = h.section_count * binary::section_entry_bytes;
         if (co_await fill(table) != read_status::ok) co_return read_status::failed;
         sections = binary::parse_sections(
-            std::span<const unsigned char>(reinterpret_cast<const unsigned char*>(buffer_.data() + begin_), table),
+            std::span<const unsigned char>(reinterpret_cast<const unsigned char*>(buf() + begin_), table),
             h.section_count);
         begin_ += table;
     } else {
@@ -333,7 +333,7 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
         std::uint64_t rest = saturating_add(h.envelope_bytes, payload);
         if (h.envelope_bytes <= max_id_envelope) {
             if (co_await fill(h.envelope_bytes) != read_status::ok) co_return read_status::failed;
-            id = peek_id(std::string_view(buffer_.data() + begin_, h.envelope_bytes));
+            id = peek_id(std::string_view(buf() + begin_, h.envelope_bytes));
             begin_ += h.envelope_bytes;
             rest = payload;
         }
@@ -343,7 +343,7 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
     }
 
     if (co_await fill(h.envelope_bytes) != read_status::ok) co_return read_status::failed;
-    std::string envelope(buffer_.data() + begin_, h.envelope_bytes);
+    std::string envelope(buf() + begin_, h.envelope_bytes);
     begin_ += h.envelope_bytes;
 
     mesh m;
@@ -418,7 +418,12 @@ void session::on_response(wire_encoding encoding, clock_type::time_point receive
     auto encode = [encoding, rp] {
         outgoing m;
         m.op = rp->op;
-        if (encoding == wire_encoding::json) {
+        if (encoding == wire_encoding::json && rp->vertices >= server_context::offload_vertices) {
+            // Tens of megabytes of text: pooled memory, no zero-fill.
+            auto text = std::make_shared<json_text>(encode_json_response_pooled(*rp));
+            m.sections = {text->bytes()};
+            m.keep = std::move(text);
+        } else if (encoding == wire_encoding::json) {
             m.head = encode_json_response(*rp);
         } else {
             binary_message b = encode_binary_response(*rp);

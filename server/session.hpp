@@ -38,7 +38,7 @@ private:
     struct outgoing {
         std::string head;
         std::vector<std::span<const std::byte>> sections;
-        std::shared_ptr<response> keep;  // owns what `sections` points into
+        std::shared_ptr<void> keep;  // owns what `sections` points into
         op_kind op = op_kind::light;
     };
     enum class read_status { ok, eof, failed };
@@ -77,7 +77,10 @@ private:
 
     // The read buffer: [begin_, end_) holds unread bytes; json_padding
     // readable bytes always follow the capacity, so simdjson reads in place.
-    std::vector<char> buffer_;
+    // From the host_buffer pool: not zeroed, and recycled when a big line
+    // leaves with its decoder.
+    host_buffer buffer_;
+    char* buf() { return buffer_.as<char>(); }
     std::size_t begin_ = 0, end_ = 0;
     std::chrono::steady_clock::time_point message_start_{};
     bool in_message_ = false;

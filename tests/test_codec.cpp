@@ -509,6 +509,37 @@ TEST_CASE("light responses round-trip through JSON", "[protocol]") {
     }
 }
 
+TEST_CASE("the pooled JSON encoding is byte-for-byte the string encoding", "[protocol]") {
+    for (const color_format format : {color_format::float32, color_format::unorm8}) {
+        for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{4097}}) {
+            scene s;
+            s.output.format = format;
+            s.output.clamp = format == color_format::unorm8;
+            s.light_model.two_side = true;
+            s.light_model.color_control = color_control::separate_specular_color;
+            response r = light_response(s, n);
+            if (n > 0 && format == color_format::float32) {
+                r.colors->front.as<float>()[0] = std::numeric_limits<float>::infinity();
+                r.colors->back.as<float>()[1] = -1.17549435e-38f;
+            }
+            INFO("vertices " << n << ", format " << static_cast<int>(format));
+            const std::string line = encode_json_response(r);
+            const json_text pooled = encode_json_response_pooled(r);
+            const auto bytes = pooled.bytes();
+            REQUIRE(bytes.size() == line.size());
+            CHECK(std::memcmp(bytes.data(), line.data(), line.size()) == 0);
+        }
+    }
+    SECTION("errors and other ops too") {
+        const response e = response::failure(
+            "7", op_kind::light, error(error_code::invalid_argument, "lights[3].spot_cutoff", "95 is outside [0,90]"));
+        const json_text pooled = encode_json_response_pooled(e);
+        const std::string line = encode_json_response(e);
+        REQUIRE(pooled.bytes().size() == line.size());
+        CHECK(std::memcmp(pooled.bytes().data(), line.data(), line.size()) == 0);
+    }
+}
+
 TEST_CASE("unclamped infinities are written as ±FLT_MAX", "[protocol]") {
     scene s;
     s.output.clamp = false;

@@ -328,7 +328,7 @@ mesh read_mesh(element e, const decode_limits& limits) {
 // The parser keeps its buffers between messages; a huge one is let go.
 simdjson::dom::parser& thread_parser() {
     thread_local simdjson::dom::parser parser;
-    constexpr std::size_t keep = std::size_t{64} << 20;
+    constexpr std::size_t keep = std::size_t{256} << 20;
     if (parser.capacity() > keep) parser = simdjson::dom::parser();
     return parser;
 }
@@ -408,6 +408,32 @@ void append_float(char*& p, float v) {
         return;
     }
     p = std::to_chars(p, p + 24, v).ptr;
+}
+
+// `count` floats as a JSON array at p; returns the end. At most 16 bytes a value.
+char* write_json_floats(char* p, const float* values, std::size_t count) {
+    *p++ = '[';
+    for (std::size_t i = 0; i < count; ++i) {
+        if (i) *p++ = ',';
+        append_float(p, values[i]);
+    }
+    *p++ = ']';
+    return p;
+}
+
+char* write_json_bytes(char* p, const unsigned char* values, std::size_t count) {
+    *p++ = '[';
+    for (std::size_t i = 0; i < count; ++i) {
+        if (i) *p++ = ',';
+        p = std::to_chars(p, p + 3, values[i]).ptr;
+    }
+    *p++ = ']';
+    return p;
+}
+
+char* write_text(char* p, std::string_view text) {
+    std::memcpy(p, text.data(), text.size());
+    return p + text.size();
 }
 
 void append_json_bytes(std::string& out, const unsigned char* values, std::size_t count) {
@@ -683,14 +709,8 @@ response read_response(element root, lit_colors* binary_colors) {
 
 void append_json_floats(std::string& out, const float* values, std::size_t count) {
     const std::size_t start = out.size();
-    out.resize(start + 2 + count * 26);
-    char* p = out.data() + start;
-    *p++ = '[';
-    for (std::size_t i = 0; i < count; ++i) {
-        if (i) *p++ = ',';
-        append_float(p, values[i]);
-    }
-    *p++ = ']';
+    out.resize(start + 2 + count * 16);
+    char* p = write_json_floats(out.data() + start, values, count);
     out.resize(static_cast<std::size_t>(p - out.data()));
 }
 
@@ -753,6 +773,40 @@ std::string encode_json_response(const response& r) {
     std::string out = envelope(r, true);
     out += '\n';
     return out;
+}
+
+json_text encode_json_response_pooled(const response& r) {
+    json_text t;
+    if (!(r.ok && r.op == op_kind::light && r.colors)) {
+        const std::string line = encode_json_response(r);
+        t.buffer = host_buffer(line.size());
+        std::memcpy(t.buffer.data(), line.data(), line.size());
+        t.length = line.size();
+        return t;
+    }
+    const lit_colors& c = *r.colors;
+    const std::string stats = stats_json(r).dump();
+    const std::size_t n = 4 * c.vertex_count;
+    t.buffer = host_buffer(256 + r.id.size() + stats.size() + 4 * (32 + n * 16));
+    char* const base = t.buffer.as<char>();
+    char* p = write_text(base, "{\"id\":");
+    p = write_text(p, r.id);
+    p = write_text(p, ",\"ok\":true");
+    if (c.format == color_format::unorm8) p = write_text(p, ",\"format\":\"unorm8\"");
+    const std::pair<std::string_view, const host_buffer*> arrays[] = {
+        {",\"front\":", &c.front}, {",\"back\":", &c.back},
+        {",\"front_secondary\":", &c.front_secondary}, {",\"back_secondary\":", &c.back_secondary}};
+    for (const auto& [name, b] : arrays) {
+        if (b->empty()) continue;
+        p = write_text(p, name);
+        p = c.format == color_format::unorm8 ? write_json_bytes(p, b->as<unsigned char>(), n)
+                                              : write_json_floats(p, b->as<float>(), n);
+    }
+    p = write_text(p, ",\"stats\":");
+    p = write_text(p, stats);
+    p = write_text(p, "}\n");
+    t.length = static_cast<std::size_t>(p - base);
+    return t;
 }
 
 std::size_t binary_message::size() const {

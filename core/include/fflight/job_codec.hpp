@@ -51,6 +51,16 @@ std::string peek_id(std::string_view envelope);
 // One JSON line, '\n' included.
 std::string encode_json_response(const response& r);
 
+// The same line in pooled, page-aligned memory, never zero-filled first:
+// for big responses (tens of megabytes of numbers), where a std::string's
+// growth would clear and fault in fresh pages each time.
+struct json_text {
+    host_buffer buffer;
+    std::size_t length = 0;
+    std::span<const std::byte> bytes() const { return {buffer.data(), length}; }
+};
+json_text encode_json_response_pooled(const response& r);
+
 // A binary frame: `head` (header, table, envelope), then `sections` in order.
 // The sections point into r.colors, which must outlive the write.
 struct binary_message {
