@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "fflight/access_token.hpp"
+
 namespace fflight::client {
 
 command_line::command_line(std::string command, std::string synopsis, std::vector<option_spec> options,
@@ -92,6 +94,24 @@ std::string command_line::help() const {
         h += left + o.help + (o.default_value.empty() ? "" : " (default " + o.default_value + ")") + "\n";
     }
     return h;
+}
+
+option_spec token_file_option() {
+    return {"--token-file", "FILE", "the server's shared secret, when it requires one (or FFLIGHT_TOKEN_FILE)", ""};
+}
+
+std::string read_token(const command_line& cl) {
+    std::string path = cl.get("--token-file");
+    if (path.empty()) {
+        const char* env = std::getenv("FFLIGHT_TOKEN_FILE");
+        if (env) path = env;
+    }
+    if (path.empty()) return {};
+    try {
+        return access_token::from_file(path).value();
+    } catch (const std::exception& e) {
+        throw usage_error(e.what());
+    }
 }
 
 }  // namespace fflight::client

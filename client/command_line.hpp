@@ -47,4 +47,12 @@ private:
     std::vector<std::string> positional_;
 };
 
+// --token-file FILE: the server's shared secret (fflightd --token-file),
+// also taken from FFLIGHT_TOKEN_FILE. Every subcommand that talks to a
+// server declares it.
+option_spec token_file_option();
+// The token to send: "" when neither the option nor the variable is set.
+// Throws usage_error naming the file and the problem.
+std::string read_token(const command_line& cl);
+
 }  // namespace fflight::client

@@ -12,13 +12,15 @@ namespace fflight::client {
 int health_command(int argc, char** argv) {
     command_line cl("health", "[--server HOST:PORT]",
                     {{"--server", "HOST:PORT", "the fflightd to ask", "127.0.0.1:7878"},
-                     {"--timeout", "SECONDS", "for the whole exchange", "5"}});
+                     {"--timeout", "SECONDS", "for the whole exchange", "5"},
+                     token_file_option()});
     if (!cl.parse(argc, argv, 2)) return 0;
     const auto timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
     const server_address server = server_address::parse(cl.get("--server"));
+    const std::string token = read_token(cl);
     try {
         connection c = connection::open(server, timeout);
-        c.send(encode_simple_request("\"health\"", op_kind::health), timeout);
+        c.send(encode_simple_request("\"health\"", op_kind::health, token), timeout);
         const response r = c.receive(timeout);
         if (!r.ok || !std::holds_alternative<health_status>(r.body)) {
             std::printf("%s: unexpected answer: %s\n", server.to_string().c_str(), r.message.c_str());

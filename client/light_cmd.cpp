@@ -70,7 +70,8 @@ int light_command(int argc, char** argv) {
                      {"--png", "OUT.png", "also a picture of the lit mesh", ""},
                      {"--encoding", "auto|json|binary", "auto: binary above 10k vertices", "auto"},
                      {"--face", "front|back", "the color written for two-sided scenes", "front"},
-                     {"--timeout", "SECONDS", "for the whole exchange", "300"}},
+                     {"--timeout", "SECONDS", "for the whole exchange", "300"},
+                     token_file_option()},
                     1);
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string encoding = cl.get("--encoding");
@@ -80,6 +81,7 @@ int light_command(int argc, char** argv) {
     const auto timeout =
         std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
     const bool tty = progress_bar::stderr_is_terminal();
+    const std::string token = read_token(cl);
 
     const auto t0 = std::chrono::steady_clock::now();
     const std::string mesh_name = cl.positional().empty() ? "the demo mesh" : cl.positional()[0];
@@ -102,11 +104,11 @@ int light_command(int argc, char** argv) {
             bar.update(done, total);
         };
         if (binary) {
-            const binary_message m = encode_binary_request("1", j);
+            const binary_message m = encode_binary_request("1", j, token);
             sent = m.size();
             c.send(m, timeout, on_progress);
         } else {
-            const std::string m = encode_json_request("1", j);
+            const std::string m = encode_json_request("1", j, token);
             sent = m.size();
             c.send(m, timeout, on_progress);
         }

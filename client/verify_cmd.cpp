@@ -37,7 +37,8 @@ int verify_command(int argc, char** argv) {
                      {"--vertices", "N", "vertices per scene", "2000"},
                      {"--encoding", "json|binary|both", "both: alternate", "both"},
                      {"--timeout", "SECONDS", "per job", "60"},
-                     {"--quiet", "", "only the summary line", ""}});
+                     {"--quiet", "", "only the summary line", ""},
+                     token_file_option()});
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::uint64_t seed = cl.count("--seed"), jobs = cl.count("--jobs");
     const std::string encoding = cl.get("--encoding");
@@ -46,6 +47,7 @@ int verify_command(int argc, char** argv) {
     }
     const auto timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
     const server_address server = server_address::parse(cl.get("--server"));
+    const std::string token = read_token(cl);
     connection c = connection::open(server, std::chrono::seconds(10));
 
     float worst = 0.0f;
@@ -58,8 +60,8 @@ int verify_command(int argc, char** argv) {
         const job j = random_job(rng, o);
         const bool binary = encoding == "binary" || (encoding == "both" && k % 2 == 1);
         const std::string id = std::to_string(seed + k);
-        if (binary) c.send(encode_binary_request(id, j), timeout);
-        else c.send(encode_json_request(id, j), timeout);
+        if (binary) c.send(encode_binary_request(id, j, token), timeout);
+        else c.send(encode_json_request(id, j, token), timeout);
         const response r = c.receive(timeout);
 
         std::vector<std::uint8_t> ill;

@@ -1,6 +1,7 @@
 # The core library: scene model, validation, codec, CPU reference, OpenCL
 # engine, dispatcher and the transport-free request handler.
 add_library(fflight_core STATIC
+    src/access_token.cpp
     src/benchmark_scene.cpp
     src/binary_frame.cpp
     src/compare.cpp

@@ -97,10 +97,23 @@ const std::vector<option>& options() {
         {"--devices", "FFLIGHT_DEVICES", true,
          "OpenCL devices: auto, all, indices (0,1) or a name substring; ':split[=K]' makes sub-devices of K cores",
          [](config& c, const std::string& v) { c.opencl.devices = v; }},
+        {"--token-file", "FFLIGHT_TOKEN_FILE", true,
+         "a file holding a shared secret every request but health must carry as \"token\" (default none)",
+         [](config& c, const std::string& v) {
+             try {
+                 c.decode.token = std::make_shared<const access_token>(access_token::from_file(v));
+                 c.token_file = v;
+             } catch (const std::exception& e) {
+                 throw std::invalid_argument(std::string("--token-file: ") + e.what());
+             }
+         }},
         {"--io-threads", "FFLIGHT_IO_THREADS", true, "threads serving the network (default: one per core)",
          [](config& c, const std::string& v) { c.io_threads = positive(v, "--io-threads"); }},
         {"--max-message-bytes", "FFLIGHT_MAX_MESSAGE_BYTES", true, "largest request, JSON line or binary frame (default 512M)",
          [](config& c, const std::string& v) { c.max_message_bytes = positive(v, "--max-message-bytes"); }},
+        {"--max-receive-bytes", "FFLIGHT_MAX_RECEIVE_BYTES", true,
+         "bytes of requests being received or waiting for a device, all connections together; beyond, 'busy' (default 2G)",
+         [](config& c, const std::string& v) { c.max_receive_bytes = positive(v, "--max-receive-bytes"); }},
         {"--max-vertices", "FFLIGHT_MAX_VERTICES", true, "most vertices in one job (default 16M)",
          [](config& c, const std::string& v) { c.decode.max_vertices = positive(v, "--max-vertices"); }},
         {"--max-lights", "FFLIGHT_MAX_LIGHTS", true, "most lights in one job (default 4096)",
@@ -171,6 +184,11 @@ config config::parse(int argc, char** argv) {
             value = "true";
         }
         match->set(c, value);
+    }
+    if (c.max_receive_bytes < c.max_message_bytes) {
+        throw std::invalid_argument("--max-receive-bytes (" + std::to_string(c.max_receive_bytes) +
+                                    ") is below --max-message-bytes (" + std::to_string(c.max_message_bytes) +
+                                    "): a message of the largest size could never be received");
     }
     return c;
 }

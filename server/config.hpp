@@ -33,7 +33,8 @@ struct config {
 
     // Limits.
     std::size_t max_message_bytes = std::size_t{512} << 20;
-    decode_limits decode{std::size_t{1} << 24, 4096};  // vertices, lights per job
+    std::size_t max_receive_bytes = std::size_t{2} << 30;  // requests being received or waiting, all connections
+    decode_limits decode{std::size_t{1} << 24, 4096, nullptr};  // vertices, lights per job; no token
     std::size_t max_connections = 1024;
     std::size_t max_in_flight = 16;  // requests per connection
     dispatch_limits dispatch;
@@ -43,6 +44,8 @@ struct config {
     std::chrono::seconds idle_timeout{60};   // a connection with nothing in flight is closed after this
     std::chrono::seconds write_timeout{30};  // a response must be taken by the client within this
     std::chrono::seconds grace_period{30};   // on SIGTERM, accepted jobs have this long to finish
+
+    std::string token_file;  // empty: no token required (decode.token holds the token)
 
     bool log_requests = false;
     bool verbose = false;

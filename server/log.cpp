@@ -23,6 +23,22 @@ const char* name(log_level l) {
 }
 }  // namespace
 
+std::string escape_control(std::string_view text) {
+    std::string out;
+    out.reserve(text.size());
+    for (const char c : text) {
+        const auto u = static_cast<unsigned char>(c);
+        if (u < 0x20 || u == 0x7f) {
+            char hex[5];
+            std::snprintf(hex, sizeof hex, "\\x%02x", u);
+            out += hex;
+        } else {
+            out += c;
+        }
+    }
+    return out;
+}
+
 void set_log_level(log_level minimum) { minimum_level.store(minimum); }
 bool log_enabled(log_level level) { return level >= minimum_level.load(); }
 

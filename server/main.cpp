@@ -1,5 +1,8 @@
 // fflightd: builds the backend, proves it with a warm-up job, then serves
 // the protocol on stdin/stdout (--stdio) or TCP.
+#include <sys/resource.h>
+#include <sys/stat.h>
+
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -25,6 +28,7 @@ server_info make_info(const config& c, const compute_backend& backend) {
     for (std::size_t d = 0; d < backend.device_count(); ++d) info.devices.push_back(backend.device(d));
     info.limits = {
         {"max_message_bytes", c.max_message_bytes},
+        {"max_receive_bytes", c.max_receive_bytes},
         {"max_vertices", c.decode.max_vertices},
         {"max_lights", c.decode.max_lights},
         {"max_connections", c.max_connections},
@@ -41,6 +45,50 @@ server_info make_info(const config& c, const compute_backend& backend) {
         {"grace_period_s", static_cast<std::uint64_t>(c.grace_period.count())},
     };
     return info;
+}
+
+bool loopback(const std::string& host) {
+    return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+// What a deployment should know about who can reach this server.
+void report_access(const config& c) {
+    if (!c.token_file.empty()) {
+        log_info("requests must carry the token of " + c.token_file + " (health excepted)");
+        struct stat st {};
+        if (::stat(c.token_file.c_str(), &st) == 0 && (st.st_mode & 077) != 0) {
+            char mode[8];
+            std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+            log_warn("token file " + c.token_file + " has mode " + mode +
+                     ": other users can read it (chmod 600 " + c.token_file + ")");
+        }
+    }
+    if (!c.stdio && !loopback(c.listen.host) && c.token_file.empty()) {
+        log_warn("listening on " + c.listen.host +
+                 " without --token-file: anyone who can reach the port can use this server");
+    }
+}
+
+// Every connection is a file descriptor. Raises the soft limit to the hard
+// one, and keeps --max-connections below it (less a reserve for OpenCL, the
+// listeners, metrics and refusals in progress), so that past the limit a
+// client gets the documented `busy` rather than an accept() that fails.
+void fit_descriptor_limit(config& c) {
+    constexpr rlim_t reserve = 64;
+    rlimit r{};
+    if (::getrlimit(RLIMIT_NOFILE, &r) != 0) return;
+    if (r.rlim_cur < r.rlim_max) {
+        rlimit raised = r;
+        raised.rlim_cur = r.rlim_max;
+        if (::setrlimit(RLIMIT_NOFILE, &raised) == 0) r = raised;
+    }
+    if (r.rlim_cur == RLIM_INFINITY) return;
+    const rlim_t usable = r.rlim_cur > 2 * reserve ? r.rlim_cur - reserve : r.rlim_cur / 2;
+    if (c.max_connections > usable) {
+        log_warn("only " + std::to_string(r.rlim_cur) + " file descriptors (ulimit -n): --max-connections " +
+                 std::to_string(c.max_connections) + " lowered to " + std::to_string(usable));
+        c.max_connections = static_cast<std::size_t>(usable);
+    }
 }
 
 }  // namespace
@@ -60,6 +108,8 @@ int main(int argc, char** argv) {
         return 2;
     }
     if (c.verbose) set_log_level(log_level::debug);
+    report_access(c);
+    if (!c.stdio) fit_descriptor_limit(c);
 
     try {
         const auto started = std::chrono::steady_clock::now();

@@ -19,7 +19,7 @@ std::vector<double> time_buckets() {
 }
 
 constexpr std::string_view outcome_names[] = {"ok", "parse_error", "invalid_argument", "too_large",
-                                              "busy", "unavailable", "internal"};
+                                              "busy", "unavailable", "internal", "unauthorized"};
 
 std::size_t outcome_index(bool ok, error_code code) { return ok ? 0 : 1 + static_cast<std::size_t>(code); }
 
@@ -78,6 +78,7 @@ void metrics::connection_opened() {
 }
 
 std::string metrics::prometheus_text() const {
+    static_assert(std::size(outcome_names) == outcome_count, "one name per outcome");
     std::string out;
     out += "# HELP fflight_requests_total Requests answered, by op and outcome (ok or the error code).\n"
            "# TYPE fflight_requests_total counter\n";

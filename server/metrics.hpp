@@ -55,7 +55,7 @@ public:
 
 private:
     static constexpr std::size_t op_count = 4;
-    static constexpr std::size_t outcome_count = 7;  // ok + 6 error codes
+    static constexpr std::size_t outcome_count = 8;  // ok + 7 error codes
     std::array<std::atomic<std::uint64_t>, op_count * outcome_count> requests_{};
     std::atomic<std::uint64_t> vertices_{0}, jobs_{0};
     std::atomic<std::uint64_t> bytes_in_{0}, bytes_out_{0};

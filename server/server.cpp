@@ -70,7 +70,8 @@ public:
         : cfg_(c),
           ioc_(static_cast<int>(threads())),
           codec_pool_(2),
-          ctx_{handler, c, metrics_, codec_pool_},
+          receiving_(c.max_receive_bytes),
+          ctx_{handler, c, metrics_, codec_pool_, receiving_},
           acceptor_(ioc_),
           metrics_acceptor_(ioc_),
           signals_(ioc_, SIGINT, SIGTERM) {
@@ -79,6 +80,7 @@ public:
             return std::vector<std::pair<std::string, double>>{
                 {"queue_depth", static_cast<double>(d.queued_jobs())},
                 {"pending_vertices", static_cast<double>(d.pending_vertices())},
+                {"receiving_bytes", static_cast<double>(ctx_.receiving.used())},
                 {"ready", ctx_.handler.health().ready ? 1.0 : 0.0},
                 {"requests_in_flight", static_cast<double>(in_flight())}};
         });
@@ -224,6 +226,7 @@ private:
     server::metrics metrics_;
     asio::io_context ioc_;
     asio::thread_pool codec_pool_;
+    receive_budget receiving_;
     server_context ctx_;
     tcp::acceptor acceptor_;
     tcp::acceptor metrics_acceptor_;

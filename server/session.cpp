@@ -26,6 +26,43 @@ constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
 namespace {
 constexpr std::size_t initial_buffer = 64 * 1024;
 constexpr std::size_t max_id_envelope = 1 << 20;  // read an oversized frame's envelope for its id up to this
+constexpr auto linger_timeout = std::chrono::seconds(2);  // reading what a closed connection's client still sends
+
+// The id of a request whose text starts `{"id":…` (what fflight and most
+// clients write), from a prefix too long or too partial to parse whole;
+// "null" otherwise. So a refused line's answer still names its request.
+std::string leading_id(std::string_view text) {
+    std::size_t i = 0;
+    auto ws = [&] {
+        while (i < text.size() && (text[i] == ' ' || text[i] == '\t' || text[i] == '\r')) ++i;
+    };
+    auto expect = [&](std::string_view s) {
+        ws();
+        if (text.substr(i, s.size()) != s) return false;
+        i += s.size();
+        return true;
+    };
+    if (!expect("{") || !expect("\"id\"") || !expect(":")) return "null";
+    ws();
+    const std::size_t from = i;
+    if (i < text.size() && text[i] == '"') {
+        for (++i; i < text.size() && text[i] != '"'; ++i) {
+            if (text[i] == '\\') ++i;
+        }
+        if (i >= text.size() || i - from > 1024) return "null";
+        ++i;
+    } else {
+        while (i < text.size() && i - from <= 64 && std::strchr("+-.0123456789eE", text[i]) != nullptr) ++i;
+    }
+    if (i == from || i >= text.size()) return "null";
+    return peek_id("{\"id\":" + std::string(text.substr(from, i - from)) + "}");
+}
+
+error receive_budget_error(const receive_budget& b) {
+    return error(error_code::busy, "",
+                 "the server is receiving " + std::to_string(b.used()) + " bytes of other requests (--max-receive-bytes " +
+                     std::to_string(b.limit()) + "): retry later");
+}
 
 bool is_space(char c) { return c == ' ' || c == '\n' || c == '\r' || c == '\t'; }
 
@@ -64,14 +101,32 @@ void session::close() {
     asio::post(socket_.get_executor(), [self = shared_from_this()] {
         if (self->closed_) return;
         self->closed_ = true;
-        boost::system::error_code ec;
-        self->socket_.shutdown(tcp::socket::shutdown_both, ec);
-        self->socket_.close(ec);
         self->read_timer_.cancel();
         self->write_timer_.cancel();
         self->writer_wakeup_.cancel();
         self->reader_wakeup_.cancel();
+        // A lingering close: the FIN goes out after the answers already
+        // written, and what the client still sends is read and dropped.
+        // Closing over unread bytes would make the kernel reset the
+        // connection and discard answers it has not delivered yet (a drain
+        // under load would lose answered jobs).
+        boost::system::error_code ec;
+        self->socket_.shutdown(tcp::socket::shutdown_send, ec);
+        self->socket_.cancel(ec);  // the reader's pending read
+        asio::co_spawn(self->socket_.get_executor(), self->linger(), asio::detached);
     });
+}
+
+asio::awaitable<void> session::linger() {
+    auto self = shared_from_this();
+    asio::steady_timer timer(socket_.get_executor(), linger_timeout);
+    char sink[16384];
+    for (;;) {
+        auto r = co_await (socket_.async_read_some(asio::buffer(sink), use_tuple) || timer.async_wait(use_tuple));
+        if (r.index() == 1 || std::get<0>(std::get<0>(r))) break;  // the time is up, or the client is gone
+    }
+    boost::system::error_code ec;
+    socket_.close(ec);
 }
 
 std::chrono::steady_clock::time_point session::read_deadline() const {
@@ -124,14 +179,16 @@ asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
     while (end_ - begin_ < bytes) {
         if (closed_) co_return read_status::failed;
         const std::size_t capacity = buffer_.size() - json_padding;
-        if (capacity - begin_ < bytes) {
-            // Grow, keeping the unread bytes at the front.
-            host_buffer bigger(std::max(bytes, capacity * 2) + json_padding);
+        if (capacity < bytes) {
+            // Grow, keeping the unread bytes at the front, within the receive budget.
+            const std::size_t grown = std::max(bytes, std::min(capacity * 2, ctx_.cfg.max_message_bytes));
+            if (!buffer_lease_.grow_to(ctx_.receiving, grown - initial_buffer)) co_return read_status::over_budget;
+            host_buffer bigger(grown + json_padding);
             std::memcpy(bigger.data(), buf() + begin_, end_ - begin_);
             end_ -= begin_;
             begin_ = 0;
             buffer_ = std::move(bigger);
-        } else if (end_ == capacity) {
+        } else if (capacity - begin_ < bytes || end_ == capacity) {
             std::memmove(buf(), buf() + begin_, end_ - begin_);
             end_ -= begin_;
             begin_ = 0;
@@ -144,14 +201,15 @@ asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
         }
         end_ += n;
         ctx_.metrics.add_bytes_in(n);
-        last_activity_ = clock_type::now();
+        // Not last_activity_: whitespace between messages is not activity,
+        // or a byte a minute would hold a connection forever.
     }
     co_return read_status::ok;
 }
 
 asio::awaitable<session::read_status> session::read_exact(std::byte* dst, std::size_t bytes) {
     const std::size_t buffered = std::min(bytes, end_ - begin_);
-    std::memcpy(dst, buf() + begin_, buffered);
+    if (buffered > 0) std::memcpy(dst, buf() + begin_, buffered);  // dst is null for an empty mesh's sections
     begin_ += buffered;
     std::size_t got = buffered;
     while (got < bytes) {
@@ -208,7 +266,10 @@ asio::awaitable<void> session::read_loop() {
                            std::memcmp(buf() + begin_, binary::magic.data(), binary::magic.size()) == 0;
         }
         if (status == read_status::ok) status = binary_frame ? co_await read_binary_frame() : co_await read_json_line();
+        if (status == read_status::over_budget) status = read_status::failed;  // answered where it can be
         in_message_ = false;
+        shrink_buffer();
+        last_activity_ = clock_type::now();
     }
     reading_done_ = true;
     if (status == read_status::failed) {
@@ -231,15 +292,20 @@ asio::awaitable<session::read_status> session::read_json_line() {
             begin_ = nl ? pos + 1 : end_;
             ++in_flight_;
             if (line.size() >= server_context::offload_bytes) {
-                // Decode off the I/O thread; the old buffer goes with the task.
+                // Decode off the I/O thread; the old buffer and its share of
+                // the receive budget go with the task.
                 auto owned = std::make_shared<host_buffer>(std::move(buffer_));
-                host_buffer fresh(std::max(initial_buffer, end_ - begin_) + json_padding);
-                std::memcpy(fresh.data(), owned->as<char>() + begin_, end_ - begin_);
-                end_ -= begin_;
+                auto lease = std::make_shared<budget_lease>(std::move(buffer_lease_));
+                const std::size_t rest = end_ - begin_;
+                if (rest > initial_buffer) (void)buffer_lease_.grow_to(ctx_.receiving, rest - initial_buffer);
+                host_buffer fresh(std::max(initial_buffer, rest) + json_padding);
+                std::memcpy(fresh.data(), owned->as<char>() + begin_, rest);
+                end_ = rest;
                 begin_ = 0;
                 buffer_ = std::move(fresh);
-                asio::post(ctx_.codec_pool, [owned, line, reply = make_reply(wire_encoding::json), this] {
-                    ctx_.handler.handle_json(line, true, reply);
+                asio::post(ctx_.codec_pool, [owned, line, reply = make_reply(wire_encoding::json, lease),
+                                             ready = ctx_.handler.state() == service_state::ready, this] {
+                    ctx_.handler.handle_json(line, true, reply, ready);
                 });
             } else {
                 ctx_.handler.handle_json(line, true, make_reply(wire_encoding::json));
@@ -247,37 +313,55 @@ asio::awaitable<session::read_status> session::read_json_line() {
             co_return peer_done_ ? read_status::eof : read_status::ok;
         }
         scanned = end_ - begin_;
-        if (end_ - begin_ >= ctx_.cfg.max_message_bytes) {
-            // Too long: drop it up to its newline, answer, and carry on.
-            std::uint64_t dropped = end_ - begin_;
-            begin_ = end_ = 0;
-            for (;;) {
-                if (co_await fill(1) != read_status::ok) co_return read_status::failed;
-                const void* end_of_line = std::memchr(buf() + begin_, '\n', end_ - begin_);
-                if (end_of_line) {
-                    const auto pos = static_cast<std::size_t>(static_cast<const char*>(end_of_line) - buf());
-                    dropped += pos - begin_;
-                    begin_ = pos + 1;
-                    break;
-                }
-                dropped += end_ - begin_;
-                begin_ = end_ = 0;
-            }
+        const bool too_long = end_ - begin_ >= ctx_.cfg.max_message_bytes;
+        const read_status st = too_long ? read_status::ok : co_await fill(end_ - begin_ + 1);
+        if (too_long || st == read_status::over_budget) {
+            // Drop the line up to its newline, answer, and carry on.
+            const std::string id = leading_id(std::string_view(buf() + begin_, end_ - begin_));
+            std::uint64_t dropped = 0;
+            if (co_await drop_line(dropped) != read_status::ok) co_return read_status::failed;
             ++in_flight_;
             answer_now(wire_encoding::json,
-                       request_handler::failure("null", error(error_code::too_large, "",
-                                                              "the line is " + std::to_string(dropped) +
-                                                                  " bytes, over the limit of " +
-                                                                  std::to_string(ctx_.cfg.max_message_bytes))));
+                       request_handler::failure(
+                           id, too_long ? error(error_code::too_large, "",
+                                                "the line is " + std::to_string(dropped) + " bytes, over the limit of " +
+                                                    std::to_string(ctx_.cfg.max_message_bytes))
+                                        : receive_budget_error(ctx_.receiving)));
             co_return read_status::ok;
         }
-        const read_status st = co_await fill(end_ - begin_ + 1);
         if (st == read_status::eof && end_ > begin_) {
             peer_done_ = true;  // a last line without '\n': answer it, then stop reading
             continue;
         }
         if (st != read_status::ok) co_return st;
     }
+}
+
+asio::awaitable<session::read_status> session::drop_line(std::uint64_t& dropped) {
+    dropped = end_ - begin_;
+    begin_ = end_ = 0;
+    for (;;) {
+        if (co_await fill(1) != read_status::ok) co_return read_status::failed;
+        const void* end_of_line = std::memchr(buf() + begin_, '\n', end_ - begin_);
+        if (end_of_line) {
+            const auto pos = static_cast<std::size_t>(static_cast<const char*>(end_of_line) - buf());
+            dropped += pos - begin_;
+            begin_ = pos + 1;
+            co_return read_status::ok;
+        }
+        dropped += end_ - begin_;
+        begin_ = end_ = 0;
+    }
+}
+
+void session::shrink_buffer() {
+    if (buffer_.size() <= 4 * initial_buffer + json_padding || end_ - begin_ > initial_buffer) return;
+    host_buffer small(initial_buffer + json_padding);
+    std::memcpy(small.data(), buf() + begin_, end_ - begin_);
+    end_ -= begin_;
+    begin_ = 0;
+    buffer_ = std::move(small);
+    buffer_lease_.reset();
 }
 
 asio::awaitable<session::read_status> session::read_binary_frame() {
@@ -328,23 +412,53 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
         }
     }
     if (refusal) {
-        // Read the envelope for the id when it is small, skip the rest, answer.
+        // Read the envelope for the id when it is small, answer, skip the rest
+        // (answered first, a client that reads the answer can stop sending).
         std::string id = "null";
         std::uint64_t rest = saturating_add(h.envelope_bytes, payload);
         if (h.envelope_bytes <= max_id_envelope) {
-            if (co_await fill(h.envelope_bytes) != read_status::ok) co_return read_status::failed;
-            id = peek_id(std::string_view(buf() + begin_, h.envelope_bytes));
-            begin_ += h.envelope_bytes;
-            rest = payload;
+            const read_status st = co_await fill(h.envelope_bytes);
+            if (st == read_status::ok) {
+                id = peek_id(std::string_view(buf() + begin_, h.envelope_bytes));
+                begin_ += h.envelope_bytes;
+                rest = payload;
+            } else if (st != read_status::over_budget) {
+                co_return read_status::failed;
+            }
         }
-        if (co_await skip(rest) != read_status::ok) co_return read_status::failed;
         answer_now(wire_encoding::binary, request_handler::failure(id, *refusal));
+        if (co_await skip(rest) != read_status::ok) co_return read_status::failed;
         co_return read_status::ok;
     }
 
-    if (co_await fill(h.envelope_bytes) != read_status::ok) co_return read_status::failed;
+    // The mesh's bytes count against the receive budget from here until the
+    // job is answered; a big envelope's while it is buffered.
+    auto lease = std::make_shared<budget_lease>();
+    const read_status envelope_status = co_await fill(h.envelope_bytes);
+    if (envelope_status == read_status::over_budget || !lease->grow_to(ctx_.receiving, payload)) {
+        const std::string id = envelope_status == read_status::ok
+                                   ? peek_id(std::string_view(buf() + begin_, h.envelope_bytes))
+                                   : leading_id(std::string_view(buf() + begin_, end_ - begin_));
+        answer_now(wire_encoding::binary, request_handler::failure(id, receive_budget_error(ctx_.receiving)));
+        if (co_await skip(saturating_add(h.envelope_bytes, payload)) != read_status::ok) co_return read_status::failed;
+        co_return read_status::ok;
+    }
+    if (envelope_status != read_status::ok) co_return read_status::failed;
     std::string envelope(buf() + begin_, h.envelope_bytes);
     begin_ += h.envelope_bytes;
+
+    // Without the server's token, the sections are skipped unread.
+    std::optional<error> denied;
+    try {
+        check_token(envelope, ctx_.handler.limits());
+    } catch (const error& e) {
+        denied = e;
+    }
+    if (denied) {
+        answer_now(wire_encoding::binary, request_handler::failure(peek_id(envelope), *denied));
+        if (co_await skip(payload) != read_status::ok) co_return read_status::failed;
+        co_return read_status::ok;
+    }
 
     mesh m;
     bool out_of_memory = false;
@@ -354,9 +468,9 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
         out_of_memory = true;
     }
     if (out_of_memory) {
-        if (co_await skip(payload) != read_status::ok) co_return read_status::failed;
         answer_now(wire_encoding::binary,
                    request_handler::failure(peek_id(envelope), error(error_code::too_large, "", "out of memory for the mesh")));
+        if (co_await skip(payload) != read_status::ok) co_return read_status::failed;
         co_return read_status::ok;
     }
     // The arrays go straight into the buffers the kernel reads.
@@ -371,25 +485,27 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
     if (layout.vertices >= server_context::offload_vertices) {
         auto env = std::make_shared<std::string>(std::move(envelope));
         auto owned = std::make_shared<mesh>(std::move(m));
-        asio::post(ctx_.codec_pool, [env, owned, reply = make_reply(wire_encoding::binary), this] {
-            ctx_.handler.handle_binary(*env, std::move(*owned), reply);
+        asio::post(ctx_.codec_pool, [env, owned, reply = make_reply(wire_encoding::binary, lease),
+                                     ready = ctx_.handler.state() == service_state::ready, this] {
+            ctx_.handler.handle_binary(*env, std::move(*owned), reply, ready);
         });
     } else {
-        ctx_.handler.handle_binary(envelope, std::move(m), make_reply(wire_encoding::binary));
+        ctx_.handler.handle_binary(envelope, std::move(m), make_reply(wire_encoding::binary, lease));
     }
     co_return read_status::ok;
 }
 
 // ---- answering ----------------------------------------------------------------
 
-request_handler::reply session::make_reply(wire_encoding encoding) {
+request_handler::reply session::make_reply(wire_encoding encoding, std::shared_ptr<budget_lease> lease) {
     auto self = shared_from_this();
     const auto received = clock_type::now();
     auto gate = ctx_.gate;
-    return [self, encoding, received, gate](response&& r) {
+    // The lease goes with the answer, and is given back once it is written.
+    return [self, encoding, received, gate, lease = std::move(lease)](response&& r) {
         gate->run([&] {
-            asio::post(self->socket_.get_executor(), [self, encoding, received, r = std::move(r)]() mutable {
-                self->on_response(encoding, received, std::move(r));
+            asio::post(self->socket_.get_executor(), [self, encoding, received, lease, r = std::move(r)]() mutable {
+                self->on_response(encoding, received, std::move(r), std::move(lease));
             });
         });
     };
@@ -397,7 +513,8 @@ request_handler::reply session::make_reply(wire_encoding encoding) {
 
 void session::answer_now(wire_encoding encoding, response&& r) { make_reply(encoding)(std::move(r)); }
 
-void session::on_response(wire_encoding encoding, clock_type::time_point received, response&& r) {
+void session::on_response(wire_encoding encoding, clock_type::time_point received, response&& r,
+                          std::shared_ptr<budget_lease> lease) {
     const double seconds = std::chrono::duration<double>(clock_type::now() - received).count();
     ctx_.metrics.record(r.op, r.ok, r.code, seconds);
     if (r.ok && r.op == op_kind::light) ctx_.metrics.record_job(r.vertices, r.stats);
@@ -408,16 +525,17 @@ void session::on_response(wire_encoding encoding, clock_type::time_point receive
                  " vertices=" + std::to_string(r.vertices) + " batch=" + std::to_string(r.stats.batch_size) +
                  " queue_us=" + std::to_string(r.stats.queue_us) + " compute_us=" + std::to_string(r.stats.compute_us) +
                  " total_us=" + std::to_string(static_cast<long long>(seconds * 1e6)) +
-                 (r.ok ? "" : " message=\"" + r.message + "\""));
+                 (r.ok ? "" : " message=\"" + escape_control(r.message) + "\""));
     }
     if (closed_) {
         --in_flight_;
         return;
     }
     auto rp = std::make_shared<response>(std::move(r));
-    auto encode = [encoding, rp] {
+    auto encode = [encoding, rp, lease] {
         outgoing m;
         m.op = rp->op;
+        m.lease = lease;
         if (encoding == wire_encoding::json && rp->vertices >= server_context::offload_vertices) {
             // Tens of megabytes of text: pooled memory, no zero-fill.
             auto text = std::make_shared<json_text>(encode_json_response_pooled(*rp));

@@ -39,15 +39,19 @@ private:
         std::string head;
         std::vector<std::span<const std::byte>> sections;
         std::shared_ptr<void> keep;  // owns what `sections` points into
+        std::shared_ptr<budget_lease> lease;  // the request's share of the receive budget
         op_kind op = op_kind::light;
     };
-    enum class read_status { ok, eof, failed };
+    // over_budget: the buffer would have to grow past --max-receive-bytes.
+    enum class read_status { ok, eof, failed, over_budget };
 
     boost::asio::awaitable<void> read_loop();
     boost::asio::awaitable<void> write_loop();
 
     boost::asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> read_some(boost::asio::mutable_buffer b);
     boost::asio::awaitable<void> watchdog();
+    // After close(): drops what the client still sends, then closes the socket.
+    boost::asio::awaitable<void> linger();
     void arm_watchdog();
 
     // Reads until at least `bytes` are buffered.
@@ -56,6 +60,11 @@ private:
     boost::asio::awaitable<read_status> read_exact(std::byte* dst, std::size_t bytes);
     boost::asio::awaitable<read_status> skip(std::uint64_t bytes);
     boost::asio::awaitable<read_status> read_json_line();
+    // Drops the rest of a line (what is buffered and what follows, to its
+    // '\n'); `dropped` counts its bytes.
+    boost::asio::awaitable<read_status> drop_line(std::uint64_t& dropped);
+    // Back to the initial buffer after a big message, when what is unread fits.
+    void shrink_buffer();
     boost::asio::awaitable<read_status> read_binary_frame();
     boost::asio::awaitable<void> wait_for_slot();
 
@@ -64,9 +73,11 @@ private:
     std::chrono::steady_clock::time_point read_deadline() const;
     void message_started();
 
-    request_handler::reply make_reply(wire_encoding encoding);
+    // `lease`: the receive budget the request holds until its answer is written.
+    request_handler::reply make_reply(wire_encoding encoding, std::shared_ptr<budget_lease> lease = nullptr);
     void answer_now(wire_encoding encoding, response&& r);
-    void on_response(wire_encoding encoding, std::chrono::steady_clock::time_point received, response&& r);
+    void on_response(wire_encoding encoding, std::chrono::steady_clock::time_point received, response&& r,
+                     std::shared_ptr<budget_lease> lease);
     void enqueue(outgoing&& m);
     void notify(boost::asio::steady_timer& t) { t.cancel(); }
 
@@ -80,6 +91,7 @@ private:
     // From the host_buffer pool: not zeroed, and recycled when a big line
     // leaves with its decoder.
     host_buffer buffer_;
+    budget_lease buffer_lease_;  // what buffer_ holds beyond its initial size
     char* buf() { return buffer_.as<char>(); }
     std::size_t begin_ = 0, end_ = 0;
     std::chrono::steady_clock::time_point message_start_{};

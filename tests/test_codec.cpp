@@ -970,3 +970,59 @@ TEST_CASE("decode_scene reads a job without its mesh", "[protocol]") {
         CHECK_ERROR(decode_scene("{"), error_code::parse_error, "", "invalid JSON");
     }
 }
+
+TEST_CASE("a required token is checked before the job is read", "[protocol][security]") {
+    decode_limits limits;
+    limits.token = std::make_shared<const access_token>("0123456789abcdef-token");
+    std::string id;
+    // Wrong or missing: unauthorized even when the rest of the request is invalid,
+    // so nothing of it is read for a stranger.
+    for (const char* text : {R"({"id":1,"lights":[{"spot_cutoff":95}],"mesh":{"positions":[],"normals":[]}})",
+                             R"({"id":1,"token":"0123456789abcdef-tokeN","mesh":{"positions":[],"normals":[]}})",
+                             R"({"id":1,"token":"0123456789abcdef-token-","op":"info"})"}) {
+        INFO(text);
+        try {
+            (void)decode_json_request(text, false, limits, id);
+            FAIL("accepted");
+        } catch (const error& e) {
+            CHECK(e.code() == error_code::unauthorized);
+            CHECK(e.field() == "token");
+        }
+        CHECK(id == "1");
+    }
+    // Right: decoded as usual; health needs none.
+    const request ok = decode_json_request(
+        R"({"id":2,"token":"0123456789abcdef-token","mesh":{"positions":[0,0,0],"normals":[0,0,1]}})", false, limits, id);
+    REQUIRE(ok.job);
+    CHECK(ok.job->mesh.vertex_count == 1);
+    CHECK(decode_json_request(R"({"id":3,"op":"health"})", false, limits, id).op == op_kind::health);
+    // A binary envelope is checked on its own, before its sections are received.
+    CHECK_THROWS_AS(check_token(R"({"id":4,"op":"light"})", limits), error);
+    CHECK_NOTHROW(check_token(R"({"id":4,"token":"0123456789abcdef-token"})", limits));
+    CHECK_NOTHROW(check_token(R"({"id":4})", decode_limits{}));
+    // Without a required token, a token is accepted and ignored.
+    CHECK(decode_json_request(R"({"id":5,"token":"whatever","op":"info"})", false, decode_limits{}, id).op == op_kind::info);
+}
+
+TEST_CASE("access_token compares whole tokens and refuses bad ones", "[security]") {
+    const access_token t("abcdefghijklmnop");
+    CHECK(t.required());
+    CHECK(t.matches("abcdefghijklmnop"));
+    CHECK_FALSE(t.matches("abcdefghijklmnoq"));
+    CHECK_FALSE(t.matches("abcdefghijklmno"));
+    CHECK_FALSE(t.matches("abcdefghijklmnopq"));
+    CHECK_FALSE(t.matches(""));
+    CHECK_FALSE(t.matches(std::string_view("abcdefghijklmnop\0", 17)));
+    CHECK(access_token().matches("anything"));
+    CHECK_FALSE(access_token().required());
+    CHECK_THROWS_AS(access_token("too short"), std::invalid_argument);
+    CHECK_THROWS_AS(access_token(std::string(1025, 'x')), std::invalid_argument);
+    CHECK_THROWS_AS(access_token("sixteen chars \tx"), std::invalid_argument);
+    // encoders carry it, escaped as JSON
+    job j;
+    j.scene.lights.resize(1);
+    j.mesh = mesh::allocate(1, false);
+    const std::string line = encode_json_request("1", j, "abcdefghijklmnop");
+    CHECK(line.find("\"token\":\"abcdefghijklmnop\"") != std::string::npos);
+    CHECK(encode_json_request("1", j).find("token") == std::string::npos);
+}

@@ -40,15 +40,23 @@ job make_job(std::uint64_t seed, std::size_t vertices, bool unorm8 = false) {
     return random_job(rng, o);
 }
 
-void send_job(connection& c, const job& j, wire_encoding enc, const std::string& id) {
-    if (enc == wire_encoding::json) c.send(encode_json_request(id, j), io_timeout);
-    else c.send(encode_binary_request(id, j), io_timeout);
+// Sends the job; returns the bytes sent.
+std::size_t send_job(connection& c, const job& j, wire_encoding enc, const std::string& id) {
+    if (enc == wire_encoding::json) {
+        const std::string message = encode_json_request(id, j);
+        c.send(message, io_timeout);
+        return message.size();
+    }
+    const binary_message message = encode_binary_request(id, j);
+    c.send(message, io_timeout);
+    return message.size();
 }
 
 // The response's colors against the reference's, skipping ill-conditioned vertices.
 color_difference check(const job& j, const response& r) {
     std::vector<std::uint8_t> ill;
     const lit_colors expected = run_reference(j, &ill);
+    INFO("response " << r.id << ": " << to_string(r.code) << " " << r.message);
     REQUIRE(r.ok);
     REQUIRE(r.colors.has_value());
     return compare(expected, *r.colors, &ill);
@@ -345,15 +353,37 @@ TEST_CASE("SIGTERM: accepted jobs are answered, new ones get unavailable, exit s
     server_process s = server_process::start();
     std::vector<connection> clients;
     std::vector<job> jobs;
+    double sent = 0;
     for (int k = 0; k < 4; ++k) {
         clients.push_back(s.connect());
         jobs.push_back(make_job(base_seed + 300 + static_cast<std::uint64_t>(k), 200000));
-        send_job(clients.back(), jobs.back(), k % 2 ? wire_encoding::binary : wire_encoding::json, std::to_string(k));
+        sent += static_cast<double>(
+            send_job(clients.back(), jobs.back(), k % 2 ? wire_encoding::binary : wire_encoding::json, std::to_string(k)));
     }
     connection late = s.connect();
-    late.send(encode_simple_request("0", op_kind::health), io_timeout);
+    const std::string health = encode_simple_request("0", op_kind::health);
+    const std::string stats = encode_simple_request("0", op_kind::stats);
+    late.send(health, io_timeout);
     REQUIRE(late.receive(io_timeout).ok);
-    std::this_thread::sleep_for(300ms);  // the jobs are read and accepted
+    sent += static_cast<double>(health.size());
+    // Wait until the server has read every byte of the four jobs (a job counts
+    // as accepted once read whole; one still arriving when the signal comes
+    // gets `unavailable`, as docs/PROTOCOL.md says), and handed them on.
+    for (int polls = 1;; ++polls) {
+        late.send(stats, io_timeout);
+        sent += static_cast<double>(stats.size());
+        const response st = late.receive(io_timeout);
+        REQUIRE(std::holds_alternative<stats_snapshot>(st.body));
+        double seen = 0, received = 0;
+        for (const auto& [name, value] : std::get<stats_snapshot>(st.body).values) {
+            if (name == "requests_ok" || name == "requests_failed" || name == "requests_in_flight") seen += value;
+            if (name == "bytes_in") received = value;
+        }
+        if (seen - 1 - polls >= 4 && received >= sent) break;
+        REQUIRE(polls < 3000);
+        std::this_thread::sleep_for(10ms);
+    }
+    std::this_thread::sleep_for(20ms);  // from the last byte read to the job's dispatch: microseconds
     s.signal(SIGTERM);
     std::this_thread::sleep_for(100ms);
     late.send(small_job_json("\"late\""), io_timeout);
@@ -424,4 +454,160 @@ TEST_CASE("health, info, stats, and the metrics endpoint", "[server]") {
     CHECK(http_get("/readyz").find("HTTP/1.1 200") == 0);
     CHECK(http_get("/healthz").find("HTTP/1.1 200") == 0);
     CHECK(http_get("/nowhere").find("HTTP/1.1 404") == 0);
+}
+
+namespace {
+
+// A token file that exists for the test's lifetime.
+struct token_file {
+    std::string path;
+    explicit token_file(const std::string& token, const char* mode = "w") {
+        char name[] = "/tmp/fflight_token_XXXXXX";
+        const int fd = ::mkstemp(name);
+        REQUIRE(fd >= 0);
+        ::close(fd);
+        path = name;
+        std::FILE* f = std::fopen(path.c_str(), mode);
+        REQUIRE(f);
+        std::fputs(token.c_str(), f);
+        std::fclose(f);
+    }
+    ~token_file() { std::remove(path.c_str()); }
+};
+
+}  // namespace
+
+TEST_CASE("--token-file: requests without the token are refused before any work", "[server][security]") {
+    const std::string secret = "s3cret-token-0123456789abcdef";
+    token_file file(secret + "\n");
+    server_process s = server_process::start({"--token-file", file.path});
+    connection c = s.connect();
+    const job j = few_lights(make_job(base_seed + 700, 1000));
+
+    for (wire_encoding enc : {wire_encoding::json, wire_encoding::binary}) {
+        INFO((enc == wire_encoding::json ? "json" : "binary"));
+        for (const std::string& given : {std::string(), std::string("wrong"), secret + "x", secret.substr(0, 28) + "g"}) {
+            INFO("token '" << given << "'");
+            if (enc == wire_encoding::json) c.send(encode_json_request("1", j, given), io_timeout);
+            else c.send(encode_binary_request("1", j, given), io_timeout);
+            const response r = c.receive(io_timeout);
+            CHECK_FALSE(r.ok);
+            CHECK(r.code == error_code::unauthorized);
+            CHECK(r.field == "token");
+            CHECK(r.id == "1");
+        }
+        // The same connection, with the token: lit correctly.
+        if (enc == wire_encoding::json) c.send(encode_json_request("2", j, secret), io_timeout);
+        else c.send(encode_binary_request("2", j, secret), io_timeout);
+        const response r = c.receive(io_timeout);
+        CHECK(r.id == "2");
+        CHECK(check(j, r).within(color_tolerance));
+    }
+    // health needs no token (load balancers probe it); info and stats do.
+    c.send(encode_simple_request("3", op_kind::health), io_timeout);
+    CHECK(c.receive(io_timeout).ok);
+    for (op_kind op : {op_kind::info, op_kind::stats}) {
+        c.send(encode_simple_request("4", op), io_timeout);
+        const response r = c.receive(io_timeout);
+        CHECK_FALSE(r.ok);
+        CHECK(r.code == error_code::unauthorized);
+        c.send(encode_simple_request("5", op, secret), io_timeout);
+        CHECK(c.receive(io_timeout).ok);
+    }
+    // A token of the wrong type is a field error too.
+    c.send("{\"id\":6,\"op\":\"info\",\"token\":42}\n", io_timeout);
+    const response typed = c.receive(io_timeout);
+    CHECK_FALSE(typed.ok);
+    CHECK(typed.field == "token");
+}
+
+TEST_CASE("--token-file refuses unusable files with a clear message", "[server][security]") {
+    auto refused = [](const std::vector<std::string>& args, const std::string& expect) {
+        INFO(expect);
+        bool threw = false;
+        try {
+            server_process s = server_process::start(args, 20s);
+        } catch (const std::exception& e) {
+            threw = true;
+            CHECK_THAT(e.what(), Catch::Matchers::Contains(expect));
+        }
+        CHECK(threw);
+    };
+    token_file shorty("short\n");
+    refused({"--token-file", shorty.path}, "16 to 1024 characters");
+    token_file spaced("a token with spaces in it\n");
+    refused({"--token-file", spaced.path}, "printable ASCII");
+    token_file empty("");
+    refused({"--token-file", empty.path}, "empty");
+    refused({"--token-file", "/nonexistent/fflight/token"}, "cannot be read");
+}
+
+namespace {
+
+// A binary frame as one string: head then sections.
+std::string frame_bytes(const binary_message& m) {
+    std::string all = m.head;
+    for (const auto& s : m.sections) all.append(reinterpret_cast<const char*>(s.data()), s.size());
+    return all;
+}
+
+}  // namespace
+
+TEST_CASE("--max-receive-bytes: past the budget a message is answered busy and skipped; nothing else is lost",
+          "[server][limits]") {
+    server_process s = server_process::start({"--max-message-bytes", "1M", "--max-receive-bytes", "1M"});
+    const job big = few_lights(make_job(base_seed + 800, 30000));  // 720 kB of binary sections
+    const std::string binary_big = frame_bytes(encode_binary_request("\"big\"", big));
+    const std::string json_big = encode_json_request("\"big-json\"", few_lights(make_job(base_seed + 801, 9000)));
+    REQUIRE(json_big.size() > 600000);
+    REQUIRE(json_big.size() < 1000000);
+
+    for (const std::string* holder_message : {&binary_big, &json_big}) {
+        INFO((holder_message == &binary_big ? "binary holds the budget" : "JSON holds the budget"));
+        // A holds most of the budget: half its message sent, the rest withheld.
+        connection a = s.connect();
+        const std::size_t half = holder_message->size() / 2 + 100000;
+        a.send(std::string_view(*holder_message).substr(0, half), io_timeout);
+        std::this_thread::sleep_for(300ms);  // read and reserved by the server
+
+        // B's big messages do not fit: busy, with their ids; B's small job still runs.
+        connection b = s.connect();
+        b.send(binary_big, io_timeout);
+        b.send(json_big, io_timeout);
+        b.send(small_job_json("\"small\""), io_timeout);
+        std::map<std::string, response> answers;
+        for (int k = 0; k < 3; ++k) {
+            response r = b.receive(io_timeout);
+            answers[r.id] = std::move(r);
+        }
+        REQUIRE(answers.count("\"big\"") == 1);
+        REQUIRE(answers.count("\"big-json\"") == 1);
+        REQUIRE(answers.count("\"small\"") == 1);
+        CHECK(answers["\"small\""].ok);
+        for (const char* id : {"\"big\"", "\"big-json\""}) {
+            INFO(id);
+            CHECK_FALSE(answers[id].ok);
+            CHECK(answers[id].code == error_code::busy);
+            CHECK_THAT(answers[id].message, Catch::Matchers::Contains("--max-receive-bytes"));
+        }
+        // A finishes: answered; then B's retry fits.
+        a.send(std::string_view(*holder_message).substr(half), io_timeout);
+        const response ra = a.receive(io_timeout);
+        CHECK(ra.ok);
+        b.send(binary_big, io_timeout);
+        const response rb = b.receive(io_timeout);
+        CHECK(rb.id == "\"big\"");
+        CHECK(check(big, rb).within(color_tolerance));
+    }
+}
+
+TEST_CASE("--max-receive-bytes below --max-message-bytes is refused at start", "[server][limits]") {
+    bool threw = false;
+    try {
+        server_process s = server_process::start({"--max-message-bytes", "2M", "--max-receive-bytes", "1M"}, 20s);
+    } catch (const std::exception& e) {
+        threw = true;
+        CHECK_THAT(e.what(), Catch::Matchers::Contains("--max-receive-bytes"));
+    }
+    CHECK(threw);
 }

@@ -23,6 +23,7 @@ std::string_view to_string(error_code code) {
         case error_code::busy: return "busy";
         case error_code::unavailable: return "unavailable";
         case error_code::internal: return "internal";
+        case error_code::unauthorized: return "unauthorized";
     }
     return "internal";
 }
@@ -356,7 +357,18 @@ std::string id_text(element e) {
     }
 }
 
-// The envelope of every request: id, op, the job's fields, and (JSON only) the mesh.
+// Before anything else of a request is read: its token, if the server wants one.
+void check_token(object o, op_kind op, const decode_limits& limits) {
+    element v;
+    std::string_view given;
+    const bool present = !o["token"].get(v);
+    if (present && v.get_string().get(given)) wrong_type("token", "a string", v);
+    if (!limits.token || !limits.token->required() || op == op_kind::health) return;
+    if (!present) throw error(error_code::unauthorized, "token", "this server requires a token (fflight --token-file)");
+    if (!limits.token->matches(given)) throw error(error_code::unauthorized, "token", "not the server's token");
+}
+
+// The envelope of every request: id, op, token, the job's fields, and (JSON only) the mesh.
 request decode_request(element root, const decode_limits& limits, std::string& id, mesh* binary_mesh) {
     object o;
     if (root.get_object().get(o)) fail("", std::string("a request is a JSON object, not ") + type_name(root.type()));
@@ -365,12 +377,13 @@ request decode_request(element root, const decode_limits& limits, std::string& i
     if (!o["id"].get(id_value)) id = r.id = id_text(id_value);
     element op_value;
     if (!o["op"].get(op_value)) r.op = read_enum(op_value, "op", op_names);
+    check_token(o, r.op, limits);
 
     auto j = std::make_unique<job>();
     bool has_mesh = false;
     std::string first_job_field;
     for (auto [key, v] : o) {
-        if (key == "id" || key == "op") continue;
+        if (key == "id" || key == "op" || key == "token") continue;
         if (key == "mesh") {
             if (binary_mesh) fail("mesh", "in a binary frame the vertex arrays travel as sections, not in the envelope");
             if (r.op == op_kind::light) j->mesh = read_mesh(v, limits);
@@ -568,10 +581,16 @@ nlohmann::json scene_json(const scene& s) {
     return j;
 }
 
-// `{"id":…,"op":"light",<scene fields>` (no closing brace).
-std::string request_head(std::string_view id, const scene& s) {
+// `,"token":"…"` when there is one.
+std::string token_member(std::string_view token) {
+    return token.empty() ? std::string() : ",\"token\":" + nlohmann::json(std::string(token)).dump();
+}
+
+// `{"id":…[,"token":…],"op":"light",<scene fields>` (no closing brace).
+std::string request_head(std::string_view id, const scene& s, std::string_view token) {
     const std::string fields = scene_json(s).dump();
-    return "{\"id\":" + std::string(id) + ",\"op\":\"light\"," + fields.substr(1, fields.size() - 2);
+    return "{\"id\":" + std::string(id) + token_member(token) + ",\"op\":\"light\"," +
+           fields.substr(1, fields.size() - 2);
 }
 
 std::span<const std::byte> bytes_of(const host_buffer& b, std::size_t n) { return {b.data(), n}; }
@@ -625,7 +644,8 @@ response read_response(element root, lit_colors* binary_colors) {
             std::string_view code;
             if (!e["code"].get(x) && !x.get_string().get(code)) {
                 for (error_code c : {error_code::parse_error, error_code::invalid_argument, error_code::too_large,
-                                     error_code::busy, error_code::unavailable, error_code::internal}) {
+                                     error_code::busy, error_code::unavailable, error_code::internal,
+                                     error_code::unauthorized}) {
                     if (to_string(c) == code) r.code = c;
                 }
             }
@@ -769,6 +789,17 @@ std::string peek_id(std::string_view envelope_text) {
     return "null";
 }
 
+void check_token(std::string_view envelope_text, const decode_limits& limits) {
+    if (!limits.token || !limits.token->required()) return;
+    element root = parse(envelope_text, false);
+    object o;
+    if (root.get_object().get(o)) return;  // the decoder says what is wrong
+    op_kind op = op_kind::light;
+    element op_value;
+    if (!o["op"].get(op_value)) op = read_enum(op_value, "op", op_names);
+    check_token(o, op, limits);
+}
+
 std::string encode_json_response(const response& r) {
     std::string out = envelope(r, true);
     out += '\n';
@@ -843,7 +874,7 @@ scene decode_scene(std::string_view json) {
     object o;
     if (root.get_object().get(o)) fail("", "a scene file is a JSON object");
     scene s;
-    const decode_limits limits{std::numeric_limits<std::size_t>::max(), std::numeric_limits<std::size_t>::max()};
+    const decode_limits limits{std::numeric_limits<std::size_t>::max(), std::numeric_limits<std::size_t>::max(), nullptr};
     for (auto [key, v] : o) {
         if (key == "id") continue;
         if (key == "op") {
@@ -857,8 +888,8 @@ scene decode_scene(std::string_view json) {
     return s;
 }
 
-std::string encode_json_request(std::string_view id, const job& j) {
-    std::string out = request_head(id, j.scene);
+std::string encode_json_request(std::string_view id, const job& j, std::string_view token) {
+    std::string out = request_head(id, j.scene, token);
     const std::size_t n = j.mesh.vertex_count;
     out.reserve(out.size() + n * (!j.mesh.has_colors ? 6 : 10) * 14 + 64);
     out += ",\"mesh\":{\"positions\":";
@@ -873,7 +904,7 @@ std::string encode_json_request(std::string_view id, const job& j) {
     return out;
 }
 
-binary_message encode_binary_request(std::string_view id, const job& j) {
+binary_message encode_binary_request(std::string_view id, const job& j, std::string_view token) {
     const std::size_t n = j.mesh.vertex_count;
     binary_message m;
     std::vector<binary::section> table = {{binary::section_kind::positions, binary::section_format::float32, n * 12},
@@ -883,12 +914,12 @@ binary_message encode_binary_request(std::string_view id, const job& j) {
         table.push_back({binary::section_kind::colors, binary::section_format::float32, n * 16});
         m.sections.push_back(bytes_of(j.mesh.colors, n * 16));
     }
-    m.head = binary::encode_head(table, request_head(id, j.scene) + "}");
+    m.head = binary::encode_head(table, request_head(id, j.scene, token) + "}");
     return m;
 }
 
-std::string encode_simple_request(std::string_view id, op_kind op) {
-    return "{\"id\":" + std::string(id) + ",\"op\":\"" + std::string(to_string(op)) + "\"}\n";
+std::string encode_simple_request(std::string_view id, op_kind op, std::string_view token) {
+    return "{\"id\":" + std::string(id) + token_member(token) + ",\"op\":\"" + std::string(to_string(op)) + "\"}\n";
 }
 
 response decode_json_response(std::string_view text) { return read_response(parse(text, false), nullptr); }

@@ -1,6 +1,7 @@
 #include "fflight/request_handler.hpp"
 
 #include <memory>
+#include <new>
 
 namespace fflight {
 
@@ -13,7 +14,7 @@ health_status request_handler::health() const {
             s == service_state::ready ? "ready" : s == service_state::starting ? "starting" : "draining"};
 }
 
-void request_handler::handle_json(std::string_view text, bool padded, reply done) {
+void request_handler::handle_json(std::string_view text, bool padded, reply done, bool received_while_ready) {
     std::string id = "null";
     request r;
     try {
@@ -25,10 +26,11 @@ void request_handler::handle_json(std::string_view text, bool padded, reply done
         done(failure(id, error(error_code::too_large, "", "out of memory while reading the request")));
         return;
     }
+    r.received_while_ready = received_while_ready;
     handle(std::move(r), std::move(done));
 }
 
-void request_handler::handle_binary(std::string_view envelope, mesh m, reply done) {
+void request_handler::handle_binary(std::string_view envelope, mesh m, reply done, bool received_while_ready) {
     std::string id = "null";
     request r;
     try {
@@ -36,7 +38,11 @@ void request_handler::handle_binary(std::string_view envelope, mesh m, reply don
     } catch (const error& e) {
         done(failure(id, e));
         return;
+    } catch (const std::bad_alloc&) {
+        done(failure(id, error(error_code::too_large, "", "out of memory while reading the request")));
+        return;
     }
+    r.received_while_ready = received_while_ready;
     handle(std::move(r), std::move(done));
 }
 
@@ -55,7 +61,7 @@ void request_handler::handle(request&& r, reply done) {
 
 void request_handler::run_light(request&& r, reply done) {
     const service_state s = state();
-    if (s != service_state::ready) {
+    if (s != service_state::ready && !(s == service_state::draining && r.received_while_ready)) {
         done(response::failure(r.id, r.op,
                                error(error_code::unavailable, "",
                                      s == service_state::starting ? "the server is starting: not ready yet"
@@ -69,6 +75,12 @@ void request_handler::run_light(request&& r, reply done) {
             std::string what = "the computation failed";
             try {
                 std::rethrow_exception(o.error);
+            } catch (const std::bad_alloc&) {
+                // Its colors or the device buffers did not fit: the job, not the server, is at fault.
+                (*reply_ptr)(response::failure(
+                    id, op_kind::light,
+                    error(error_code::too_large, "", "out of memory for this job: split it into smaller jobs")));
+                return;
             } catch (const std::exception& e) {
                 what += ": ";
                 what += e.what();

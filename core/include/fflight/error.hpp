@@ -16,6 +16,7 @@ enum class error_code {
     busy,              // the queue is full: retry later
     unavailable,       // the server is shutting down or not ready
     internal,          // a fault of ours
+    unauthorized,      // the server wants a token and the request has none or a wrong one
 };
 
 std::string_view to_string(error_code code);

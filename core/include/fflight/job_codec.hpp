@@ -5,20 +5,24 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "fflight/access_token.hpp"
 #include "fflight/binary_frame.hpp"
 #include "fflight/protocol.hpp"
 
 namespace fflight {
 
-// Size limits the decoder enforces (too_large), named by the server's config.
+// What the decoder enforces, named by the server's config: size limits
+// (too_large) and the token a server may require (unauthorized).
 struct decode_limits {
     std::size_t max_vertices = 1u << 24;
     std::size_t max_lights = 4096;
+    std::shared_ptr<const access_token> token;  // none: no token required
 };
 
 // Bytes simdjson may read past the end of a text given as `padded`.
@@ -45,6 +49,12 @@ request decode_binary_request(std::string_view envelope, mesh m, const decode_li
 
 // The id of a request that is refused unread ("null" when there is none).
 std::string peek_id(std::string_view envelope);
+
+// When the server requires a token: throws `unauthorized` unless the
+// envelope (a binary frame's JSON part) carries it, so a frame can be
+// refused before its sections are received. Throws what the decoder would
+// for an envelope it cannot read that far.
+void check_token(std::string_view envelope, const decode_limits& limits);
 
 // ---- responses (server side) --------------------------------------------
 
@@ -75,10 +85,11 @@ binary_message encode_binary_response(const response& r);
 // A scene file: a job of JOB-FORMAT.md without the mesh (id and op allowed).
 scene decode_scene(std::string_view json);
 
-// Requests. `id` is JSON text (a number or a quoted string).
-std::string encode_json_request(std::string_view id, const job& j);
-binary_message encode_binary_request(std::string_view id, const job& j);
-std::string encode_simple_request(std::string_view id, op_kind op);  // health, info, stats
+// Requests. `id` is JSON text (a number or a quoted string); `token` the
+// server's shared secret, when it requires one (sent as "token").
+std::string encode_json_request(std::string_view id, const job& j, std::string_view token = {});
+binary_message encode_binary_request(std::string_view id, const job& j, std::string_view token = {});
+std::string encode_simple_request(std::string_view id, op_kind op, std::string_view token = {});  // health, info, stats
 
 // Responses as a client reads them. `colors` holds the sections of a binary
 // response, already received.

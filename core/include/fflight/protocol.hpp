@@ -29,6 +29,9 @@ struct request {
     std::string id = "null";  // the request's id as JSON text, echoed verbatim
     op_kind op = op_kind::light;
     std::unique_ptr<fflight::job> job;  // op light only
+    // Read whole while the server was ready: a drain that began since
+    // (SIGTERM) still runs it.
+    bool received_while_ready = false;
 };
 
 struct health_status {

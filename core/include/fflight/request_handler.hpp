@@ -24,8 +24,10 @@ public:
 
     request_handler(dispatcher& d, decode_limits limits, server_info info);
 
-    void handle_json(std::string_view text, bool padded, reply done);
-    void handle_binary(std::string_view envelope, mesh m, reply done);
+    // `received_while_ready`: the transport read the request whole while the
+    // state was ready (state() then), so a drain begun since does not refuse it.
+    void handle_json(std::string_view text, bool padded, reply done, bool received_while_ready = false);
+    void handle_binary(std::string_view envelope, mesh m, reply done, bool received_while_ready = false);
     void handle(request&& r, reply done);
 
     // An error response for a request that could not be read at all.
