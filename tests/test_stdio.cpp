@@ -433,3 +433,32 @@ TEST_CASE("fflightd --stdio refuses an over-long line and stays usable", "[serve
     CHECK(WIFEXITED(*status));
     CHECK(WEXITSTATUS(*status) == 0);
 }
+
+TEST_CASE("fflightd --stdio counts its requests for the stats op", "[server]") {
+    child_process server({fflightd_path(), "--stdio", "--device", "reference"});
+    // One at a time, so each is answered (and counted) before the next.
+    auto ask = [&](const std::string& request) {
+        REQUIRE(server.write(request));
+        const std::optional<std::string> line = server.read_line(60s);
+        REQUIRE(line.has_value());
+        return nlohmann::json::parse(*line);
+    };
+    CHECK(ask(R"({"id":1,"mesh":{"positions":[0,0,0,1,0,0],"normals":[0,0,1,0,0,1]}})"
+              "\n")["ok"] == true);
+    CHECK(ask(R"({"id":2,"mesh":{"positions":[0,0],"normals":[0,0,1]}})"
+              "\n")["ok"] == false);
+    const nlohmann::json st = ask(encode_simple_request("3", op_kind::stats));
+    REQUIRE(st["ok"] == true);
+    const nlohmann::json& counters = st["counters"];
+    CHECK(counters["requests_ok"] == 1.0);
+    CHECK(counters["requests_failed"] == 1.0);
+    CHECK(counters["jobs"] == 1.0);
+    CHECK(counters["vertices"] == 2.0);
+    CHECK(counters["ready"] == 1.0);
+    CHECK(counters["bytes_in"].get<double>() > 100.0);
+    server.close_stdin();
+    const std::optional<int> status = server.wait(60s);
+    REQUIRE(status.has_value());
+    CHECK(WIFEXITED(*status));
+    CHECK(WEXITSTATUS(*status) == 0);
+}
