@@ -8,6 +8,14 @@
 //   BM_engine_run/V/L       opencl_engine::run as the server calls it (one job,
 //                           zero-copy host buffers wrapped per call)
 //
+// and the codec on the JSON path (64k and 1M vertices × 8 lights), each one
+// thread, with a bytes_per_s counter (the JSON text's size):
+//
+//   BM_json_decode_request/V/L   the server parsing a job (simdjson)
+//   BM_json_encode_response/V/L  the server writing its colors (std::to_chars)
+//   BM_json_encode_request/V/L   the client writing a job
+//   BM_json_decode_response/V/L  the client parsing the colors
+//
 // Every benchmark reports vertices_per_s and vertex_lights_per_s; the OpenCL
 // ones also gflops_fraction and bytes_fraction: their throughput as a
 // fraction of the machine's peak FMA rate and memory bandwidth, which
@@ -28,6 +36,7 @@
 #include <benchmark/benchmark.h>
 
 #include "fflight/benchmark_scene.hpp"
+#include "fflight/job_codec.hpp"
 #include "fflight/opencl_engine.hpp"
 #include "fflight/reference.hpp"
 #include "fflight/scene.hpp"
@@ -230,6 +239,94 @@ void BM_engine_run(benchmark::State& state) {
     set_counters(state, vertices, lights, 1.0, since(t0), true);
 }
 
+// ---- the JSON codec ---------------------------------------------------------
+
+// A JSON job and the JSON response to it, for the codec benchmarks.
+struct json_work {
+    std::string request;   // as the client sends it, without '\n'
+    std::string padded;    // the same, json_padding readable bytes after it
+    fflight::response response;
+    std::string response_text;
+};
+
+json_work& json_work_for(std::size_t vertices, std::size_t lights) {
+    static std::map<std::pair<std::size_t, std::size_t>, std::unique_ptr<json_work>> cache;
+    auto& w = cache[{vertices, lights}];
+    if (!w) {
+        w = std::make_unique<json_work>();
+        const work& base = work_for(vertices, lights);
+        w->request = fflight::encode_json_request("1", base.job);
+        if (!w->request.empty() && w->request.back() == '\n') w->request.pop_back();
+        w->padded = w->request + std::string(fflight::json_padding, ' ');
+        w->response.id = "1";
+        w->response.vertices = vertices;
+        w->response.colors = fflight::lit_colors::allocate(base.job.scene, vertices);
+        fflight::reference_light(base.job, *w->response.colors);
+        w->response_text = fflight::encode_json_response(w->response);
+    }
+    return *w;
+}
+
+void set_codec_counters(benchmark::State& state, std::size_t vertices, std::size_t lights, std::size_t bytes) {
+    set_counters(state, vertices, lights, 1.0, 0.0, false);
+    state.counters["bytes_per_s"] = benchmark::Counter(
+        static_cast<double>(state.iterations()) * static_cast<double>(bytes), benchmark::Counter::kIsRate);
+}
+
+void BM_json_decode_request(benchmark::State& state) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)),
+               lights = static_cast<std::size_t>(state.range(1));
+    json_work& w = json_work_for(vertices, lights);
+    const fflight::decode_limits decode_limits;
+    const std::string_view text(w.padded.data(), w.request.size());
+    {  // warm, as a server's parser is: its buffers sized by an earlier job
+        std::string id;
+        benchmark::DoNotOptimize(fflight::decode_json_request(text, true, decode_limits, id).job.get());
+    }
+    for (auto _ : state) {
+        std::string id;
+        fflight::request r = fflight::decode_json_request(text, true, decode_limits, id);
+        benchmark::DoNotOptimize(r.job.get());
+    }
+    set_codec_counters(state, vertices, lights, w.request.size());
+}
+
+void BM_json_encode_response(benchmark::State& state) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)),
+               lights = static_cast<std::size_t>(state.range(1));
+    json_work& w = json_work_for(vertices, lights);
+    benchmark::DoNotOptimize(fflight::encode_json_response_pooled(w.response).buffer.data());  // warm the pool
+    for (auto _ : state) {
+        fflight::json_text t = fflight::encode_json_response_pooled(w.response);
+        benchmark::DoNotOptimize(t.buffer.data());
+    }
+    set_codec_counters(state, vertices, lights, w.response_text.size());
+}
+
+void BM_json_encode_request(benchmark::State& state) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)),
+               lights = static_cast<std::size_t>(state.range(1));
+    json_work& w = json_work_for(vertices, lights);
+    const work& base = work_for(vertices, lights);
+    for (auto _ : state) {
+        std::string t = fflight::encode_json_request("1", base.job);
+        benchmark::DoNotOptimize(t.data());
+    }
+    set_codec_counters(state, vertices, lights, w.request.size());
+}
+
+void BM_json_decode_response(benchmark::State& state) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)),
+               lights = static_cast<std::size_t>(state.range(1));
+    json_work& w = json_work_for(vertices, lights);
+    benchmark::DoNotOptimize(fflight::decode_json_response(w.response_text).colors->front.data());  // warm
+    for (auto _ : state) {
+        fflight::response r = fflight::decode_json_response(w.response_text);
+        benchmark::DoNotOptimize(r.colors->front.data());
+    }
+    set_codec_counters(state, vertices, lights, w.response_text.size());
+}
+
 void register_benchmarks() {
     using fn = void (*)(benchmark::State&);
     struct family {
@@ -260,6 +357,15 @@ void register_benchmarks() {
                 b->Args({static_cast<long>(v), static_cast<long>(l)});
             }
         }
+    }
+    const std::pair<const char*, fn> codec[] = {{"BM_json_decode_request", BM_json_decode_request},
+                                                {"BM_json_encode_response", BM_json_encode_response},
+                                                {"BM_json_encode_request", BM_json_encode_request},
+                                                {"BM_json_decode_response", BM_json_decode_response}};
+    for (const auto& [name, run] : codec) {
+        auto* b = benchmark::RegisterBenchmark(name, run);
+        b->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
+        for (long v : {long{64} << 10, long{1} << 20}) b->Args({v, 8});
     }
 }
 

@@ -101,7 +101,7 @@ def gbench_results(docs):
             if "vertices_per_s" not in b:
                 continue
             entry = {"v": float(b["vertices_per_s"]), "vl": float(b["vertex_lights_per_s"])}
-            for k in ("gflops_fraction", "bytes_fraction"):
+            for k in ("gflops_fraction", "bytes_fraction", "bytes_per_s"):
                 if k in b:
                     entry[k] = float(b[k])
             if b.get("run_type") == "aggregate":
@@ -238,6 +238,32 @@ def build(perf_dir, doc_path, png_path, mode):
                 if any(c != "—" for c in cells):
                     lines.append(f"| {label} | " + " | ".join(cells) + " |")
             lines.append("")
+
+    # -- the JSON codec
+    codec = [("BM_json_decode_request", "server: parse a job (simdjson)"),
+             ("BM_json_encode_response", "server: write the colors (std::to_chars)"),
+             ("BM_json_encode_request", "client: write a job"),
+             ("BM_json_decode_response", "client: parse the colors")]
+    codec_sizes = sorted({k[1] for k in rows if k[0] in dict(codec)})
+    if codec_sizes:
+        lines.append("### The JSON codec, one thread: MB/s of JSON text (M vertices/s)")
+        lines.append("")
+        per_vertex = {p_: r["bytes_per_s"] / r["v"] for (p_, v, l), r in rows.items()
+                      if p_ in dict(codec) and "bytes_per_s" in r and r["v"] > 0}
+        job_b = per_vertex.get("BM_json_decode_request", 0)
+        resp_b = per_vertex.get("BM_json_encode_response", 0)
+        lines.append(f"What the JSON rows above spend their CPU on (`BM_json_*` in fflight_bench); the text of a "
+                     f"job is {job_b:.0f} bytes a vertex, a response's {resp_b:.0f} (float32 colors).")
+        lines.append("")
+        lines.append("| step | " + " | ".join(f"{size_label(v)}×8" for v in codec_sizes) + " |")
+        lines.append("|---|" + "---:|" * len(codec_sizes))
+        for p_, label in codec:
+            cells = []
+            for v in codec_sizes:
+                r = rows.get((p_, v, 8))
+                cells.append(f"{r['bytes_per_s'] / 1e6:.0f} ({r['v'] / 1e6:.2f})" if r and "bytes_per_s" in r else "—")
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append("")
 
     # -- targets
     lines.append("### The issue's targets")
