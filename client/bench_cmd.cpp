@@ -8,9 +8,17 @@
 // One I/O thread, requests encoded once and only their id patched, responses
 // read without decoding the colors: the client shares the machine with the
 // server and reports its own CPU use.
+//
+// A connection that fails while there is load to send is reopened, as wrk
+// does: its jobs in flight count as errors, it reconnects to the same
+// address after a short backoff (through a load balancer that lands on a
+// healthy server), and the run keeps its concurrency. The report counts the
+// reconnections. A connection that cannot be opened at the start, or not
+// reopened within --timeout, is given up.
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -61,15 +69,15 @@ struct request_template {
     }
 };
 
-request_template make_template(const job& j, bool binary) {
+request_template make_template(const job& j, bool binary, std::string_view token) {
     const std::string placeholder = "\"b" + std::string(id_digits, '0') + "\"";
     request_template t;
     if (binary) {
-        binary_message m = encode_binary_request(placeholder, j);
+        binary_message m = encode_binary_request(placeholder, j, token);
         t.head = std::move(m.head);
         t.sections = std::move(m.sections);
     } else {
-        t.head = encode_json_request(placeholder, j);
+        t.head = encode_json_request(placeholder, j, token);
     }
     t.id_at = t.head.find(placeholder) + 2;
     t.bytes = t.head.size();
@@ -83,6 +91,7 @@ struct tally {
     std::uint64_t jobs = 0, bytes_out = 0, bytes_in = 0;
     std::map<std::string, std::uint64_t> errors;
     double queue_us = 0, compute_us = 0, batch = 0;  // sums over ok jobs
+    std::uint64_t reconnects = 0;  // connections reopened after one failed
 };
 
 struct settings {
@@ -151,10 +160,9 @@ class bench {
         stop_at_ = s_.requests ? clock_type::time_point::max()
                                : measure_from_ + to_duration(s_.duration_s);
         for (std::size_t c = 0; c < s_.connections; ++c) {
-            auto conn = std::make_shared<channel>(io_);
+            auto conn = std::make_shared<channel>(io_, s_.servers[c % s_.servers.size()]);
             channels_.push_back(conn);
-            asio::co_spawn(io_, run_channel(conn, s_.servers[c % s_.servers.size()]),
-                           asio::detached);
+            asio::co_spawn(io_, run_channel(conn), asio::detached);
         }
         if (s_.open_loop) asio::co_spawn(io_, schedule(), asio::detached);
         asio::co_spawn(io_, report_progress(), asio::detached);
@@ -181,17 +189,26 @@ class bench {
     struct pending {
         clock_type::time_point intended, sent;
     };
+    // One of the bench's connections, over the life of the run: reopened
+    // when it fails while there is load to send.
     struct channel {
-        explicit channel(asio::io_context& io) : socket(io), wakeup(io) {
+        channel(asio::io_context& io, server_address a) : wakeup(io), address(std::move(a)) {
             wakeup.expires_at(clock_type::time_point::max());
         }
-        tcp::socket socket;
+        std::shared_ptr<tcp::socket> socket;  // the current connection, while connected
         asio::steady_timer wakeup;
+        server_address address;
         std::deque<std::pair<std::uint64_t, clock_type::time_point>>
             queue;  // open loop: id, intended time
         std::unordered_map<std::uint64_t, pending> in_flight;
-        bool alive = true;
+        bool alive = true;       // false once done or given up
+        bool connected = false;  // `socket` is open
+        std::uint64_t generation = 0;   // counts the connections opened
+        std::uint64_t answered = 0;     // responses on the current connection
     };
+
+    static constexpr auto first_backoff = std::chrono::milliseconds(10);
+    static constexpr auto max_backoff = std::chrono::milliseconds(500);
 
     static clock_type::duration to_duration(double seconds) {
         return std::chrono::duration_cast<clock_type::duration>(
@@ -205,10 +222,20 @@ class bench {
     }
     std::uint64_t warmup_requests() const { return 0; }
 
+    bool measured(clock_type::time_point intended) const {
+        return intended >= measure_from_ && intended < stop_at_;
+    }
+
+    // Whether a channel has work that a new connection would carry.
+    bool wants_connection(const channel& c) const {
+        if (stopping_ || !c.alive) return false;
+        if (s_.open_loop) return !c.queue.empty() || !stop_issuing_;
+        return issuing(clock_type::now());
+    }
+
     void record(const reply_summary& r, const pending& p, clock_type::time_point now,
                 std::size_t bytes_in) {
-        const bool measured = p.intended >= measure_from_ && p.intended < stop_at_;
-        if (!measured) return;
+        if (!measured(p.intended)) return;
         measured_end_ = std::max(measured_end_, now);
         result_.bytes_in += bytes_in;
         if (r.ok) {
@@ -221,6 +248,10 @@ class bench {
         } else {
             ++result_.errors[r.code];
         }
+        check_done();
+    }
+
+    void check_done() {
         if (s_.requests && result_.jobs + error_count() >= s_.requests) stop();
     }
 
@@ -236,18 +267,34 @@ class bench {
         for (auto& c : channels_) c->wakeup.cancel();
     }
 
-    void fail(channel& c, const std::string& why) {
-        if (!c.alive) return;
-        c.alive = false;
-        const auto now = clock_type::now();
+    // The connection `generation` of `c` has failed (or timed out): its jobs
+    // in flight count as `why`, and the socket is closed. The channel lives
+    // on; its writer decides whether to reconnect.
+    void lose(channel& c, std::uint64_t generation, const std::string& why) {
+        if (!c.connected || c.generation != generation) return;
+        c.connected = false;
         for (const auto& [id, p] : c.in_flight) {
-            if (p.intended >= measure_from_ && p.intended < stop_at_) ++result_.errors[why];
+            if (measured(p.intended)) ++result_.errors[why];
         }
         c.in_flight.clear();
         boost::system::error_code ec;
-        c.socket.close(ec);
+        c.socket->close(ec);
+        c.socket.reset();
         c.wakeup.cancel();
-        (void)now;
+        check_done();
+    }
+
+    // The channel is done: its jobs still queued (open loop) count as `why`.
+    void retire(channel& c, const std::string& why) {
+        if (!c.alive) return;
+        lose(c, c.generation, why);
+        c.alive = false;
+        for (const auto& [id, intended] : c.queue) {
+            if (measured(intended)) ++result_.errors[why];
+        }
+        c.queue.clear();
+        c.wakeup.cancel();
+        check_done();
         if (std::all_of(channels_.begin(), channels_.end(),
                         [](const auto& ch) { return !ch->alive; }))
             stop();
@@ -262,62 +309,138 @@ class bench {
             if (!issuing(due)) break;
             timer.expires_at(due);
             co_await timer.async_wait(use_tuple);
-            // Round-robin over the channels still alive.
-            for (std::size_t tries = 0; tries < channels_.size(); ++tries) {
+            // Round-robin over the channels connected, else over those
+            // reconnecting (the job waits in the queue, its latency running).
+            channel* to = nullptr;
+            for (std::size_t tries = 0; tries < channels_.size() && !to; ++tries) {
                 channel& c = *channels_[(k + tries) % channels_.size()];
-                if (!c.alive) continue;
-                c.queue.emplace_back(next_id_++, due);
-                c.wakeup.cancel();
-                ++issued_;
-                break;
+                if (c.alive && c.connected) to = &c;
             }
+            for (std::size_t tries = 0; tries < channels_.size() && !to; ++tries) {
+                channel& c = *channels_[(k + tries) % channels_.size()];
+                if (c.alive) to = &c;
+            }
+            if (!to) break;
+            to->queue.emplace_back(next_id_++, due);
+            to->wakeup.cancel();
+            ++issued_;
         }
         stop_issuing_ = true;
         for (auto& c : channels_) c->wakeup.cancel();
     }
 
-    asio::awaitable<void> run_channel(std::shared_ptr<channel> c, server_address server) {
-        try {
-            tcp::resolver resolver(io_);
-            auto [rec, endpoints] = co_await resolver.async_resolve(
-                server.host, std::to_string(server.port), use_tuple);
-            if (rec)
-                throw std::runtime_error("resolve " + server.to_string() + ": " + rec.message());
-            auto [cec, ep] = co_await asio::async_connect(c->socket, endpoints, use_tuple);
-            if (cec)
-                throw std::runtime_error("connect " + server.to_string() + ": " + cec.message());
-            c->socket.set_option(tcp::no_delay(true));
-        } catch (const std::exception& e) {
-            if (!reported_connect_error_) std::cerr << "fflight bench: " << e.what() << "\n";
-            reported_connect_error_ = true;
-            fail(*c, "connection_error");
-            co_return;
+    // Opens a connection to the channel's address; the error's text when it cannot.
+    asio::awaitable<std::string> connect(channel& c, std::shared_ptr<tcp::socket>& socket) {
+        tcp::resolver resolver(io_);
+        auto [rec, endpoints] = co_await resolver.async_resolve(
+            c.address.host, std::to_string(c.address.port), use_tuple);
+        if (rec) co_return "resolve " + c.address.to_string() + ": " + rec.message();
+        auto s = std::make_shared<tcp::socket>(io_);
+        auto [cec, ep] = co_await asio::async_connect(*s, endpoints, use_tuple);
+        if (cec) co_return "connect " + c.address.to_string() + ": " + cec.message();
+        boost::system::error_code ec;
+        s->set_option(tcp::no_delay(true), ec);
+        socket = std::move(s);
+        co_return std::string();
+    }
+
+    // Waits on the channel's timer until `until` or a wake-up.
+    asio::awaitable<void> nap(channel& c, clock_type::time_point until) {
+        c.wakeup.expires_at(until);
+        co_await c.wakeup.async_wait(use_tuple);
+    }
+
+    asio::awaitable<void> run_channel(std::shared_ptr<channel> c) {
+        auto backoff = std::chrono::duration_cast<clock_type::duration>(first_backoff);
+        // Since when the channel has had no connection that answered: it
+        // gives up reconnecting after --timeout of that.
+        auto unproductive_since = clock_type::now();
+        bool ever_connected = false;
+        const auto give_up = [&](const std::string& error) {
+            std::cerr << "fflight bench: gave up reconnecting to " << c->address.to_string() << " after "
+                      << static_cast<double>(s_.timeout.count()) / 1000.0 << " s: " << error << "\n";
+            retire(*c, "connection_error");
+        };
+        while (c->alive) {
+            if (ever_connected && !wants_connection(*c)) break;
+            std::shared_ptr<tcp::socket> socket;
+            const std::string error = co_await connect(*c, socket);
+            if (!socket) {
+                if (!ever_connected) {  // nothing there at the start: give up at once
+                    if (!reported_connect_error_) std::cerr << "fflight bench: " << error << "\n";
+                    reported_connect_error_ = true;
+                    retire(*c, "connection_error");
+                    co_return;
+                }
+                const auto now = clock_type::now();
+                if (now - unproductive_since >= s_.timeout) co_return give_up(error);
+                co_await nap(*c, now + backoff);
+                backoff = std::min<clock_type::duration>(2 * backoff, max_backoff);
+                continue;
+            }
+            if (ever_connected) ++result_.reconnects;
+            ever_connected = true;
+            c->socket = socket;
+            c->connected = true;
+            c->answered = 0;
+            const std::uint64_t generation = ++c->generation;
+            asio::co_spawn(io_, read_responses(c, socket, generation), asio::detached);
+
+            if (co_await send_jobs(*c, *socket, generation)) break;  // all sent
+            // The connection failed. One that had answered is reopened at
+            // once; one that failed before answering, after a growing pause.
+            if (!wants_connection(*c)) break;
+            if (!reported_reconnect_) {
+                reported_reconnect_ = true;
+                if (live_) std::fputs("\r\033[K", stderr);
+                std::cerr << "fflight bench: a connection to " << c->address.to_string()
+                          << " failed; reconnecting (its jobs in flight count as errors)\n";
+            }
+            const auto now = clock_type::now();
+            if (c->answered > 0) {
+                unproductive_since = now;
+                backoff = std::chrono::duration_cast<clock_type::duration>(first_backoff);
+            } else {
+                if (now - unproductive_since >= s_.timeout)
+                    co_return give_up("the connection closed before answering");
+                co_await nap(*c, now + backoff);
+                backoff = std::min<clock_type::duration>(2 * backoff, max_backoff);
+            }
         }
-        asio::co_spawn(io_, read_responses(c), asio::detached);
+        // Let the answers to what was sent arrive, then close.
+        const auto deadline = clock_type::now() + s_.timeout;
+        while (c->connected && !c->in_flight.empty() && clock_type::now() < deadline)
+            co_await nap(*c, deadline);
+        if (c->connected && !c->in_flight.empty()) lose(*c, c->generation, "timeout");
+        retire(*c, "connection_error");
+    }
+
+    // Sends the channel's jobs on connection `generation`: true when there is
+    // nothing more to send, false when the connection failed.
+    asio::awaitable<bool> send_jobs(channel& c, tcp::socket& socket, std::uint64_t generation) {
         std::string request;
         std::vector<asio::const_buffer> buffers;
-        while (c->alive) {
+        const auto up = [&] { return c.connected && c.generation == generation; };
+        while (up()) {
             std::uint64_t id;
             clock_type::time_point intended;
             if (s_.open_loop) {
-                if (c->queue.empty()) {
-                    if (stop_issuing_ || stopping_) break;
-                    c->wakeup.expires_at(clock_type::time_point::max());
-                    co_await c->wakeup.async_wait(use_tuple);
+                if (c.queue.empty()) {
+                    if (stop_issuing_ || stopping_) co_return true;
+                    co_await nap(c, clock_type::time_point::max());
                     continue;
                 }
-                std::tie(id, intended) = c->queue.front();
-                c->queue.pop_front();
+                std::tie(id, intended) = c.queue.front();
+                c.queue.pop_front();
             } else {
-                if (!c->in_flight.empty()) {  // closed loop: one job at a time
-                    // At the end, the answer still due is awaited below, up to --timeout.
-                    if (!issuing(clock_type::now())) break;
-                    c->wakeup.expires_at(stop_at_);
-                    co_await c->wakeup.async_wait(use_tuple);
+                if (!c.in_flight.empty()) {  // closed loop: one job at a time
+                    // At the end, the answer still due is awaited by the caller, up to --timeout.
+                    if (!issuing(clock_type::now())) co_return true;
+                    co_await nap(c, stop_at_);
                     continue;
                 }
                 intended = clock_type::now();
-                if (!issuing(intended)) break;
+                if (!issuing(intended)) co_return true;
                 id = next_id_++;
                 ++issued_;
             }
@@ -325,27 +448,15 @@ class bench {
             buffers.clear();
             buffers.push_back(asio::buffer(request));
             for (const auto& s : t_.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
-            c->in_flight[id] = {intended, clock_type::now()};
-            auto [ec, n] = co_await asio::async_write(c->socket, buffers, use_tuple);
+            c.in_flight[id] = {intended, clock_type::now()};
+            auto [ec, n] = co_await asio::async_write(socket, buffers, use_tuple);
             if (ec) {
-                fail(*c, "connection_error");
-                break;
+                lose(c, generation, "connection_error");
+                co_return false;
             }
-            if (intended >= measure_from_ && intended < stop_at_) result_.bytes_out += n;
+            if (measured(intended)) result_.bytes_out += n;
         }
-        // Let the answers to what was sent arrive, then close.
-        const auto deadline = clock_type::now() + s_.timeout;
-        while (c->alive && !c->in_flight.empty() && clock_type::now() < deadline) {
-            c->wakeup.expires_at(deadline);
-            co_await c->wakeup.async_wait(use_tuple);
-        }
-        if (c->alive && !c->in_flight.empty()) fail(*c, "timeout");
-        c->alive = false;
-        boost::system::error_code ec;
-        c->socket.close(ec);
-        if (std::all_of(channels_.begin(), channels_.end(),
-                        [](const auto& ch) { return !ch->alive; }))
-            stop();
+        co_return false;
     }
 
     // Reads responses through one fixed buffer, keeping only what the
@@ -353,7 +464,8 @@ class bench {
     // bytes (id and ok at the start, stats at the end). The colors stream
     // through without being stored: the bench shares the machine with the
     // server, and must not spend it copying 16 MB responses.
-    asio::awaitable<void> read_responses(std::shared_ptr<channel> c) {
+    asio::awaitable<void> read_responses(std::shared_ptr<channel> c, std::shared_ptr<tcp::socket> socket,
+                                         std::uint64_t generation) {
         constexpr std::size_t buffer_bytes = 1 << 20, head_bytes = 128, tail_bytes = 512;
         std::unique_ptr<char[]> storage(new char[buffer_bytes]);
         char* buf = storage.get();
@@ -366,7 +478,7 @@ class bench {
                     end -= begin;
                     begin = 0;
                 }
-                auto [ec, n] = co_await c->socket.async_read_some(asio::buffer(buf + end, buffer_bytes - end), use_tuple);
+                auto [ec, n] = co_await socket->async_read_some(asio::buffer(buf + end, buffer_bytes - end), use_tuple);
                 if (ec) co_return false;
                 end += n;
             }
@@ -384,8 +496,9 @@ class bench {
             }
             co_return true;
         };
+        const auto up = [&] { return c->connected && c->generation == generation; };
         std::string head, tail;
-        while (c->alive) {
+        while (up()) {
             if (!co_await fill(1)) break;
             std::size_t bytes = 0;
             reply_summary r;
@@ -424,12 +537,14 @@ class bench {
                         ended = true;
                     } else {
                         begin = end = 0;
-                        if (!co_await fill(1)) co_return fail(*c, "connection_error");
+                        if (!co_await fill(1)) co_return lose(*c, generation, "connection_error");
                     }
                 }
                 r = summarize(head, tail);
             }
+            if (!up()) break;
             const auto now = clock_type::now();
+            ++c->answered;
             const auto it = c->in_flight.find(r.id);
             if (it == c->in_flight.end()) {
                 ++result_.errors["unmatched_response"];
@@ -440,7 +555,7 @@ class bench {
             record(r, p, now, bytes);
             c->wakeup.cancel();
         }
-        fail(*c, "connection_error");
+        lose(*c, generation, "connection_error");
     }
 
     asio::awaitable<void> report_progress() {
@@ -470,7 +585,8 @@ class bench {
     std::vector<std::shared_ptr<channel>> channels_;
     clock_type::time_point start_, measure_from_, stop_at_, measured_end_{};
     std::uint64_t next_id_ = 0, issued_ = 0;
-    bool stopping_ = false, stop_issuing_ = false, live_ = false, reported_connect_error_ = false;
+    bool stopping_ = false, stop_issuing_ = false, live_ = false, reported_connect_error_ = false,
+         reported_reconnect_ = false;
     double cpu_seconds_ = 0;
     tally result_;
 };
@@ -497,9 +613,11 @@ int bench_command(int argc, char** argv) {
          {"--lights", "L", "lights per job", "8"},
          {"--encoding", "json|binary", "the wire encoding", "binary"},
          {"--format", "float32|unorm8", "the color format asked for", "float32"},
-         {"--timeout", "SECONDS", "for answers still due at the end", "30"},
-         {"--json", "", "print the report as JSON", ""}});
+         {"--timeout", "SECONDS", "for answers still due at the end, and to reopen a failed connection", "30"},
+         {"--json", "", "print the report as JSON", ""},
+         token_file_option()});
     if (!cl.parse(argc, argv, 2)) return 0;
+    const std::string token = read_token(cl);
     settings s;
     s.servers = server_address::parse_list(cl.get("--server"));
     s.open_loop = cl.has("--rate");
@@ -526,7 +644,7 @@ int bench_command(int argc, char** argv) {
     const std::size_t vertices = cl.count("--vertices"), lights = cl.count("--lights");
     job j = benchmark_job(vertices, lights);
     if (format == "unorm8") j.scene.output.format = color_format::unorm8;
-    bench b(s, make_template(j, encoding == "binary"));
+    bench b(s, make_template(j, encoding == "binary", token));
     const tally t = b.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
 
     const double seconds = std::max(b.measured_seconds(), 1e-9);
@@ -570,6 +688,7 @@ int bench_command(int argc, char** argv) {
             {"latency_ms", latency(h)},
             {"latency_uncorrected_ms", latency(u)},
             {"errors", errs},
+            {"reconnects", t.reconnects},
             {"server_mean_queue_us", t.queue_us / n_ok},
             {"server_mean_compute_us", t.compute_us / n_ok},
             {"server_mean_batch", t.batch / n_ok},
@@ -585,9 +704,10 @@ int bench_command(int argc, char** argv) {
                               .c_str()
                         : ("closed loop, concurrency " + std::to_string(s.connections)).c_str(),
                     encoding.c_str(), vertices, lights);
-        std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors\n", seconds,
-                    s.warmup_s, static_cast<unsigned long long>(t.jobs),
-                    static_cast<unsigned long long>(errors));
+        std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors, %llu reconnects\n",
+                    seconds, s.warmup_s, static_cast<unsigned long long>(t.jobs),
+                    static_cast<unsigned long long>(errors),
+                    static_cast<unsigned long long>(t.reconnects));
         for (const auto& [code, n] : t.errors)
             std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
         std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n",

@@ -1,8 +1,8 @@
 // The fflight client end to end: its latency histogram against known distributions, then every
 // subcommand run as a child process of the real `fflight` binary ($FFLIGHT) against a real
 // fflightd ($FFLIGHTD) started by the test: health, light (demo mesh, an OBJ file, a scene file),
-// verify, bench (closed loop, open loop, both encodings, two servers), open-loop latency under a
-// server stalled with SIGSTOP, and usage errors.
+// verify, bench (closed loop, open loop, both encodings, two servers, reconnecting past a killed
+// server), open-loop latency under a server stalled with SIGSTOP, and usage errors.
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -22,6 +22,7 @@
 #include <fstream>
 #include <future>
 #include <iostream>
+#include <optional>
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -640,6 +641,94 @@ TEST_CASE("fflight bench spreads its connections over two servers", "[client]") 
     // Two connections each, one job in flight per connection: about the same load.
     CHECK(std::min(a_jobs, b_jobs) > 0.5 * std::max(a_jobs, b_jobs));
     CHECK(a_jobs + b_jobs >= report.at("jobs").get<double>());
+}
+
+TEST_CASE("fflight bench reconnects past a server killed and restarted on the same port",
+          "[client]") {
+    // As through a load balancer whose replica dies: each connection's job in flight fails, the
+    // connection is reopened to the same address (after backoff, while nothing listens), and the
+    // run completes its jobs on the new server.
+    const std::string address = "127.0.0.1:" + std::to_string(free_port());
+    std::optional<server_process> first(server_process::start({"--listen", address}));
+    constexpr std::uint64_t requests = 4000;
+    constexpr int concurrency = 4;
+    auto running = std::async(std::launch::async, [&] {
+        return run_fflight({"bench", "--server", address, "--requests", std::to_string(requests),
+                            "--warmup", "0", "--concurrency", std::to_string(concurrency),
+                            "--vertices", "200", "--timeout", "30", "--json"},
+                           120s);
+    });
+    // Kill it once it has done some of the work, not all of it.
+    const auto give_up = std::chrono::steady_clock::now() + 30s;
+    while (server_jobs(*first) < 200.0 && std::chrono::steady_clock::now() < give_up)
+        std::this_thread::sleep_for(10ms);
+    const double done_before_kill = server_jobs(*first);
+    first->signal(SIGKILL);
+    first->wait(10s);
+    first.reset();
+    std::this_thread::sleep_for(300ms);  // connections find nothing listening for a while
+    server_process second = server_process::start({"--listen", address});
+    const run_result r = running.get();
+    INFO(r);
+    INFO("the first server had done " << done_before_kill << " jobs when killed");
+    REQUIRE(done_before_kill < static_cast<double>(requests));
+    CHECK_FALSE(r.timed_out);
+    CHECK(r.status <= 1);  // 1 when a job was in flight at the kill
+    json report;
+    REQUIRE_NOTHROW(report = json::parse(r.out));
+    INFO(report.dump(2));
+    const auto jobs = report.at("jobs").get<std::uint64_t>();
+    const auto reconnects = report.at("reconnects").get<std::uint64_t>();
+    std::uint64_t errors = 0;
+    for (const auto& [code, n] : report.at("errors").items()) {
+        CHECK(code == "connection_error");
+        errors += n.get<std::uint64_t>();
+    }
+    CHECK(errors <= static_cast<std::uint64_t>(concurrency));  // at most one in flight each
+    CHECK(jobs + errors == requests);
+    CHECK(reconnects >= 1);
+    CHECK(reconnects <= static_cast<std::uint64_t>(concurrency));
+    CHECK(server_jobs(second) > 0.0);  // the rest ran on the restarted server
+    CHECK(contains(r.err, "reconnecting"));
+}
+
+TEST_CASE("fflight bench --token-file: load on a server that requires a token", "[client]") {
+    temp_dir dir;
+    const std::string secret = "bench-token-0123456789abcdef";
+    const std::string token_file = dir.file("token");
+    write_file(token_file, secret + "\n");
+    server_process s = server_process::start({"--token-file", token_file});
+    const std::vector<std::string> args = {
+        "bench",         "--server", s.address().to_string(), "--requests", "100", "--warmup", "0",
+        "--concurrency", "2",        "--vertices", "200",     "--timeout",  "10",  "--json"};
+
+    SECTION("with the token: no errors") {
+        auto with = args;
+        with.insert(with.end(), {"--token-file", token_file});
+        const json report = bench_json(run_fflight(with));
+        check_healthy_bench(report);
+        CHECK(report.at("jobs") == 100);
+    }
+    SECTION("without it: every job refused as unauthorized, and the connections kept") {
+        const run_result r = run_fflight(args);
+        INFO(r);
+        CHECK(r.status == 1);
+        json report;
+        REQUIRE_NOTHROW(report = json::parse(r.out));
+        INFO(report.dump(2));
+        CHECK(report.at("jobs") == 0);
+        CHECK(report.at("errors").size() == 1);
+        CHECK(report.at("errors").value("unauthorized", 0) == 100);
+        CHECK(report.at("reconnects") == 0);
+    }
+    SECTION("an unreadable token file is a usage error naming it") {
+        auto with = args;
+        with.insert(with.end(), {"--token-file", dir.file("missing")});
+        const run_result r = run_fflight(with);
+        INFO(r);
+        CHECK(r.status == 2);
+        CHECK(contains(r.err, "missing"));
+    }
 }
 
 // The open loop's latency from each job's due time (wrk2's correction of coordinated omission):

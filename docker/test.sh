@@ -1,0 +1,276 @@
+#!/usr/bin/env bash
+# The docker images and the compose stack end to end, on this machine:
+#
+#   1. a Docker engine: the one running, else ../shared/docker/local-engine.sh
+#      starts one (no bridge network: everything uses the host's, on 127.0.0.1);
+#   2. builds both images, starts N fflightd replicas (default 3) behind
+#      HAProxy, and waits until every replica and the balancer are healthy;
+#   3. fflight verify and a short fflight bench through the balancer, which
+#      must reach every replica;
+#   4. a 10 s bench through the balancer with one replica killed 3 s in: the
+#      bench completes, its errors are at most the jobs in flight on that
+#      replica (one per connection it had), the balancer marks it down and a
+#      follow-up bench has no errors and sends it nothing;
+#   5. restarts the killed replica (PoCL's kernels come from the cache volume)
+#      and checks it is back in rotation;
+#   6. tears everything down (containers, network, volumes, and the engine if
+#      this script started it), prints PASS or FAIL and the duration, and
+#      exits non-zero on any failure. The images stay in the engine, with
+#      fflight-build:latest (the build stage): the next run's build cache.
+#
+# Environment: FFLIGHT_REPLICAS (3, at least 2), FFLIGHT_LB_PORT (7850) and
+# FFLIGHT_PORTS (7851-7866), the ports on 127.0.0.1 (not compose.yml's
+# defaults, so that a stack already running there is left alone);
+# FFLIGHT_TEST_NO_BUILD=1 uses the images as they are.
+set -euo pipefail
+
+here="$(cd "$(dirname "$0")" && pwd)"
+root="$(cd "$here/.." && pwd)"
+shared="$root/../shared"
+
+export FFLIGHT_REPLICAS=${FFLIGHT_REPLICAS:-3}
+export FFLIGHT_LB_PORT=${FFLIGHT_LB_PORT:-7850}
+export FFLIGHT_PORTS=${FFLIGHT_PORTS:-7851-7866}
+project=fflighttest
+((FFLIGHT_REPLICAS >= 2)) || { echo "docker/test.sh: FFLIGHT_REPLICAS must be at least 2 (one is killed)" >&2; exit 2; }
+lb="127.0.0.1:$FFLIGHT_LB_PORT"
+concurrency=12
+
+started=$SECONDS
+step_started=$SECONDS
+tmp="$(mktemp -d)"
+engine_started=0
+compose=()
+step_name="setup"
+
+log() { printf '[docker/test.sh %4ds] %s\n' "$((SECONDS - started))" "$*" >&2; }
+step() {
+  step_name=$1
+  step_started=$SECONDS
+  log "== $1"
+}
+fail() {
+  log "FAIL: $*"
+  exit 1
+}
+
+cleanup() {
+  local rc=$?
+  trap - EXIT
+  set +e
+  if ((rc != 0)) && ((${#compose[@]})); then
+    log "the stack's last log lines:"
+    "${compose[@]}" logs --no-color --tail 30 >&2 2>&1
+  fi
+  if ((${#compose[@]})); then
+    "${compose[@]}" down --volumes --remove-orphans --timeout 10 >"$tmp/down.log" 2>&1 ||
+      { log "compose down failed:"; cat "$tmp/down.log" >&2; rc=1; }
+    local left
+    left=$(docker ps -aq --filter "label=com.docker.compose.project=$project")
+    if [[ -n $left ]]; then
+      log "containers left behind: $left"
+      rc=1
+    fi
+  fi
+  if ((engine_started)); then
+    "$shared/docker/local-engine.sh" stop || rc=1
+  fi
+  rm -rf "$tmp"
+  if ((rc == 0)); then
+    log "PASS: docker images, $FFLIGHT_REPLICAS replicas behind HAProxy, a replica killed under load ($((SECONDS - started)) s)"
+  else
+    log "FAIL at step '$step_name' ($((SECONDS - started)) s)"
+  fi
+  exit "$rc"
+}
+trap cleanup EXIT
+
+# ---- 1. the engine and compose -------------------------------------------------------------
+step "engine"
+if ! docker info >/dev/null 2>&1; then
+  [[ -x $shared/docker/local-engine.sh ]] || fail "no Docker engine, and no $shared/docker/local-engine.sh"
+  engine_env=$("$shared/docker/local-engine.sh" 2>"$tmp/engine.log") ||
+    { cat "$tmp/engine.log" >&2; fail "local-engine.sh failed"; }
+  cat "$tmp/engine.log" >&2
+  eval "$engine_env"
+  # Stop it at the end only if it was not already running.
+  if grep -q "starting dockerd" "$tmp/engine.log"; then engine_started=1; fi
+  docker info >/dev/null 2>&1 || fail "the engine does not answer at $DOCKER_HOST"
+fi
+log "engine: $(docker version --format '{{.Server.Version}}' 2>/dev/null)${DOCKER_HOST:+ at $DOCKER_HOST}"
+if docker compose version >/dev/null 2>&1; then
+  compose=(docker compose)
+elif command -v docker-compose >/dev/null 2>&1; then
+  compose=(docker-compose)
+else
+  log "installing docker-compose (Debian's package)"
+  sudo_cmd=()
+  [[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
+  "${sudo_cmd[@]}" apt-get update -qq >&2
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends docker-compose >&2
+  compose=(docker-compose)
+fi
+compose+=(-f "$here/compose.yml" -p "$project")
+log "compose: $("${compose[@]}" version --short 2>/dev/null || echo "${compose[*]}")"
+command -v python3 >/dev/null || fail "python3 is needed to read the bench reports"
+command -v ss >/dev/null || fail "ss (iproute2) is needed to count connections"
+
+# ---- helpers -------------------------------------------------------------------------------
+# fflight from the image, run in a replica that is not the one killed (a
+# `docker run` of its own would copy the whole image with the vfs driver).
+fflight() { docker exec "$client" fflight "$@"; }
+
+replicas() { "${compose[@]}" ps -q fflightd; }
+balancer() { "${compose[@]}" ps -q haproxy; }
+health() { docker inspect --format '{{if .State.Health}}{{.State.Health.Status}}{{else}}{{.State.Status}}{{end}}' "$1"; }
+# HAProxy's statistics (CSV: pxname,svname,qcur,qmax,scur,smax,slim,stot,... field 18 status).
+haproxy_stat() {
+  docker exec "${lb_id:-$(balancer)}" sh -c 'echo "show stat" | socat -t 2 - UNIX-CONNECT:/run/haproxy/admin.sock'
+}
+# The replica servers HAProxy has UP, one name (replica-PORT) a line.
+servers_up() { haproxy_stat | awk -F, '$1 == "fflightd" && $2 ~ /^replica-/ && $18 ~ /^UP/ { print $2 }'; }
+# A field of one server's line: 5 scur (sessions now), 8 stot (sessions in all), 18 status.
+server_field() { haproxy_stat | awk -F, -v s="$1" -v f="$2" '$1 == "fflightd" && $2 == s { print $f }'; }
+replica_address() { docker exec "$1" cat /run/fflightd/address; }
+# Established TCP connections to a port of this host (everything is on the
+# host's network), at once: under load a `docker exec` takes seconds.
+connections_to() { ss -Htn state established "( dport = :$1 )" | wc -l; }
+
+# Waits until every replica and the balancer are healthy and HAProxy has
+# FFLIGHT_REPLICAS servers up; $1 is the time allowed in seconds.
+wait_healthy() {
+  local deadline=$((SECONDS + $1)) ids states up
+  while :; do
+    mapfile -t ids < <(replicas)
+    states=""
+    for id in "${ids[@]}" "$(balancer)"; do states+="$(health "$id") "; done
+    up=$(servers_up 2>/dev/null | wc -l)
+    if ((${#ids[@]} == FFLIGHT_REPLICAS)) && [[ $states =~ ^(healthy )+$ ]] && ((up == FFLIGHT_REPLICAS)); then
+      return 0
+    fi
+    [[ $states == *exited* || $states == *dead* ]] && fail "a container exited: $states"
+    ((SECONDS < deadline)) || fail "not healthy after $1 s: ${#ids[@]} replicas, states: $states; HAProxy has $up up"
+    sleep 1
+  done
+}
+
+# json FILE EXPRESSION: evaluates a Python expression over the report `r`.
+json() { python3 -c 'import json, sys; r = json.load(open(sys.argv[1])); print(eval(sys.argv[2]))' "$1" "$2"; }
+errors_of() { json "$1" 'sum(r["errors"].values())'; }
+summary_of() {
+  json "$1" '"%d jobs (%.0f/s), errors %s, %d reconnects, p99 %.2f ms" % (r["jobs"], r["jobs_per_s"], r["errors"] or 0, r["reconnects"], r["latency_ms"]["p99"])'
+}
+
+# ---- 2. build, start, wait ------------------------------------------------------------------
+step "build the images"
+if [[ ${FFLIGHT_TEST_NO_BUILD:-0} == 1 ]]; then
+  log "FFLIGHT_TEST_NO_BUILD=1: using the images as they are"
+else
+  # The build stage first, tagged, so that the prune below keeps it: it is
+  # the compile's cache (the legacy builder's cache is the images in the
+  # store). Then the images of compose.yml, the runtime stage from the cache.
+  docker build --network host --target build -t fflight-build:latest -f "$here/Dockerfile" "$root" \
+    >"$tmp/build.log" 2>&1 || { tail -40 "$tmp/build.log" >&2; fail "the image build (build stage) failed"; }
+  "${compose[@]}" build >>"$tmp/build.log" 2>&1 || { tail -40 "$tmp/build.log" >&2; fail "the image build failed"; }
+  # The images that the new ones replaced (untagged now); with the vfs
+  # driver each costs its full size on disk.
+  docker image prune -f >/dev/null 2>&1 || true
+  log "built in $((SECONDS - step_started)) s"
+fi
+log "images: $(docker image ls --format '{{.Repository}}:{{.Tag}} {{.Size}}' | grep -E '^fflight(-haproxy)?:latest' | tr '\n' ' ')"
+
+step "start $FFLIGHT_REPLICAS replicas and HAProxy"
+"${compose[@]}" down --volumes --remove-orphans --timeout 5 >/dev/null 2>&1 || true
+"${compose[@]}" up -d --no-build >"$tmp/up.log" 2>&1 || { cat "$tmp/up.log" >&2; fail "compose up failed"; }
+wait_healthy 240
+first_start=$((SECONDS - step_started))
+victim=$(replicas | head -n 1)
+client=$(replicas | tail -n 1)
+lb_id=$(balancer)
+log "healthy in $first_start s (a first start builds PoCL's kernels); HAProxy has up: $(servers_up | tr '\n' ' ')"
+# Not root: the user of the replica's processes (its init and fflightd).
+uid=$(docker exec "$client" cat /proc/1/status | awk '/^Uid:/ { print $2 }')
+[[ -n $uid && $uid != 0 ]] || fail "the replicas run as uid '$uid', not an unprivileged user"
+log "replicas run as uid $uid; healthcheck: $(docker inspect --format '{{join .Config.Healthcheck.Test " "}}' "$client" | cut -c1-80)"
+
+# ---- 3. verify and bench through the balancer ------------------------------------------------
+step "verify and bench through the balancer"
+fflight verify --server "$lb" --jobs 20 --vertices 2000 >"$tmp/verify.txt" 2>&1 ||
+  { cat "$tmp/verify.txt" >&2; fail "fflight verify through the balancer failed"; }
+grep -q PASS "$tmp/verify.txt" || { cat "$tmp/verify.txt" >&2; fail "fflight verify did not PASS"; }
+log "verify: $(grep -m1 PASS "$tmp/verify.txt")"
+declare -A before
+for s in $(servers_up); do before[$s]=$(server_field "$s" 8); done
+fflight bench --server "$lb" --duration 3 --warmup 0.5 --concurrency "$concurrency" --vertices 1000 --json \
+  >"$tmp/bench.json" 2>"$tmp/bench.err" || { cat "$tmp/bench.err" "$tmp/bench.json" >&2; fail "the bench through the balancer failed"; }
+log "bench: $(summary_of "$tmp/bench.json")"
+[[ $(errors_of "$tmp/bench.json") == 0 ]] || fail "the bench had errors"
+for s in "${!before[@]}"; do
+  n=$(($(server_field "$s" 8) - ${before[$s]}))
+  log "  $s: $n connections"
+  ((n > 0)) || fail "HAProxy sent no connection to $s"
+done
+
+# ---- 4. kill a replica in the middle of a bench ----------------------------------------------
+step "kill a replica under load"
+victim_port=$(replica_address "$victim" | sed 's/.*://')
+victim_server="replica-$victim_port"
+fflight bench --server "$lb" --duration 10 --warmup 1 --concurrency "$concurrency" --vertices 1000 --json \
+  >"$tmp/kill.json" 2>"$tmp/kill.err" &
+bench_pid=$!
+# The bench is running once all its connections are up at HAProxy.
+deadline=$((SECONDS + 60))
+while :; do
+  connections=$(connections_to "$FFLIGHT_LB_PORT")
+  ((connections >= concurrency)) && break
+  ((SECONDS < deadline)) || fail "the bench's connections did not show up at HAProxy ($connections)"
+  kill -0 "$bench_pid" 2>/dev/null || { cat "$tmp/kill.err" >&2; fail "the bench ended before its $concurrency connections were up ($connections)"; }
+  sleep 0.1
+done
+sleep 3
+# HAProxy's connections to it: at most one job in flight on each.
+victim_sessions=$(connections_to "$victim_port")
+docker kill "$victim" >/dev/null
+log "killed replica $victim_server (${victim:0:12}) with $victim_sessions of the bench's $concurrency connections"
+status=0
+wait "$bench_pid" || status=$?
+cat "$tmp/kill.err" >&2
+[[ -s $tmp/kill.json ]] || fail "the bench wrote no report (exit $status)"
+log "bench with the kill: $(summary_of "$tmp/kill.json")"
+jobs=$(json "$tmp/kill.json" 'r["jobs"]')
+errors=$(errors_of "$tmp/kill.json")
+reconnects=$(json "$tmp/kill.json" 'r["reconnects"]')
+other=$(json "$tmp/kill.json" '",".join(k for k in r["errors"] if k != "connection_error")')
+((jobs > 0)) || fail "the bench did no job"
+[[ -z $other ]] || fail "errors other than the killed connections': $other"
+((errors <= victim_sessions)) || fail "$errors errors, more than the $victim_sessions jobs at most in flight on the killed replica"
+((reconnects >= 1)) || fail "the bench did not reconnect"
+((reconnects <= concurrency)) || fail "$reconnects reconnects for $concurrency connections"
+
+# The balancer took it out, and sends it nothing more.
+state=$(server_field "$victim_server" 18)
+[[ $state == DOWN* ]] || fail "HAProxy has $victim_server $state, not DOWN"
+docker logs "$(balancer)" 2>&1 | grep -q "$victim_server is DOWN" || fail "HAProxy's log has no '$victim_server is DOWN'"
+log "HAProxy: $victim_server is $state; up: $(servers_up | tr '\n' ' ')"
+sent_before=$(server_field "$victim_server" 8)
+fflight bench --server "$lb" --duration 2 --warmup 0.2 --concurrency "$concurrency" --vertices 1000 --json \
+  >"$tmp/after.json" 2>"$tmp/after.err" || { cat "$tmp/after.err" "$tmp/after.json" >&2; fail "the bench after the kill failed"; }
+log "bench after the kill: $(summary_of "$tmp/after.json")"
+[[ $(errors_of "$tmp/after.json") == 0 ]] || fail "the bench after the kill had errors"
+(($(server_field "$victim_server" 8) == sent_before)) || fail "HAProxy still sent connections to $victim_server"
+
+# ---- 5. the killed replica restarts from the kernel cache ------------------------------------
+step "restart the killed replica"
+[[ $(docker inspect --format '{{.State.Running}}' "$victim") == false ]] ||
+  log "(the engine restarted it by itself)"
+docker start "$victim" >/dev/null
+wait_healthy 120
+victim_server="replica-$(replica_address "$victim" | sed 's/.*://')"
+log "restarted and healthy in $((SECONDS - step_started)) s (first start: $first_start s); HAProxy has up: $(servers_up | tr '\n' ' ')"
+sent_before=$(server_field "$victim_server" 8)
+fflight bench --server "$lb" --duration 2 --warmup 0.2 --concurrency "$concurrency" --vertices 1000 --json \
+  >"$tmp/back.json" 2>"$tmp/back.err" || { cat "$tmp/back.err" "$tmp/back.json" >&2; fail "the bench after the restart failed"; }
+log "bench after the restart: $(summary_of "$tmp/back.json")"
+(($(server_field "$victim_server" 8) > sent_before)) || fail "HAProxy sent nothing to the restarted $victim_server"
+
+step "tear down"
