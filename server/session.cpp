@@ -354,8 +354,12 @@ asio::awaitable<session::read_status> session::drop_line(std::uint64_t& dropped)
     }
 }
 
+// After each message: a buffer grown past the initial size goes back, with
+// its share of the receive budget, as soon as what is unread fits the
+// initial one (an idle connection holds no budget for bytes it is not
+// receiving). Buffers come from a pool, so a regrowth is cheap.
 void session::shrink_buffer() {
-    if (buffer_.size() <= 4 * initial_buffer + json_padding || end_ - begin_ > initial_buffer) return;
+    if (buffer_.size() <= initial_buffer + json_padding || end_ - begin_ > initial_buffer) return;
     host_buffer small(initial_buffer + json_padding);
     std::memcpy(small.data(), buf() + begin_, end_ - begin_);
     end_ -= begin_;

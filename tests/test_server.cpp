@@ -593,6 +593,7 @@ TEST_CASE("--max-receive-bytes: past the budget a message is answered busy and s
         // A finishes: answered; then B's retry fits.
         a.send(std::string_view(*holder_message).substr(half), io_timeout);
         const response ra = a.receive(io_timeout);
+        INFO("A's answer: " << to_string(ra.code) << " " << ra.message);
         CHECK(ra.ok);
         b.send(binary_big, io_timeout);
         const response rb = b.receive(io_timeout);
