@@ -13,6 +13,31 @@ option(FFLIGHT_BUILD_TESTS "Build the Catch2 tests" ON)
 option(FFLIGHT_BUILD_BENCH "Build the benchmarks (Google Benchmark)" ON)
 option(FFLIGHT_MESA_TESTS "Build the test against Mesa's OpenGL (OSMesa)" ON)
 option(FFLIGHT_WERROR "Treat warnings as errors" OFF)
+# Instrumented builds (scripts/sanitize.sh, scripts/fuzz.sh), each in its own
+# build directory: sanitizers for every target, e.g. "address,undefined" or
+# "thread"; FFLIGHT_FUZZ builds tests/fuzz's libFuzzer targets (clang only),
+# with the whole tree under ASan and UBSan and coverage-instrumented.
+set(FFLIGHT_SANITIZE "" CACHE STRING "Sanitizers for every target (-fsanitize=...), e.g. address,undefined or thread")
+option(FFLIGHT_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; implies ASan and UBSan)" OFF)
+if(FFLIGHT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FFLIGHT_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang")
+  endif()
+  if(NOT FFLIGHT_BUILD_TESTS)
+    message(FATAL_ERROR "FFLIGHT_FUZZ needs FFLIGHT_BUILD_TESTS=ON (the fuzz targets live in tests/fuzz)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+elseif(FFLIGHT_SANITIZE)
+  add_compile_options(-fsanitize=${FFLIGHT_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${FFLIGHT_SANITIZE})
+  if(FFLIGHT_SANITIZE MATCHES "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # gcc warns at each of Asio's atomic_thread_fence (std_fenced_block), which
+    # TSan does not model; Asio hands handlers between threads through its
+    # scheduler's mutex, which TSan does see.
+    add_compile_options(-Wno-tsan)
+  endif()
+endif()
 
 find_package(OpenCL REQUIRED)
 find_package(glm REQUIRED)

@@ -47,3 +47,9 @@ fflight_test(test_mesh_io test_mesh_io.cpp LIBS fflight_client_lib)
 fflight_test(test_client test_client.cpp server_process.cpp LIBS fflight_client_lib)
 add_dependencies(test_client fflightd fflight)
 set_tests_properties(test_client PROPERTIES ENVIRONMENT "FFLIGHTD=$<TARGET_FILE:fflightd>;FFLIGHT=$<TARGET_FILE:fflight>")
+
+# Bugs found by fuzzing and the sanitizers, as tests (and the fuzz targets:
+# corpus replays here, libFuzzer binaries with FFLIGHT_FUZZ).
+fflight_test(test_regressions test_regressions.cpp server_process.cpp LIBS fflight_client_lib)
+add_dependencies(test_regressions fflightd)
+add_subdirectory(fuzz)

@@ -124,7 +124,7 @@ template <class T>
 void append(std::vector<std::uint8_t>& buffer, const std::vector<T>& values) {
     const std::size_t at = buffer.size();
     buffer.resize(at + values.size() * sizeof(T));
-    std::memcpy(buffer.data() + at, values.data(), values.size() * sizeof(T));
+    if (!values.empty()) std::memcpy(buffer.data() + at, values.data(), values.size() * sizeof(T));  // data() may be null
 }
 
 // One mesh primitive: positions, optional normals and colors (vec4), 16-bit indices, used by the

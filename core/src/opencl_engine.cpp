@@ -444,9 +444,10 @@ void opencl_engine::run(std::size_t device, std::span<job* const> jobs, std::spa
             const mesh& m = jobs[j]->mesh;
             const std::size_t at = first_chunk[j] * W;
             const std::size_t n = (m.vertex_count + W - 1) / W * W;  // within the mesh's zero padding
+            if (n == 0) continue;  // a mesh of no vertices has no buffers: memcpy from null is undefined
             std::memcpy(positions + 3 * at, m.position_data(), n * 3 * sizeof(float));
             std::memcpy(normals + 3 * at, m.normal_data(), n * 3 * sizeof(float));
-            if (m.has_colors && n != 0) std::memcpy(colors + 4 * at, m.color_data(), n * 4 * sizeof(float));
+            if (m.has_colors) std::memcpy(colors + 4 * at, m.color_data(), n * 4 * sizeof(float));
         }
         const bool wanted[4] = {true, any_back, any_secondary, any_back && any_secondary};
         for (int k = 0; k < 4; ++k) {

@@ -1,0 +1,128 @@
+#!/usr/bin/env bash
+# The test suite under the sanitizers, each build in its own directory:
+#   build-asan/  AddressSanitizer + UndefinedBehaviorSanitizer (and
+#                LeakSanitizer): the whole ctest suite;
+#   build-tsan/  ThreadSanitizer: the tests that drive a real fflightd with
+#                many connections and threads (test_server, test_client).
+# Every instrumented process, the fflightd servers the tests start included,
+# writes its reports to build-*/sanitizer-logs/; the run fails on any test
+# failure and on any report there, so "passed" means zero reports.
+#
+#   scripts/sanitize.sh [asan|tsan]...   (default: both)
+#
+# PoCL, LLVM and Mesa are not instrumented; the suppressions in
+# tests/sanitizers/ name only those libraries, each with its reason.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+kinds=("$@")
+((${#kinds[@]})) || kinds=(asan tsan)
+supp="$root/tests/sanitizers"
+
+# gcc's sanitizer runtimes come with build-essential; named to be sure.
+"$root/scripts/apt_install.sh" --with-project-packages libasan8 libubsan1 libtsan2
+
+configure_and_build() {  # DIR SANITIZERS TARGET...
+  local dir="$1" sanitizers="$2"
+  shift 2
+  cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DFFLIGHT_SANITIZE="$sanitizers" -DFFLIGHT_BUILD_BENCH=OFF >/dev/null || return 1
+  nice -n 10 cmake --build "$dir" -j "$(nproc)" "$@" || return 1
+}
+
+# Fails when the run left any sanitizer report. With
+# allocator_may_return_null, ASan notes each allocation it refused ("WARNING:
+# AddressSanitizer failed to allocate 0x... bytes": a test's job too big for
+# memory, answered too_large); a log holding only such notes is no report.
+check_logs() {  # DIR
+  local logs="$1" reports="" f
+  for f in $(find "$logs" -type f -size +0 | sort); do
+    if grep -qvE '^==[0-9]+==WARNING: AddressSanitizer failed to allocate 0x[0-9a-f]+ bytes$' "$f"; then
+      reports+="$f "
+    else
+      echo "sanitize: ${f#"$root"/}: $(wc -l <"$f") refused allocation(s), as the tests intend"
+    fi
+  done
+  if [[ -n $reports ]]; then
+    echo "sanitize: reports in $logs:" >&2
+    for f in $reports; do
+      echo "==== $f" >&2
+      head -n 80 "$f" >&2
+    done
+    return 1
+  fi
+  echo "sanitize: no sanitizer reports in ${logs#"$root"/}"
+}
+
+# test_client's cases whose timing assertions code 5-15x slower cannot meet
+# on a busy machine: an open loop held at 200 jobs/s; jobs done within 0.5 s
+# of the start; a latency below 500 ms without a stall; at most one failed job
+# per connection when a server is killed and restarted (a reconnect that lands
+# in the dying server's accept queue fails once more). They run in the plain
+# build (scripts/test.sh); everything else runs here too.
+timing_cases=('~fflight bench against a healthy server*' '~fflight bench gives up on a server*'
+  '~open-loop latency grows by the time a server stalls' '~fflight bench reconnects past a server killed*')
+
+run_asan() {
+  local dir="$root/build-asan" logs="$root/build-asan/sanitizer-logs"
+  local start=$SECONDS
+  configure_and_build "$dir" address,undefined || return 1
+  rm -rf "$logs" && mkdir -p "$logs"
+  # allocator_may_return_null: a job too big for memory must throw bad_alloc
+  # as it does without ASan (test_hostile checks the too_large answer).
+  # quarantine_size_mb: freed memory ASan holds back to catch use after free
+  # (256 MiB by default) would count in the RSS bounds of test_hostile; 32 MiB
+  # still covers the lifetime of a job's buffers.
+  export ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1:quarantine_size_mb=32:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:log_path=$logs/asan"
+  export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
+  export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_path=$logs/ubsan"
+  local status=0
+  (cd "$dir" && ctest -j "$(nproc)" --output-on-failure --timeout 1800 -E '^test_client$') || status=$?
+  FFLIGHTD="$dir/server/fflightd" FFLIGHT="$dir/client/fflight" FFLIGHT_TEST_SOURCE_DIR="$root/tests" \
+    "$dir/tests/test_client" --use-colour no "${timing_cases[@]}" || status=$?
+  unset ASAN_OPTIONS LSAN_OPTIONS UBSAN_OPTIONS
+  check_logs "$logs" || status=1
+  echo "sanitize: asan+ubsan took $((SECONDS - start))s"
+  return "$status"
+}
+
+run_tsan() {
+  local dir="$root/build-tsan" logs="$root/build-tsan/sanitizer-logs"
+  local start=$SECONDS
+  configure_and_build "$dir" thread --target test_server test_client fflightd fflight || return 1
+  rm -rf "$logs" && mkdir -p "$logs"
+  export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4:suppressions=$supp/tsan.supp:log_path=$logs/tsan"
+  local status=0
+  # Run directly rather than through ctest, to leave out test_client's
+  # timing_cases; everything else of both files runs.
+  export FFLIGHTD="$dir/server/fflightd" FFLIGHT="$dir/client/fflight" FFLIGHT_TEST_SOURCE_DIR="$root/tests"
+  # The two at once, as ctest -j2 would; test_server's output after.
+  "$dir/tests/test_server" --use-colour no >"$logs/../test_server.out" 2>&1 &
+  local server_tests=$!
+  "$dir/tests/test_client" --use-colour no "${timing_cases[@]}" || status=$?
+  wait "$server_tests" || status=$?
+  cat "$logs/../test_server.out"
+  unset TSAN_OPTIONS FFLIGHTD FFLIGHT FFLIGHT_TEST_SOURCE_DIR
+  check_logs "$logs" || status=1
+  echo "sanitize: tsan took $((SECONDS - start))s"
+  return "$status"
+}
+
+# Instrumented code is several times slower: fflightd's default 30 s to finish
+# accepted jobs on SIGTERM (test_server's drain test lights 4 x 200,000
+# vertices after the signal) becomes 300 s. Tests that name their own keep
+# theirs.
+export FFLIGHT_GRACE_PERIOD=300
+# Likewise the 30 s for a client to take a response: the drain test reads its
+# four 200,000-vertex answers one after another, and an instrumented client
+# decodes each for longer than that while the server waits to write the next.
+export FFLIGHT_WRITE_TIMEOUT=300
+
+failed=0
+for k in "${kinds[@]}"; do
+  case "$k" in
+    asan) run_asan || failed=1 ;;
+    tsan) run_tsan || failed=1 ;;
+    *) echo "usage: scripts/sanitize.sh [asan|tsan]..." >&2; exit 2 ;;
+  esac
+done
+exit "$failed"

@@ -1,0 +1,21 @@
+# Fuzz targets of the request decoders and of validation (README.md here).
+# Each builds two ways from the same source:
+#   test_fuzz_<target>  a Catch2 test replaying the checked-in corpus and crash
+#                       inputs (and mutations of them): part of every ctest run;
+#   <target>            with FFLIGHT_FUZZ (clang), the libFuzzer binary that
+#                       scripts/fuzz.sh runs.
+set(FFLIGHT_FUZZ_TARGETS fuzz_json_request fuzz_binary_request fuzz_validate)
+
+add_library(fflight_fuzz_support STATIC fuzz_support.cpp)
+target_link_libraries(fflight_fuzz_support PUBLIC fflight_core PRIVATE fflight_warnings)
+target_include_directories(fflight_fuzz_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+foreach(target IN LISTS FFLIGHT_FUZZ_TARGETS)
+  fflight_test(test_${target} ${target}.cpp replay.cpp LIBS fflight_fuzz_support)
+  target_compile_definitions(test_${target} PRIVATE FFLIGHT_FUZZ_TARGET="${target}")
+  if(FFLIGHT_FUZZ)
+    add_executable(${target} ${target}.cpp)
+    target_link_libraries(${target} PRIVATE fflight_fuzz_support fflight_warnings)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+  endif()
+endforeach()

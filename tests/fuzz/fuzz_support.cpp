@@ -1,0 +1,420 @@
+#include "fuzz_support.hpp"
+
+#include <bit>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <new>
+#include <vector>
+
+#include "fflight/binary_frame.hpp"
+#include "fflight/request_handler.hpp"
+#include "fflight/validate.hpp"
+
+namespace fflight::fuzz {
+
+void assertion_failed(const char* condition, const std::string& detail, const char* file, int line) {
+    std::fprintf(stderr, "\n%s:%d: fuzz invariant broken: %s\n  %s\n", file, line, condition, detail.c_str());
+    std::fflush(stderr);
+    std::abort();
+}
+
+const decode_limits& open_limits() {
+    static const decode_limits l{max_vertices, max_lights, nullptr};
+    return l;
+}
+
+const decode_limits& token_limits() {
+    static const decode_limits l{max_vertices, max_lights, std::make_shared<const access_token>(std::string(token))};
+    return l;
+}
+
+namespace {
+
+bool requires_token(const decode_limits& l) { return l.token && l.token->required(); }
+
+std::uint64_t saturating_add(std::uint64_t a, std::uint64_t b) { return a + b < a ? UINT64_MAX : a + b; }
+
+std::string describe(const error& e) {
+    return std::string(to_string(e.code())) + " field=\"" + e.field() + "\" message=\"" + e.what() + "\"";
+}
+
+// ---- comparing requests bit for bit ------------------------------------------
+
+bool same_bits(float a, float b) { return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b); }
+
+template <int N>
+bool same_bits(const glm::vec<N, float>& a, const glm::vec<N, float>& b) {
+    for (int i = 0; i < N; ++i) {
+        if (!same_bits(a[i], b[i])) return false;
+    }
+    return true;
+}
+
+bool same_material(const material& a, const material& b) {
+    return same_bits(a.emission, b.emission) && same_bits(a.ambient, b.ambient) && same_bits(a.diffuse, b.diffuse) &&
+           same_bits(a.specular, b.specular) && same_bits(a.shininess, b.shininess);
+}
+
+bool same_light(const light& a, const light& b) {
+    return same_bits(a.ambient, b.ambient) && same_bits(a.diffuse, b.diffuse) && same_bits(a.specular, b.specular) &&
+           same_bits(a.position, b.position) && same_bits(a.spot_direction, b.spot_direction) &&
+           same_bits(a.spot_exponent, b.spot_exponent) && same_bits(a.spot_cutoff, b.spot_cutoff) &&
+           same_bits(a.attenuation, b.attenuation);
+}
+
+std::string scene_difference(const scene& a, const scene& b) {
+    for (int c = 0; c < 4; ++c) {
+        if (!same_bits(a.modelview[c], b.modelview[c])) return "modelview column " + std::to_string(c);
+    }
+    if (a.normalize != b.normalize) return "normalize";
+    if (a.rescale_normal != b.rescale_normal) return "rescale_normal";
+    if (!same_material(a.front, b.front)) return "material.front";
+    if (!same_material(a.back, b.back)) return "material.back";
+    if (a.lights.size() != b.lights.size()) {
+        return "lights: " + std::to_string(a.lights.size()) + " vs " + std::to_string(b.lights.size());
+    }
+    for (std::size_t i = 0; i < a.lights.size(); ++i) {
+        if (!same_light(a.lights[i], b.lights[i])) return "lights[" + std::to_string(i) + "]";
+    }
+    if (!same_bits(a.light_model.ambient, b.light_model.ambient)) return "light_model.ambient";
+    if (a.light_model.local_viewer != b.light_model.local_viewer) return "light_model.local_viewer";
+    if (a.light_model.two_side != b.light_model.two_side) return "light_model.two_side";
+    if (a.light_model.color_control != b.light_model.color_control) return "light_model.color_control";
+    if (a.color_material.has_value() != b.color_material.has_value()) return "color_material (present)";
+    if (a.color_material &&
+        (a.color_material->face != b.color_material->face || a.color_material->mode != b.color_material->mode)) {
+        return "color_material";
+    }
+    if (a.output.clamp != b.output.clamp) return "output.clamp";
+    if (a.output.format != b.output.format) return "output.format";
+    return "";
+}
+
+// The array's `used` bytes equal, and the padding after them zero in both
+// (kernels compute on the padding).
+std::string array_difference(const host_buffer& a, const host_buffer& b, std::size_t used, const char* name) {
+    if (a.size() != b.size()) return std::string(name) + ": buffer sizes differ";
+    if (a.size() < used) return std::string(name) + ": buffer smaller than its vertices";
+    if (used > 0 && std::memcmp(a.data(), b.data(), used) != 0) return std::string(name) + ": values differ";
+    for (const host_buffer* x : {&a, &b}) {
+        for (std::size_t i = used; i < x->size(); ++i) {
+            if (x->data()[i] != std::byte{0}) return std::string(name) + ": padding not zero";
+        }
+    }
+    return "";
+}
+
+std::string mesh_difference(const mesh& a, const mesh& b) {
+    if (a.vertex_count != b.vertex_count) {
+        return "vertex count " + std::to_string(a.vertex_count) + " vs " + std::to_string(b.vertex_count);
+    }
+    if (a.has_colors != b.has_colors) return "has_colors";
+    const std::size_t n = a.vertex_count;
+    std::string d = array_difference(a.positions, b.positions, n * 12, "mesh.positions");
+    if (d.empty()) d = array_difference(a.normals, b.normals, n * 12, "mesh.normals");
+    if (d.empty() && a.has_colors) d = array_difference(a.colors, b.colors, n * 16, "mesh.colors");
+    return d;
+}
+
+// Reads the error response `text` (one JSON line) or binary `head` back and
+// compares it with the response it was encoded from.
+void check_error_response(const response& sent, const response& got, const char* encoding) {
+    const std::string what = std::string(encoding) + " error response: ";
+    FUZZ_ASSERT(!got.ok, what + "read back as ok");
+    FUZZ_ASSERT(got.id == sent.id, what + "id " + sent.id + " read back as " + got.id);
+    FUZZ_ASSERT(got.code == sent.code, what + "code " + std::string(to_string(sent.code)) + " read back as " +
+                                           std::string(to_string(got.code)));
+    FUZZ_ASSERT(got.field == sent.field, what + "field \"" + sent.field + "\" read back as \"" + got.field + "\"");
+    FUZZ_ASSERT(got.message == sent.message,
+                what + "message \"" + sent.message + "\" read back as \"" + got.message + "\"");
+}
+
+void check_refusal(const outcome& o, const decode_limits& limits) {
+    const error& e = *o.refused;
+    FUZZ_ASSERT(e.code() == error_code::parse_error || e.code() == error_code::invalid_argument ||
+                    e.code() == error_code::too_large ||
+                    (e.code() == error_code::unauthorized && requires_token(limits)),
+                "a request's decoding may refuse it only as parse_error, invalid_argument, too_large or (a token "
+                "required) unauthorized: " + describe(e));
+    FUZZ_ASSERT(e.code() != error_code::unauthorized || e.field() == "token",
+                "unauthorized names the field token: " + describe(e));
+    FUZZ_ASSERT(std::strlen(e.what()) > 0, "an error without a message: " + describe(e));
+    FUZZ_ASSERT(e.code() != error_code::parse_error || e.field().empty(),
+                "a parse_error names no field: " + describe(e));
+
+    // The answer the server writes, in both encodings, and read back as a client reads it.
+    const response sent = request_handler::failure(o.id, e);
+    const std::string line = encode_json_response(sent);
+    FUZZ_ASSERT(!line.empty() && line.back() == '\n' && line.find('\n') == line.size() - 1,
+                "a JSON response is one line: " + line);
+    check_error_response(sent, decode_json_response(std::string_view(line).substr(0, line.size() - 1)), "JSON");
+
+    const binary_message m = encode_binary_response(sent);
+    FUZZ_ASSERT(m.sections.empty(), "an error frame has no sections");
+    FUZZ_ASSERT(m.head.size() >= binary::header_bytes, "an error frame shorter than its header");
+    const binary::header h = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
+        reinterpret_cast<const unsigned char*>(m.head.data()), binary::header_bytes));
+    FUZZ_ASSERT(h.section_count == 0 && binary::header_bytes + h.envelope_bytes == m.head.size(),
+                "an error frame's header does not describe it");
+    check_error_response(sent, decode_binary_response(std::string_view(m.head).substr(binary::header_bytes), {}),
+                         "binary");
+}
+
+void check_light_job(const request& r, const decode_limits& limits) {
+    FUZZ_ASSERT(r.job != nullptr, "an accepted light request without its job");
+    const job& j = *r.job;
+    try {
+        validate(j);
+    } catch (const error& e) {
+        FUZZ_ASSERT(false, "an accepted job fails validation: " + describe(e));
+    }
+    FUZZ_ASSERT(j.mesh.vertex_count <= limits.max_vertices, "more vertices than the limit were accepted");
+    FUZZ_ASSERT(j.scene.lights.size() <= limits.max_lights, "more lights than the limit were accepted");
+    const std::string_view with = requires_token(limits) ? token : std::string_view();
+    // A request without an id is answered with id null, but "id":null is not
+    // a request's id: re-encode it with another and compare the rest.
+    const bool no_id = r.id == "null";
+    const std::string id = no_id ? "0" : r.id;
+    auto same_but_id = [&](const request& decoded) {
+        FUZZ_ASSERT(decoded.id == id, "the id " + id + " read back as " + decoded.id);
+        request expected;
+        expected.id = decoded.id;
+        expected.op = r.op;
+        return difference(expected, decoded, r.job.get());
+    };
+    FUZZ_ASSERT(j.mesh.has_colors == j.scene.color_material.has_value(), "colors without color_material, or back");
+    const std::string padding = mesh_difference(j.mesh, j.mesh);
+    FUZZ_ASSERT(padding.empty(), "the decoded mesh: " + padding);
+
+    // JSON: one line that decodes to the same request.
+    const std::string text = encode_json_request(id, j, with);
+    FUZZ_ASSERT(text.back() == '\n' && text.find('\n') == text.size() - 1, "a JSON request is one line");
+    const outcome again = decode_json_line(std::string_view(text).substr(0, text.size() - 1), true, limits);
+    FUZZ_ASSERT(again.accepted, "its JSON encoding is refused: " + (again.refused ? describe(*again.refused) : "?"));
+    const std::string d = same_but_id(*again.accepted);
+    FUZZ_ASSERT(d.empty(), "its JSON encoding decodes differently: " + d);
+
+    // Binary: a frame the server reads whole, decoding to the same request.
+    const std::string frame = frame_bytes(encode_binary_request(id, j, with));
+    std::size_t consumed = 0;
+    bool fatal = false;
+    const auto b = read_binary_frame(std::span(reinterpret_cast<const unsigned char*>(frame.data()), frame.size()),
+                                     consumed, fatal, limits);
+    FUZZ_ASSERT(b && !fatal && consumed == frame.size(), "its binary encoding is not read as one frame");
+    if (frame.size() > max_message_bytes) {
+        FUZZ_ASSERT(b->refused && b->refused->code() == error_code::too_large,
+                    "a frame over max_message_bytes is not too_large");
+        FUZZ_ASSERT(b->id == id, "a too_large frame's answer does not echo its id");
+        return;
+    }
+    FUZZ_ASSERT(b->accepted, "its binary encoding is refused: " + (b->refused ? describe(*b->refused) : "?"));
+    const std::string bd = same_but_id(*b->accepted);
+    FUZZ_ASSERT(bd.empty(), "its binary encoding decodes differently: " + bd);
+}
+
+void check_acceptance(const outcome& o, const decode_limits& limits) {
+    const request& r = *o.accepted;
+    FUZZ_ASSERT(o.id == r.id, "the handler's id " + o.id + " is not the request's " + r.id);
+    if (r.op != op_kind::light) {
+        FUZZ_ASSERT(r.job == nullptr, "a " + std::string(to_string(r.op)) + " request carries a job");
+        const std::string id = r.id == "null" ? "0" : r.id;  // as check_light_job
+        const std::string text =
+            encode_simple_request(id, r.op, requires_token(limits) ? token : std::string_view());
+        const outcome again = decode_json_line(std::string_view(text).substr(0, text.size() - 1), true, limits);
+        FUZZ_ASSERT(again.accepted, "a simple request's encoding is refused");
+        FUZZ_ASSERT(again.accepted->id == id && again.accepted->op == r.op && !again.accepted->job,
+                    "a simple request's encoding decodes differently");
+        return;
+    }
+    check_light_job(r, limits);
+}
+
+}  // namespace
+
+std::string frame_bytes(const binary_message& m) {
+    std::string out = m.head;
+    for (const auto& s : m.sections) out.append(reinterpret_cast<const char*>(s.data()), s.size());
+    return out;
+}
+
+outcome decode_json_line(std::string_view line, bool padded, const decode_limits& limits) {
+    outcome o;
+    // A buffer of exactly the line and its padding, so ASan sees any read past
+    // the padding; the padding holds bytes a careless parser would trip on.
+    std::vector<char> buffer;
+    std::string_view text = line;
+    if (padded) {
+        buffer.assign(line.begin(), line.end());
+        static constexpr char junk[] = "\"}]\\\n0e-{[,:\x80\xff";
+        for (std::size_t i = 0; i < json_padding; ++i) buffer.push_back(junk[i % (sizeof junk - 1)]);
+        text = std::string_view(buffer.data(), line.size());
+    }
+    try {
+        o.accepted = decode_json_request(text, padded, limits, o.id);
+    } catch (const error& e) {
+        o.refused = e;
+    } catch (const std::bad_alloc&) {  // as request_handler::handle_json
+        o.refused = error(error_code::too_large, "", "out of memory while reading the request");
+    }
+    return o;
+}
+
+std::optional<outcome> read_binary_frame(std::span<const unsigned char> stream, std::size_t& consumed, bool& fatal,
+                                         const decode_limits& limits, std::size_t max_bytes) {
+    consumed = 0;
+    fatal = false;
+    std::size_t at = 0;
+    auto have = [&](std::uint64_t bytes) { return bytes <= stream.size() - at; };
+
+    if (!have(binary::header_bytes)) return std::nullopt;
+    outcome o;
+    binary::header h;
+    try {
+        h = binary::parse_header(stream.subspan(at).first<binary::header_bytes>());
+    } catch (const error& e) {
+        o.refused = e;  // answered with id null; the connection is closed
+        fatal = true;
+        consumed = binary::header_bytes;
+        return o;
+    }
+    at += binary::header_bytes;
+    const std::size_t table = h.section_count * binary::section_entry_bytes;
+    if (!have(table)) return std::nullopt;
+    const std::vector<binary::section> sections = binary::parse_sections(stream.subspan(at, table), h.section_count);
+    at += table;
+
+    std::uint64_t payload = 0;
+    for (const auto& s : sections) payload = saturating_add(payload, s.bytes);
+    const std::uint64_t total = saturating_add(
+        binary::header_bytes + sections.size() * binary::section_entry_bytes + h.envelope_bytes, payload);
+
+    std::optional<error> refusal;
+    binary_layout layout;
+    if (total > max_bytes) {
+        refusal = error(error_code::too_large, "",
+                        "the frame declares " + std::to_string(total) + " bytes, over the limit of " +
+                            std::to_string(max_bytes));
+    } else {
+        try {
+            layout = check_binary_request(sections, limits);
+        } catch (const error& e) {
+            refusal = e;
+        }
+    }
+    if (refusal) {
+        std::uint64_t rest = saturating_add(h.envelope_bytes, payload);
+        if (h.envelope_bytes <= max_id_envelope) {
+            if (!have(h.envelope_bytes)) return std::nullopt;
+            o.id = peek_id(std::string_view(reinterpret_cast<const char*>(stream.data()) + at, h.envelope_bytes));
+            at += h.envelope_bytes;
+            rest = payload;
+        }
+        if (!have(rest)) return std::nullopt;
+        at += static_cast<std::size_t>(rest);
+        o.refused = *refusal;
+        consumed = at;
+        return o;
+    }
+
+    if (!have(h.envelope_bytes)) return std::nullopt;
+    const std::string envelope(reinterpret_cast<const char*>(stream.data()) + at, h.envelope_bytes);
+    at += h.envelope_bytes;
+
+    // Without the server's token, the sections are skipped unread.
+    try {
+        check_token(envelope, limits);
+    } catch (const error& e) {
+        if (!have(payload)) return std::nullopt;
+        o.id = peek_id(envelope);
+        o.refused = e;
+        consumed = at + static_cast<std::size_t>(payload);
+        return o;
+    }
+
+    mesh m;
+    try {
+        m = mesh::allocate(layout.vertices, layout.colors);
+    } catch (const std::bad_alloc&) {
+        if (!have(payload)) return std::nullopt;
+        o.id = peek_id(envelope);
+        o.refused = error(error_code::too_large, "", "out of memory for the mesh");
+        consumed = at + static_cast<std::size_t>(payload);
+        return o;
+    }
+    for (const auto& s : sections) {
+        host_buffer& dst = s.kind == binary::section_kind::positions ? m.positions
+                           : s.kind == binary::section_kind::normals ? m.normals
+                                                                     : m.colors;
+        if (!have(s.bytes)) return std::nullopt;
+        FUZZ_ASSERT(s.bytes <= dst.size(), "a section larger than the buffer it is read into");
+        // As session::read_exact (which copies nothing for an empty section:
+        // a mesh of no vertices has no buffers, and memcpy to null is undefined).
+        if (s.bytes > 0) std::memcpy(dst.data(), stream.data() + at, static_cast<std::size_t>(s.bytes));
+        at += static_cast<std::size_t>(s.bytes);
+    }
+    try {
+        o.accepted = decode_binary_request(envelope, std::move(m), limits, o.id);
+    } catch (const error& e) {
+        o.refused = e;
+    }
+    consumed = at;
+    return o;
+}
+
+void check(const outcome& o, const decode_limits& limits) {
+    FUZZ_ASSERT(o.accepted.has_value() != o.refused.has_value(), "a request neither accepted nor refused, or both");
+    if (o.refused) {
+        check_refusal(o, limits);
+    } else {
+        check_acceptance(o, limits);
+    }
+}
+
+void check_token_agreement(const outcome& open, const outcome& with_token) {
+    if (with_token.accepted) {
+        FUZZ_ASSERT(open.accepted, "accepted with a token required, refused without: " + describe(*open.refused));
+        const std::string d = difference(*open.accepted, *with_token.accepted);
+        FUZZ_ASSERT(d.empty(), "a required token changes the request: " + d);
+        return;
+    }
+    const error& e = *with_token.refused;
+    if (e.code() == error_code::unauthorized) {
+        FUZZ_ASSERT(e.field() == "token", "unauthorized names the field token");
+        FUZZ_ASSERT(!open.accepted || open.accepted->op != op_kind::health, "health was refused for want of a token");
+        return;
+    }
+    const std::string d = difference(open, with_token);
+    FUZZ_ASSERT(d.empty(), "a required token changes the outcome: " + d);
+}
+
+std::string difference(const request& a, const request& b, const job* a_job) {
+    if (a.id != b.id) return "id " + a.id + " vs " + b.id;
+    if (a.op != b.op) return "op " + std::string(to_string(a.op)) + " vs " + std::string(to_string(b.op));
+    if ((a_job == nullptr) != (b.job == nullptr)) return "one has a job, the other not";
+    if (!a_job) return "";
+    const std::string s = scene_difference(a_job->scene, b.job->scene);
+    if (!s.empty()) return s;
+    return mesh_difference(a_job->mesh, b.job->mesh);
+}
+
+std::string difference(const request& a, const request& b) { return difference(a, b, a.job.get()); }
+
+std::string difference(const outcome& a, const outcome& b) {
+    if (a.accepted && b.accepted) return difference(*a.accepted, *b.accepted);
+    if (a.refused && b.refused) {
+        if (a.id != b.id) return "refused with ids " + a.id + " vs " + b.id;
+        if (a.refused->code() != b.refused->code() || a.refused->field() != b.refused->field() ||
+            std::string_view(a.refused->what()) != b.refused->what()) {
+            return "refused as " + describe(*a.refused) + " vs " + describe(*b.refused);
+        }
+        return "";
+    }
+    const error& e = a.refused ? *a.refused : *b.refused;
+    return std::string("one accepted, the other refused: ") + describe(e);
+}
+
+}  // namespace fflight::fuzz
