@@ -176,6 +176,7 @@ class bench {
                    static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
         };
         cpu_seconds_ = cpu(after) - cpu(before);
+        wall_seconds_ = std::chrono::duration<double>(clock_type::now() - start_).count();
         if (live_) std::fputs("\r\033[K", stderr);
         return result_;
     }
@@ -183,7 +184,9 @@ class bench {
     double measured_seconds() const {
         return std::chrono::duration<double>(measured_end_ - measure_from_).count();
     }
-    double cpu_seconds() const { return cpu_seconds_; }
+    // The client's CPU use over the whole run (warm-up and the wait for the
+    // last answers included, as its CPU time is), in cores.
+    double cpu_cores() const { return wall_seconds_ > 0 ? cpu_seconds_ / wall_seconds_ : 0.0; }
 
   private:
     struct pending {
@@ -587,7 +590,7 @@ class bench {
     std::uint64_t next_id_ = 0, issued_ = 0;
     bool stopping_ = false, stop_issuing_ = false, live_ = false, reported_connect_error_ = false,
          reported_reconnect_ = false;
-    double cpu_seconds_ = 0;
+    double cpu_seconds_ = 0, wall_seconds_ = 0;
     tally result_;
 };
 
@@ -692,7 +695,7 @@ int bench_command(int argc, char** argv) {
             {"server_mean_queue_us", t.queue_us / n_ok},
             {"server_mean_compute_us", t.compute_us / n_ok},
             {"server_mean_batch", t.batch / n_ok},
-            {"client_cpu_cores", b.cpu_seconds() / seconds}};
+            {"client_cpu_cores", b.cpu_cores()}};
         std::cout << report.dump(2) << "\n";
     } else {
         std::string servers;
@@ -730,7 +733,7 @@ int bench_command(int argc, char** argv) {
         }
         std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n",
                     t.queue_us / n_ok, t.compute_us / n_ok, t.batch / n_ok);
-        std::printf("  client: %.2f cores of CPU\n", b.cpu_seconds() / seconds);
+        std::printf("  client: %.2f cores of CPU\n", b.cpu_cores());
     }
     return errors == 0 && t.jobs > 0 ? 0 : 1;  // a run that measured no job proves nothing
 }

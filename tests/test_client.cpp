@@ -262,6 +262,10 @@ void check_healthy_bench(const json& report) {
     CHECK(report.at("errors").empty());
     check_latency_order(report.at("latency_ms"));
     check_latency_order(report.at("latency_uncorrected_ms"));
+    // CPU time over wall time: between nothing and every core of the machine.
+    const double cores = report.at("client_cpu_cores").get<double>();
+    CHECK(cores > 0.0);
+    CHECK(cores <= static_cast<double>(std::thread::hardware_concurrency()) + 0.05);
 }
 
 double server_jobs(const server_process& s) {
