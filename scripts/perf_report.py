@@ -150,6 +150,9 @@ def build(perf_dir, doc_path, png_path, mode):
     limits = limits_of(gdocs)
     rows = dict(results)
     for key, r in e2e.items():
+        if int(r.get("jobs", 0)) == 0:
+            errors[key] = "no job sent in the window was answered"  # each took longer than the run
+            continue
         rows[key] = {"v": float(r["vertices_per_s"]), "vl": float(r["vertex_lights_per_s"])}
 
     sizes = sorted({k[1] for k in rows} | {k[1] for k in errors})
@@ -203,7 +206,7 @@ def build(perf_dir, doc_path, png_path, mode):
                 if r:
                     cells.append(fmt_rate(r["v"], r["vl"]))
                 elif (p, v, l) in errors:
-                    cells.append("error")
+                    cells.append("none answered" if errors[(p, v, l)].startswith("no job") else "error")
                 else:
                     cells.append("—")
             if any(c != "—" for c in cells):
