@@ -40,11 +40,14 @@
 #include "mesh_io.hpp"
 #include "ply.hpp"
 #include "server_process.hpp"
+#include "test_support.hpp"
 
 extern char** environ;
 
 using namespace fflight;
 using namespace std::chrono_literals;
+using fflight::test::temp_dir;
+using fflight::test::write_file;
 using client::histogram;
 using test::server_process;
 namespace fs = std::filesystem;
@@ -155,27 +158,6 @@ bool contains(const std::string& text, const std::string& part) {
 
 // ---- files --------------------------------------------------------------------------------
 
-struct temp_dir {
-    fs::path path;
-
-    temp_dir() {
-        const auto seed =
-            std::random_device{}() ^ std::chrono::steady_clock::now().time_since_epoch().count();
-        path = fs::temp_directory_path() / ("fflight_client_" + std::to_string(seed));
-        fs::create_directories(path);
-    }
-    ~temp_dir() {
-        std::error_code ignored;
-        fs::remove_all(path, ignored);
-    }
-    std::string file(const std::string& name) const { return (path / name).string(); }
-};
-
-void write_file(const std::string& path, const std::string& content) {
-    std::ofstream out(path, std::ios::binary);
-    out << content;
-    REQUIRE(out.good());
-}
 
 // The 2×2×2 cube around the origin with a normal per face, faces counter-clockwise from outside.
 std::string cube_obj() {
@@ -454,7 +436,7 @@ TEST_CASE("fflight health: 0 when ready, 2 when nothing listens", "[client]") {
 TEST_CASE("fflight light: the demo mesh and an OBJ file, read back as PLY, with a PNG",
           "[client]") {
     server_process s = server_process::start();
-    temp_dir dir;
+    temp_dir dir("fflight_client");
     const std::string server = s.address().to_string();
 
     SECTION("the demo mesh") {
@@ -488,7 +470,7 @@ TEST_CASE("fflight light: the demo mesh and an OBJ file, read back as PLY, with 
 
 TEST_CASE("fflight light --scene: one red directional light and no ambient light", "[client]") {
     server_process s = server_process::start();
-    temp_dir dir;
+    temp_dir dir("fflight_client");
     write_file(dir.file("cube.obj"), cube_obj());
     write_file(dir.file("red.json"),
                R"({"lights": [{"ambient": [0, 0, 0, 1], "diffuse": [1, 0, 0, 1],
@@ -515,7 +497,7 @@ TEST_CASE("fflight light --scene: one red directional light and no ambient light
 
 TEST_CASE("fflight light --scene: an invalid field names itself and fails", "[client]") {
     server_process s = server_process::start();
-    temp_dir dir;
+    temp_dir dir("fflight_client");
     write_file(dir.file("cube.obj"), cube_obj());
     const std::string server = s.address().to_string();
     const std::pair<std::string, std::string> cases[] = {
@@ -697,7 +679,7 @@ TEST_CASE("fflight bench reconnects past a server killed and restarted on the sa
 }
 
 TEST_CASE("fflight bench --token-file: load on a server that requires a token", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_client");
     const std::string secret = "bench-token-0123456789abcdef";
     const std::string token_file = dir.file("token");
     write_file(token_file, secret + "\n");

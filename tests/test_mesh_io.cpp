@@ -19,34 +19,15 @@
 #include "mesh_io.hpp"
 #include "picture.hpp"
 #include "ply.hpp"
+#include "test_support.hpp"
 
 using namespace fflight::client;
+using fflight::test::temp_dir;
+using fflight::test::write_file;
 namespace fs = std::filesystem;
 
 namespace {
 
-// A fresh directory under the system's temp directory, removed with everything in it.
-struct temp_dir {
-    fs::path path;
-
-    temp_dir() {
-        const auto seed =
-            std::random_device{}() ^ std::chrono::steady_clock::now().time_since_epoch().count();
-        path = fs::temp_directory_path() / ("fflight_mesh_io_" + std::to_string(seed));
-        fs::create_directories(path);
-    }
-    ~temp_dir() {
-        std::error_code ignored;
-        fs::remove_all(path, ignored);
-    }
-    std::string file(const std::string& name) const { return (path / name).string(); }
-};
-
-void write_file(const std::string& path, const std::string& content) {
-    std::ofstream out(path, std::ios::binary);
-    out << content;
-    REQUIRE(out.good());
-}
 
 // The 2×2×2 cube around the origin, faces counter-clockwise seen from outside.
 const char* const cube_vertices =
@@ -275,7 +256,7 @@ void check_error_names(F&& f, const std::string& path) {
 }  // namespace
 
 TEST_CASE("load_mesh reads an OBJ cube with its normals", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     write_file(dir.file("cube.obj"), cube_obj(true));
     const triangle_mesh m = load_mesh(dir.file("cube.obj"));
     CHECK(m.vertex_count() == 24);  // each corner once per face normal
@@ -292,7 +273,7 @@ TEST_CASE("load_mesh reads an OBJ cube with its normals", "[client]") {
 }
 
 TEST_CASE("load_mesh computes smooth outward normals for an OBJ cube without them", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     write_file(dir.file("cube.obj"), cube_obj(false));
     const triangle_mesh m = load_mesh(dir.file("cube.obj"));
     CHECK(m.vertex_count() == 8);  // the corners' copies are joined once the normals agree
@@ -306,7 +287,7 @@ TEST_CASE("load_mesh computes smooth outward normals for an OBJ cube without the
 }
 
 TEST_CASE("load_mesh merges all objects of an OBJ file", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     write_file(dir.file("two.obj"), std::string(cube_vertices) +
                                         "v 5 0 0\nv 6 0 0\nv 6 1 0\n"
                                         "o first\nf 1 2 3\no second\nf 9 10 11\n");
@@ -317,7 +298,7 @@ TEST_CASE("load_mesh merges all objects of an OBJ file", "[client]") {
 }
 
 TEST_CASE("load_mesh keeps the colors of an ASCII PLY", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     write_file(dir.file("square.ply"),
                "ply\nformat ascii 1.0\ncomment a colored square\nelement vertex 4\n"
                "property float x\nproperty float y\nproperty float z\n"
@@ -348,7 +329,7 @@ TEST_CASE("load_mesh keeps the colors of an ASCII PLY", "[client]") {
 }
 
 TEST_CASE("load_mesh applies glTF node transforms and keeps colors", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     // Node 0 lifts both of its children by 5; the children place the square at x = ±10.
     const gltf_asset a =
         colored_square(R"([{"children":[1,2],"translation":[0,0,5]},)"
@@ -377,7 +358,7 @@ TEST_CASE("load_mesh applies glTF node transforms and keeps colors", "[client]")
 
 TEST_CASE("load_mesh reads a .glb and transforms its normals with the inverse transpose",
           "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     gltf_asset a;
     // A wall in the plane x + y = 0, stretched to x/sx + y = 0 by the node's scale.
     a.positions = {{1, -1, 0}, {-1, 1, 0}, {-1, 1, 1}, {1, -1, 1}};
@@ -401,7 +382,7 @@ TEST_CASE("load_mesh reads a .glb and transforms its normals with the inverse tr
 }
 
 TEST_CASE("load_mesh names the file in its errors", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     SECTION("missing file") {
         const std::string path = dir.file("missing.obj");
         check_error_names([&] { load_mesh(path); }, path);
@@ -446,7 +427,7 @@ TEST_CASE("demo_mesh is a fine, smooth, closed shape around the origin", "[clien
 }
 
 TEST_CASE("write_ply and read_ply round-trip a mesh and its colors", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     const triangle_mesh m = demo_mesh();
     const std::string path = dir.file("lit.ply");
     SECTION("explicit colors are clamped and rounded to 8 bits") {
@@ -491,7 +472,7 @@ TEST_CASE("write_ply and read_ply round-trip a mesh and its colors", "[client]")
 }
 
 TEST_CASE("read_ply and write_ply name the file in their errors", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     const std::string missing = dir.file("missing.ply");
     check_error_names([&] { read_ply(missing); }, missing);
     const std::string not_ply = dir.file("not.ply");
@@ -510,7 +491,7 @@ TEST_CASE("read_ply and write_ply name the file in their errors", "[client]") {
 }
 
 TEST_CASE("write_png draws the lit demo mesh, framed, on a dark background", "[client]") {
-    temp_dir dir;
+    temp_dir dir("fflight_mesh_io");
     const triangle_mesh m = demo_mesh();
     const std::vector<float> rgba = simple_lighting(m);
     const std::string path = dir.file("demo.png");

@@ -1,6 +1,9 @@
 #include "test_support.hpp"
 
+#include <chrono>
 #include <cmath>
+#include <fstream>
+#include <random>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -75,6 +78,24 @@ std::string str(const glm::vec4& v) {
     s.precision(9);
     s << "(" << v.x << ", " << v.y << ", " << v.z << ", " << v.w << ")";
     return s.str();
+}
+
+temp_dir::temp_dir(const std::string& prefix) {
+    const auto seed = std::random_device{}() ^
+                      static_cast<unsigned>(std::chrono::steady_clock::now().time_since_epoch().count());
+    path = std::filesystem::temp_directory_path() / (prefix + "_" + std::to_string(seed));
+    std::filesystem::create_directories(path);
+}
+
+temp_dir::~temp_dir() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path, ignored);
+}
+
+void write_file(const std::string& path, const std::string& content) {
+    std::ofstream out(path, std::ios::binary);
+    out << content;
+    REQUIRE(out.good());
 }
 
 }  // namespace fflight::test

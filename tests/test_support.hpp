@@ -3,6 +3,7 @@
 // second), and printing seeds.
 #pragma once
 
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <cstdint>
@@ -33,6 +34,20 @@ glm::vec4 back_secondary_of(const lit_colors& c, std::size_t vertex = 0);
 // Catch matcher-like check: every channel within `eps` of `expected`.
 bool near(const glm::vec4& actual, const glm::vec4& expected, float eps = 1e-5f);
 std::string str(const glm::vec4& v);
+
+// A fresh directory under the system's temp directory (named PREFIX_<random>),
+// removed with everything in it.
+struct temp_dir {
+    std::filesystem::path path;
+    explicit temp_dir(const std::string& prefix);
+    ~temp_dir();
+    temp_dir(const temp_dir&) = delete;
+    temp_dir& operator=(const temp_dir&) = delete;
+    std::string file(const std::string& name) const { return (path / name).string(); }
+};
+
+// Writes `content` to `path` (binary), REQUIREing that it worked.
+void write_file(const std::string& path, const std::string& content);
 
 }  // namespace fflight::test
 
