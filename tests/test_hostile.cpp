@@ -357,16 +357,6 @@ run_result run_fflightd(std::vector<std::string> args,
     return r;
 }
 
-// A fresh empty directory under /tmp.
-std::filesystem::path temp_dir(const std::string& name) {
-    static std::atomic<int> counter{0};
-    const auto p =
-        std::filesystem::temp_directory_path() / ("fflight-hostile-" + std::to_string(::getpid()) +
-                                                  "-" + std::to_string(counter++) + "-" + name);
-    std::filesystem::remove_all(p);
-    std::filesystem::create_directories(p);
-    return p;
-}
 
 std::filesystem::path kernel_source_dir() {
     const char* t = std::getenv("FFLIGHT_TEST_SOURCE_DIR");
@@ -911,7 +901,8 @@ TEST_CASE("1,000 connections opened and dropped at once: none is left open", "[h
     std::map<std::string, double> last;
     const bool settled = stats_until(
         watcher, 20s,
-        [&](const auto& st) { return st.at("open_connections") == before.at("open_connections"); },
+        // At most as many as before: a connection of an earlier case may close meanwhile.
+        [&](const auto& st) { return st.at("open_connections") <= before.at("open_connections"); },
         &last);
     INFO("open connections before " << before.at("open_connections") << ", now "
                                     << last["open_connections"]);
@@ -1224,7 +1215,8 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
 
 TEST_CASE("OpenCL unavailable at start: a clear message and a non-zero exit, no silent fallback",
           "[faults]") {
-    const auto empty = temp_dir("no-icd");
+    const fflight::test::temp_dir no_icd("fflight-hostile-no-icd");
+    const std::filesystem::path& empty = no_icd.path;
     const run_result r =
         run_fflightd({"--listen", "127.0.0.1:0"},
                      {{"OCL_ICD_VENDORS", empty.string()}, {"OCL_ICD_FILENAMES", ""}});
@@ -1234,7 +1226,6 @@ TEST_CASE("OpenCL unavailable at start: a clear message and a non-zero exit, no 
     CHECK(r.err.find("no OpenCL platform") != std::string::npos);
     CHECK(r.err.find("--device reference") != std::string::npos);
     CHECK(r.out.find("listening") == std::string::npos);
-    std::filesystem::remove_all(empty);
 }
 
 TEST_CASE("a kernel that fails to build, or is missing: the compiler's message and a non-zero exit",
@@ -1243,7 +1234,8 @@ TEST_CASE("a kernel that fails to build, or is missing: the compiler's message a
     const std::string layout = read_file((src / "layout.h").string()),
                       lighting = read_file((src / "lighting.cl").string());
     REQUIRE(lighting.find("__kernel void light_vertices(") != std::string::npos);
-    const auto dir = temp_dir("kernels");
+    const fflight::test::temp_dir kernels("fflight-hostile-kernels");
+    const std::filesystem::path& dir = kernels.path;
     SECTION("a syntax error") {
         std::string broken = lighting;
         broken.replace(broken.find("__kernel void light_vertices("), 29,
@@ -1279,7 +1271,6 @@ TEST_CASE("a kernel that fails to build, or is missing: the compiler's message a
         CHECK(r.err.find("disagrees with the CPU reference") != std::string::npos);
         CHECK(r.out.find("listening") == std::string::npos);
     }
-    std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("a job too big for memory is too_large, not a crash", "[faults]") {
