@@ -818,7 +818,13 @@ json_text encode_json_response_pooled(const response& r) {
     const lit_colors& c = *r.colors;
     const std::string stats = stats_json(r).dump();
     const std::size_t n = 4 * c.vertex_count;
-    t.buffer = host_buffer(256 + r.id.size() + stats.size() + 4 * (32 + n * 16));
+    // At most 16 bytes a value (4 for unorm8), for the arrays present only:
+    // an estimate of all four would put a big job's text in a class of the
+    // pool twice the size it needs.
+    const std::size_t per_value = c.format == color_format::unorm8 ? 4 : 16;
+    std::size_t arrays_present = 0;
+    for (const host_buffer* b : {&c.front, &c.back, &c.front_secondary, &c.back_secondary}) arrays_present += !b->empty();
+    t.buffer = host_buffer(256 + r.id.size() + stats.size() + arrays_present * (32 + n * per_value));
     char* const base = t.buffer.as<char>();
     char* p = write_text(base, "{\"id\":");
     p = write_text(p, r.id);
