@@ -1,5 +1,7 @@
 #include "metrics.hpp"
 
+#include "fflight/request_handler.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -135,6 +137,22 @@ stats_snapshot metrics::snapshot() const {
         for (const auto& g : gauges_()) s.values.push_back(g);
     }
     return s;
+}
+
+void attach_metrics(metrics& m, request_handler& handler,
+                    std::function<std::vector<std::pair<std::string, double>>()> extra) {
+    m.set_gauge_source([&handler, extra = std::move(extra)] {
+        auto& d = handler.jobs();
+        std::vector<std::pair<std::string, double>> g = {
+            {"queue_depth", static_cast<double>(d.queued_jobs())},
+            {"pending_vertices", static_cast<double>(d.pending_vertices())},
+            {"ready", handler.health().ready ? 1.0 : 0.0}};
+        if (extra) {
+            for (auto& e : extra()) g.push_back(std::move(e));
+        }
+        return g;
+    });
+    handler.set_stats_source([&m] { return m.snapshot(); });
 }
 
 }  // namespace fflight::server

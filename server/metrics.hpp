@@ -14,6 +14,10 @@
 #include "fflight/error.hpp"
 #include "fflight/protocol.hpp"
 
+namespace fflight {
+class request_handler;
+}
+
 namespace fflight::server {
 
 // A histogram with fixed upper bounds (Prometheus "le" buckets).
@@ -64,5 +68,11 @@ private:
     histogram queue_seconds_, compute_seconds_, request_seconds_, batch_size_;
     std::function<std::vector<std::pair<std::string, double>>()> gauges_;
 };
+
+// Makes `m` the handler's `stats` source, with the gauges every transport
+// has (queue depth, pending vertices, readiness) and the transport's own
+// `extra` ones. `m` must outlive its use by the handler.
+void attach_metrics(metrics& m, request_handler& handler,
+                    std::function<std::vector<std::pair<std::string, double>>()> extra = {});
 
 }  // namespace fflight::server

@@ -75,16 +75,11 @@ public:
           acceptor_(ioc_),
           metrics_acceptor_(ioc_),
           signals_(ioc_, SIGINT, SIGTERM) {
-        metrics_.set_gauge_source([this] {
-            auto& d = ctx_.handler.jobs();
+        attach_metrics(metrics_, handler, [this] {
             return std::vector<std::pair<std::string, double>>{
-                {"queue_depth", static_cast<double>(d.queued_jobs())},
-                {"pending_vertices", static_cast<double>(d.pending_vertices())},
                 {"receiving_bytes", static_cast<double>(ctx_.receiving.used())},
-                {"ready", ctx_.handler.health().ready ? 1.0 : 0.0},
                 {"requests_in_flight", static_cast<double>(in_flight())}};
         });
-        handler.set_stats_source([this] { return metrics_.snapshot(); });
     }
 
     int run() {

@@ -18,13 +18,7 @@ int run_stdio(request_handler& handler, const config& c) {
     std::size_t in_flight = 0;
     // The same counters as the TCP server's, for the `stats` op.
     metrics counters;
-    counters.set_gauge_source([&] {
-        return std::vector<std::pair<std::string, double>>{
-            {"queue_depth", static_cast<double>(handler.jobs().queued_jobs())},
-            {"pending_vertices", static_cast<double>(handler.jobs().pending_vertices())},
-            {"ready", handler.health().ready ? 1.0 : 0.0}};
-    });
-    handler.set_stats_source([&] { return counters.snapshot(); });
+    attach_metrics(counters, handler);
     using clock_type = std::chrono::steady_clock;
 
     auto write = [&](response&& r, clock_type::time_point received) {
