@@ -136,6 +136,12 @@ def fmt_rate(v, vl):
     return f"{v / 1e6:.3g} ({vl / 1e9:.3g})"
 
 
+def table_head(columns):
+    """The header and rule of a table with a column per (vertices, lights)."""
+    return ["| path | " + " | ".join(f"{size_label(v)}×{l}" for v, l in columns) + " |",
+            "|---|" + "---:|" * len(columns)]
+
+
 def pct(x):
     if x >= 0.1:
         return f"{100 * x:.0f}%"
@@ -197,8 +203,7 @@ def build(perf_dir, doc_path, png_path, mode):
                  "spotlights; columns are vertices × lights.")
     lines.append("")
     if columns:
-        lines.append("| path | " + " | ".join(f"{size_label(v)}×{l}" for v, l in columns) + " |")
-        lines.append("|---|" + "---:|" * len(columns))
+        lines.extend(table_head(columns))
         for p, label in PATHS:
             cells = []
             for v, l in columns:
@@ -226,8 +231,7 @@ def build(perf_dir, doc_path, png_path, mode):
                          "double, differently) and the end-to-end rows it is the same useful work, not the "
                          "instructions they run.")
             lines.append("")
-            lines.append("| path | " + " | ".join(f"{size_label(v)}×{l}" for v, l in columns) + " |")
-            lines.append("|---|" + "---:|" * len(columns))
+            lines.extend(table_head(columns))
             for p, label in PATHS:
                 cells = []
                 for v, l in columns:
