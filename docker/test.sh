@@ -184,7 +184,7 @@ step "start $FFLIGHT_REPLICAS replicas and HAProxy"
 "${compose[@]}" up -d --no-build >"$tmp/up.log" 2>&1 || { cat "$tmp/up.log" >&2; fail "compose up failed"; }
 wait_healthy 240
 first_start=$((SECONDS - step_started))
-victim=$(replicas | head -n 1)
+victim=$(replicas | sed -n 1p)
 client=$(replicas | tail -n 1)
 lb_id=$(balancer)
 log "healthy in $first_start s (a first start builds PoCL's kernels); HAProxy has up: $(servers_up | tr '\n' ' ')"
@@ -250,7 +250,13 @@ other=$(json "$tmp/kill.json" '",".join(k for k in r["errors"] if k != "connecti
 # The balancer took it out, and sends it nothing more.
 state=$(server_field "$victim_server" 18)
 [[ $state == DOWN* ]] || fail "HAProxy has $victim_server $state, not DOWN"
-docker logs "$(balancer)" 2>&1 | grep -q "$victim_server is DOWN" || fail "HAProxy's log has no '$victim_server is DOWN'"
+# (The log is read into a file first: with pipefail, 'docker logs | grep -q' fails when grep
+# exits at its first match and docker logs dies of SIGPIPE.)
+deadline=$((SECONDS + 10))
+until docker logs "$(balancer)" >"$tmp/haproxy.log" 2>&1 && grep -q "$victim_server is DOWN" "$tmp/haproxy.log"; do
+  ((SECONDS < deadline)) || fail "HAProxy's log has no '$victim_server is DOWN'"
+  sleep 0.5
+done
 log "HAProxy: $victim_server is $state; up: $(servers_up | tr '\n' ' ')"
 sent_before=$(server_field "$victim_server" 8)
 fflight bench --server "$lb" --duration 2 --warmup 0.2 --concurrency "$concurrency" --vertices 1000 --json \

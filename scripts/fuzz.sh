@@ -28,7 +28,7 @@ build="$root/build-fuzz"
 # clang 14 (Debian 12) with libFuzzer and the sanitizer runtimes.
 "$root/scripts/apt_install.sh" --with-project-packages clang libclang-rt-14-dev
 for lib in libclang_rt.fuzzer-x86_64.a libclang_rt.asan-x86_64.a libclang_rt.ubsan_standalone-x86_64.a; do
-  if ! find /usr/lib/llvm-*/lib/clang -name "$lib" 2>/dev/null | grep -q .; then
+  if [[ -z $(find /usr/lib/llvm-*/lib/clang -name "$lib" 2>/dev/null) ]]; then
     echo "fuzz: clang's $lib is missing (package libclang-rt-14-dev)" >&2
     exit 1
   fi
