@@ -60,6 +60,7 @@
 #define FFL_FEATURE_SPOT 16
 #define FFL_FEATURE_ATTENUATION 32
 #define FFL_FEATURE_UNBOUNDED 64
-#define FFL_FEATURE_ALL 127
+#define FFL_FEATURE_MODELVIEW 128 /* a modelview other than the identity */
+#define FFL_FEATURE_ALL 255
 
 #endif

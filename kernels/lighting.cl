@@ -451,7 +451,7 @@ static inline scaled unscaled(real x) {
 
 #if FFL_DOUBLE
 /* log2 x for x > 0, in double (once per vertex, for |n|²). */
-static inline dreal log2_double(dreal x) {
+static inline __attribute__((always_inline)) dreal log2_double(dreal x) {
     const lreal bits = AS_LONG(x);
     lreal k = ((bits >> 52) & 0x7ff) - 1023;
     dreal m = AS_DREAL((bits & 0x000fffffffffffffL) | 0x3ff0000000000000L); /* [1, 2) */
@@ -472,7 +472,7 @@ static inline dreal log2_double(dreal x) {
 }
 
 /* |n|^e from |n|² = len2 > 0, in double, as mantissa · 2^exponent. */
-static inline scaled power_of_length(dreal len2, float e) {
+static inline __attribute__((always_inline)) scaled power_of_length(dreal len2, float e) {
     scaled r;
     if (e == rint(e)) { /* binary powers of |n|² (and |n| for odd e) */
         const int ie = (int)e;
@@ -507,9 +507,18 @@ static inline int direct_power(float e) { return e == rint(e) && e <= FFL_DIRECT
  * scaling, or the exponent carried through exp2. */
 typedef enum { power_unit, power_scaled, power_wide } power_range;
 
-static inline power_range range_of(scaled n_power) {
-    if (!ANY(n_power.exponent != 0)) return power_unit;
-    if (!ANY((n_power.exponent < -20) | (n_power.exponent > 20))) return power_scaled;
+/* Within a factor of 4 of 1 in every lane (a near-unit normal), the binary
+ * exponent is folded into the mantissa, exactly (a power of two): the
+ * highlight then needs no scaling, and over- or underflows within a factor
+ * of 4 of where the scaled form would. */
+static inline power_range range_of(scaled* n_power) {
+    if (!ANY(n_power->exponent != 0)) return power_unit;
+    if (!ANY((n_power->exponent < -2) | (n_power->exponent > 2))) {
+        n_power->mantissa = scale2(n_power->mantissa, n_power->exponent);
+        n_power->exponent = (mask)0;
+        return power_unit;
+    }
+    if (!ANY((n_power->exponent < -20) | (n_power->exponent > 20))) return power_scaled;
     return power_wide;
 }
 
@@ -815,6 +824,7 @@ __kernel void light_vertices(__global const float* positions, __global const flo
     {
         /* Per vertex in double: V rounded once, and VP_e from it. */
         const dreal x = TO_DREAL(Vo.x), y = TO_DREAL(Vo.y), z = TO_DREAL(Vo.z);
+#if HAS(FFL_FEATURE_MODELVIEW)
         const double4 r0 = convert_double4(m0), r1 = convert_double4(m1), r2 = convert_double4(m2);
         const dreal vx = fma(r0.x, x, fma(r0.y, y, fma(r0.z, z, r0.w)));
         const dreal vy = fma(r1.x, x, fma(r1.y, y, fma(r1.z, z, r1.w)));
@@ -822,6 +832,10 @@ __kernel void light_vertices(__global const float* positions, __global const flo
         V.x = FROM_DREAL(vx);
         V.y = FROM_DREAL(vy);
         V.z = FROM_DREAL(vz);
+#else
+        const dreal vx = x, vy = y, vz = z; /* the identity: V = V_object */
+        V = Vo;
+#endif
 #if HAS(FFL_FEATURE_LOCAL_VIEWER)
         if (local_viewer) {
             const dreal len2 = fma(vx, vx, fma(vy, vy, vz * vz));
@@ -833,9 +847,13 @@ __kernel void light_vertices(__global const float* positions, __global const flo
 #endif
     }
 #else
+#if HAS(FFL_FEATURE_MODELVIEW)
     V.x = fma(m0.x, Vo.x, fma(m0.y, Vo.y, fma(m0.z, Vo.z, m0.w)));
     V.y = fma(m1.x, Vo.x, fma(m1.y, Vo.y, fma(m1.z, Vo.z, m1.w)));
     V.z = fma(m2.x, Vo.x, fma(m2.y, Vo.y, fma(m2.z, Vo.z, m2.w)));
+#else
+    V = Vo; /* the identity */
+#endif
 #if HAS(FFL_FEATURE_LOCAL_VIEWER)
     if (local_viewer) {
         const real inv = inv_length(dot3(V, V));
@@ -858,13 +876,17 @@ __kernel void light_vertices(__global const float* positions, __global const flo
     scaled n_power_front, n_power_back; /* |n|^s_rm for each face, for the highlight */
 #if FFL_DOUBLE
     {
+        const dreal x = TO_DREAL(no.x), y = TO_DREAL(no.y), z = TO_DREAL(no.z);
+#if HAS(FFL_FEATURE_MODELVIEW)
         const double4 q0 = convert_double4(J[FFL_J_NORMAL]) + convert_double4(J[FFL_J_NORMAL_LO]);
         const double4 q1 = convert_double4(J[FFL_J_NORMAL + 1]) + convert_double4(J[FFL_J_NORMAL_LO + 1]);
         const double4 q2 = convert_double4(J[FFL_J_NORMAL + 2]) + convert_double4(J[FFL_J_NORMAL_LO + 2]);
-        const dreal x = TO_DREAL(no.x), y = TO_DREAL(no.y), z = TO_DREAL(no.z);
         dreal nx = fma(q0.x, x, fma(q0.y, y, q0.z * z));
         dreal ny = fma(q1.x, x, fma(q1.y, y, q1.z * z));
         dreal nz = fma(q2.x, x, fma(q2.y, y, q2.z * z));
+#else
+        dreal nx = x, ny = y, nz = z; /* the identity's inverse transpose is the identity */
+#endif
         const dreal len2 = fma(nx, nx, fma(ny, ny, nz * nz));
         if (flags & FFL_JOB_NORMALIZE) {
             const dreal inv = len2 > 0.0 ? 1.0 / sqrt(len2) : (dreal)0.0; /* a zero normal stays zero */
@@ -883,10 +905,14 @@ __kernel void light_vertices(__global const float* positions, __global const flo
     }
 #else
     {
+#if HAS(FFL_FEATURE_MODELVIEW)
         const float4 q0 = J[FFL_J_NORMAL], q1 = J[FFL_J_NORMAL + 1], q2 = J[FFL_J_NORMAL + 2];
         n.x = dot3u(no, q0.xyz);
         n.y = dot3u(no, q1.xyz);
         n.z = dot3u(no, q2.xyz);
+#else
+        n = no;
+#endif
         const real len2 = dot3(n, n);
         if (flags & FFL_JOB_NORMALIZE) {
             const real inv = inv_length(len2);
@@ -903,10 +929,10 @@ __kernel void light_vertices(__global const float* positions, __global const flo
 #endif
     v.n = n;
     v.inv_n2 = 1.0f / dot3(n, n);
+    v.range_front = range_of(&n_power_front);
+    v.range_back = two_side ? range_of(&n_power_back) : power_unit;
     v.n_power_front = n_power_front;
     v.n_power_back = n_power_back;
-    v.range_front = range_of(n_power_front);
-    v.range_back = two_side ? range_of(n_power_back) : power_unit;
 
     light_sums sums;
     sums.A = sums.D = sums.S = sums.Db = sums.Sb = zero3();

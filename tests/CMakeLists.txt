@@ -20,13 +20,7 @@ function(fflight_test name)
 endfunction()
 
 fflight_test(test_reference test_reference.cpp)
-
-
-
-
-
-
-fflight_test(test_opencl test_opencl.cpp)
+fflight_test(test_opencl test_opencl.cpp LIBS fflight_kernel_layout)
 fflight_test(test_validation test_validation.cpp)
 fflight_test(test_codec test_codec.cpp)
 fflight_test(test_stdio test_stdio.cpp)

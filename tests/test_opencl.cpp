@@ -10,9 +10,11 @@
 #include <thread>
 
 #include "fflight/dispatcher.hpp"
+#include "fflight/kernel_records.hpp"
 #include "fflight/random_scene.hpp"
 #include "fflight/reference.hpp"
 #include "hand_cases.hpp"
+#include "layout.h"
 #include "test_support.hpp"
 
 using namespace fflight;
@@ -224,4 +226,34 @@ TEST_CASE("programs are built once per variant and reused", "[opencl]") {
         CHECK(d.within(color_tolerance));
     }
     CHECK(e.program_count() == built);
+}
+
+TEST_CASE("the identity modelview's variants (no transform) match the reference", "[opencl]") {
+    // GL's default modelview compiles the transform out (FFL_FEATURE_MODELVIEW
+    // off); the same scenes with a modelview that is not the identity (a
+    // uniform scale by 1 + 2^-10) keep it.
+    opencl_engine& e = engine();
+    random_scene_options o;
+    auto make = [&](std::uint64_t k, bool identity) {
+        std::mt19937_64 rng(base_seed + 7000 + k);
+        job j = random_job(rng, o);
+        j.scene.modelview = glm::mat4(identity ? 1.0f : 1.0f + 1.0f / 1024);
+        j.scene.modelview[3][3] = 1.0f;
+        return j;
+    };
+    std::vector<job> jobs;
+    for (std::uint64_t k = 0; k < 12; ++k) {
+        jobs.push_back(make(k, true));
+        jobs.push_back(make(k, false));
+    }
+    for (job& j : jobs) run_engine(e, j);  // asks for their variants
+    e.wait_for_builds();
+    for (job& j : jobs) {
+        std::vector<std::uint8_t> ill;
+        const color_difference d = compare(run_reference(j, &ill), run_engine(e, j), &ill);
+        INFO(d.describe());
+        CHECK(d.within(color_tolerance));
+    }
+    CHECK((kernel_features(jobs[0].scene) & FFL_FEATURE_MODELVIEW) == 0);
+    CHECK((kernel_features(jobs[1].scene) & FFL_FEATURE_MODELVIEW) != 0);
 }

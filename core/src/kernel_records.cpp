@@ -91,6 +91,9 @@ unsigned kernel_features(const scene& s) {
     if (s.has_secondary()) f |= FFL_FEATURE_SEPARATE_SPECULAR;
     if (s.light_model.local_viewer) f |= FFL_FEATURE_LOCAL_VIEWER;
     if (s.color_material) f |= FFL_FEATURE_COLOR_MATERIAL;
+    // GL's default: eye coordinates are the object's, exactly (what the
+    // transform computes for the identity, without computing it).
+    if (s.modelview != glm::mat4(1.0f)) f |= FFL_FEATURE_MODELVIEW;
     for (const light& l : s.lights) {
         const int lf = light_flags(l);
         if (lf & FFL_LIGHT_SPOT) f |= FFL_FEATURE_SPOT;
