@@ -66,10 +66,20 @@ const std::string M = R"("mesh":{"positions":[0,0,0],"normals":[0,0,1]})";
 
 // ---- the server and its process ----------------------------------------
 
+// The battery's server lights with its generic kernels only
+// (FFLIGHT_SPECIALIZE=0): the good jobs' scenes would otherwise start kernel
+// builds in the background, whose memory (LLVM's) lands in the RSS
+// measurements meant for the hostile input alone.
+server_process start_battery_server() {
+    ::setenv("FFLIGHT_SPECIALIZE", "0", 1);
+    server_process s = server_process::start({"--read-timeout", std::to_string(read_timeout_s), "--idle-timeout",
+                                              std::to_string(idle_timeout_s)});
+    ::unsetenv("FFLIGHT_SPECIALIZE");
+    return s;
+}
+
 server_process& battery_server() {
-    static server_process s =
-        server_process::start({"--read-timeout", std::to_string(read_timeout_s), "--idle-timeout",
-                               std::to_string(idle_timeout_s)});
+    static server_process s = start_battery_server();
     return s;
 }
 
