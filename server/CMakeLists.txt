@@ -12,6 +12,6 @@ target_include_directories(fflight_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(fflight_server_lib PUBLIC fflight_core Boost::headers PRIVATE fflight_warnings)
 target_compile_definitions(fflight_server_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)
 
-add_executable(fflightd main.cpp)
+add_executable(fflightd main.cpp huge_pages.cpp)
 target_link_libraries(fflightd PRIVATE fflight_server_lib fflight_warnings)
 install(TARGETS fflightd RUNTIME DESTINATION bin)

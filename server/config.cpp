@@ -114,6 +114,11 @@ const std::vector<option>& options() {
         {"--max-receive-bytes", "FFLIGHT_MAX_RECEIVE_BYTES", true,
          "bytes of requests being received or waiting for a device, all connections together; beyond, 'busy' (default 2G)",
          [](config& c, const std::string& v) { c.max_receive_bytes = positive(v, "--max-receive-bytes"); }},
+        {"--buffer-pool-bytes", "FFLIGHT_BUFFER_POOL_BYTES", true,
+         "freed buffers kept for reuse by later jobs, whose first touch of fresh memory is slow (default 2G)",
+         [](config& c, const std::string& v) {
+             c.buffer_pool_bytes = static_cast<std::size_t>(parse_count(v, "--buffer-pool-bytes"));
+         }},
         {"--max-vertices", "FFLIGHT_MAX_VERTICES", true, "most vertices in one job (default 16M)",
          [](config& c, const std::string& v) { c.decode.max_vertices = positive(v, "--max-vertices"); }},
         {"--max-lights", "FFLIGHT_MAX_LIGHTS", true, "most lights in one job (default 4096)",

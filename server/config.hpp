@@ -34,6 +34,8 @@ struct config {
     // Limits.
     std::size_t max_message_bytes = std::size_t{512} << 20;
     std::size_t max_receive_bytes = std::size_t{2} << 30;  // requests being received or waiting, all connections
+    // Freed buffers kept for reuse: fresh memory is slow to touch (host_buffer.cpp).
+    std::size_t buffer_pool_bytes = std::size_t{2} << 30;
     decode_limits decode{std::size_t{1} << 24, 4096, nullptr};  // vertices, lights per job; no token
     std::size_t max_connections = 1024;
     std::size_t max_in_flight = 16;  // requests per connection

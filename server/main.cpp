@@ -11,6 +11,7 @@
 
 #include "backend_factory.hpp"
 #include "config.hpp"
+#include "fflight/host_buffer.hpp"
 #include "fflight/request_handler.hpp"
 #include "log.hpp"
 #include "server.hpp"
@@ -29,6 +30,7 @@ server_info make_info(const config& c, const compute_backend& backend) {
     info.limits = {
         {"max_message_bytes", c.max_message_bytes},
         {"max_receive_bytes", c.max_receive_bytes},
+        {"buffer_pool_bytes", c.buffer_pool_bytes},
         {"max_vertices", c.decode.max_vertices},
         {"max_lights", c.decode.max_lights},
         {"max_connections", c.max_connections},
@@ -110,6 +112,7 @@ int main(int argc, char** argv) {
     if (c.verbose) set_log_level(log_level::debug);
     report_access(c);
     if (!c.stdio) fit_descriptor_limit(c);
+    host_buffer::set_pool_limit(c.buffer_pool_bytes);
 
     try {
         const auto started = std::chrono::steady_clock::now();

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <mutex>
 #include <new>
+#include <sys/mman.h>
 #include <utility>
 #include <vector>
 
@@ -37,6 +38,22 @@ std::size_t capacity_for(std::size_t bytes) {
     return std::bit_ceil(pages == 0 ? std::size_t{1} : pages) * host_buffer::alignment;
 }
 
+// Big buffers are backed by transparent huge pages where the system allows
+// them on request (THP "madvise", Debian's default): a fresh buffer's first
+// touch then faults once per 2 MiB instead of once per 4 KiB. On this machine
+// kind that is 40x faster (256 MiB: 1000 ms in 4 KiB pages, 24 ms in huge
+// ones), and first touches of fresh receive buffers and outputs were most of
+// a 4M-vertex JSON job's time.
+constexpr std::size_t huge_page = std::size_t{2} << 20;
+
+std::byte* allocate(std::size_t capacity) {
+    const bool huge = capacity >= huge_page;  // capacities are powers of two: then multiples of 2 MiB
+    void* p = std::aligned_alloc(huge ? huge_page : host_buffer::alignment, capacity);
+    if (p == nullptr) throw std::bad_alloc();
+    if (huge) (void)::madvise(p, capacity, MADV_HUGEPAGE);  // advice only: without THP, 4 KiB pages
+    return static_cast<std::byte*>(p);
+}
+
 }  // namespace
 
 host_buffer::host_buffer(std::size_t bytes) : size_(bytes) {
@@ -53,8 +70,7 @@ host_buffer::host_buffer(std::size_t bytes) : size_(bytes) {
             return;
         }
     }
-    data_ = static_cast<std::byte*>(std::aligned_alloc(alignment, capacity_));
-    if (data_ == nullptr) throw std::bad_alloc();
+    data_ = allocate(capacity_);
 }
 
 host_buffer host_buffer::zeroed(std::size_t bytes) {

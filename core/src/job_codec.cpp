@@ -326,10 +326,12 @@ mesh read_mesh(element e, const decode_limits& limits) {
     return m;
 }
 
-// The parser keeps its buffers between messages; a huge one is let go.
+// The parser keeps its buffers between messages (they are about twice the
+// document: fresh, they cost more to touch than the parse itself); one grown
+// past 1 GiB, beyond the server's default message limit, is let go.
 simdjson::dom::parser& thread_parser() {
     thread_local simdjson::dom::parser parser;
-    constexpr std::size_t keep = std::size_t{256} << 20;
+    constexpr std::size_t keep = std::size_t{1} << 30;
     if (parser.capacity() > keep) parser = simdjson::dom::parser();
     return parser;
 }
