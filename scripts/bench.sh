@@ -104,14 +104,23 @@ done
 [[ $ready == 1 ]] || { echo "bench: fflightd at $address never became healthy" >&2; exit 1; }
 echo "bench: fflightd is listening on $address" >&2
 
-# e2e NAME ENCODING VERTICES LIGHTS CONCURRENCY: one `fflight bench` run, its
-# JSON report in $out/NAME.json (kept when the run had errors: they are in it).
+# e2e NAME ENCODING VERTICES LIGHTS CONCURRENCY [RATE]: one `fflight bench`
+# run, closed loop (CONCURRENCY connections, a job in flight on each) or, with
+# RATE, open loop (RATE jobs/s over CONCURRENCY connections, latency from each
+# job's due time); its JSON report in $out/NAME.json (kept when the run had
+# errors: they are in it).
 e2e() {
-  local name=$1 encoding=$2 vertices=$3 lights=$4 concurrency=$5 status=0
-  local cmd=("$client_bin" bench --server "$address" --json --concurrency "$concurrency" --duration "$duration"
-             --warmup "$warmup" --timeout "$timeout" --vertices "$vertices" --lights "$lights" --encoding "$encoding")
+  local name=$1 encoding=$2 vertices=$3 lights=$4 concurrency=$5 rate=${6:-} status=0
+  # 4M-vertex jobs: a longer warm-up, for the server's first touch of the
+  # memory they need (slow here; it is kept and reused afterwards).
+  local warm=$warmup
+  if ((vertices >= 4194304)) && [[ $quick != 1 ]]; then warm=8; fi
+  local load=(--concurrency "$concurrency")
+  [[ -z $rate ]] || load=(--connections "$concurrency" --rate "$rate")
+  local cmd=("$client_bin" bench --server "$address" --json "${load[@]}" --duration "$duration"
+             --warmup "$warm" --timeout "$timeout" --vertices "$vertices" --lights "$lights" --encoding "$encoding")
   record "${cmd[@]/#$address/127.0.0.1:PORT}"
-  echo "bench: end to end, $encoding, $vertices vertices x $lights lights, concurrency $concurrency, ${duration} s" >&2
+  echo "bench: end to end, $encoding, $vertices vertices x $lights lights, ${rate:+$rate jobs/s over }$concurrency connections, ${duration} s" >&2
   "${cmd[@]}" >"$out/$name.json" || status=$?
   if ((status != 0)); then
     echo "bench: fflight bench exited with $status (errors are counted in $out/$name.json)" >&2
@@ -128,8 +137,11 @@ for encoding in json binary; do
     for l in 1 64; do e2e "e2e_${encoding}_1048576x${l}" "$encoding" 1048576 "$l" 2; done
   fi
 done
-# The small-jobs target: 1k vertices x 8 lights, 64 connections, binary.
+# The small-jobs target: 1k vertices x 8 lights, 64 connections, binary; the
+# capacity (closed loop), then the latency at the target's 10,000 jobs/s
+# (open loop, as wrk2 measures it).
 e2e small_binary_1024x8_c64 binary 1024 8 64
+e2e small_binary_1024x8_c64_r10000 binary 1024 8 64 10000
 
 kill -TERM $server
 wait $server || echo "bench: fflightd exited with $? (its log: $log)" >&2

@@ -294,16 +294,35 @@ def build(perf_dir, doc_path, png_path, mode):
     lines.append("| JSON end to end 1M × 8 ≥ 5 M vertices/s | "
                  + (f"{r['v'] / 1e6:.2f} M vertices/s | {verdict(r['v'] >= TARGET_JSON_V)} |" if r
                     else "not measured | — |"))
-    s = next((x for x in small if int(x["vertices"]) == 1024 and int(x["lights"]) == 8
-              and x["encoding"] == "binary"), None)
-    if s:
-        jobs, p99 = float(s["jobs_per_s"]), float(s["latency_ms"]["p99"])
-        errs = sum(s.get("errors", {}).values())
-        lines.append(f"| small jobs 1k × 8, {s['connections']} clients, binary: ≥ 10,000 jobs/s with p99 < 5 ms | "
-                     f"{jobs:,.0f} jobs/s, p99 {p99:.2f} ms (p50 {float(s['latency_ms']['p50']):.2f} ms), "
-                     f"bench client using {float(s['client_cpu_cores']):.2f} cores"
-                     f"{f', {errs} errors' if errs else ''} | "
-                     f"{verdict(jobs >= TARGET_SMALL_JOBS and p99 < TARGET_SMALL_P99_MS)} |")
+    def small_run(mode):
+        return next((x for x in small if int(x["vertices"]) == 1024 and int(x["lights"]) == 8
+                     and x["encoding"] == "binary" and x.get("mode", "closed") == mode), None)
+
+    def small_figures(x):
+        errs = sum(x.get("errors", {}).values())
+        return (f"{float(x['jobs_per_s']):,.0f} jobs/s, p99 {float(x['latency_ms']['p99']):.2f} ms "
+                f"(p50 {float(x['latency_ms']['p50']):.2f} ms), bench client using "
+                f"{float(x['client_cpu_cores']):.2f} cores{f', {errs} errors' if errs else ''}")
+
+    closed, opened = small_run("closed"), small_run("open")
+    if closed or opened:
+        # Met when the server answers the target rate with the target p99: open loop
+        # at 10,000 jobs/s (latency from each job's due time), or a closed loop
+        # that does both at once.
+        parts, met = [], False
+        if closed:
+            parts.append(f"closed loop, {closed['connections']} connections: {small_figures(closed)}")
+            met |= (float(closed["jobs_per_s"]) >= TARGET_SMALL_JOBS
+                    and float(closed["latency_ms"]["p99"]) < TARGET_SMALL_P99_MS)
+        if opened:
+            parts.append(f"open loop at {float(opened['rate']):,.0f} jobs/s over {opened['connections']} "
+                         f"connections: {small_figures(opened)}")
+            met |= (float(opened["rate"]) >= TARGET_SMALL_JOBS
+                    and float(opened["jobs_per_s"]) >= 0.99 * TARGET_SMALL_JOBS
+                    and float(opened["latency_ms"]["p99"]) < TARGET_SMALL_P99_MS
+                    and not sum(opened.get("errors", {}).values()))
+        lines.append("| small jobs 1k × 8, 64 clients, binary: ≥ 10,000 jobs/s with p99 < 5 ms | "
+                     + "; ".join(parts) + f" | {verdict(met)} |")
     else:
         lines.append("| small jobs 1k × 8, 64 clients, binary: ≥ 10,000 jobs/s with p99 < 5 ms | not measured | — |")
     lines.append("")
