@@ -212,7 +212,9 @@ private:
             timer.expires_after(drain_poll);
             co_await timer.async_wait(use_tuple);
         }
-        for (const auto& s : live_sessions()) s->close();
+        // Requests read since the count above (answered `unavailable`) are
+        // answered before their connection closes: finish, not close.
+        for (const auto& s : live_sessions()) s->finish();
         metrics_acceptor_.close(ec);
         signals_.cancel(ec);
     }

@@ -117,6 +117,13 @@ void session::close() {
     });
 }
 
+void session::finish() {
+    asio::post(socket_.get_executor(), [self = shared_from_this()] {
+        self->finishing_ = true;
+        self->notify(self->writer_wakeup_);
+    });
+}
+
 asio::awaitable<void> session::linger() {
     auto self = shared_from_this();
     asio::steady_timer timer(socket_.get_executor(), linger_timeout);
@@ -578,7 +585,7 @@ asio::awaitable<void> session::write_loop() {
     std::vector<asio::const_buffer> buffers;
     while (!closed_) {
         if (queue_.empty()) {
-            if (reading_done_ && in_flight_.load() == 0) break;  // every request answered
+            if ((reading_done_ || finishing_) && in_flight_.load() == 0) break;  // every request answered
             writer_wakeup_.expires_at(clock_type::time_point::max());
             co_await writer_wakeup_.async_wait(use_tuple);
             continue;

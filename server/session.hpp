@@ -31,6 +31,9 @@ public:
     void start();
     // Thread-safe: closes the connection now.
     void close();
+    // For the end of a drain: closes once the requests already read are
+    // answered and written (one read meanwhile is answered too).
+    void finish();
     // Requests read but not yet answered.
     std::size_t in_flight() const { return in_flight_.load(); }
 
@@ -104,6 +107,7 @@ private:
     std::deque<outgoing> queue_;
     std::atomic<std::size_t> in_flight_{0};
     bool reading_done_ = false;
+    bool finishing_ = false;  // finish(): close when nothing is in flight
     bool peer_done_ = false;  // the peer ended its side of the stream
     bool closed_ = false;
 };
