@@ -16,7 +16,9 @@ std::unique_ptr<compute_backend> make_backend(const config& c) {
         return std::make_unique<reference_backend>(std::max(1u, std::thread::hardware_concurrency()));
     }
     try {
-        return std::make_unique<opencl_engine>(c.opencl);
+        opencl_options o = c.opencl;
+        o.defer_builds = true;  // until the warm-up job has run (main calls ready())
+        return std::make_unique<opencl_engine>(o);
     } catch (const cl::build_error& e) {
         throw std::runtime_error(std::string("cannot build the OpenCL kernels: ") + e.what() + "\n" + e.log());
     } catch (const std::exception& e) {

@@ -118,6 +118,7 @@ int main(int argc, char** argv) {
         const auto started = std::chrono::steady_clock::now();
         auto backend = make_backend(c);
         warm_up(*backend);
+        backend->ready();
         compute_backend& b = *backend;
         std::string devices;
         for (std::size_t d = 0; d < b.device_count(); ++d) devices += (d ? ", " : "") + b.device(d).path;

@@ -244,8 +244,15 @@ opencl_engine::opencl_engine(const opencl_options& options) {
     }
 
     // The generic variant serves every job; build it now so the first job
-    // does not wait for the compiler, and the 8-bit one in the background.
+    // does not wait for the compiler, and the 8-bit one in the background
+    // (once ready() opens the background builds, when they are deferred).
+    builds_open_ = !options.defer_builds;
     program_for({FFL_FEATURE_ALL, false});
+    if (builds_open_) program_ready({FFL_FEATURE_ALL, true});
+}
+
+void opencl_engine::ready() {
+    if (builds_open_.exchange(true)) return;
     program_ready({FFL_FEATURE_ALL, true});
 }
 
@@ -319,6 +326,7 @@ bool opencl_engine::program_ready(program_key key) {
     std::lock_guard lock(programs_mutex_);
     auto it = programs_.find(key);
     if (it == programs_.end()) {
+        if (!builds_open_) return false;  // deferred: asked again after ready()
         auto promise = std::make_shared<std::promise<program_ptr>>();
         programs_.emplace(key, promise->get_future().share());
         // Built off the dispatch path; the generic variant serves meanwhile.

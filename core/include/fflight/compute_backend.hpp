@@ -32,6 +32,10 @@ public:
     // intended use (the dispatcher has one worker per device).
     virtual void run(std::size_t device, std::span<job* const> jobs,
                      std::span<lit_colors* const> outputs) = 0;
+
+    // Called once the backend has proven itself (the server's warm-up job):
+    // background work it deferred may start.
+    virtual void ready() {}
 };
 
 }  // namespace fflight

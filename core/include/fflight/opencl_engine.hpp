@@ -3,6 +3,7 @@
 // (CL_MEM_USE_HOST_PTR over page-aligned host memory).
 #pragma once
 
+#include <atomic>
 #include <future>
 #include <map>
 #include <memory>
@@ -27,6 +28,10 @@ struct opencl_options {
     unsigned vector_width = 0;  // vertices per work-item (1, 4, 8, 16); 0: the device's preference
     unsigned work_group = 0;    // work-items per work-group; 0: default
     bool specialize = true;     // compile variants for the features batches use (else generic only)
+    // Background builds (the 8-bit generic variant, specialized ones) wait
+    // for ready(): a server's start then compiles only what its first job
+    // needs, without them competing for the cores.
+    bool defer_builds = false;
 
     // FFLIGHT_OPENCL_PLATFORM, FFLIGHT_OPENCL_DEVICES, FFLIGHT_VECTOR_WIDTH,
     // FFLIGHT_WORK_GROUP, FFLIGHT_SPECIALIZE (0 or 1) override the defaults.
@@ -44,6 +49,8 @@ public:
     const device_description& device(std::size_t index) const override;
     unsigned batch_key(const job& j) const override;
     void run(std::size_t device, std::span<job* const> jobs, std::span<lit_colors* const> outputs) override;
+    // Starts the background builds deferred by opencl_options::defer_builds.
+    void ready() override;
 
     const std::string& platform_name() const { return platform_name_; }
     unsigned work_group() const { return work_group_; }
@@ -83,6 +90,7 @@ private:
     unsigned width_ = 16;
     unsigned work_group_ = 16;
     bool specialize_ = true;
+    std::atomic<bool> builds_open_{true};  // background builds may start
 
     mutable std::mutex programs_mutex_;
     using program_ptr = std::shared_ptr<cl::handle<cl_program>>;
