@@ -98,23 +98,25 @@ void session::start() {
 }
 
 void session::close() {
-    asio::post(socket_.get_executor(), [self = shared_from_this()] {
-        if (self->closed_) return;
-        self->closed_ = true;
-        self->read_timer_.cancel();
-        self->write_timer_.cancel();
-        self->writer_wakeup_.cancel();
-        self->reader_wakeup_.cancel();
-        // A lingering close: the FIN goes out after the answers already
-        // written, and what the client still sends is read and dropped.
-        // Closing over unread bytes would make the kernel reset the
-        // connection and discard answers it has not delivered yet (a drain
-        // under load would lose answered jobs).
-        boost::system::error_code ec;
-        self->socket_.shutdown(tcp::socket::shutdown_send, ec);
-        self->socket_.cancel(ec);  // the reader's pending read
-        asio::co_spawn(self->socket_.get_executor(), self->linger(), asio::detached);
-    });
+    asio::post(socket_.get_executor(), [self = shared_from_this()] { self->close_now(); });
+}
+
+void session::close_now() {
+    if (closed_) return;
+    closed_ = true;
+    read_timer_.cancel();
+    write_timer_.cancel();
+    writer_wakeup_.cancel();
+    reader_wakeup_.cancel();
+    // A lingering close: the FIN goes out after the answers already
+    // written, and what the client still sends is read and dropped.
+    // Closing over unread bytes would make the kernel reset the
+    // connection and discard answers it has not delivered yet (a drain
+    // under load would lose answered jobs).
+    boost::system::error_code ec;
+    socket_.shutdown(tcp::socket::shutdown_send, ec);
+    socket_.cancel(ec);  // the reader's pending read
+    asio::co_spawn(socket_.get_executor(), linger(), asio::detached);
 }
 
 void session::finish() {
@@ -158,6 +160,9 @@ asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::rea
     auto result = co_await socket_.async_read_some(b, use_tuple);
     reading_ = false;
     if (timed_out_) std::get<0>(result) = asio::error::timed_out;
+    // Bytes a read took in as the connection closed are not a request: one
+    // read now could no longer be answered.
+    if (closed_ && !std::get<0>(result)) std::get<0>(result) = asio::error::operation_aborted;
     co_return result;
 }
 
@@ -611,7 +616,7 @@ asio::awaitable<void> session::write_loop() {
         if (--in_flight_ == 0) arm_watchdog();  // the idle clock starts now
         notify(reader_wakeup_);
     }
-    close();
+    close_now();  // on the strand: no request can be read between the check above and the close
 }
 
 }  // namespace fflight::server

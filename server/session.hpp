@@ -38,6 +38,8 @@ public:
     std::size_t in_flight() const { return in_flight_.load(); }
 
 private:
+    // close()'s work, on the session's strand.
+    void close_now();
     struct outgoing {
         std::string head;
         std::vector<std::span<const std::byte>> sections;

@@ -1174,7 +1174,15 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
                         std::lock_guard lock(report);
                         std::cout << "client " << t << ": " << describe(r) << "\n";
                     }
-                    if (!stop) send_one();
+                    if (!stop) {
+                        try {
+                            send_one();
+                        } catch (const std::exception&) {
+                            // A send into a closed connection: that request is among the
+                            // outstanding; what the server wrote before may still be read.
+                            stop = true;
+                        }
+                    }
                 }
             } catch (const std::exception&) {
                 // A send into a closed connection: that request is among the outstanding.
@@ -1214,10 +1222,14 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
     // never answered is one the server never read.
     int answered_but_lost = 0;
     for (const std::string& id : lost) {
-        if (log.find(" id=" + id + " ") != std::string::npos) {
+        const auto at = log.find(" id=" + id + " ");
+        if (at != std::string::npos) {
             ++answered_but_lost;
-            std::cout << "request " << id
-                      << " was answered by the server, but the answer was lost\n";
+            const auto begin = log.rfind('\n', at), end = log.find('\n', at);
+            std::cout << "request " << id << " was answered by the server, but the answer was lost: "
+                      << log.substr(begin == std::string::npos ? 0 : begin + 1,
+                                    end == std::string::npos ? std::string::npos : end - begin - 1)
+                      << "\n";
         }
     }
     CHECK(answered_but_lost == 0);

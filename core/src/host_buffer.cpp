@@ -2,6 +2,7 @@
 // a cap on what is kept idle so a burst of big jobs does not pin memory.
 #include "fflight/host_buffer.hpp"
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cstdlib>
@@ -38,23 +39,22 @@ std::size_t capacity_for(std::size_t bytes) {
     return std::bit_ceil(pages == 0 ? std::size_t{1} : pages) * host_buffer::alignment;
 }
 
-// Big buffers are backed by transparent huge pages where the system allows
-// them on request (THP "madvise", Debian's default): a fresh buffer's first
-// touch then faults once per 2 MiB instead of once per 4 KiB. On this machine
-// kind that is 40x faster (256 MiB: 1000 ms in 4 KiB pages, 24 ms in huge
-// ones), and first touches of fresh receive buffers and outputs were most of
-// a 4M-vertex JSON job's time.
-constexpr std::size_t huge_page = std::size_t{2} << 20;
-
-std::byte* allocate(std::size_t capacity) {
-    const bool huge = capacity >= huge_page;  // capacities are powers of two: then multiples of 2 MiB
-    void* p = std::aligned_alloc(huge ? huge_page : host_buffer::alignment, capacity);
-    if (p == nullptr) throw std::bad_alloc();
-    if (huge) (void)::madvise(p, capacity, MADV_HUGEPAGE);  // advice only: without THP, 4 KiB pages
-    return static_cast<std::byte*>(p);
-}
-
 }  // namespace
+
+// Big allocations ask for transparent huge pages (THP "madvise", Debian's
+// default, grants them on request): a fresh buffer's first touch then faults
+// once per 2 MiB instead of once per 4 KiB. On this machine kind that is up
+// to 40x faster (256 MiB: 1000 ms in 4 KiB pages, 24 ms in huge ones), and
+// first touches of fresh receive buffers, parser memory and outputs were most
+// of a 4M-vertex JSON job's time.
+void* allocate_pages(std::size_t bytes, std::size_t alignment) noexcept {
+    constexpr std::size_t huge_page = std::size_t{2} << 20;
+    if (bytes < huge_page) return std::aligned_alloc(alignment, (bytes + alignment - 1) / alignment * alignment);
+    const std::size_t rounded = (bytes + huge_page - 1) / huge_page * huge_page;
+    void* p = std::aligned_alloc(std::max(alignment, huge_page), rounded);
+    if (p != nullptr) (void)::madvise(p, rounded, MADV_HUGEPAGE);  // advice only: without THP, 4 KiB pages
+    return p;
+}
 
 host_buffer::host_buffer(std::size_t bytes) : size_(bytes) {
     if (bytes == 0) return;
@@ -70,7 +70,8 @@ host_buffer::host_buffer(std::size_t bytes) : size_(bytes) {
             return;
         }
     }
-    data_ = allocate(capacity_);
+    data_ = static_cast<std::byte*>(allocate_pages(capacity_, alignment));
+    if (data_ == nullptr) throw std::bad_alloc();
 }
 
 host_buffer host_buffer::zeroed(std::size_t bytes) {

@@ -8,6 +8,12 @@
 
 namespace fflight {
 
+// `bytes` of memory aligned to `alignment` (a power of two), backed by
+// transparent huge pages when 2 MiB or more where the system grants them on
+// request (fresh memory is slow to touch here; see host_buffer.cpp). Freed
+// with std::free; null when out of memory.
+void* allocate_pages(std::size_t bytes, std::size_t alignment) noexcept;
+
 class host_buffer {
 public:
     static constexpr std::size_t alignment = 4096;
@@ -40,7 +46,8 @@ public:
 
     // Bytes cached for reuse right now, across the process.
     static std::size_t pooled_bytes();
-    // Upper bound on the bytes the pool keeps for reuse (default 1 GiB).
+    // Upper bound on the bytes the pool keeps for reuse (default 1 GiB;
+    // fflightd sets --buffer-pool-bytes).
     static void set_pool_limit(std::size_t bytes);
 
 private:
