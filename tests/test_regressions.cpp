@@ -4,6 +4,7 @@
 // too, where undefined behaviour is fatal.
 #include <chrono>
 #include <string>
+#include <vector>
 
 #include "connection.hpp"
 #include "fflight/binary_frame.hpp"
@@ -17,6 +18,20 @@ using namespace std::chrono_literals;
 
 namespace {
 binary::section empty_section(binary::section_kind k) { return {k, binary::section_format::float32, 0}; }
+
+// Sends a binary job of no vertices with these (empty) sections; its answer,
+// checked to be a job of no vertices with the id `id`.
+response empty_job(client::connection& c, std::vector<binary::section> sections, const char* envelope,
+                   const std::string& id) {
+    c.send(binary::encode_head(sections, envelope), 10s);
+    response r = c.receive(30s);
+    INFO(r.message);
+    REQUIRE(r.ok);
+    CHECK(r.id == id);
+    REQUIRE(r.colors.has_value());
+    CHECK(r.colors->vertex_count == 0);
+    return r;
+}
 }  // namespace
 
 // Found by fuzz_binary_request under UBSan: session::read_exact copied the
@@ -27,26 +42,13 @@ TEST_CASE("a binary job of no vertices is answered by a real server, with and wi
     server_process s = server_process::start({"--device", "reference"});
     client::connection c = s.connect();
 
-    c.send(binary::encode_head({empty_section(binary::section_kind::positions), empty_section(binary::section_kind::normals)},
-                               R"({"id":"empty","lights":[{}]})"),
-           10s);
-    const response r = c.receive(30s);
-    INFO(r.message);
-    REQUIRE(r.ok);
-    CHECK(r.id == "\"empty\"");
-    REQUIRE(r.colors.has_value());
-    CHECK(r.colors->vertex_count == 0);
-
-    c.send(binary::encode_head({empty_section(binary::section_kind::normals), empty_section(binary::section_kind::colors),
-                                empty_section(binary::section_kind::positions)},
-                               R"({"id":2,"color_material":{},"light_model":{"two_side":true}})"),
-           10s);
-    const response with_colors = c.receive(30s);
-    INFO(with_colors.message);
-    REQUIRE(with_colors.ok);
-    CHECK(with_colors.id == "2");
-    REQUIRE(with_colors.colors.has_value());
-    CHECK(with_colors.colors->vertex_count == 0);
+    empty_job(c, {empty_section(binary::section_kind::positions), empty_section(binary::section_kind::normals)},
+              R"({"id":"empty","lights":[{}]})", "\"empty\"");
+    const response with_colors =
+        empty_job(c,
+                  {empty_section(binary::section_kind::normals), empty_section(binary::section_kind::colors),
+                   empty_section(binary::section_kind::positions)},
+                  R"({"id":2,"color_material":{},"light_model":{"two_side":true}})", "2");
     CHECK(!with_colors.colors->back.empty());
 
     // The connection is still in step: a JSON job after them is answered.
