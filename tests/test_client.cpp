@@ -790,8 +790,16 @@ TEST_CASE("open-loop latency is corrected for the jobs a stalled server keeps fr
                                           "--rate",        "50", "--duration", "8"};
     server_process s = server_process::start();
     warm_up(s, big);
-    s.signal(SIGSTOP);
+    // The stall begins once the bench is sending (a few of its jobs answered), not when its
+    // process is launched: under a sanitizer a loaded machine takes most of a second to start
+    // it, and a stall begun earlier would be partly over before its first job was due.
+    const double before = server_jobs(s);
     auto running = std::async(std::launch::async, [&] { return run_fflight(bench_args(s, big)); });
+    const auto give_up = std::chrono::steady_clock::now() + 5s;
+    while (server_jobs(s) < before + 5.0 && std::chrono::steady_clock::now() < give_up)
+        std::this_thread::sleep_for(20ms);
+    REQUIRE(server_jobs(s) >= before + 5.0);
+    s.signal(SIGSTOP);
     std::this_thread::sleep_for(stall);
     s.signal(SIGCONT);
     const json report = bench_json(running.get());
