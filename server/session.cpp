@@ -72,8 +72,7 @@ std::uint64_t saturating_add(std::uint64_t a, std::uint64_t b) { return a + b < 
 session::session(tcp::socket socket, server_context& ctx)
     : socket_(std::move(socket)),
       ctx_(ctx),
-      read_timer_(socket_.get_executor()),
-      write_timer_(socket_.get_executor()),
+      watchdog_timer_(socket_.get_executor()),
       writer_wakeup_(socket_.get_executor()),
       reader_wakeup_(socket_.get_executor()),
       buffer_(initial_buffer + json_padding),
@@ -104,8 +103,7 @@ void session::close() {
 void session::close_now() {
     if (closed_) return;
     closed_ = true;
-    read_timer_.cancel();
-    write_timer_.cancel();
+    watchdog_timer_.cancel();
     writer_wakeup_.cancel();
     reader_wakeup_.cancel();
     // A lingering close: the FIN goes out after the answers already
@@ -151,12 +149,11 @@ void session::message_started() {
 
 // ---- reading ----------------------------------------------------------------
 
-// A plain read, with the watchdog armed for its deadline. (Racing the read
-// against a timer with || would drop bytes a read had already taken in when
-// the timer wins the race.)
+// A plain read; the watchdog ends it when it outlives its deadline. (Racing
+// the read against a timer with || would drop bytes a read had already taken
+// in when the timer wins the race.)
 asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::read_some(asio::mutable_buffer b) {
     reading_ = true;
-    arm_watchdog();
     auto result = co_await socket_.async_read_some(b, use_tuple);
     reading_ = false;
     if (timed_out_) std::get<0>(result) = asio::error::timed_out;
@@ -166,24 +163,32 @@ asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::rea
     co_return result;
 }
 
-void session::arm_watchdog() {
-    deadline_ = reading_ ? read_deadline() : clock_type::time_point::max();
-    read_timer_.cancel();  // the watchdog looks at deadline_ again
-}
-
-// Closes the connection when a read outlives its deadline: a client that
-// trickles a message in, or says nothing, does not hold a connection.
+// Closes the connection when a read outlives its deadline (a client that
+// trickles a message in, or says nothing, does not hold a connection) or a
+// write outlives the write timeout (a client that does not take its answers).
+//
+// Nothing re-arms the timer as reads and writes come and go (a cancel and a
+// wake-up per read and per write cost more than the rest of a small job's
+// reading): it wakes at the nearest deadline, but at least every `tick`, the
+// shortest timeout, and looks again. Every deadline set after the timer is
+// armed is an event then or later plus a timeout of at least `tick`, so none
+// can fall before the timer's wake-up.
 asio::awaitable<void> session::watchdog() {
+    const auto tick = std::max<clock_type::duration>(
+        std::min({ctx_.cfg.read_timeout, ctx_.cfg.idle_timeout, ctx_.cfg.write_timeout}), std::chrono::milliseconds(10));
     while (!closed_) {
-        read_timer_.expires_at(deadline_);
-        co_await read_timer_.async_wait(use_tuple);
-        if (closed_) break;
-        if (reading_ && clock_type::now() >= deadline_) {
+        const auto now = clock_type::now();
+        const auto read_due = reading_ ? read_deadline() : clock_type::time_point::max();
+        const auto write_due = writing_ ? write_start_ + ctx_.cfg.write_timeout : clock_type::time_point::max();
+        if (now >= read_due || now >= write_due) {
             timed_out_ = true;
-            log_debug("closing " + peer_ + ": " + (in_message_ ? "read timeout" : "idle timeout"));
+            log_debug("closing " + peer_ + ": " +
+                      (now >= write_due ? "write timeout" : in_message_ ? "read timeout" : "idle timeout"));
             close();
             break;
         }
+        watchdog_timer_.expires_at(std::min({read_due, write_due, now + tick}));
+        co_await watchdog_timer_.async_wait(use_tuple);
     }
 }
 
@@ -600,20 +605,18 @@ asio::awaitable<void> session::write_loop() {
         buffers.clear();
         buffers.push_back(asio::buffer(m.head));
         for (const auto& s : m.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
-        write_timer_.expires_after(ctx_.cfg.write_timeout);
-        auto r = co_await (asio::async_write(socket_, buffers, use_tuple) || write_timer_.async_wait(use_tuple));
-        if (r.index() == 1) {
-            log_debug("closing " + peer_ + ": write timeout");
-            break;
-        }
-        const auto [ec, written] = std::get<0>(r);
+        writing_ = true;
+        write_start_ = clock_type::now();
+        const auto [ec, written] = co_await asio::async_write(socket_, buffers, use_tuple);
+        writing_ = false;
+        if (timed_out_) break;  // the watchdog closed the connection: a write timeout
         if (ec) {
             log_debug("closing " + peer_ + ": write failed: " + ec.message());
             break;
         }
         ctx_.metrics.add_bytes_out(written);
         last_activity_ = clock_type::now();
-        if (--in_flight_ == 0) arm_watchdog();  // the idle clock starts now
+        --in_flight_;  // at 0, the idle clock starts from last_activity_
         notify(reader_wakeup_);
     }
     close_now();  // on the strand: no request can be read between the check above and the close

@@ -54,10 +54,10 @@ private:
     boost::asio::awaitable<void> write_loop();
 
     boost::asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> read_some(boost::asio::mutable_buffer b);
+    // Closes the connection when a read or a write outlives its deadline.
     boost::asio::awaitable<void> watchdog();
     // After close(): drops what the client still sends, then closes the socket.
     boost::asio::awaitable<void> linger();
-    void arm_watchdog();
 
     // Reads until at least `bytes` are buffered.
     boost::asio::awaitable<read_status> fill(std::size_t bytes);
@@ -88,7 +88,7 @@ private:
 
     tcp::socket socket_;
     server_context& ctx_;
-    boost::asio::steady_timer read_timer_, write_timer_, writer_wakeup_, reader_wakeup_;
+    boost::asio::steady_timer watchdog_timer_, writer_wakeup_, reader_wakeup_;
     std::string peer_;
 
     // The read buffer: [begin_, end_) holds unread bytes; json_padding
@@ -102,8 +102,9 @@ private:
     std::chrono::steady_clock::time_point message_start_{};
     bool in_message_ = false;
     std::chrono::steady_clock::time_point last_activity_;
-    std::chrono::steady_clock::time_point deadline_ = std::chrono::steady_clock::time_point::max();
-    bool reading_ = false;    // a read is pending: the watchdog may end it
+    bool reading_ = false;  // a read is pending: the watchdog may end it
+    bool writing_ = false;  // a write is pending, since write_start_
+    std::chrono::steady_clock::time_point write_start_{};
     bool timed_out_ = false;  // the watchdog closed the connection
 
     std::deque<outgoing> queue_;
