@@ -902,6 +902,28 @@ TEST_CASE("binary envelopes are held to the same rules", "[protocol]") {
         CHECK_ERROR(receive_binary(encode_binary_request("3", j)), error_code::invalid_argument,
                     "mesh.normals[7]", "NaN");
     }
+    SECTION("a non-finite value anywhere in a big section is found and named") {
+        // Validation checks 16 values at a time and then the rest one by one: every place
+        // (first and last of a block, the tail) and every kind (NaN, either infinity).
+        const std::size_t n = 1001;  // 3003 floats: 187 blocks of 16, and 11 more
+        const float bad[] = {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                             -std::numeric_limits<float>::infinity()};
+        const char* names[] = {"NaN", "infinity", "-infinity"};
+        for (const std::size_t at : {std::size_t{0}, std::size_t{15}, std::size_t{16}, std::size_t{1600},
+                                     std::size_t{2991}, std::size_t{2992}, std::size_t{3002}}) {
+            for (int k = 0; k < 3; ++k) {
+                job j = make_job(scene{}, n);
+                j.mesh.position_data()[at] = bad[k];
+                CHECK_ERROR(receive_binary(encode_binary_request("4", j)), error_code::invalid_argument,
+                            "mesh.positions[" + std::to_string(at) + "]", names[k]);
+            }
+        }
+        // The largest finite values, either sign, pass.
+        job j = make_job(scene{}, n);
+        j.mesh.normal_data()[100] = std::numeric_limits<float>::max();
+        j.mesh.normal_data()[3002] = -std::numeric_limits<float>::max();
+        CHECK_NOTHROW(receive_binary(encode_binary_request("5", j)));
+    }
     SECTION("colors need color material") {
         CHECK_ERROR(decode_binary_request(R"({"id":3})", mesh::allocate(1, true), {}, id),
                     error_code::invalid_argument, "mesh.colors", "without color_material");

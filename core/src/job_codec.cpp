@@ -63,50 +63,72 @@ const char* type_name(element_type t) {
     return "something else";
 }
 
-[[noreturn]] void wrong_type(const std::string& path, const char* expected, element e) {
-    fail(path, std::string("expected ") + expected + ", got " + type_name(e.type()));
+// A field's path (`lights[3].spot_cutoff`), spelt out only when an error
+// names it: reading a valid job builds no strings. A child points at its
+// parent, so it lives within the parent's scope (a call's arguments).
+class field_path {
+public:
+    field_path(const char* name) : key_(name) {}
+    field_path(std::string_view name) : key_(name) {}
+    field_path(const std::string& name) : key_(name) {}
+    field_path member(std::string_view key) const { return {this, key, no_index}; }
+    field_path at(std::size_t index) const { return {this, {}, index}; }
+    std::string str() const {
+        std::string s = parent_ ? parent_->str() : std::string();
+        if (index_ != no_index) return s + "[" + std::to_string(index_) + "]";
+        return s.empty() ? std::string(key_) : s + "." + std::string(key_);
+    }
+
+private:
+    static constexpr std::size_t no_index = static_cast<std::size_t>(-1);
+    field_path(const field_path* parent, std::string_view key, std::size_t index)
+        : parent_(parent), key_(key), index_(index) {}
+    const field_path* parent_ = nullptr;
+    std::string_view key_;
+    std::size_t index_ = no_index;
+};
+
+[[noreturn]] void wrong_type(const field_path& path, const char* expected, element e) {
+    fail(path.str(), std::string("expected ") + expected + ", got " + type_name(e.type()));
 }
 
-[[noreturn]] void unknown_field(const std::string& path) {
-    fail(path, "unknown field (a typo would otherwise silently become a default)");
+[[noreturn]] void unknown_field(const field_path& path) {
+    fail(path.str(), "unknown field (a typo would otherwise silently become a default)");
 }
 
 std::string at(const std::string& path, std::size_t index) { return path + "[" + std::to_string(index) + "]"; }
-std::string member(const std::string& path, std::string_view key) {
-    return path.empty() ? std::string(key) : path + "." + std::string(key);
-}
 
-float to_float(double d, const std::string& path) {
+float to_float(double d, const field_path& path) {
     const float f = static_cast<float>(d);
-    if (!std::isfinite(f)) fail(path, format_number(d) + " is beyond float32's finite range");
+    if (!std::isfinite(f)) fail(path.str(), format_number(d) + " is beyond float32's finite range");
     return f;
 }
 
-float read_number(element e, const std::string& path) {
+float read_number(element e, const field_path& path) {
     double d;
     if (e.get_double().get(d)) wrong_type(path, "a number", e);
     return to_float(d, path);
 }
 
-bool read_bool(element e, const std::string& path) {
+bool read_bool(element e, const field_path& path) {
     bool b;
     if (e.get_bool().get(b)) wrong_type(path, "true or false", e);
     return b;
 }
 
-std::string_view read_string(element e, const std::string& path) {
+std::string_view read_string(element e, const field_path& path) {
     std::string_view s;
     if (e.get_string().get(s)) wrong_type(path, "a string", e);
     return s;
 }
 
-object read_object(element e, const std::string& path) {
+object read_object(element e, const field_path& path) {
     object o;
     if (e.get_object().get(o)) wrong_type(path, "an object", e);
     return o;
 }
 
-array read_array(element e, const std::string& path) {
+array read_array(element e, const field_path& path) {
     array a;
     if (e.get_array().get(a)) wrong_type(path, "an array", e);
     return a;
@@ -123,14 +145,14 @@ std::size_t count(array a) {
 }
 
 template <int N>
-glm::vec<N, float> read_vec(element e, const std::string& path) {
+glm::vec<N, float> read_vec(element e, const field_path& path) {
     const array a = read_array(e, path);
     const std::size_t n = count(a);
-    if (n != N) fail(path, "expected " + std::to_string(N) + " numbers, got " + std::to_string(n));
+    if (n != N) fail(path.str(), "expected " + std::to_string(N) + " numbers, got " + std::to_string(n));
     glm::vec<N, float> v;
     int i = 0;
     for (element x : a) {
-        v[i] = read_number(x, at(path, static_cast<std::size_t>(i)));
+        v[i] = read_number(x, path.at(static_cast<std::size_t>(i)));
         ++i;
     }
     return v;
@@ -151,21 +173,21 @@ void read_floats(array a, const char* path, float* dst) {
 }
 
 template <class Enum, std::size_t N>
-Enum read_enum(element e, const std::string& path, const std::pair<std::string_view, Enum> (&names)[N]) {
+Enum read_enum(element e, const field_path& path, const std::pair<std::string_view, Enum> (&names)[N]) {
     const std::string_view s = read_string(e, path);
-    std::string allowed;
     for (const auto& [name, value] : names) {
         if (s == name) return value;
-        allowed += (allowed.empty() ? "\"" : ", \"") + std::string(name) + "\"";
     }
-    fail(path, "\"" + std::string(s) + "\" is not one of " + allowed);
+    std::string allowed;
+    for (const auto& [name, value] : names) allowed += (allowed.empty() ? "\"" : ", \"") + std::string(name) + "\"";
+    fail(path.str(), "\"" + std::string(s) + "\" is not one of " + allowed);
 }
 
 // ---- the scene ----------------------------------------------------------
 
-void read_material(element e, const std::string& path, material& m) {
+void read_material(element e, const field_path& path, material& m) {
     for (auto [key, v] : read_object(e, path)) {
-        const std::string p = member(path, key);
+        const field_path p = path.member(key);
         if (key == "emission") m.emission = read_vec<4>(v, p);
         else if (key == "ambient") m.ambient = read_vec<4>(v, p);
         else if (key == "diffuse") m.diffuse = read_vec<4>(v, p);
@@ -175,9 +197,9 @@ void read_material(element e, const std::string& path, material& m) {
     }
 }
 
-void read_light(element e, const std::string& path, light& l) {
+void read_light(element e, const field_path& path, light& l) {
     for (auto [key, v] : read_object(e, path)) {
-        const std::string p = member(path, key);
+        const field_path p = path.member(key);
         if (key == "ambient") l.ambient = read_vec<4>(v, p);
         else if (key == "diffuse") l.diffuse = read_vec<4>(v, p);
         else if (key == "specular") l.specular = read_vec<4>(v, p);
@@ -201,7 +223,7 @@ void read_lights(element e, const decode_limits& limits, std::vector<light>& lig
     lights.reserve(n);
     for (element v : a) {
         light l = light::gl_default(lights.size());
-        read_light(v, at("lights", lights.size()), l);
+        read_light(v, field_path("lights").at(lights.size()), l);
         lights.push_back(l);
     }
 }
@@ -232,14 +254,14 @@ std::string_view name_of(Enum value, const std::pair<std::string_view, Enum> (&n
 
 // Reads one top-level job field into `s`; false when `key` is not one.
 bool read_scene_field(std::string_view key, element v, scene& s, const decode_limits& limits) {
-    const std::string p(key);
+    const field_path p(key);
     if (key == "modelview") {
         const array a = read_array(v, p);
         const std::size_t n = count(a);
-        if (n != 16) fail(p, "expected 16 numbers (column-major, as glLoadMatrixf), got " + std::to_string(n));
+        if (n != 16) fail(p.str(), "expected 16 numbers (column-major, as glLoadMatrixf), got " + std::to_string(n));
         std::size_t i = 0;
         for (element x : a) {
-            s.modelview[static_cast<int>(i / 4)][static_cast<int>(i % 4)] = read_number(x, at(p, i));
+            s.modelview[static_cast<int>(i / 4)][static_cast<int>(i % 4)] = read_number(x, p.at(i));
             ++i;
         }
     } else if (key == "normalize") {
@@ -250,13 +272,13 @@ bool read_scene_field(std::string_view key, element v, scene& s, const decode_li
         for (auto [k, m] : read_object(v, p)) {
             if (k == "front") read_material(m, "material.front", s.front);
             else if (k == "back") read_material(m, "material.back", s.back);
-            else unknown_field(member(p, k));
+            else unknown_field(p.member(k));
         }
     } else if (key == "lights") {
         read_lights(v, limits, s.lights);
     } else if (key == "light_model") {
         for (auto [k, x] : read_object(v, p)) {
-            const std::string q = member(p, k);
+            const field_path q = p.member(k);
             if (k == "ambient") s.light_model.ambient = read_vec<4>(x, q);
             else if (k == "local_viewer") s.light_model.local_viewer = read_bool(x, q);
             else if (k == "two_side") s.light_model.two_side = read_bool(x, q);
@@ -266,7 +288,7 @@ bool read_scene_field(std::string_view key, element v, scene& s, const decode_li
     } else if (key == "color_material") {
         color_material cm;
         for (auto [k, x] : read_object(v, p)) {
-            const std::string q = member(p, k);
+            const field_path q = p.member(k);
             if (k == "face") cm.face = read_enum(x, q, face_names);
             else if (k == "mode") cm.mode = read_enum(x, q, mode_names);
             else unknown_field(q);
@@ -274,7 +296,7 @@ bool read_scene_field(std::string_view key, element v, scene& s, const decode_li
         s.color_material = cm;
     } else if (key == "output") {
         for (auto [k, x] : read_object(v, p)) {
-            const std::string q = member(p, k);
+            const field_path q = p.member(k);
             if (k == "clamp") s.output.clamp = read_bool(x, q);
             else if (k == "format") s.output.format = read_enum(x, q, format_names);
             else unknown_field(q);
@@ -292,7 +314,7 @@ mesh read_mesh(element e, const decode_limits& limits) {
         if (key == "positions") positions = v, has_positions = true;
         else if (key == "normals") normals = v, has_normals = true;
         else if (key == "colors") colors = v, has_colors = true;
-        else unknown_field(member("mesh", key));
+        else unknown_field(field_path("mesh").member(key));
     }
     if (!has_positions) fail("mesh.positions", "required (3 numbers per vertex)");
     if (!has_normals) fail("mesh.normals", "required (3 numbers per vertex)");
@@ -391,7 +413,7 @@ request decode_request(element root, const decode_limits& limits, std::string& i
             if (r.op == op_kind::light) j->mesh = read_mesh(v, limits);
             has_mesh = true;
         } else if (!read_scene_field(key, v, j->scene, limits)) {
-            unknown_field(std::string(key));
+            unknown_field(field_path(key));
         }
         if (first_job_field.empty()) first_job_field = std::string(key);
     }
@@ -890,7 +912,7 @@ scene decode_scene(std::string_view json) {
             continue;
         }
         if (key == "mesh") fail("mesh", "a scene file has no mesh: the mesh comes from the mesh file");
-        if (!read_scene_field(key, v, s, limits)) unknown_field(std::string(key));
+        if (!read_scene_field(key, v, s, limits)) unknown_field(field_path(key));
     }
     validate(s);
     return s;

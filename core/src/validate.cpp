@@ -1,7 +1,10 @@
 // The rules of LIGHTING.md's "Decisions" section that make state invalid.
 #include "fflight/validate.hpp"
 
+#include <bit>
 #include <charconv>
+#include <cstdint>
+#include <cstring>
 #include <cmath>
 #include <string_view>
 
@@ -27,53 +30,60 @@ std::string format_number(float value) {
 
 namespace {
 
-void check_finite(float v, const std::string& field) {
-    if (!std::isfinite(v)) fail(field, format_number(v) + " is not a finite number");
+// `path.field`, spelt out only for an error: a valid scene builds no strings.
+std::string join(std::string_view path, std::string_view field) {
+    std::string s(path);
+    if (!field.empty()) (s += '.') += field;
+    return s;
+}
+
+void check_finite(float v, std::string_view path, std::string_view field = {}) {
+    if (!std::isfinite(v)) fail(join(path, field), format_number(v) + " is not a finite number");
 }
 
 template <int N>
-void check_finite(const glm::vec<N, float>& v, const std::string& field) {
+void check_finite(const glm::vec<N, float>& v, std::string_view path, std::string_view field = {}) {
     for (int i = 0; i < N; ++i) {
         if (!std::isfinite(v[i])) {
-            fail(field, "component " + std::to_string(i) + " is " + format_number(v[i]) +
-                            ", not a finite number");
+            fail(join(path, field), "component " + std::to_string(i) + " is " + format_number(v[i]) +
+                                        ", not a finite number");
         }
     }
 }
 
-void check_exponent(float v, const std::string& field) {
-    check_finite(v, field);
-    if (v < 0.0f || v > 128.0f) fail(field, format_number(v) + " is outside [0,128]");
+void check_exponent(float v, std::string_view path, std::string_view field) {
+    check_finite(v, path, field);
+    if (v < 0.0f || v > 128.0f) fail(join(path, field), format_number(v) + " is outside [0,128]");
 }
 
-void validate_material(const material& m, const std::string& path) {
-    check_finite(m.emission, path + ".emission");
-    check_finite(m.ambient, path + ".ambient");
-    check_finite(m.diffuse, path + ".diffuse");
-    check_finite(m.specular, path + ".specular");
-    check_exponent(m.shininess, path + ".shininess");
+void validate_material(const material& m, std::string_view path) {
+    check_finite(m.emission, path, "emission");
+    check_finite(m.ambient, path, "ambient");
+    check_finite(m.diffuse, path, "diffuse");
+    check_finite(m.specular, path, "specular");
+    check_exponent(m.shininess, path, "shininess");
 }
 
-void validate_light(const light& l, const std::string& path) {
-    check_finite(l.ambient, path + ".ambient");
-    check_finite(l.diffuse, path + ".diffuse");
-    check_finite(l.specular, path + ".specular");
-    check_finite(l.position, path + ".position");
-    check_finite(l.spot_direction, path + ".spot_direction");
-    check_exponent(l.spot_exponent, path + ".spot_exponent");
-    check_finite(l.spot_cutoff, path + ".spot_cutoff");
+void validate_light(const light& l, std::string_view path) {
+    check_finite(l.ambient, path, "ambient");
+    check_finite(l.diffuse, path, "diffuse");
+    check_finite(l.specular, path, "specular");
+    check_finite(l.position, path, "position");
+    check_finite(l.spot_direction, path, "spot_direction");
+    check_exponent(l.spot_exponent, path, "spot_exponent");
+    check_finite(l.spot_cutoff, path, "spot_cutoff");
     if (l.spot_cutoff != 180.0f && (l.spot_cutoff < 0.0f || l.spot_cutoff > 90.0f)) {
-        fail(path + ".spot_cutoff", format_number(l.spot_cutoff) + " is outside [0,90] and is not 180");
+        fail(join(path, "spot_cutoff"), format_number(l.spot_cutoff) + " is outside [0,90] and is not 180");
     }
-    check_finite(l.attenuation, path + ".attenuation");
+    check_finite(l.attenuation, path, "attenuation");
     for (int i = 0; i < 3; ++i) {
         if (l.attenuation[i] < 0.0f) {
-            fail(path + ".attenuation", "coefficient " + std::to_string(i) + " is " +
-                                            format_number(l.attenuation[i]) + ", below 0");
+            fail(join(path, "attenuation"), "coefficient " + std::to_string(i) + " is " +
+                                                format_number(l.attenuation[i]) + ", below 0");
         }
     }
     if (l.attenuation == glm::vec3(0.0f)) {
-        fail(path + ".attenuation", "all three coefficients are 0: the light is infinite everywhere");
+        fail(join(path, "attenuation"), "all three coefficients are 0: the light is infinite everywhere");
     }
 }
 
@@ -99,14 +109,26 @@ void validate_modelview(const glm::mat4& m) {
 }  // namespace
 
 void validate_finite(std::span<const float> values, const std::string& field) {
-    // A branch-free pass first: the common case is all finite.
-    bool all_finite = true;
-    for (float v : values) all_finite &= std::isfinite(v);
-    if (all_finite) return;
-    for (std::size_t i = 0; i < values.size(); ++i) {
-        if (!std::isfinite(values[i])) {
-            fail(field + "[" + std::to_string(i) + "]",
-                 format_number(values[i]) + " is not a finite number");
+    // A branch-free pass first, the common case being all finite: a float is
+    // not finite when its exponent bits are all ones. Sixteen at a time in a
+    // vector (the compiler's own vectorizer leaves this loop scalar at -O2).
+    using lanes = std::uint32_t __attribute__((vector_size(64)));
+    constexpr std::uint32_t exponent = 0x7f800000u;
+    lanes bad = {};
+    std::size_t i = 0;
+    for (; i + 16 <= values.size(); i += 16) {
+        lanes x;
+        std::memcpy(&x, values.data() + i, sizeof x);
+        bad |= (x & exponent) == exponent;
+    }
+    std::uint32_t any = 0;
+    for (int k = 0; k < 16; ++k) any |= bad[k];
+    for (; i < values.size(); ++i) any |= (std::bit_cast<std::uint32_t>(values[i]) & exponent) == exponent;
+    if (any == 0) return;
+    for (std::size_t k = 0; k < values.size(); ++k) {
+        if (!std::isfinite(values[k])) {
+            fail(field + "[" + std::to_string(k) + "]",
+                 format_number(values[k]) + " is not a finite number");
         }
     }
 }
