@@ -903,14 +903,14 @@ TEST_CASE("binary envelopes are held to the same rules", "[protocol]") {
                     "mesh.normals[7]", "NaN");
     }
     SECTION("a non-finite value anywhere in a big section is found and named") {
-        // Validation checks 16 values at a time and then the rest one by one: every place
+        // Validation checks 4 values at a time and then the rest one by one: every place
         // (first and last of a block, the tail) and every kind (NaN, either infinity).
-        const std::size_t n = 1001;  // 3003 floats: 187 blocks of 16, and 11 more
+        const std::size_t n = 1001;  // 3003 floats: 750 blocks of 4, and 3 more
         const float bad[] = {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
                              -std::numeric_limits<float>::infinity()};
         const char* names[] = {"NaN", "infinity", "-infinity"};
-        for (const std::size_t at : {std::size_t{0}, std::size_t{15}, std::size_t{16}, std::size_t{1600},
-                                     std::size_t{2991}, std::size_t{2992}, std::size_t{3002}}) {
+        for (const std::size_t at : {std::size_t{0}, std::size_t{3}, std::size_t{4}, std::size_t{1601},
+                                     std::size_t{2999}, std::size_t{3000}, std::size_t{3002}}) {
             for (int k = 0; k < 3; ++k) {
                 job j = make_job(scene{}, n);
                 j.mesh.position_data()[at] = bad[k];

@@ -109,22 +109,26 @@ void validate_modelview(const glm::mat4& m) {
 }  // namespace
 
 void validate_finite(std::span<const float> values, const std::string& field) {
-    // A branch-free pass first, the common case being all finite: a float is
-    // not finite when its exponent bits are all ones. Sixteen at a time in a
-    // vector (the compiler's own vectorizer leaves this loop scalar at -O2).
-    using lanes = std::uint32_t __attribute__((vector_size(64)));
-    constexpr std::uint32_t exponent = 0x7f800000u;
-    lanes bad = {};
+    // A branch-free pass first, the common case being all finite. A float is
+    // not finite when its bits without the sign are at least infinity's
+    // (0x7f800000), which is when adding 0x00800000 to them sets bit 31: an
+    // and, an add and an or per value, four at a time in an SSE2-sized vector
+    // (the compiler's own vectorizer leaves the plain loop scalar at -O2).
+    using lanes = std::uint32_t __attribute__((vector_size(16)));
+    static_assert(sizeof(lanes) == 4 * sizeof(float));
+    constexpr std::uint32_t magnitude = 0x7fffffffu, carry = 0x00800000u;
+    lanes seen = {};
     std::size_t i = 0;
-    for (; i + 16 <= values.size(); i += 16) {
+    for (; i + 4 <= values.size(); i += 4) {
         lanes x;
         std::memcpy(&x, values.data() + i, sizeof x);
-        bad |= (x & exponent) == exponent;
+        seen |= (x & magnitude) + carry;
     }
-    std::uint32_t any = 0;
-    for (int k = 0; k < 16; ++k) any |= bad[k];
-    for (; i < values.size(); ++i) any |= (std::bit_cast<std::uint32_t>(values[i]) & exponent) == exponent;
-    if (any == 0) return;
+    std::uint32_t part[4];
+    std::memcpy(part, &seen, sizeof part);
+    std::uint32_t any = part[0] | part[1] | part[2] | part[3];
+    for (; i < values.size(); ++i) any |= (std::bit_cast<std::uint32_t>(values[i]) & magnitude) + carry;
+    if ((any & 0x80000000u) == 0) return;
     for (std::size_t k = 0; k < values.size(); ++k) {
         if (!std::isfinite(values[k])) {
             fail(field + "[" + std::to_string(k) + "]",
