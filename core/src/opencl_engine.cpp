@@ -184,6 +184,17 @@ struct opencl_engine::device_state {
     host_buffer zeros_table, chunk_table, job_table, light_table, dummy;
     host_buffer in_positions, in_normals, in_colors;
     host_buffer out[4];
+
+    // Buffer objects over the host memory above, kept from launch to launch
+    // while it stays where it is (creating and releasing ten per launch cost
+    // small batches more than their kernel). After the memory they wrap, so
+    // they are released first.
+    struct wrapped {
+        const void* host = nullptr;
+        std::size_t bytes = 0;
+        cl::handle<cl_mem> mem;
+    };
+    wrapped wrapped_args[10];
 };
 
 opencl_engine::opencl_engine(const opencl_options& options) {
@@ -465,33 +476,55 @@ void opencl_engine::run(std::size_t device, std::span<job* const> jobs, std::spa
         }
     }
 
-    // Wrap host memory in buffers (no copies: CL_MEM_USE_HOST_PTR, page-aligned).
+    // Wrap host memory in buffers (no copies: CL_MEM_USE_HOST_PTR, page-aligned):
+    // the device's own memory in the buffers it keeps (over all of it, whatever
+    // this launch uses: the kernel stays within chunk_count), a lone job's in
+    // buffers for this launch.
     cl_int status = CL_SUCCESS;
-    auto wrap = [&](void* ptr, std::size_t bytes, cl_mem_flags flags) {
-        if (ptr == nullptr) {
-            ptr = d.dummy.data();
-            bytes = d.dummy.size();
-        }
+    auto create = [&](void* ptr, std::size_t bytes, cl_mem_flags flags) {
         cl::handle<cl_mem> m(clCreateBuffer(context_.get(), flags | CL_MEM_USE_HOST_PTR, bytes, ptr, &status));
         cl::check(status, "clCreateBuffer(CL_MEM_USE_HOST_PTR)");
         return m;
     };
-    cl::handle<cl_mem> mem[11];
-    mem[0] = wrap(positions, vertices * 3 * sizeof(float), CL_MEM_READ_ONLY);
-    mem[1] = wrap(normals, vertices * 3 * sizeof(float), CL_MEM_READ_ONLY);
-    mem[2] = wrap(colors, vertices * 4 * sizeof(float), CL_MEM_READ_ONLY);
-    mem[3] = wrap(table, chunks * sizeof(int), CL_MEM_READ_ONLY);
-    mem[4] = wrap(d.job_table.data(), d.records.jobs.size() * sizeof(glm::vec4), CL_MEM_READ_ONLY);
-    mem[5] = wrap(light_bytes ? d.light_table.data() : nullptr, light_bytes, CL_MEM_READ_ONLY);
-    for (int k = 0; k < 4; ++k) mem[6 + k] = wrap(out[k], vertices * out_bpv, CL_MEM_WRITE_ONLY);
+    cl::handle<cl_mem> this_launch[10];
+    cl_mem mem[10] = {};
+    auto wrap_own = [&](int arg, host_buffer* b, cl_mem_flags flags) {
+        if (b == nullptr) b = &d.dummy;  // an argument the batch does not use
+        device_state::wrapped& w = d.wrapped_args[arg];
+        if (w.host != b->data() || w.bytes != b->size() || !w.mem) {
+            w.mem = create(b->data(), b->size(), flags);
+            w.host = b->data();
+            w.bytes = b->size();
+        }
+        mem[arg] = w.mem.get();
+    };
+    auto wrap_job = [&](int arg, void* ptr, std::size_t bytes, cl_mem_flags flags) {
+        if (ptr == nullptr) return wrap_own(arg, nullptr, flags);
+        this_launch[arg] = create(ptr, bytes, flags);
+        mem[arg] = this_launch[arg].get();
+    };
+    if (single) {
+        wrap_job(0, positions, vertices * 3 * sizeof(float), CL_MEM_READ_ONLY);
+        wrap_job(1, normals, vertices * 3 * sizeof(float), CL_MEM_READ_ONLY);
+        wrap_job(2, colors, vertices * 4 * sizeof(float), CL_MEM_READ_ONLY);
+        wrap_own(3, &d.zeros_table, CL_MEM_READ_ONLY);
+        for (int k = 0; k < 4; ++k) wrap_job(6 + k, out[k], vertices * out_bpv, CL_MEM_WRITE_ONLY);
+    } else {
+        wrap_own(0, &d.in_positions, CL_MEM_READ_ONLY);
+        wrap_own(1, &d.in_normals, CL_MEM_READ_ONLY);
+        wrap_own(2, any_colors ? &d.in_colors : nullptr, CL_MEM_READ_ONLY);
+        wrap_own(3, &d.chunk_table, CL_MEM_READ_ONLY);
+        for (int k = 0; k < 4; ++k) wrap_own(6 + k, out[k] ? &d.out[k] : nullptr, CL_MEM_WRITE_ONLY);
+    }
+    wrap_own(4, &d.job_table, CL_MEM_READ_ONLY);
+    wrap_own(5, light_bytes ? &d.light_table : nullptr, CL_MEM_READ_ONLY);
 
     // The batch's own variant once built; the generic one until then.
     const program_key exact{d.records.features, unorm8};
     const bool use_exact = specialize_ && program_ready(exact);
     const cl_kernel kernel = kernel_for(d, use_exact ? exact : program_key{FFL_FEATURE_ALL, unorm8});
     for (cl_uint a = 0; a < 10; ++a) {
-        cl_mem m = mem[a].get();
-        cl::check(clSetKernelArg(kernel, a, sizeof(cl_mem), &m), "clSetKernelArg");
+        cl::check(clSetKernelArg(kernel, a, sizeof(cl_mem), &mem[a]), "clSetKernelArg");
     }
     const cl_int chunk_count = static_cast<cl_int>(chunks);
     cl::check(clSetKernelArg(kernel, 10, sizeof chunk_count, &chunk_count), "clSetKernelArg");
@@ -501,12 +534,15 @@ void opencl_engine::run(std::size_t device, std::span<job* const> jobs, std::spa
     cl::check(clEnqueueNDRangeKernel(d.queue.get(), kernel, 1, nullptr, &global, &local, 0, nullptr, nullptr),
               "clEnqueueNDRangeKernel");
     // Map the outputs for the host (a no-op copy-wise with host pointers).
+    // Not blocking: the in-order queue runs the maps after the kernel, and the
+    // one clFinish below waits for all of it (a blocking map would put this
+    // thread to sleep and wake it once more per launch).
     for (int k = 0; k < 4; ++k) {
         if (out[k] == nullptr) continue;
-        void* p = clEnqueueMapBuffer(d.queue.get(), mem[6 + k].get(), CL_TRUE, CL_MAP_READ, 0, vertices * out_bpv, 0,
+        void* p = clEnqueueMapBuffer(d.queue.get(), mem[6 + k], CL_FALSE, CL_MAP_READ, 0, vertices * out_bpv, 0,
                                      nullptr, nullptr, &status);
         cl::check(status, "clEnqueueMapBuffer");
-        cl::check(clEnqueueUnmapMemObject(d.queue.get(), mem[6 + k].get(), p, 0, nullptr, nullptr),
+        cl::check(clEnqueueUnmapMemObject(d.queue.get(), mem[6 + k], p, 0, nullptr, nullptr),
                   "clEnqueueUnmapMemObject");
     }
     cl::check(clFinish(d.queue.get()), "clFinish");
