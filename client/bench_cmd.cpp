@@ -211,6 +211,7 @@ class bench {
     };
 
     static constexpr auto first_backoff = std::chrono::milliseconds(10);
+    static constexpr auto pacing_tick = std::chrono::microseconds(250);  // the open loop's clock
     static constexpr auto max_backoff = std::chrono::milliseconds(500);
 
     static clock_type::duration to_duration(double seconds) {
@@ -303,15 +304,24 @@ class bench {
             stop();
     }
 
-    // The open loop's clock: job k is due at start + k / rate.
+    // The open loop's clock: job k is due at start + k / rate. It ticks at
+    // most every pacing_tick: a job due between two ticks goes out at the
+    // next one, never early, its latency counted from its due time all the
+    // same. (A timer per job at 10,000 jobs/s cost the client more than its
+    // sends: each re-arms the reactor's timerfd, two system calls. wrk2's
+    // clock ticks by the millisecond.)
     asio::awaitable<void> schedule() {
         asio::steady_timer timer(io_);
         const double interval = 1.0 / s_.rate;
+        auto tick = clock_type::time_point::min();
         for (std::uint64_t k = 0;; ++k) {
             const auto due = start_ + to_duration(static_cast<double>(k) * interval);
             if (!issuing(due)) break;
-            timer.expires_at(due);
-            co_await timer.async_wait(use_tuple);
+            if (due > tick) {
+                tick = std::max(due, clock_type::now() + pacing_tick);
+                timer.expires_at(tick);
+                co_await timer.async_wait(use_tuple);
+            }
             // Round-robin over the channels connected, else over those
             // reconnecting (the job waits in the queue, its latency running).
             channel* to = nullptr;
@@ -607,7 +617,7 @@ int bench_command(int argc, char** argv) {
         {{"--server", "HOST:PORT,...", "server(s); connections are spread over them",
           "127.0.0.1:7878"},
          {"--concurrency", "C", "closed loop: C connections, one job in flight each", "16"},
-         {"--rate", "R", "open loop: R jobs per second, latency from each job's due time", ""},
+         {"--rate", "R", "open loop: R jobs per second (sent on a 0.25 ms clock, never early), latency from each job's due time", ""},
          {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
          {"--duration", "SECONDS", "how long to measure", "10"},
          {"--requests", "N", "measure N jobs instead of a duration", ""},
