@@ -120,8 +120,19 @@ void session::close_now() {
 void session::finish() {
     asio::post(socket_.get_executor(), [self = shared_from_this()] {
         self->finishing_ = true;
+        // What the client had sent by now is read (and answered) before the
+        // connection closes: the bytes waiting in the socket count too.
+        boost::system::error_code ec;
+        const std::size_t waiting = self->socket_.available(ec);
+        self->finish_at_ = self->received_ + (ec ? 0 : waiting);
         self->notify(self->writer_wakeup_);
     });
+}
+
+bool session::finished() const {
+    // The reader waits on the socket (so what it has buffered is handled),
+    // it has read everything sent before finish(), and every answer is out.
+    return finishing_ && reading_ && received_ >= finish_at_ && in_flight_.load() == 0;
 }
 
 asio::awaitable<void> session::linger() {
@@ -154,8 +165,10 @@ void session::message_started() {
 // in when the timer wins the race.)
 asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::read_some(asio::mutable_buffer b) {
     reading_ = true;
+    if (finishing_) notify(writer_wakeup_);  // it may be done now
     auto result = co_await socket_.async_read_some(b, use_tuple);
     reading_ = false;
+    received_ += std::get<1>(result);
     if (timed_out_) std::get<0>(result) = asio::error::timed_out;
     // Bytes a read took in as the connection closed are not a request: one
     // read now could no longer be answered.
@@ -595,7 +608,8 @@ asio::awaitable<void> session::write_loop() {
     std::vector<asio::const_buffer> buffers;
     while (!closed_) {
         if (queue_.empty()) {
-            if ((reading_done_ || finishing_) && in_flight_.load() == 0) break;  // every request answered
+            if (reading_done_ && in_flight_.load() == 0) break;  // every request answered
+            if (finished()) break;
             writer_wakeup_.expires_at(clock_type::time_point::max());
             co_await writer_wakeup_.async_wait(use_tuple);
             continue;

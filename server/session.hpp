@@ -31,8 +31,9 @@ public:
     void start();
     // Thread-safe: closes the connection now.
     void close();
-    // For the end of a drain: closes once the requests already read are
-    // answered and written (one read meanwhile is answered too).
+    // For the end of a drain: closes once every request the client had sent
+    // by now (read already, or waiting in the socket) is answered and written;
+    // those read from here on are answered `unavailable` by the handler.
     void finish();
     // Requests read but not yet answered.
     std::size_t in_flight() const { return in_flight_.load(); }
@@ -110,7 +111,10 @@ private:
     std::deque<outgoing> queue_;
     std::atomic<std::size_t> in_flight_{0};
     bool reading_done_ = false;
-    bool finishing_ = false;  // finish(): close when nothing is in flight
+    bool finishing_ = false;  // finish(): close once what was sent before it is answered
+    std::uint64_t received_ = 0;   // bytes read from the socket
+    std::uint64_t finish_at_ = 0;  // received_ plus what waited in the socket at finish()
+    bool finished() const;
     bool peer_done_ = false;  // the peer ended its side of the stream
     bool closed_ = false;
 };
