@@ -35,6 +35,9 @@ constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
 namespace {
 
 constexpr auto drain_poll = std::chrono::milliseconds(20);
+// At the drain's end, how long a connection may take to answer what its
+// client had sent by then (session::finish).
+constexpr auto finish_timeout = std::chrono::seconds(5);
 constexpr auto refuse_timeout = std::chrono::seconds(2);
 
 tcp::endpoint resolve(asio::io_context& ioc, const endpoint& e) {
@@ -212,9 +215,12 @@ private:
             timer.expires_after(drain_poll);
             co_await timer.async_wait(use_tuple);
         }
-        // Requests read since the count above (answered `unavailable`) are
-        // answered before their connection closes: finish, not close.
-        for (const auto& s : live_sessions()) s->finish();
+        // Requests read since the count above, or waiting in a connection
+        // (answered `unavailable`), are answered before their connection
+        // closes: finish, not close; for a few seconds at most, none once the
+        // grace period is over.
+        const auto give_up = std::min(deadline, std::chrono::steady_clock::now() + finish_timeout);
+        for (const auto& s : live_sessions()) s->finish(give_up);
         metrics_acceptor_.close(ec);
         signals_.cancel(ec);
     }

@@ -28,6 +28,7 @@ constexpr std::size_t initial_buffer = 64 * 1024;
 constexpr std::size_t max_id_envelope = 1 << 20;  // read an oversized frame's envelope for its id up to this
 constexpr auto linger_timeout = std::chrono::seconds(2);  // reading what a closed connection's client still sends
 
+
 // The id of a request whose text starts `{"id":…` (what fflight and most
 // clients write), from a prefix too long or too partial to parse whole;
 // "null" otherwise. So a refused line's answer still names its request.
@@ -117,14 +118,15 @@ void session::close_now() {
     asio::co_spawn(socket_.get_executor(), linger(), asio::detached);
 }
 
-void session::finish() {
-    asio::post(socket_.get_executor(), [self = shared_from_this()] {
+void session::finish(clock_type::time_point give_up) {
+    asio::post(socket_.get_executor(), [self = shared_from_this(), give_up] {
         self->finishing_ = true;
         // What the client had sent by now is read (and answered) before the
         // connection closes: the bytes waiting in the socket count too.
         boost::system::error_code ec;
         const std::size_t waiting = self->socket_.available(ec);
         self->finish_at_ = self->received_ + (ec ? 0 : waiting);
+        self->finish_deadline_ = give_up;
         self->notify(self->writer_wakeup_);
     });
 }
@@ -607,10 +609,11 @@ void session::enqueue(outgoing&& m) {
 asio::awaitable<void> session::write_loop() {
     std::vector<asio::const_buffer> buffers;
     while (!closed_) {
+        if (finishing_ && clock_type::now() >= finish_deadline_) break;  // finish() gives up (a flood)
         if (queue_.empty()) {
             if (reading_done_ && in_flight_.load() == 0) break;  // every request answered
             if (finished()) break;
-            writer_wakeup_.expires_at(clock_type::time_point::max());
+            writer_wakeup_.expires_at(finishing_ ? finish_deadline_ : clock_type::time_point::max());
             co_await writer_wakeup_.async_wait(use_tuple);
             continue;
         }

@@ -32,9 +32,11 @@ public:
     // Thread-safe: closes the connection now.
     void close();
     // For the end of a drain: closes once every request the client had sent
-    // by now (read already, or waiting in the socket) is answered and written;
-    // those read from here on are answered `unavailable` by the handler.
-    void finish();
+    // by now (read already, or waiting in the socket) is answered and written
+    // (those read from here on are answered `unavailable` by the handler), or
+    // at `give_up`, whatever is left (a client flooding a draining server
+    // never lets its reader catch up).
+    void finish(std::chrono::steady_clock::time_point give_up);
     // Requests read but not yet answered.
     std::size_t in_flight() const { return in_flight_.load(); }
 
@@ -114,6 +116,7 @@ private:
     bool finishing_ = false;  // finish(): close once what was sent before it is answered
     std::uint64_t received_ = 0;   // bytes read from the socket
     std::uint64_t finish_at_ = 0;  // received_ plus what waited in the socket at finish()
+    std::chrono::steady_clock::time_point finish_deadline_{};  // finish()'s give_up
     bool finished() const;
     bool peer_done_ = false;  // the peer ended its side of the stream
     bool closed_ = false;
