@@ -28,7 +28,6 @@ constexpr std::size_t initial_buffer = 64 * 1024;
 constexpr std::size_t max_id_envelope = 1 << 20;  // read an oversized frame's envelope for its id up to this
 constexpr auto linger_timeout = std::chrono::seconds(2);  // reading what a closed connection's client still sends
 
-
 // The id of a request whose text starts `{"id":…` (what fflight and most
 // clients write), from a prefix too long or too partial to parse whole;
 // "null" otherwise. So a refused line's answer still names its request.
