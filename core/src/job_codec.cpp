@@ -96,8 +96,6 @@ private:
     fail(path.str(), "unknown field (a typo would otherwise silently become a default)");
 }
 
-std::string at(const std::string& path, std::size_t index) { return path + "[" + std::to_string(index) + "]"; }
-
 float to_float(double d, const field_path& path) {
     const float f = static_cast<float>(d);
     if (!std::isfinite(f)) fail(path.str(), format_number(d) + " is beyond float32's finite range");
@@ -164,10 +162,10 @@ void read_floats(array a, const char* path, float* dst) {
     for (element v : a) {
         double d;
         if (v.get_double().get(d)) [[unlikely]]
-            wrong_type(at(path, i), "a number", v);
+            wrong_type(field_path(path).at(i), "a number", v);
         const float f = static_cast<float>(d);
         if (!std::isfinite(f)) [[unlikely]]
-            fail(at(path, i), format_number(d) + " is beyond float32's finite range");
+            fail(field_path(path).at(i).str(), format_number(d) + " is beyond float32's finite range");
         dst[i++] = f;
     }
 }
@@ -648,7 +646,7 @@ host_buffer read_color_array(element e, const std::string& path, color_format fo
         std::size_t i = 0;
         for (element v : a) {
             std::uint64_t u;
-            if (v.get_uint64().get(u) || u > 255) fail(at(path, i), "expected an integer in [0,255]");
+            if (v.get_uint64().get(u) || u > 255) fail(field_path(path).at(i).str(), "expected an integer in [0,255]");
             b.as<unsigned char>()[i++] = static_cast<unsigned char>(u);
         }
     }
