@@ -297,6 +297,23 @@ TEST_CASE("read and idle timeouts close connections that hold resources", "[serv
     }
 }
 
+TEST_CASE("the write timeout closes a connection whose client does not take its answers", "[server]") {
+    server_process s = server_process::start({"--write-timeout", "1", "--verbose"});
+    // 16 MB of float32 colors, more than loopback's socket buffers hold: the
+    // answer's write stays pending while the client reads nothing.
+    connection c = s.connect();
+    send_job(c, make_job(base_seed + 500, 1 << 20), wire_encoding::binary, "1");
+    const auto give_up = std::chrono::steady_clock::now() + 20s;
+    while (s.log().find("write timeout") == std::string::npos && std::chrono::steady_clock::now() < give_up)
+        std::this_thread::sleep_for(50ms);
+    INFO(s.log());
+    CHECK(s.log().find("write timeout") != std::string::npos);
+    // The server keeps serving others.
+    connection other = s.connect();
+    other.send(small_job_json("2"), io_timeout);
+    CHECK(other.receive(io_timeout).ok);
+}
+
 TEST_CASE("malformed and vanishing clients are answered or closed as documented", "[server]") {
     server_process s = server_process::start();
     connection bystander = s.connect();
