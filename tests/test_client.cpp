@@ -670,10 +670,14 @@ TEST_CASE("fflight bench reconnects past a server killed and restarted on the sa
         CHECK(code == "connection_error");
         errors += n.get<std::uint64_t>();
     }
-    CHECK(errors <= static_cast<std::uint64_t>(concurrency));  // at most one in flight each
+    // At most one in flight each when the server dies, and once more for a
+    // connection that, reopened at once, was taken into the dying server's
+    // listen queue before its exit closed it (seen under load: 6 errors and
+    // 6 reconnects over 4 connections).
+    CHECK(errors <= static_cast<std::uint64_t>(2 * concurrency));
     CHECK(jobs + errors == requests);
     CHECK(reconnects >= 1);
-    CHECK(reconnects <= static_cast<std::uint64_t>(concurrency));
+    CHECK(reconnects <= static_cast<std::uint64_t>(2 * concurrency));
     CHECK(server_jobs(second) > 0.0);  // the rest ran on the restarted server
     CHECK(contains(r.err, "reconnecting"));
 }
