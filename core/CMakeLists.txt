@@ -10,6 +10,7 @@ add_library(fflight_core STATIC
     src/geometry.cpp
     src/host_buffer.cpp
     src/job_codec.cpp
+    src/json_bulk.cpp
     src/kernel_records.cpp
     src/opencl.cpp
     src/opencl_engine.cpp

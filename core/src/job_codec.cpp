@@ -5,12 +5,14 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 
 #include <nlohmann/json.hpp>
 #include <simdjson.h>
 
+#include "fflight/json_bulk.hpp"
 #include "fflight/validate.hpp"
 
 namespace fflight {
@@ -369,6 +371,15 @@ element parse(std::string_view text, bool padded) {
     return root;
 }
 
+// Texts from this size up may take json_bulk's fast path for their arrays.
+constexpr std::size_t bulk_bytes = 16384;
+
+// What json_bulk left of a big text: an object, or false (the caller then
+// reads the whole text, which names whatever is wrong).
+bool parse_envelope(const std::string& text, element& root, object& o) {
+    return !thread_parser().parse(text).get(root) && !root.get_object().get(o);
+}
+
 std::string id_text(element e) {
     switch (e.type()) {
         case element_type::STRING:
@@ -390,7 +401,9 @@ void check_token(object o, op_kind op, const decode_limits& limits) {
     if (!limits.token->matches(given)) throw error(error_code::unauthorized, "token", "not the server's token");
 }
 
-// The envelope of every request: id, op, token, the job's fields, and (JSON only) the mesh.
+// The envelope of every request: id, op, token, the job's fields, and (JSON
+// only) the mesh; `binary_mesh` the vertex arrays when they were read apart
+// (a binary frame's sections, or json_bulk's arrays of a big JSON job).
 request decode_request(element root, const decode_limits& limits, std::string& id, mesh* binary_mesh) {
     object o;
     if (root.get_object().get(o)) fail("", std::string("a request is a JSON object, not ") + type_name(root.type()));
@@ -757,6 +770,21 @@ void append_json_floats(std::string& out, const float* values, std::size_t count
 }
 
 request decode_json_request(std::string_view text, bool padded, const decode_limits& limits, std::string& id) {
+    // A big job: its vertex arrays read by json_bulk, the rest by simdjson's
+    // DOM, when both are plain; anything else (errors included) is read
+    // whole below, as a small job is, so the answer is the same either way.
+    if (text.size() >= bulk_bytes) {
+        if (auto split = json_bulk::split_mesh(text, limits.max_vertices)) {
+            element root;
+            object o;
+            element op;
+            std::string_view op_name = "light";
+            if (parse_envelope(split->envelope, root, o) &&
+                (o["op"].get(op) || !op.get_string().get(op_name)) && op_name == "light") {
+                return decode_request(root, limits, id, &split->vertices);
+            }
+        }
+    }
     return decode_request(parse(text, padded), limits, id, nullptr);
 }
 
@@ -950,7 +978,21 @@ std::string encode_simple_request(std::string_view id, op_kind op, std::string_v
     return "{\"id\":" + std::string(id) + token_member(token) + ",\"op\":\"" + std::string(to_string(op)) + "\"}\n";
 }
 
-response decode_json_response(std::string_view text) { return read_response(parse(text, false), nullptr); }
+response decode_json_response(std::string_view text) {
+    // A big answer's float32 colors read by json_bulk, as a big job's mesh is
+    // (an answer with a "format" is left whole: unorm8 are integers).
+    if (text.size() >= bulk_bytes) {
+        if (auto split = json_bulk::split_colors(text)) {
+            element root;
+            object o;
+            element format;
+            if (parse_envelope(split->envelope, root, o) && o["format"].get(format)) {
+                return read_response(root, &split->colors);
+            }
+        }
+    }
+    return read_response(parse(text, false), nullptr);
+}
 
 response decode_binary_response(std::string_view envelope_text, lit_colors colors) {
     return read_response(parse(envelope_text, false), &colors);

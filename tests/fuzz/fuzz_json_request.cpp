@@ -6,9 +6,12 @@
 // only documented errors, answers that read back, and accepted jobs that are
 // valid and round-trip bit-exactly through both encodings. Each line is also
 // decoded as a server with a required token would, which must refuse it as
-// unauthorized or treat it alike.
+// unauthorized or treat it alike. And each line grown past 16 KiB with
+// trailing spaces, so that a big job's fast path for its arrays (json_bulk)
+// reads it, must be decoded as the line itself.
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include "fuzz_support.hpp"
@@ -29,6 +32,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         const std::string d = difference(padded, unpadded);
         FUZZ_ASSERT(d.empty(), "padded and unpadded decoding disagree: " + d);
         check(padded);
+        std::string grown(line);
+        grown.append(16384, ' ');
+        const std::string g = difference(padded, decode_json_line(grown, true));
+        FUZZ_ASSERT(g.empty(), "the line grown past json_bulk's threshold decodes otherwise: " + g);
         // The same line at a server that requires a token (--token-file).
         const outcome with_token = decode_json_line(line, true, token_limits());
         check(with_token, token_limits());
