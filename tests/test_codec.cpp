@@ -648,6 +648,25 @@ TEST_CASE("append_json_floats writes shortest round-trip text and ±FLT_MAX for 
     const auto parsed = nlohmann::json::parse(out);
     CHECK(static_cast<float>(parsed[0].get<double>()) == FLT_MAX);
     CHECK(static_cast<float>(parsed[1].get<double>()) == -FLT_MAX);
+
+    // Repeats within a lane of four (a color's alpha, say) are copied from
+    // the lane's last text: long and short texts, repeated and not, zeros of
+    // both signs and infinities, against each value written on its own.
+    const float lane_values[] = {0.8f,  -1.17549435e-38f, 0.0f,  -0.0f, 1.0f, 3.4028235e38f,
+                                 1e-7f, std::numeric_limits<float>::infinity(), 0.25f};
+    std::vector<float> rgba;
+    std::string expected = "[";
+    for (std::size_t i = 0; i < 400; ++i) {
+        const float x = lane_values[(i % 4 == 3 ? 0 : (i * i / 7) % 3 == 0 ? i / 4 : i / 8) % std::size(lane_values)];
+        rgba.push_back(x);
+        std::string one;
+        append_json_floats(one, &x, 1);
+        expected += (i ? "," : "") + one.substr(1, one.size() - 2);
+    }
+    expected += "]";
+    out.clear();
+    append_json_floats(out, rgba.data(), rgba.size());
+    CHECK(out == expected);
 }
 
 TEST_CASE("simple requests encode and decode", "[protocol]") {

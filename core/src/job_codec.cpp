@@ -458,12 +458,33 @@ void append_float(char*& p, float v) {
     p = std::to_chars(p, p + 24, v).ptr;
 }
 
-// `count` floats as a JSON array at p; returns the end. At most 16 bytes a value.
+// `count` floats as a JSON array at p; returns the end. At most 16 bytes a
+// value. Colors come as RGBA: the text of each lane's last value is kept, and
+// a value that repeats its lane's last (alpha, for one, is the same for every
+// vertex of most jobs) is copied, not written again.
 char* write_json_floats(char* p, const float* values, std::size_t count) {
+    struct last_text {
+        std::uint32_t bits = 0;  // +0, written "0"
+        std::uint8_t length = 1;
+        char text[16] = {'0'};
+    };
+    last_text lanes[4];
     *p++ = '[';
     for (std::size_t i = 0; i < count; ++i) {
         if (i) *p++ = ',';
+        std::uint32_t bits;
+        std::memcpy(&bits, &values[i], sizeof bits);
+        last_text& last = lanes[i & 3];
+        if (bits == last.bits) {
+            std::memcpy(p, last.text, sizeof last.text);  // the buffer has 16 bytes a value
+            p += last.length;
+            continue;
+        }
+        char* const start = p;
         append_float(p, values[i]);
+        last.bits = bits;
+        last.length = static_cast<std::uint8_t>(p - start);
+        std::memcpy(last.text, start, sizeof last.text);  // whole: a call for a length that varies costs more
     }
     *p++ = ']';
     return p;
