@@ -413,6 +413,14 @@ TEST_CASE("a big JSON job takes the fast path and reads back bit-exactly", "[pro
         check_same_scene(j.scene, r.job->scene);
         check_same_mesh(j.mesh, r.job->mesh);
     }
+    SECTION("one-digit numbers: a comma at the same place of every 16 bytes, counted past 255") {
+        const auto zero = [](std::size_t i) { return std::string(1, static_cast<char>('0' + i % 10)); };
+        const std::string text = big_job_text(20000, zero);
+        REQUIRE(json_bulk::split_mesh(text, 1u << 24).has_value());
+        const request r = decode(text);
+        REQUIRE(r.job);
+        check_mesh_reads(r.job->mesh, 20000, zero, false);
+    }
     SECTION("random floats in shortest, 9-digit and %f form") {
         std::mt19937 rng(1214);
         std::uniform_real_distribution<float> unit(-3.0f, 3.0f);

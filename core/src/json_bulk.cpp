@@ -71,7 +71,7 @@ bool read_key(const char*& p, const char* end, std::string_view& key) {
 
 // The commas in [p, q), 16 bytes at a time.
 std::size_t count_commas(const char* p, const char* q) {
-    using bytes16 = signed char __attribute__((vector_size(16)));
+    using bytes16 = unsigned char __attribute__((vector_size(16)));  // counts to 255, wrapping nothing
     const bytes16 comma = bytes16{} + ',';
     std::size_t n = 0;
     while (q - p >= 16) {
@@ -81,7 +81,7 @@ std::size_t count_commas(const char* p, const char* q) {
         for (std::size_t i = 0; i < blocks; ++i, p += 16) {
             bytes16 b;
             std::memcpy(&b, p, sizeof b);
-            lanes -= b == comma;  // -1 where a comma is
+            lanes -= (bytes16)(b == comma);  // all ones (-1) where a comma is
         }
         unsigned char sums[16];
         std::memcpy(sums, &lanes, sizeof sums);
