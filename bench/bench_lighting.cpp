@@ -11,7 +11,7 @@
 // and the codec on the JSON path (64k and 1M vertices × 8 lights), each one
 // thread, with a bytes_per_s counter (the JSON text's size):
 //
-//   BM_json_decode_request/V/L   the server parsing a job (simdjson)
+//   BM_json_decode_request/V/L   the server parsing a job (json_bulk and simdjson)
 //   BM_json_encode_response/V/L  the server writing its colors (std::to_chars)
 //   BM_json_encode_request/V/L   the client writing a job
 //   BM_json_decode_response/V/L  the client parsing the colors

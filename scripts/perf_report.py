@@ -247,10 +247,10 @@ def build(perf_dir, doc_path, png_path, mode):
             lines.append("")
 
     # -- the JSON codec
-    codec = [("BM_json_decode_request", "server: parse a job (simdjson)"),
-             ("BM_json_encode_response", "server: write the colors (std::to_chars)"),
+    codec = [("BM_json_decode_request", "server: parse a job (json_bulk for the arrays, simdjson for the rest)"),
+             ("BM_json_encode_response", "server: write the colors (std::to_chars, lane repeats copied)"),
              ("BM_json_encode_request", "client: write a job"),
-             ("BM_json_decode_response", "client: parse the colors")]
+             ("BM_json_decode_response", "client: parse the colors (json_bulk)")]
     codec_sizes = sorted({k[1] for k in rows if k[0] in dict(codec)})
     if codec_sizes:
         lines.append("### The JSON codec, one thread: MB/s of JSON text (M vertices/s)")
