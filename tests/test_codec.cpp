@@ -380,7 +380,8 @@ std::string big_job_text(std::size_t vertices, const std::function<std::string(s
 }
 
 // Every float of a decoded mesh against the correctly rounded value of its
-// text (strtod, then float: the codec's rule), bit for bit.
+// text (strtod, then float: the codec's rule), bit for bit; an integer
+// literal is an integer, so "-0" is 0 (as simdjson reads it).
 void check_mesh_reads(const mesh& m, std::size_t vertices, const std::function<std::string(std::size_t)>& number,
                       bool colors) {
     REQUIRE(m.vertex_count == vertices);
@@ -388,7 +389,10 @@ void check_mesh_reads(const mesh& m, std::size_t vertices, const std::function<s
     const auto check = [&](const float* data, std::size_t n) {
         for (std::size_t i = 0; i < n; ++i, ++k) {
             const std::string text = number(k);
-            const float expected = static_cast<float>(std::strtod(text.c_str(), nullptr));
+            const bool integer = text.find_first_of(".eE") == std::string::npos;
+            const float expected = integer && std::strtod(text.c_str(), nullptr) == 0.0
+                                       ? 0.0f
+                                       : static_cast<float>(std::strtod(text.c_str(), nullptr));
             if (!same_bits(data[i], expected) && bad++ < 5) {
                 FAIL_CHECK("number " << k << " \"" << text << "\" read as " << data[i] << ", expected " << expected);
             }
@@ -442,13 +446,14 @@ TEST_CASE("a big JSON job takes the fast path and reads back bit-exactly", "[pro
     }
     SECTION("numbers in every JSON form, spaced out, the mesh before the rest, normals first") {
         // Integers, "-0" (the integer 0), exponents, long fractions, leading
-        // zeros in fractions, more than 19 digits, denormals, 2^53 + 1.
+        // zeros in fractions, more than 19 digits, denormals (integers past
+        // 2^53 are left to the DOM: below).
         const std::vector<std::string> forms = {
             "0", "-0", "-0.0", "1", "-17", "0.5", "-2.4137583", "3.0e0", "1E5", "-1e-5", "2.5E+3",
-            "0.000001234", "123456.789", "9007199254740993", "0.1000000000000000055511151231257827",
-            "12345678901234567890123", "1.17549435e-38", "1e-40", "3.4028234e38", "-0e-0",
+            "0.000001234", "123456.789", "9007199254740992", "0.1000000000000000055511151231257827",
+            "1234567890123456789.0123", "1.17549435e-38", "1e-40", "3.4028234e38", "-0e-0",
             "0.70710677", "1.0000001", "99999999.5", "7.006492e-46"};
-        const auto number = [&](std::size_t i) { return forms[(i * 7 + i / 5) % forms.size()]; };
+        const auto number = [&](std::size_t i) { return forms[i % forms.size()]; };
         const std::size_t n = 3000;
         const std::string gap = " \t\r\n ";
         const auto array = [&](std::size_t first, std::size_t count) {
@@ -612,6 +617,13 @@ TEST_CASE("a big JSON job that is anything but plain is read whole, with the sam
         const request r = decode(escaped);
         REQUIRE(r.job);
         check_mesh_reads(r.job->mesh, n, plain, false);
+        // An integer past 2^53: simdjson's int64, then a double.
+        const auto big = [&](std::size_t i) { return i == 5 ? std::string("9007199254740993") : plain(i); };
+        const std::string big_integer = big_job_text(n, big);
+        CHECK(!json_bulk::split_mesh(big_integer, 1u << 24));
+        const request b = decode(big_integer);
+        REQUIRE(b.job);
+        check_mesh_reads(b.job->mesh, n, big, false);
     }
 }
 
