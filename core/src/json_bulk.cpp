@@ -206,8 +206,10 @@ bool parse_any_number(const char*& p, const char* end, double& value) {
         w = load8(q, end);
         n = leading_digits(w);
         if (n == 0) break;
-        if (digits + n > 19) exact_mantissa = false;
-        if (!exact_mantissa) break;
+        if (digits + n > 19) {
+            exact_mantissa = false;
+            break;
+        }
     }
     if (!exact_mantissa) {
         while (q < end && is_digit(*q)) ++q;
@@ -220,8 +222,10 @@ bool parse_any_number(const char*& p, const char* end, double& value) {
         n = leading_digits(w);
         if (n == 0) return false;
         for (;;) {
-            if (digits + n > 19) exact_mantissa = false;
-            if (!exact_mantissa) break;
+            if (!exact_mantissa || digits + n > 19) {
+                exact_mantissa = false;
+                break;
+            }
             mantissa = mantissa * powers_of_10.v[n] + digits_value(w, n);
             digits += n;
             exponent -= n;
@@ -306,13 +310,20 @@ struct array_text {
     std::size_t count = 0;
 };
 
+// The member `key`'s value, which `read` takes from p (at its first byte) to
+// past its end, false when it is not as wanted.
+struct nested_member {
+    std::string_view key;
+    std::function<bool(const char*&)> read;
+};
+
 // The members of the object at p (its '{' passed) named in `names`, arrays
 // each, at most once, into `found`; p past its '}'. With `only_names`, any
-// other member fails; otherwise the others (key and value, as written) are
-// appended to `rest`, comma-separated.
+// other member fails; otherwise `nested.key`'s value goes to `nested.read`
+// and the others (key and value, as written) are appended to `rest`,
+// comma-separated.
 bool split_members(const char*& p, const char* end, std::span<const std::string_view> names,
-                   std::span<array_text> found, bool only_names, std::string* rest,
-                   const std::function<bool(std::string_view, const char*&)>& nested) {
+                   std::span<array_text> found, bool only_names, std::string* rest, const nested_member* nested) {
     p = skip_space(p, end);
     if (p < end && *p == '}') {
         ++p;
@@ -335,8 +346,8 @@ bool split_members(const char*& p, const char* end, std::span<const std::string_
             p = a.close + 1;
         } else if (only_names) {
             return false;
-        } else if (nested && nested(key, p)) {
-            if (!p) return false;
+        } else if (nested && key == nested->key) {
+            if (!nested->read(p)) return false;
         } else {
             const char* const value_end = skip_value(p, end);
             if (!value_end) return false;
@@ -360,7 +371,7 @@ bool split_members(const char*& p, const char* end, std::span<const std::string_
 // A whole text: one object, split as above, nothing after it but spaces.
 // The envelope: "{" + the other members + "}".
 bool split_top(std::string_view text, std::span<const std::string_view> names, std::span<array_text> found,
-               std::string& envelope, const std::function<bool(std::string_view, const char*&)>& nested) {
+               std::string& envelope, const nested_member* nested) {
     const char* p = text.data();
     const char* const end = p + text.size();
     p = skip_space(p, end);
@@ -380,19 +391,14 @@ std::optional<split_request> split_mesh(std::string_view text, std::size_t max_v
     array_text arrays[3];  // positions, normals, colors
     bool seen_mesh = false;
     const char* const end = text.data() + text.size();
-    const auto mesh_member = [&](std::string_view key, const char*& p) {
-        if (key != "mesh") return false;
-        if (seen_mesh || *p != '{') {
-            p = nullptr;
-            return true;
-        }
-        seen_mesh = true;
-        ++p;
-        if (!split_members(p, end, mesh_names, arrays, true, nullptr, nullptr)) p = nullptr;
-        return true;
-    };
+    const nested_member mesh_member{"mesh", [&](const char*& p) {
+                                        if (seen_mesh || p >= end || *p != '{') return false;
+                                        seen_mesh = true;
+                                        ++p;
+                                        return split_members(p, end, mesh_names, arrays, true, nullptr, nullptr);
+                                    }};
     std::string envelope;
-    if (!split_top(text, {}, {}, envelope, mesh_member)) return std::nullopt;
+    if (!split_top(text, {}, {}, envelope, &mesh_member)) return std::nullopt;
 
     const array_text &positions = arrays[0], &normals = arrays[1], &colors = arrays[2];
     if (!seen_mesh || !positions.open || !normals.open) return std::nullopt;
