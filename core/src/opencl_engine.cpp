@@ -125,9 +125,15 @@ std::vector<cl_device_id> select_devices(cl_platform_id platform, const std::str
 unsigned choose_width(unsigned wanted, const std::vector<cl_device_id>& devices) {
     unsigned w = wanted;
     if (w == 0) {
+        // Twice the device's preferred width, up to 16: the kernel is bound
+        // by the latency of its dependent chains (a light's terms follow one
+        // another), and two registers per value give the core two
+        // independent chains. On AVX2 (preferred 8), 16 ran 1.25-1.35x
+        // faster than 8 at 8 and 64 lights (docs/PERFORMANCE.md); on
+        // AVX-512 the preference is 16 already.
         w = 16;
         for (cl_device_id d : devices) {
-            w = std::min(w, cl::device_value<cl_uint>(d, CL_DEVICE_PREFERRED_VECTOR_WIDTH_FLOAT));
+            w = std::min(w, 2 * cl::device_value<cl_uint>(d, CL_DEVICE_PREFERRED_VECTOR_WIDTH_FLOAT));
         }
         // Only the widths lighting.cl is written for.
         w = w >= 16 ? 16 : w >= 8 ? 8 : w >= 4 ? 4 : 1;

@@ -25,7 +25,7 @@ struct opencl_options {
     // after any of them partitions each device into sub-devices of K
     // compute units (default 1).
     std::string devices = "auto";
-    unsigned vector_width = 0;  // vertices per work-item (1, 4, 8, 16); 0: the device's preference
+    unsigned vector_width = 0;  // vertices per work-item (1, 4, 8, 16); 0: twice the device's preferred width, up to 16
     unsigned work_group = 0;    // work-items per work-group; 0: default
     bool specialize = true;     // compile variants for the features batches use (else generic only)
     // Background builds (the 8-bit generic variant, specialized ones) wait
