@@ -299,7 +299,15 @@ cl::handle<cl_program> opencl_engine::build_program(program_key key) const {
     // Denormals flushed: high powers of small cosines land in float's
     // denormal range, where x86 arithmetic takes microcode assists (the
     // benchmark ran 1.65x slower); what is flushed is below 1.2e-38.
-    const std::string options = "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
+    // -w for the embedded kernels: 16-wide vectors on a device without
+    // AVX-512 make clang warn, once per inlined helper, that passing them
+    // changes the ABI (over 200 warnings, and PoCL prints their count on
+    // stderr at every build); every helper is inlined into the one kernel, so
+    // no ABI is crossed. PoCL refuses -Wno-psabi, so all warnings go, but not
+    // for kernels read from FFLIGHT_KERNEL_DIR (kernel development).
+    const char* kernel_dir = std::getenv("FFLIGHT_KERNEL_DIR");
+    const bool quiet = !kernel_dir || !*kernel_dir;
+    const std::string options = std::string(quiet ? "-w " : "") + "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
                                 " -DFFL_FEATURES=" + std::to_string(key.features) +
                                 " -DFFL_UNORM8=" + std::to_string(key.unorm8 ? 1 : 0);
     status = clBuildProgram(program.get(), static_cast<cl_uint>(device_ids_.size()), device_ids_.data(),
