@@ -785,10 +785,10 @@ TEST_CASE("open-loop latency grows by the time a server stalls", "[client]") {
 TEST_CASE("open-loop latency is corrected for the jobs a stalled server keeps from being sent",
           "[client]") {
     // A job whose send starts while the server is stopped carries the whole stall in both
-    // measures, and the sockets take about 4 MB (net.ipv4.tcp_wmem's limit) before a send blocks:
-    // with jobs of 100k vertices (2.4 MB), two, against 4 for the top 1% of 400 jobs. The jobs
-    // due after those wait in the client, and only the latency from each job's due time sees
-    // how long they waited.
+    // measures, and the sockets take several MB before a send blocks (up to net.ipv4.tcp_wmem's
+    // limit on the client's side and tcp_rmem's on the server's): with jobs of 100k vertices
+    // (2.4 MB), a few, against 40 for the top 10% of 400 jobs. The jobs due after those wait in
+    // the client, and only the latency from each job's due time sees how long they waited.
     const std::vector<std::string> big = {"--connections", "1",  "--vertices", "100000",
                                           "--lights",      "1",  "--format",   "unorm8",
                                           "--rate",        "50", "--duration", "8"};
@@ -814,7 +814,9 @@ TEST_CASE("open-loop latency is corrected for the jobs a stalled server keeps fr
     const double stall_ms = static_cast<double>(stall.count());
     CHECK(ms_at(report, "latency_ms", "max") >= 0.8 * stall_ms);
     CHECK(ms_at(report, "latency_ms", "p99") >= 0.8 * stall_ms);
-    CHECK(ms_at(report, "latency_ms", "p99") > ms_at(report, "latency_uncorrected_ms", "p99"));
+    // The p99s differ only where fewer than 4 jobs fit in the sockets' buffers: a host whose
+    // tcp_rmem lets a socket grow to 32 MB holds over a dozen, and both p99s are then the stall.
+    CHECK(ms_at(report, "latency_ms", "p99") >= ms_at(report, "latency_uncorrected_ms", "p99"));
     CHECK(ms_at(report, "latency_ms", "p90") > ms_at(report, "latency_uncorrected_ms", "p90"));
     CHECK(ms_at(report, "latency_ms", "mean") > ms_at(report, "latency_uncorrected_ms", "mean"));
     CHECK(report.at("jobs") == 400);
