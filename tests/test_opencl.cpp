@@ -257,3 +257,39 @@ TEST_CASE("the identity modelview's variants (no transform) match the reference"
     CHECK((kernel_features(jobs[0].scene) & FFL_FEATURE_MODELVIEW) == 0);
     CHECK((kernel_features(jobs[1].scene) & FFL_FEATURE_MODELVIEW) != 0);
 }
+
+TEST_CASE("the default vector width is twice the device's preferred float width, up to 16", "[opencl]") {
+    CHECK(default_vector_width(16) == 16);
+    CHECK(default_vector_width(32) == 16);
+    CHECK(default_vector_width(8) == 16);  // AVX2: two 256-bit registers a value
+    CHECK(default_vector_width(4) == 8);
+    CHECK(default_vector_width(2) == 4);
+    CHECK(default_vector_width(1) == 1);  // 2 is not a width lighting.cl is written for
+    CHECK(default_vector_width(0) == 1);
+
+    // The engine left to choose applies it to its devices' smallest preference.
+    opencl_engine& e = engine(0);
+    cl_uint count = 0;
+    REQUIRE(clGetPlatformIDs(0, nullptr, &count) == CL_SUCCESS);
+    std::vector<cl_platform_id> platforms(count);
+    REQUIRE(clGetPlatformIDs(count, platforms.data(), nullptr) == CL_SUCCESS);
+    unsigned preferred = 0;
+    for (cl_platform_id p : platforms) {
+        if (cl::platform_string(p, CL_PLATFORM_NAME) != e.platform_name()) continue;
+        cl_uint n = 0;
+        REQUIRE(clGetDeviceIDs(p, CL_DEVICE_TYPE_ALL, 0, nullptr, &n) == CL_SUCCESS);
+        std::vector<cl_device_id> ids(n);
+        REQUIRE(clGetDeviceIDs(p, CL_DEVICE_TYPE_ALL, n, ids.data(), nullptr) == CL_SUCCESS);
+        for (std::size_t d = 0; d < e.device_count(); ++d) {
+            for (cl_device_id id : ids) {
+                // an engine's device is named after its OpenCL device (" #k" or a split after it)
+                if (e.device(d).name.rfind(cl::device_string(id, CL_DEVICE_NAME), 0) != 0) continue;
+                const auto mine = cl::device_value<cl_uint>(id, CL_DEVICE_PREFERRED_VECTOR_WIDTH_FLOAT);
+                preferred = preferred == 0 ? mine : std::min(preferred, mine);
+            }
+        }
+    }
+    INFO("preferred float width " << preferred);
+    REQUIRE(preferred > 0);
+    for (std::size_t d = 0; d < e.device_count(); ++d) CHECK(e.device(d).vector_width == default_vector_width(preferred));
+}

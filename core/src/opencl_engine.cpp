@@ -125,18 +125,11 @@ std::vector<cl_device_id> select_devices(cl_platform_id platform, const std::str
 unsigned choose_width(unsigned wanted, const std::vector<cl_device_id>& devices) {
     unsigned w = wanted;
     if (w == 0) {
-        // Twice the device's preferred width, up to 16: the kernel is bound
-        // by the latency of its dependent chains (a light's terms follow one
-        // another), and two registers per value give the core two
-        // independent chains. On AVX2 (preferred 8), 16 ran 1.25-1.35x
-        // faster than 8 at 8 and 64 lights (docs/PERFORMANCE.md); on
-        // AVX-512 the preference is 16 already.
-        w = 16;
+        unsigned preferred = 16;
         for (cl_device_id d : devices) {
-            w = std::min(w, 2 * cl::device_value<cl_uint>(d, CL_DEVICE_PREFERRED_VECTOR_WIDTH_FLOAT));
+            preferred = std::min(preferred, cl::device_value<cl_uint>(d, CL_DEVICE_PREFERRED_VECTOR_WIDTH_FLOAT));
         }
-        // Only the widths lighting.cl is written for.
-        w = w >= 16 ? 16 : w >= 8 ? 8 : w >= 4 ? 4 : 1;
+        w = default_vector_width(preferred);
     }
     if (w != 1 && w != 4 && w != 8 && w != 16) {
         throw std::runtime_error("vector width " + std::to_string(w) + " is not one of 1, 4, 8, 16");
@@ -271,6 +264,16 @@ opencl_engine::opencl_engine(const opencl_options& options) {
 void opencl_engine::ready() {
     if (builds_open_.exchange(true)) return;
     program_ready({FFL_FEATURE_ALL, true});
+}
+
+// Twice the preferred width, up to 16: the kernel is bound by the latency of
+// its dependent chains (a light's terms follow one another), and two
+// registers per value give the core two independent chains. On AVX2
+// (preferred 8), 16 ran 1.25-1.3x faster than 8 at 8 and 64 lights
+// (docs/PERFORMANCE.md); on AVX-512 the preference is 16 already.
+unsigned default_vector_width(unsigned preferred_float_width) {
+    const unsigned w = 2 * std::min(preferred_float_width, 8u);
+    return w >= 16 ? 16 : w >= 8 ? 8 : w >= 4 ? 4 : 1;  // only the widths lighting.cl is written for
 }
 
 opencl_engine::~opencl_engine() {

@@ -38,6 +38,11 @@ struct opencl_options {
     static opencl_options from_environment();
 };
 
+// The vertices per work-item an engine takes when opencl_options leaves it
+// to the devices: twice their smallest preferred float vector width, up to
+// 16, rounded down to a width lighting.cl is written for (1, 4, 8, 16).
+unsigned default_vector_width(unsigned preferred_float_width);
+
 class opencl_engine final : public compute_backend {
 public:
     // Throws cl::opencl_error (or std::runtime_error) when no usable device
