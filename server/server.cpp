@@ -77,6 +77,7 @@ public:
           ctx_{handler, c, metrics_, codec_pool_, receiving_},
           acceptor_(ioc_),
           metrics_acceptor_(ioc_),
+          listening_(asio::make_strand(ioc_)),
           signals_(ioc_, SIGINT, SIGTERM) {
         attach_metrics(metrics_, handler, [this] {
             return std::vector<std::pair<std::string, double>>{
@@ -89,14 +90,14 @@ public:
         listen_on_first_free(acceptor_, cfg_.listen);
         if (cfg_.metrics_listen) {
             open_acceptor(metrics_acceptor_, resolve(ioc_, *cfg_.metrics_listen), "--metrics-listen");
-            asio::co_spawn(ioc_, serve_metrics_http(metrics_acceptor_, ctx_), asio::detached);
+            asio::co_spawn(listening_, serve_metrics_http(metrics_acceptor_, ctx_), asio::detached);
             log_info("metrics on http://" + endpoint_text(metrics_acceptor_.local_endpoint()) + "/metrics");
         }
-        asio::co_spawn(ioc_, accept_loop(), asio::detached);
+        asio::co_spawn(listening_, accept_loop(), asio::detached);
         signals_.async_wait([this](const boost::system::error_code& ec, int signal) {
             if (ec) return;
             log_info(std::string("received ") + (signal == SIGINT ? "SIGINT" : "SIGTERM") + ": draining");
-            asio::co_spawn(ioc_, drain(), asio::detached);
+            asio::co_spawn(listening_, drain(), asio::detached);
         });
 
         const std::string listening = "listening on " + endpoint_text(acceptor_.local_endpoint());
@@ -233,6 +234,11 @@ private:
     server_context ctx_;
     tcp::acceptor acceptor_;
     tcp::acceptor metrics_acceptor_;
+    // The accept loops and drain() run on this strand: drain() closes the
+    // acceptors while the loops wait on them, and an acceptor is not safe
+    // for concurrent use (TSan saw close() race the loop's is_open() on the
+    // io_context's threads).
+    asio::strand<asio::io_context::executor_type> listening_;
     asio::signal_set signals_;
     std::mutex sessions_mutex_;
     std::vector<std::weak_ptr<session>> sessions_;
