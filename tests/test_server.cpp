@@ -607,13 +607,22 @@ TEST_CASE("--max-receive-bytes: past the budget a message is answered busy and s
             CHECK(answers[id].code == error_code::busy);
             CHECK_THAT(answers[id].message, Catch::Matchers::Contains("--max-receive-bytes"));
         }
-        // A finishes: answered; then B's retry fits.
+        // A finishes: answered; then B's retry fits. A's share of the budget is given back once
+        // its answer is written, which can be a moment after A has read it: B retries a busy
+        // answer, as a client is told to, for up to 5 s.
         a.send(std::string_view(*holder_message).substr(half), io_timeout);
         const response ra = a.receive(io_timeout);
-        INFO("A's answer: " << to_string(ra.code) << " " << ra.message);
+        INFO("A's answer: " << (ra.ok ? "ok" : to_string(ra.code)) << " " << ra.message);
         CHECK(ra.ok);
-        b.send(binary_big, io_timeout);
-        const response rb = b.receive(io_timeout);
+        response rb;
+        int retries = 0;
+        for (const auto give_up = std::chrono::steady_clock::now() + 5s;; ++retries) {
+            b.send(binary_big, io_timeout);
+            rb = b.receive(io_timeout);
+            if (rb.ok || rb.code != error_code::busy || std::chrono::steady_clock::now() >= give_up) break;
+            std::this_thread::sleep_for(20ms);
+        }
+        INFO("B's busy answers before its retry fitted: " << retries);
         CHECK(rb.id == "\"big\"");
         CHECK(check(big, rb).within(color_tolerance));
     }
