@@ -291,5 +291,7 @@ TEST_CASE("the default vector width is twice the device's preferred float width,
     }
     INFO("preferred float width " << preferred);
     REQUIRE(preferred > 0);
-    for (std::size_t d = 0; d < e.device_count(); ++d) CHECK(e.device(d).vector_width == default_vector_width(preferred));
+    for (std::size_t d = 0; d < e.device_count(); ++d) {
+        CHECK(e.device(d).vector_width == default_vector_width(preferred));
+    }
 }

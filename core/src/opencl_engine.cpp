@@ -310,7 +310,8 @@ cl::handle<cl_program> opencl_engine::build_program(program_key key) const {
     // for kernels read from FFLIGHT_KERNEL_DIR (kernel development).
     const char* kernel_dir = std::getenv("FFLIGHT_KERNEL_DIR");
     const bool quiet = !kernel_dir || !*kernel_dir;
-    const std::string options = std::string(quiet ? "-w " : "") + "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
+    const std::string options = std::string(quiet ? "-w " : "") +
+                                "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
                                 " -DFFL_FEATURES=" + std::to_string(key.features) +
                                 " -DFFL_UNORM8=" + std::to_string(key.unorm8 ? 1 : 0);
     status = clBuildProgram(program.get(), static_cast<cl_uint>(device_ids_.size()), device_ids_.data(),
