@@ -116,6 +116,9 @@ export FFLIGHT_GRACE_PERIOD=300
 # four 200,000-vertex answers one after another, and an instrumented client
 # decodes each for longer than that while the server waits to write the next.
 export FFLIGHT_WRITE_TIMEOUT=300
+# And test_server's 60 s to send or receive one message (64 connections'
+# pipelined jobs, answered by an instrumented server on 2 cores).
+export FFLIGHT_TEST_IO_TIMEOUT=300
 
 failed=0
 for k in "${kinds[@]}"; do

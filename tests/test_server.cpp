@@ -6,6 +6,7 @@
 #include <sys/socket.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <map>
@@ -29,7 +30,15 @@ using client::connection;
 namespace {
 
 constexpr std::uint64_t base_seed = 977;
-constexpr auto io_timeout = 60s;
+// How long a test waits to send or receive one message: 60 s, or
+// FFLIGHT_TEST_IO_TIMEOUT seconds (scripts/sanitize.sh gives instrumented
+// builds 300: under TSan, 64 connections' pipelined jobs on 2 cores took a
+// server over 60 s between two answers to one connection).
+const std::chrono::milliseconds io_timeout = [] {
+    const char* v = std::getenv("FFLIGHT_TEST_IO_TIMEOUT");
+    const long seconds = v && *v ? std::strtol(v, nullptr, 10) : 0;
+    return std::chrono::milliseconds(seconds > 0 ? seconds * 1000 : 60000);
+}();
 
 job make_job(std::uint64_t seed, std::size_t vertices, bool unorm8 = false) {
     std::mt19937_64 rng(seed);
