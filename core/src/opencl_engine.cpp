@@ -140,12 +140,15 @@ unsigned choose_width(unsigned wanted, const std::vector<cl_device_id>& devices)
 constexpr unsigned default_work_group = 16;
 
 // The kernel sources: embedded at build time, or (kernel development)
-// read from FFLIGHT_KERNEL_DIR so they can be edited without a rebuild.
+// read from FFLIGHT_KERNEL_DIR (kernel_dir(), empty for the embedded ones) so
+// they can be edited without a rebuild.
+std::string kernel_dir() { return env_or("FFLIGHT_KERNEL_DIR", ""); }
+
 std::pair<std::string, std::string> kernel_texts() {
-    const char* dir = std::getenv("FFLIGHT_KERNEL_DIR");
-    if (!dir || !*dir) return {std::string(kernel_sources::layout), std::string(kernel_sources::lighting)};
+    const std::string dir = kernel_dir();
+    if (dir.empty()) return {std::string(kernel_sources::layout), std::string(kernel_sources::lighting)};
     auto read = [&](const char* name) {
-        const std::string path = std::string(dir) + "/" + name;
+        const std::string path = dir + "/" + name;
         std::FILE* f = std::fopen(path.c_str(), "rb");
         if (!f) throw std::runtime_error("FFLIGHT_KERNEL_DIR: cannot read " + path);
         std::string text;
@@ -308,8 +311,7 @@ cl::handle<cl_program> opencl_engine::build_program(program_key key) const {
     // stderr at every build); every helper is inlined into the one kernel, so
     // no ABI is crossed. PoCL refuses -Wno-psabi, so all warnings go, but not
     // for kernels read from FFLIGHT_KERNEL_DIR (kernel development).
-    const char* kernel_dir = std::getenv("FFLIGHT_KERNEL_DIR");
-    const bool quiet = !kernel_dir || !*kernel_dir;
+    const bool quiet = kernel_dir().empty();
     const std::string options = std::string(quiet ? "-w " : "") +
                                 "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
                                 " -DFFL_FEATURES=" + std::to_string(key.features) +
