@@ -72,9 +72,9 @@ run_asan() {
   # quarantine_size_mb: freed memory ASan holds back to catch use after free
   # (256 MiB by default) would count in the RSS bounds of test_hostile; 32 MiB
   # still covers the lifetime of a job's buffers.
-  export ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1:quarantine_size_mb=32:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:log_path=$logs/asan"
+  export ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1:quarantine_size_mb=32:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:log_exe_name=1:log_path=$logs/asan"
   export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
-  export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_path=$logs/ubsan"
+  export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_exe_name=1:log_path=$logs/ubsan"
   local status=0
   (cd "$dir" && ctest -j "$(nproc)" --output-on-failure --timeout 1800 -E '^test_client$') || status=$?
   FFLIGHTD="$dir/server/fflightd" FFLIGHT="$dir/client/fflight" FFLIGHT_TEST_SOURCE_DIR="$root/tests" \
@@ -90,7 +90,7 @@ run_tsan() {
   local start=$SECONDS
   configure_and_build "$dir" thread --target test_server test_client fflightd fflight || return 1
   rm -rf "$logs" && mkdir -p "$logs"
-  export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4:suppressions=$supp/tsan.supp:log_path=$logs/tsan"
+  export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4:suppressions=$supp/tsan.supp:log_exe_name=1:log_path=$logs/tsan"
   local status=0
   # Run directly rather than through ctest, to leave out test_client's
   # timing_cases; everything else of both files runs.
