@@ -1210,13 +1210,14 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
               << ok_after_signal.load() << " after the signal), " << unavailable.load()
               << " unavailable, " << lost_after_signal.load()
               << " sent after the signal and never read\n";
+    const std::string log = s.log();
+    INFO("fflightd's log:\n" << log);
     CHECK(status == 0);
     CHECK(wrong.load() == 0);
     CHECK(other.load() == 0);
     CHECK(timeouts.load() == 0);
     CHECK(lost_before_signal.load() == 0);
     CHECK(ok_after_signal.load() > 0);  // the jobs in flight at the signal were finished
-    const std::string log = s.log();
     CHECK(log.find("drained: every accepted request is answered") != std::string::npos);
     // What the server answered (--log-requests) reached its client: a request
     // never answered is one the server never read.
