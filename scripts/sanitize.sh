@@ -36,7 +36,7 @@ configure_and_build() {  # DIR SANITIZERS TARGET...
 check_logs() {  # DIR
   local logs="$1" reports="" f
   for f in $(find "$logs" -type f -size +0 | sort); do
-    if grep -qvE '^==[0-9]+==WARNING: AddressSanitizer failed to allocate 0x[0-9a-f]+ bytes$' "$f"; then
+    if grep -qvE '^==([^=]+==)?[0-9]+==WARNING: AddressSanitizer failed to allocate 0x[0-9a-f]+ bytes$' "$f"; then
       reports+="$f "
     else
       echo "sanitize: ${f#"$root"/}: $(wc -l <"$f") refused allocation(s), as the tests intend"
