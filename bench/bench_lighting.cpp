@@ -106,8 +106,7 @@ int launches_for(std::size_t vertices, std::size_t lights) {
     return static_cast<int>(std::clamp(4.0 * (1 << 20) / work, 1.0, 64.0));
 }
 
-const std::size_t sizes[] = {std::size_t{1} << 10, std::size_t{64} << 10, std::size_t{1} << 20,
-                             std::size_t{4} << 20};
+const std::size_t sizes[] = {std::size_t{1} << 10, std::size_t{64} << 10, std::size_t{1} << 20, std::size_t{4} << 20};
 const std::size_t light_counts[] = {1, 8, 64};
 
 fflight::bench::machine_limits limits;
@@ -120,11 +119,9 @@ fflight::opencl_engine* engine(benchmark::State& state) {
         try {
             auto made = std::make_unique<fflight::opencl_engine>();
             const auto& d = made->device(0);
-            std::fprintf(
-                stderr,
-                "OpenCL: %s, device 0 of %zu: %s, %u compute units, %u vertices per work-item\n",
-                made->platform_name().c_str(), made->device_count(), d.name.c_str(),
-                d.compute_units, d.vector_width);
+            std::fprintf(stderr, "OpenCL: %s, device 0 of %zu: %s, %u compute units, %u vertices per work-item\n",
+                         made->platform_name().c_str(), made->device_count(), d.name.c_str(), d.compute_units,
+                         d.vector_width);
             return made;
         } catch (const std::exception& x) {
             error = std::string("no OpenCL engine: ") + x.what();
@@ -158,20 +155,17 @@ work& work_for(std::size_t vertices, std::size_t lights) {
 // Rates as Google Benchmark's kIsRate counters (divided by the benchmark's
 // own time: manual or real); the fractions are plain values computed from
 // `seconds`, the same time measured here, so that they print without "/s".
-void set_counters(benchmark::State& state, std::size_t vertices, std::size_t lights,
-                  double launches_per_iteration, double seconds, bool fractions) {
+void set_counters(benchmark::State& state, std::size_t vertices, std::size_t lights, double launches_per_iteration,
+                  double seconds, bool fractions) {
     using benchmark::Counter;
-    const double v = static_cast<double>(state.iterations()) * launches_per_iteration *
-                     static_cast<double>(vertices);
+    const double v = static_cast<double>(state.iterations()) * launches_per_iteration * static_cast<double>(vertices);
     const double vl = v * static_cast<double>(lights);
     state.counters["vertices_per_s"] = Counter(v, Counter::kIsRate);
     state.counters["vertex_lights_per_s"] = Counter(vl, Counter::kIsRate);
     if (fractions && seconds > 0) {
-        state.counters["gflops_fraction"] =
-            vl / seconds * FLOPS_PER_VERTEX_LIGHT / (limits.fma_gflops * 1e9);
-        state.counters["bytes_fraction"] = v / seconds *
-                                           (INPUT_BYTES_PER_VERTEX + OUTPUT_BYTES_PER_VERTEX) /
-                                           (limits.memory_gbs * 1e9);
+        state.counters["gflops_fraction"] = vl / seconds * FLOPS_PER_VERTEX_LIGHT / (limits.fma_gflops * 1e9);
+        state.counters["bytes_fraction"] =
+            v / seconds * (INPUT_BYTES_PER_VERTEX + OUTPUT_BYTES_PER_VERTEX) / (limits.memory_gbs * 1e9);
     }
     if (launches_per_iteration != 1.0) state.counters["launches_per_iter"] = launches_per_iteration;
 }
@@ -181,8 +175,7 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 void BM_reference(benchmark::State& state) {
-    const auto vertices = static_cast<std::size_t>(state.range(0)),
-               lights = static_cast<std::size_t>(state.range(1));
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
     work& w = work_for(vertices, lights);
     for (auto _ : state) {
         fflight::reference_light(w.job, w.out);
@@ -196,8 +189,7 @@ void BM_reference(benchmark::State& state) {
 // steady clock, excluding buffer creation and the warm launch), reported as
 // the iteration's manual time; Time is therefore per `launches` launches.
 void BM_kernel(benchmark::State& state, bool copy) {
-    const auto vertices = static_cast<std::size_t>(state.range(0)),
-               lights = static_cast<std::size_t>(state.range(1));
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
     work& w = work_for(vertices, lights);
     fflight::opencl_engine* e = engine(state);
     if (!e) return;
@@ -211,16 +203,11 @@ void BM_kernel(benchmark::State& state, bool copy) {
     set_counters(state, vertices, lights, launches, seconds, true);
 }
 
-void BM_kernel_resident(benchmark::State& state) {
-    BM_kernel(state, false);
-}
-void BM_kernel_copy(benchmark::State& state) {
-    BM_kernel(state, true);
-}
+void BM_kernel_resident(benchmark::State& state) { BM_kernel(state, false); }
+void BM_kernel_copy(benchmark::State& state) { BM_kernel(state, true); }
 
 void BM_engine_run(benchmark::State& state) {
-    const auto vertices = static_cast<std::size_t>(state.range(0)),
-               lights = static_cast<std::size_t>(state.range(1));
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
     work& w = work_for(vertices, lights);
     fflight::opencl_engine* e = engine(state);
     if (!e) return;
@@ -243,8 +230,8 @@ void BM_engine_run(benchmark::State& state) {
 
 // A JSON job and the JSON response to it, for the codec benchmarks.
 struct json_work {
-    std::string request;   // as the client sends it, without '\n'
-    std::string padded;    // the same, json_padding readable bytes after it
+    std::string request;  // as the client sends it, without '\n'
+    std::string padded;   // the same, json_padding readable bytes after it
     fflight::response response;
     std::string response_text;
 };
@@ -274,8 +261,7 @@ void set_codec_counters(benchmark::State& state, std::size_t vertices, std::size
 }
 
 void BM_json_decode_request(benchmark::State& state) {
-    const auto vertices = static_cast<std::size_t>(state.range(0)),
-               lights = static_cast<std::size_t>(state.range(1));
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
     json_work& w = json_work_for(vertices, lights);
     const fflight::decode_limits decode_limits;
     const std::string_view text(w.padded.data(), w.request.size());
@@ -292,8 +278,7 @@ void BM_json_decode_request(benchmark::State& state) {
 }
 
 void BM_json_encode_response(benchmark::State& state) {
-    const auto vertices = static_cast<std::size_t>(state.range(0)),
-               lights = static_cast<std::size_t>(state.range(1));
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
     json_work& w = json_work_for(vertices, lights);
     benchmark::DoNotOptimize(fflight::encode_json_response_pooled(w.response).buffer.data());  // warm the pool
     for (auto _ : state) {
@@ -304,8 +289,7 @@ void BM_json_encode_response(benchmark::State& state) {
 }
 
 void BM_json_encode_request(benchmark::State& state) {
-    const auto vertices = static_cast<std::size_t>(state.range(0)),
-               lights = static_cast<std::size_t>(state.range(1));
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
     json_work& w = json_work_for(vertices, lights);
     const work& base = work_for(vertices, lights);
     for (auto _ : state) {
@@ -316,8 +300,7 @@ void BM_json_encode_request(benchmark::State& state) {
 }
 
 void BM_json_decode_response(benchmark::State& state) {
-    const auto vertices = static_cast<std::size_t>(state.range(0)),
-               lights = static_cast<std::size_t>(state.range(1));
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
     json_work& w = json_work_for(vertices, lights);
     benchmark::DoNotOptimize(fflight::decode_json_response(w.response_text).colors->front.data());  // warm
     for (auto _ : state) {
@@ -407,11 +390,9 @@ int main(int argc, char** argv) {
                      "machine limits (measured now, %u threads): peak FMA %.1f GFLOP/s (%s), "
                      "memory %.1f GB/s (triad)\n",
                      limits.threads, limits.fma_gflops, limits.fma_isa.c_str(), limits.memory_gbs);
-        std::fprintf(
-            out,
-            "counting %.0f flops per vertex-light and %.0f bytes per vertex (%.0f in, %.0f out)\n",
-            FLOPS_PER_VERTEX_LIGHT, INPUT_BYTES_PER_VERTEX + OUTPUT_BYTES_PER_VERTEX,
-            INPUT_BYTES_PER_VERTEX, OUTPUT_BYTES_PER_VERTEX);
+        std::fprintf(out, "counting %.0f flops per vertex-light and %.0f bytes per vertex (%.0f in, %.0f out)\n",
+                     FLOPS_PER_VERTEX_LIGHT, INPUT_BYTES_PER_VERTEX + OUTPUT_BYTES_PER_VERTEX, INPUT_BYTES_PER_VERTEX,
+                     OUTPUT_BYTES_PER_VERTEX);
         std::fflush(out);
         auto num = [](double x) {
             char buf[64];
@@ -423,8 +404,7 @@ int main(int argc, char** argv) {
         benchmark::AddCustomContext("machine_fma_isa", limits.fma_isa);
         benchmark::AddCustomContext("machine_probe_threads", std::to_string(limits.threads));
         benchmark::AddCustomContext("flops_per_vertex_light", num(FLOPS_PER_VERTEX_LIGHT));
-        benchmark::AddCustomContext("bytes_per_vertex",
-                                    num(INPUT_BYTES_PER_VERTEX + OUTPUT_BYTES_PER_VERTEX));
+        benchmark::AddCustomContext("bytes_per_vertex", num(INPUT_BYTES_PER_VERTEX + OUTPUT_BYTES_PER_VERTEX));
     }
     try {
         benchmark::RunSpecifiedBenchmarks();

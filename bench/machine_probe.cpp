@@ -97,8 +97,7 @@ struct fma_kind {
 fma_kind pick_fma() {
     __builtin_cpu_init();
     if (__builtin_cpu_supports("avx512f")) return {"avx512f", 16, fma_chains_avx512};
-    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))
-        return {"avx2+fma", 8, fma_chains_avx2};
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return {"avx2+fma", 8, fma_chains_avx2};
     return {"scalar", 1, fma_chains_scalar};
 }
 
@@ -109,16 +108,15 @@ double fma_run(const fma_kind& kind, long blocks) {
     for (unsigned t = 0; t < probe_threads; ++t) {
         threads.emplace_back([&] {
             start.arrive_and_wait();
-            sink.store(sink.load(std::memory_order_relaxed) + kind.run(blocks),
-                       std::memory_order_relaxed);
+            sink.store(sink.load(std::memory_order_relaxed) + kind.run(blocks), std::memory_order_relaxed);
         });
     }
     start.arrive_and_wait();
     const auto t0 = clock_type::now();
     for (auto& t : threads) t.join();
     const double seconds = std::chrono::duration<double>(clock_type::now() - t0).count();
-    const double flops = 2.0 * kind.lanes * chains * static_cast<double>(block_iterations) *
-                         static_cast<double>(blocks) * probe_threads;
+    const double flops =
+        2.0 * kind.lanes * chains * static_cast<double>(block_iterations) * static_cast<double>(blocks) * probe_threads;
     return flops / seconds / 1e9;
 }
 
@@ -129,8 +127,7 @@ double measure_fma(const fma_kind& kind, double seconds) {
     double elapsed = 0;
     for (;;) {
         const auto t0 = clock_type::now();
-        sink.store(sink.load(std::memory_order_relaxed) + kind.run(blocks),
-                   std::memory_order_relaxed);
+        sink.store(sink.load(std::memory_order_relaxed) + kind.run(blocks), std::memory_order_relaxed);
         elapsed = std::chrono::duration<double>(clock_type::now() - t0).count();
         if (elapsed > 0.01) break;
         blocks *= 4;
@@ -169,22 +166,19 @@ array_ptr allocate_array() {
 }
 
 // Plain (temporal) stores, as a kernel's would be: no streaming stores.
-void triad_scalar(double* __restrict a, const double* __restrict b, const double* __restrict c,
-                  double s, std::size_t begin, std::size_t end) {
+void triad_scalar(double* __restrict a, const double* __restrict b, const double* __restrict c, double s,
+                  std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) a[i] = b[i] + s * c[i];
 }
 
-__attribute__((target("avx2,fma"))) void triad_avx2(double* __restrict a,
-                                                    const double* __restrict b,
-                                                    const double* __restrict c, double s,
-                                                    std::size_t begin, std::size_t end) {
+__attribute__((target("avx2,fma"))) void triad_avx2(double* __restrict a, const double* __restrict b,
+                                                    const double* __restrict c, double s, std::size_t begin,
+                                                    std::size_t end) {
     const __m256d vs = _mm256_set1_pd(s);
     std::size_t i = begin;
     for (; i + 8 <= end; i += 8) {
-        _mm256_storeu_pd(a + i,
-                         _mm256_fmadd_pd(vs, _mm256_loadu_pd(c + i), _mm256_loadu_pd(b + i)));
-        _mm256_storeu_pd(
-            a + i + 4, _mm256_fmadd_pd(vs, _mm256_loadu_pd(c + i + 4), _mm256_loadu_pd(b + i + 4)));
+        _mm256_storeu_pd(a + i, _mm256_fmadd_pd(vs, _mm256_loadu_pd(c + i), _mm256_loadu_pd(b + i)));
+        _mm256_storeu_pd(a + i + 4, _mm256_fmadd_pd(vs, _mm256_loadu_pd(c + i + 4), _mm256_loadu_pd(b + i + 4)));
     }
     for (; i < end; ++i) a[i] = b[i] + s * c[i];
 }
@@ -193,8 +187,7 @@ using triad_fn = void (*)(double*, const double*, const double*, double, std::si
 
 triad_fn pick_triad() {
     __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? triad_avx2
-                                                                           : triad_scalar;
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? triad_avx2 : triad_scalar;
 }
 
 double measure_memory(double seconds) {
@@ -247,8 +240,7 @@ double measure_memory(double seconds) {
         }
         best = std::max(best, gbs);
     }
-    sink.store(sink.load(std::memory_order_relaxed) + a[triad_elements / 3],
-               std::memory_order_relaxed);
+    sink.store(sink.load(std::memory_order_relaxed) + a[triad_elements / 3], std::memory_order_relaxed);
     return best;
 }
 

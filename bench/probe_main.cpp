@@ -37,8 +37,8 @@ int main(int argc, char** argv) {
                 "  \"triad_mib\": %.0f\n}\n",
                 m.fma_gflops, m.memory_gbs, m.fma_isa.c_str(), m.threads, m.triad_mib);
         } else {
-            std::printf("peak FMA:         %.1f GFLOP/s (%u threads, %s, FMA = 2 flops per lane)\n",
-                        m.fma_gflops, m.threads, m.fma_isa.c_str());
+            std::printf("peak FMA:         %.1f GFLOP/s (%u threads, %s, FMA = 2 flops per lane)\n", m.fma_gflops,
+                        m.threads, m.fma_isa.c_str());
             std::printf(
                 "memory bandwidth: %.1f GB/s (%u threads, triad over %.0f MiB, 24 bytes per "
                 "element)\n",

@@ -54,7 +54,7 @@ constexpr std::size_t id_digits = 12;
 
 // The request, encoded once, with the place of its id's digits.
 struct request_template {
-    std::string head;  // JSON line, or binary head (header, table, envelope)
+    std::string head;                                  // JSON line, or binary head (header, table, envelope)
     std::vector<std::span<const std::byte>> sections;  // binary only
     std::size_t id_at = 0;                             // offset of the id digits in head
     std::size_t bytes = 0;
@@ -91,7 +91,7 @@ struct tally {
     std::uint64_t jobs = 0, bytes_out = 0, bytes_in = 0;
     std::map<std::string, std::uint64_t> errors;
     double queue_us = 0, compute_us = 0, batch = 0;  // sums over ok jobs
-    std::uint64_t reconnects = 0;  // connections reopened after one failed
+    std::uint64_t reconnects = 0;                    // connections reopened after one failed
 };
 
 struct settings {
@@ -117,8 +117,7 @@ std::uint64_t id_from(std::string_view text) {
     const auto at = text.find("\"b");
     if (at == std::string_view::npos || at + 2 + id_digits > text.size()) return UINT64_MAX;
     std::uint64_t id = 0;
-    for (std::size_t i = 0; i < id_digits; ++i)
-        id = id * 10 + static_cast<std::uint64_t>(text[at + 2 + i] - '0');
+    for (std::size_t i = 0; i < id_digits; ++i) id = id * 10 + static_cast<std::uint64_t>(text[at + 2 + i] - '0');
     return id;
 }
 
@@ -142,9 +141,9 @@ reply_summary summarize(std::string_view head, std::string_view tail) {
     } else {
         constexpr std::string_view key = "\"code\":\"";
         const auto at = tail.find(key);
-        r.code = at == std::string_view::npos ? "unreadable_error"
-                                              : std::string(tail.substr(at + key.size(),
-                                                                        tail.find('"', at + key.size()) - at - key.size()));
+        r.code = at == std::string_view::npos
+                     ? "unreadable_error"
+                     : std::string(tail.substr(at + key.size(), tail.find('"', at + key.size()) - at - key.size()));
     }
     return r;
 }
@@ -157,8 +156,7 @@ class bench {
         live_ = live;
         start_ = clock_type::now();
         measure_from_ = start_ + to_duration(s_.warmup_s);
-        stop_at_ = s_.requests ? clock_type::time_point::max()
-                               : measure_from_ + to_duration(s_.duration_s);
+        stop_at_ = s_.requests ? clock_type::time_point::max() : measure_from_ + to_duration(s_.duration_s);
         for (std::size_t c = 0; c < s_.connections; ++c) {
             auto conn = std::make_shared<channel>(io_, s_.servers[c % s_.servers.size()]);
             channels_.push_back(conn);
@@ -181,9 +179,7 @@ class bench {
         return result_;
     }
 
-    double measured_seconds() const {
-        return std::chrono::duration<double>(measured_end_ - measure_from_).count();
-    }
+    double measured_seconds() const { return std::chrono::duration<double>(measured_end_ - measure_from_).count(); }
     // The client's CPU use over the whole run (warm-up and the wait for the
     // last answers included, as its CPU time is), in cores.
     double cpu_cores() const { return wall_seconds_ > 0 ? cpu_seconds_ / wall_seconds_ : 0.0; }
@@ -201,13 +197,12 @@ class bench {
         std::shared_ptr<tcp::socket> socket;  // the current connection, while connected
         asio::steady_timer wakeup;
         server_address address;
-        std::deque<std::pair<std::uint64_t, clock_type::time_point>>
-            queue;  // open loop: id, intended time
+        std::deque<std::pair<std::uint64_t, clock_type::time_point>> queue;  // open loop: id, intended time
         std::unordered_map<std::uint64_t, pending> in_flight;
-        bool alive = true;       // false once done or given up
-        bool connected = false;  // `socket` is open
-        std::uint64_t generation = 0;   // counts the connections opened
-        std::uint64_t answered = 0;     // responses on the current connection
+        bool alive = true;             // false once done or given up
+        bool connected = false;        // `socket` is open
+        std::uint64_t generation = 0;  // counts the connections opened
+        std::uint64_t answered = 0;    // responses on the current connection
     };
 
     static constexpr auto first_backoff = std::chrono::milliseconds(10);
@@ -215,8 +210,7 @@ class bench {
     static constexpr auto max_backoff = std::chrono::milliseconds(500);
 
     static clock_type::duration to_duration(double seconds) {
-        return std::chrono::duration_cast<clock_type::duration>(
-            std::chrono::duration<double>(seconds));
+        return std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(seconds));
     }
 
     bool issuing(clock_type::time_point now) const {
@@ -226,9 +220,7 @@ class bench {
     }
     std::uint64_t warmup_requests() const { return 0; }
 
-    bool measured(clock_type::time_point intended) const {
-        return intended >= measure_from_ && intended < stop_at_;
-    }
+    bool measured(clock_type::time_point intended) const { return intended >= measure_from_ && intended < stop_at_; }
 
     // Whether a channel has work that a new connection would carry.
     bool wants_connection(const channel& c) const {
@@ -237,8 +229,7 @@ class bench {
         return issuing(clock_type::now());
     }
 
-    void record(const reply_summary& r, const pending& p, clock_type::time_point now,
-                std::size_t bytes_in) {
+    void record(const reply_summary& r, const pending& p, clock_type::time_point now, std::size_t bytes_in) {
         if (!measured(p.intended)) return;
         measured_end_ = std::max(measured_end_, now);
         result_.bytes_in += bytes_in;
@@ -299,9 +290,7 @@ class bench {
         c.queue.clear();
         c.wakeup.cancel();
         check_done();
-        if (std::all_of(channels_.begin(), channels_.end(),
-                        [](const auto& ch) { return !ch->alive; }))
-            stop();
+        if (std::all_of(channels_.begin(), channels_.end(), [](const auto& ch) { return !ch->alive; })) stop();
     }
 
     // The open loop's clock: job k is due at start + k / rate. It ticks at
@@ -345,8 +334,8 @@ class bench {
     // Opens a connection to the channel's address; the error's text when it cannot.
     asio::awaitable<std::string> connect(channel& c, std::shared_ptr<tcp::socket>& socket) {
         tcp::resolver resolver(io_);
-        auto [rec, endpoints] = co_await resolver.async_resolve(
-            c.address.host, std::to_string(c.address.port), use_tuple);
+        auto [rec, endpoints] =
+            co_await resolver.async_resolve(c.address.host, std::to_string(c.address.port), use_tuple);
         if (rec) co_return "resolve " + c.address.to_string() + ": " + rec.message();
         auto s = std::make_shared<tcp::socket>(io_);
         auto [cec, ep] = co_await asio::async_connect(*s, endpoints, use_tuple);
@@ -414,16 +403,14 @@ class bench {
                 unproductive_since = now;
                 backoff = std::chrono::duration_cast<clock_type::duration>(first_backoff);
             } else {
-                if (now - unproductive_since >= s_.timeout)
-                    co_return give_up("the connection closed before answering");
+                if (now - unproductive_since >= s_.timeout) co_return give_up("the connection closed before answering");
                 co_await nap(*c, now + backoff);
                 backoff = std::min<clock_type::duration>(2 * backoff, max_backoff);
             }
         }
         // Let the answers to what was sent arrive, then close.
         const auto deadline = clock_type::now() + s_.timeout;
-        while (c->connected && !c->in_flight.empty() && clock_type::now() < deadline)
-            co_await nap(*c, deadline);
+        while (c->connected && !c->in_flight.empty() && clock_type::now() < deadline) co_await nap(*c, deadline);
         if (c->connected && !c->in_flight.empty()) lose(*c, c->generation, "timeout");
         retire(*c, "connection_error");
     }
@@ -580,10 +567,8 @@ class bench {
             if (!live_ || stopping_) continue;
             const std::uint64_t jobs = result_.jobs;
             const bool warming = clock_type::now() < measure_from_;
-            std::fprintf(stderr,
-                         "\r\033[K[%3ds]%s %llu jobs/s, p50 %.2f ms, p99 %.2f ms, errors %llu",
-                         second, warming ? " warming up," : "",
-                         static_cast<unsigned long long>(jobs - last_jobs),
+            std::fprintf(stderr, "\r\033[K[%3ds]%s %llu jobs/s, p50 %.2f ms, p99 %.2f ms, errors %llu", second,
+                         warming ? " warming up," : "", static_cast<unsigned long long>(jobs - last_jobs),
                          static_cast<double>(result_.corrected.percentile(50)) / 1e6,
                          static_cast<double>(result_.corrected.percentile(99)) / 1e6,
                          static_cast<unsigned long long>(error_count()));
@@ -604,20 +589,17 @@ class bench {
     tally result_;
 };
 
-double ms(std::uint64_t ns) {
-    return static_cast<double>(ns) / 1e6;
-}
+double ms(std::uint64_t ns) { return static_cast<double>(ns) / 1e6; }
 
 }  // namespace
 
 int bench_command(int argc, char** argv) {
     command_line cl(
-        "bench",
-        "[--server a:1,b:2] [--concurrency C | --rate R] [--duration S | --requests N] [options]",
-        {{"--server", "HOST:PORT,...", "server(s); connections are spread over them",
-          "127.0.0.1:7878"},
+        "bench", "[--server a:1,b:2] [--concurrency C | --rate R] [--duration S | --requests N] [options]",
+        {{"--server", "HOST:PORT,...", "server(s); connections are spread over them", "127.0.0.1:7878"},
          {"--concurrency", "C", "closed loop: C connections, one job in flight each", "16"},
-         {"--rate", "R", "open loop: R jobs per second (sent on a 0.25 ms clock, never early), latency from each job's due time", ""},
+         {"--rate", "R",
+          "open loop: R jobs per second (sent on a 0.25 ms clock, never early), latency from each job's due time", ""},
          {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
          {"--duration", "SECONDS", "how long to measure", "10"},
          {"--requests", "N", "measure N jobs instead of a duration", ""},
@@ -634,8 +616,7 @@ int bench_command(int argc, char** argv) {
     settings s;
     s.servers = server_address::parse_list(cl.get("--server"));
     s.open_loop = cl.has("--rate");
-    if (s.open_loop && cl.has("--concurrency"))
-        throw usage_error("bench: --rate and --concurrency exclude each other");
+    if (s.open_loop && cl.has("--concurrency")) throw usage_error("bench: --rate and --concurrency exclude each other");
     if (s.open_loop) {
         s.rate = cl.number("--rate");
         if (!(s.rate > 0)) throw usage_error("bench: --rate must be positive");
@@ -672,77 +653,69 @@ int bench_command(int argc, char** argv) {
         nlohmann::json errs = nlohmann::json::object();
         for (const auto& [code, n] : t.errors) errs[code] = n;
         auto latency = [](const histogram& x) {
-            return nlohmann::json{{"min", ms(x.min())},
-                                  {"p50", ms(x.percentile(50))},
-                                  {"p90", ms(x.percentile(90))},
-                                  {"p99", ms(x.percentile(99))},
-                                  {"p999", ms(x.percentile(99.9))},
-                                  {"max", ms(x.max())},
-                                  {"mean", x.mean() / 1e6}};
+            return nlohmann::json{
+                {"min", ms(x.min())},          {"p50", ms(x.percentile(50))},    {"p90", ms(x.percentile(90))},
+                {"p99", ms(x.percentile(99))}, {"p999", ms(x.percentile(99.9))}, {"max", ms(x.max())},
+                {"mean", x.mean() / 1e6}};
         };
         nlohmann::json servers = nlohmann::json::array();
         for (const auto& a : s.servers) servers.push_back(a.to_string());
-        const nlohmann::json report = {
-            {"servers", servers},
-            {"mode", s.open_loop ? "open" : "closed"},
-            {"rate", s.rate},
-            {"connections", s.connections},
-            {"encoding", encoding},
-            {"format", format},
-            {"vertices", vertices},
-            {"lights", lights},
-            {"seconds", seconds},
-            {"jobs", t.jobs},
-            {"jobs_per_s", jobs_per_s},
-            {"vertices_per_s", jobs_per_s * static_cast<double>(vertices)},
-            {"vertex_lights_per_s", jobs_per_s * static_cast<double>(vertices * lights)},
-            {"mb_per_s_out", static_cast<double>(t.bytes_out) / seconds / 1e6},
-            {"mb_per_s_in", static_cast<double>(t.bytes_in) / seconds / 1e6},
-            {"latency_ms", latency(h)},
-            {"latency_uncorrected_ms", latency(u)},
-            {"errors", errs},
-            {"reconnects", t.reconnects},
-            {"server_mean_queue_us", t.queue_us / n_ok},
-            {"server_mean_compute_us", t.compute_us / n_ok},
-            {"server_mean_batch", t.batch / n_ok},
-            {"client_cpu_cores", b.cpu_cores()}};
+        const nlohmann::json report = {{"servers", servers},
+                                       {"mode", s.open_loop ? "open" : "closed"},
+                                       {"rate", s.rate},
+                                       {"connections", s.connections},
+                                       {"encoding", encoding},
+                                       {"format", format},
+                                       {"vertices", vertices},
+                                       {"lights", lights},
+                                       {"seconds", seconds},
+                                       {"jobs", t.jobs},
+                                       {"jobs_per_s", jobs_per_s},
+                                       {"vertices_per_s", jobs_per_s * static_cast<double>(vertices)},
+                                       {"vertex_lights_per_s", jobs_per_s * static_cast<double>(vertices * lights)},
+                                       {"mb_per_s_out", static_cast<double>(t.bytes_out) / seconds / 1e6},
+                                       {"mb_per_s_in", static_cast<double>(t.bytes_in) / seconds / 1e6},
+                                       {"latency_ms", latency(h)},
+                                       {"latency_uncorrected_ms", latency(u)},
+                                       {"errors", errs},
+                                       {"reconnects", t.reconnects},
+                                       {"server_mean_queue_us", t.queue_us / n_ok},
+                                       {"server_mean_compute_us", t.compute_us / n_ok},
+                                       {"server_mean_batch", t.batch / n_ok},
+                                       {"client_cpu_cores", b.cpu_cores()}};
         std::cout << report.dump(2) << "\n";
     } else {
         std::string servers;
         for (const auto& a : s.servers) servers += (servers.empty() ? "" : ",") + a.to_string();
         std::printf("fflight bench: %s, %s, %s, %zu vertices x %zu lights\n", servers.c_str(),
-                    s.open_loop
-                        ? ("open loop at " + std::to_string(static_cast<long long>(s.rate)) +
-                           " jobs/s over " + std::to_string(s.connections) + " connections")
-                              .c_str()
-                        : ("closed loop, concurrency " + std::to_string(s.connections)).c_str(),
+                    s.open_loop ? ("open loop at " + std::to_string(static_cast<long long>(s.rate)) + " jobs/s over " +
+                                   std::to_string(s.connections) + " connections")
+                                      .c_str()
+                                : ("closed loop, concurrency " + std::to_string(s.connections)).c_str(),
                     encoding.c_str(), vertices, lights);
-        std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors, %llu reconnects\n",
-                    seconds, s.warmup_s, static_cast<unsigned long long>(t.jobs),
-                    static_cast<unsigned long long>(errors),
+        std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors, %llu reconnects\n", seconds,
+                    s.warmup_s, static_cast<unsigned long long>(t.jobs), static_cast<unsigned long long>(errors),
                     static_cast<unsigned long long>(t.reconnects));
         for (const auto& [code, n] : t.errors)
             std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
-        std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n",
-                    jobs_per_s, jobs_per_s * static_cast<double>(vertices) / 1e6,
+        std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n", jobs_per_s,
+                    jobs_per_s * static_cast<double>(vertices) / 1e6,
                     jobs_per_s * static_cast<double>(vertices * lights) / 1e6);
-        std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n",
-                    static_cast<double>(t.bytes_out) / seconds / 1e6,
+        std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n", static_cast<double>(t.bytes_out) / seconds / 1e6,
                     static_cast<double>(t.bytes_in) / seconds / 1e6);
-        std::printf(
-            "  latency ms%s: min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n",
-            s.open_loop ? " (from each job's due time)" : "", ms(h.min()), ms(h.percentile(50)),
-            ms(h.percentile(90)), ms(h.percentile(99)), ms(h.percentile(99.9)), ms(h.max()));
+        std::printf("  latency ms%s: min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n",
+                    s.open_loop ? " (from each job's due time)" : "", ms(h.min()), ms(h.percentile(50)),
+                    ms(h.percentile(90)), ms(h.percentile(99)), ms(h.percentile(99.9)), ms(h.max()));
         if (s.open_loop) {
             std::printf(
                 "  latency ms (uncorrected, from the actual send): min %.3f  p50 %.3f  p90 %.3f  "
                 "p99 %.3f  "
                 "p99.9 %.3f  max %.3f\n",
-                ms(u.min()), ms(u.percentile(50)), ms(u.percentile(90)), ms(u.percentile(99)),
-                ms(u.percentile(99.9)), ms(u.max()));
+                ms(u.min()), ms(u.percentile(50)), ms(u.percentile(90)), ms(u.percentile(99)), ms(u.percentile(99.9)),
+                ms(u.max()));
         }
-        std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n",
-                    t.queue_us / n_ok, t.compute_us / n_ok, t.batch / n_ok);
+        std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n", t.queue_us / n_ok,
+                    t.compute_us / n_ok, t.batch / n_ok);
         std::printf("  client: %.2f cores of CPU\n", b.cpu_cores());
     }
     return errors == 0 && t.jobs > 0 ? 0 : 1;  // a run that measured no job proves nothing

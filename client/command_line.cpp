@@ -37,19 +37,22 @@ bool command_line::parse(int argc, char** argv, int first) {
                 has_value = true;
             }
             const option_spec* o = find(arg);
-            if (!o) throw usage_error(command_ + ": unknown option '" + arg + "' (see fflight " + command_ + " --help)");
+            if (!o)
+                throw usage_error(command_ + ": unknown option '" + arg + "' (see fflight " + command_ + " --help)");
             if (o->value_name.empty()) {
                 if (has_value) throw usage_error(command_ + ": " + arg + " takes no value");
                 values_[arg] = "1";
             } else {
                 if (!has_value) {
-                    if (i + 1 >= argc) throw usage_error(command_ + ": " + arg + " needs a value (" + o->value_name + ")");
+                    if (i + 1 >= argc)
+                        throw usage_error(command_ + ": " + arg + " needs a value (" + o->value_name + ")");
                     value = argv[++i];
                 }
                 values_[arg] = value;
             }
         } else {
-            if (positional_.size() >= max_positional_) throw usage_error(command_ + ": unexpected argument '" + arg + "'");
+            if (positional_.size() >= max_positional_)
+                throw usage_error(command_ + ": unexpected argument '" + arg + "'");
             positional_.push_back(arg);
         }
     }
@@ -78,8 +81,10 @@ std::uint64_t command_line::count(const std::string& name) const {
     const unsigned long long n = std::strtoull(v.c_str(), &end, 10);
     std::uint64_t scale = 1;
     const std::string rest(end);
-    if (rest == "k") scale = 1000;
-    else if (rest == "M") scale = 1000000;
+    if (rest == "k")
+        scale = 1000;
+    else if (rest == "M")
+        scale = 1000000;
     else if (!rest.empty() || v.empty() || v[0] == '-') {
         throw usage_error(command_ + ": " + name + ": '" + v + "' is not a whole number (k and M suffixes allowed)");
     }

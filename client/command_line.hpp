@@ -16,14 +16,14 @@ struct usage_error : std::runtime_error {
 };
 
 struct option_spec {
-    std::string name;           // "--server"
-    std::string value_name;     // "HOST:PORT"; empty for a flag
+    std::string name;        // "--server"
+    std::string value_name;  // "HOST:PORT"; empty for a flag
     std::string help;
     std::string default_value;  // shown in --help; used when absent
 };
 
 class command_line {
-public:
+  public:
     command_line(std::string command, std::string synopsis, std::vector<option_spec> options,
                  std::size_t max_positional = 0);
 
@@ -37,7 +37,7 @@ public:
     const std::vector<std::string>& positional() const { return positional_; }
     std::string help() const;
 
-private:
+  private:
     const option_spec* find(const std::string& name) const;
 
     std::string command_, synopsis_;

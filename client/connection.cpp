@@ -39,7 +39,8 @@ server_address server_address::parse(const std::string& text) {
     if (colon == std::string::npos) throw std::invalid_argument("server '" + text + "': expected HOST:PORT");
     server_address a;
     a.host = text.substr(0, colon);
-    if (a.host.size() >= 2 && a.host.front() == '[' && a.host.back() == ']') a.host = a.host.substr(1, a.host.size() - 2);
+    if (a.host.size() >= 2 && a.host.front() == '[' && a.host.back() == ']')
+        a.host = a.host.substr(1, a.host.size() - 2);
     if (a.host.empty()) a.host = "127.0.0.1";
     const std::string port = text.substr(colon + 1);
     char* end = nullptr;
@@ -248,11 +249,20 @@ raw_message connection::receive_raw(std::chrono::milliseconds timeout, const pro
             read_exact(b.data(), s.bytes, deadline, on_progress, m.bytes, total);
             m.bytes += s.bytes;
             switch (s.kind) {
-                case binary::section_kind::front: m.colors.front = std::move(b); break;
-                case binary::section_kind::back: m.colors.back = std::move(b); break;
-                case binary::section_kind::front_secondary: m.colors.front_secondary = std::move(b); break;
-                case binary::section_kind::back_secondary: m.colors.back_secondary = std::move(b); break;
-                default: throw std::runtime_error("unexpected section in a response");
+                case binary::section_kind::front:
+                    m.colors.front = std::move(b);
+                    break;
+                case binary::section_kind::back:
+                    m.colors.back = std::move(b);
+                    break;
+                case binary::section_kind::front_secondary:
+                    m.colors.front_secondary = std::move(b);
+                    break;
+                case binary::section_kind::back_secondary:
+                    m.colors.back_secondary = std::move(b);
+                    break;
+                default:
+                    throw std::runtime_error("unexpected section in a response");
             }
         }
         return m;

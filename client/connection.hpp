@@ -29,14 +29,14 @@ struct server_address {
 // One message as it came off the wire.
 struct raw_message {
     wire_encoding encoding = wire_encoding::json;
-    std::string text;                        // the JSON line, or the binary envelope
+    std::string text;                       // the JSON line, or the binary envelope
     std::vector<binary::section> sections;  // binary only
-    lit_colors colors;                       // binary only: the sections, received
-    std::size_t bytes = 0;                   // on the wire
+    lit_colors colors;                      // binary only: the sections, received
+    std::size_t bytes = 0;                  // on the wire
 };
 
 class connection {
-public:
+  public:
     using clock = std::chrono::steady_clock;
     // Bytes done and the total (0 when unknown), for a progress bar.
     using progress = std::function<void(std::size_t, std::size_t)>;
@@ -63,7 +63,7 @@ public:
     void close();
     int native_handle() const { return fd_; }
 
-private:
+  private:
     explicit connection(int fd) : fd_(fd) {}
     void send_all(const void* data, std::size_t size, clock::time_point deadline, const progress& on_progress = {},
                   std::size_t done = 0, std::size_t total = 0);

@@ -46,9 +46,7 @@ void add_face(triangle_mesh& mesh, const glm::dvec3& n, const glm::dvec3& s, con
             add_vertex(mesh, glm::normalize(n + u * s + v * t));
         }
     }
-    const auto at = [&](int i, int j) {
-        return base + static_cast<std::uint32_t>(j * (grid + 1) + i);
-    };
+    const auto at = [&](int i, int j) { return base + static_cast<std::uint32_t>(j * (grid + 1) + i); };
     for (int j = 0; j < grid; ++j) {
         for (int i = 0; i < grid; ++i) {
             mesh.indices.insert(mesh.indices.end(), {at(i, j), at(i + 1, j), at(i + 1, j + 1)});

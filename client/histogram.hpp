@@ -11,7 +11,7 @@
 namespace fflight::client {
 
 class histogram {
-public:
+  public:
     static constexpr int sub_bits = 7;  // 128 sub-buckets: 0.8% resolution
 
     void record(std::uint64_t value);
@@ -26,7 +26,7 @@ public:
     // values are <= v (within the bucket resolution; exact at 0 and 100).
     std::uint64_t percentile(double percentile) const;
 
-private:
+  private:
     static constexpr int bucket_count = (64 - sub_bits + 1) << sub_bits;
     static std::size_t index_of(std::uint64_t value);
     static std::uint64_t highest_of(std::size_t index);  // the largest value in a bucket

@@ -38,8 +38,7 @@ scene read_scene(const std::string& path) {
     try {
         return decode_scene(read_file(path));
     } catch (const fflight::error& e) {
-        throw std::runtime_error(path + ": " + (e.field().empty() ? "" : e.field() + ": ") +
-                                 e.what());
+        throw std::runtime_error(path + ": " + (e.field().empty() ? "" : e.field() + ": ") + e.what());
     }
 }
 
@@ -52,8 +51,7 @@ std::vector<float> colors_of(const lit_colors& c, bool back) {
     const host_buffer& b = back && !c.back.empty() ? c.back : c.front;
     std::vector<float> rgba(4 * c.vertex_count);
     for (std::size_t i = 0; i < rgba.size(); ++i) {
-        rgba[i] =
-            c.format == color_format::unorm8 ? b.as<unsigned char>()[i] / 255.0f : b.as<float>()[i];
+        rgba[i] = c.format == color_format::unorm8 ? b.as<unsigned char>()[i] / 255.0f : b.as<float>()[i];
     }
     return rgba;
 }
@@ -61,10 +59,8 @@ std::vector<float> colors_of(const lit_colors& c, bool back) {
 }  // namespace
 
 int light_command(int argc, char** argv) {
-    command_line cl("light",
-                    "[MESH] [--scene SCENE.json] [--server HOST:PORT] -o OUT.ply [--png OUT.png]",
-                    {{"--scene", "SCENE.json",
-                      "a job of JOB-FORMAT.md without the mesh: material, lights, ...", ""},
+    command_line cl("light", "[MESH] [--scene SCENE.json] [--server HOST:PORT] -o OUT.ply [--png OUT.png]",
+                    {{"--scene", "SCENE.json", "a job of JOB-FORMAT.md without the mesh: material, lights, ...", ""},
                      {"--server", "HOST:PORT", "the fflightd to send the job to", "127.0.0.1:7878"},
                      {"-o", "OUT.ply", "the lit mesh, PLY with per-vertex colors", "lit.ply"},
                      {"--png", "OUT.png", "also a picture of the lit mesh", ""},
@@ -78,21 +74,18 @@ int light_command(int argc, char** argv) {
     if (encoding != "auto" && encoding != "json" && encoding != "binary") {
         throw usage_error("light: --encoding: '" + encoding + "' is not auto, json or binary");
     }
-    const auto timeout =
-        std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
+    const auto timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
     const bool tty = progress_bar::stderr_is_terminal();
     const std::string token = read_token(cl);
 
     const auto t0 = std::chrono::steady_clock::now();
     const std::string mesh_name = cl.positional().empty() ? "the demo mesh" : cl.positional()[0];
-    const triangle_mesh geometry =
-        cl.positional().empty() ? demo_mesh() : load_mesh(cl.positional()[0]);
+    const triangle_mesh geometry = cl.positional().empty() ? demo_mesh() : load_mesh(cl.positional()[0]);
     const scene s = cl.has("--scene") ? read_scene(cl.get("--scene")) : default_scene(geometry);
     const job j = make_job(geometry, s);
     const double load_ms = ms_since(t0);
 
-    const bool binary =
-        encoding == "binary" || (encoding == "auto" && j.mesh.vertex_count > binary_above_vertices);
+    const bool binary = encoding == "binary" || (encoding == "auto" && j.mesh.vertex_count > binary_above_vertices);
     const server_address server = server_address::parse(cl.get("--server"));
     connection c = connection::open(server, std::chrono::seconds(10));
 
@@ -100,9 +93,7 @@ int light_command(int argc, char** argv) {
     std::size_t sent = 0;
     {
         progress_bar bar("sending", tty && j.mesh.vertex_count > binary_above_vertices);
-        const auto on_progress = [&](std::size_t done, std::size_t total) {
-            bar.update(done, total);
-        };
+        const auto on_progress = [&](std::size_t done, std::size_t total) { bar.update(done, total); };
         if (binary) {
             const binary_message m = encode_binary_request("1", j, token);
             sent = m.size();
@@ -118,14 +109,12 @@ int light_command(int argc, char** argv) {
     raw_message raw;
     {
         progress_bar bar("receiving", tty && j.mesh.vertex_count > binary_above_vertices);
-        raw = c.receive_raw(timeout,
-                            [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+        raw = c.receive_raw(timeout, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
     }
     const double receive_ms = ms_since(t2);
     const std::size_t received = raw.bytes;
-    const response r = raw.encoding == wire_encoding::json
-                           ? decode_json_response(raw.text)
-                           : decode_binary_response(raw.text, std::move(raw.colors));
+    const response r = raw.encoding == wire_encoding::json ? decode_json_response(raw.text)
+                                                           : decode_binary_response(raw.text, std::move(raw.colors));
     if (!r.ok) {
         std::cerr << "fflight light: the server refused the job: " << to_string(r.code)
                   << (r.field.empty() ? "" : " at " + r.field) << ": " << r.message << "\n";
@@ -135,16 +124,13 @@ int light_command(int argc, char** argv) {
     write_ply(cl.get("-o"), geometry, rgba.data());
     if (cl.has("--png")) write_png(cl.get("--png"), geometry, rgba.data());
 
-    std::printf("lit %zu vertices of %s with %zu lights on %s (%s)\n", j.mesh.vertex_count,
-                mesh_name.c_str(), s.lights.size(), r.stats.device.c_str(),
-                server.to_string().c_str());
+    std::printf("lit %zu vertices of %s with %zu lights on %s (%s)\n", j.mesh.vertex_count, mesh_name.c_str(),
+                s.lights.size(), r.stats.device.c_str(), server.to_string().c_str());
     std::printf(
         "  load %.1f ms, send %.1f ms (%s %s), server: queue %.2f ms, compute %.2f ms, receive "
         "%.1f ms (%s)\n",
-        load_ms, send_ms, binary ? "binary" : "json",
-        human_bytes(static_cast<double>(sent)).c_str(),
-        static_cast<double>(r.stats.queue_us) / 1000.0,
-        static_cast<double>(r.stats.compute_us) / 1000.0, receive_ms,
+        load_ms, send_ms, binary ? "binary" : "json", human_bytes(static_cast<double>(sent)).c_str(),
+        static_cast<double>(r.stats.queue_us) / 1000.0, static_cast<double>(r.stats.compute_us) / 1000.0, receive_ms,
         human_bytes(static_cast<double>(received)).c_str());
     std::printf("  wrote %s%s%s\n", cl.get("-o").c_str(), cl.has("--png") ? " and " : "",
                 cl.has("--png") ? cl.get("--png").c_str() : "");

@@ -26,8 +26,7 @@ glm::vec3 to_glm(const aiVector3D& v) {
 }
 
 glm::vec4 to_glm(const aiColor4D& c) {
-    return {static_cast<float>(c.r), static_cast<float>(c.g), static_cast<float>(c.b),
-            static_cast<float>(c.a)};
+    return {static_cast<float>(c.r), static_cast<float>(c.g), static_cast<float>(c.b), static_cast<float>(c.a)};
 }
 
 // A zero normal (degenerate geometry) stays zero instead of becoming NaN.
@@ -36,13 +35,10 @@ glm::vec3 safe_normalize(const glm::vec3& v) {
     return len > 0.0f ? v / len : glm::vec3(0.0f);
 }
 
-bool has_triangles(const aiMesh& m) {
-    return (m.mPrimitiveTypes & aiPrimitiveType_TRIANGLE) != 0;
-}
+bool has_triangles(const aiMesh& m) { return (m.mPrimitiveTypes & aiPrimitiveType_TRIANGLE) != 0; }
 
 void append_mesh(triangle_mesh& out, const aiMesh& in, const glm::mat4& world, bool with_colors) {
-    if (!in.HasNormals())
-        throw std::runtime_error("mesh '" + std::string(in.mName.C_Str()) + "' has no normals");
+    if (!in.HasNormals()) throw std::runtime_error("mesh '" + std::string(in.mName.C_Str()) + "' has no normals");
     const glm::mat3 normal_matrix = glm::inverseTranspose(glm::mat3(world));
     // A mirroring transform turns counter-clockwise triangles clockwise: swap two corners so
     // the front faces stay the ones the normals point out of.
@@ -51,9 +47,7 @@ void append_mesh(triangle_mesh& out, const aiMesh& in, const glm::mat4& world, b
     for (unsigned i = 0; i < in.mNumVertices; ++i) {
         out.positions.push_back(glm::vec3(world * glm::vec4(to_glm(in.mVertices[i]), 1.0f)));
         out.normals.push_back(safe_normalize(normal_matrix * to_glm(in.mNormals[i])));
-        if (with_colors)
-            out.colors.push_back(in.HasVertexColors(0) ? to_glm(in.mColors[0][i])
-                                                       : glm::vec4(1.0f));
+        if (with_colors) out.colors.push_back(in.HasVertexColors(0) ? to_glm(in.mColors[0][i]) : glm::vec4(1.0f));
     }
     for (unsigned f = 0; f < in.mNumFaces; ++f) {
         const aiFace& face = in.mFaces[f];
@@ -64,15 +58,14 @@ void append_mesh(triangle_mesh& out, const aiMesh& in, const glm::mat4& world, b
     }
 }
 
-void append_node(triangle_mesh& out, const aiScene& scene, const aiNode& node,
-                 const glm::mat4& parent, bool with_colors) {
+void append_node(triangle_mesh& out, const aiScene& scene, const aiNode& node, const glm::mat4& parent,
+                 bool with_colors) {
     const glm::mat4 world = parent * to_glm(node.mTransformation);
     for (unsigned i = 0; i < node.mNumMeshes; ++i) {
         const aiMesh& m = *scene.mMeshes[node.mMeshes[i]];
         if (has_triangles(m)) append_mesh(out, m, world, with_colors);
     }
-    for (unsigned i = 0; i < node.mNumChildren; ++i)
-        append_node(out, scene, *node.mChildren[i], world, with_colors);
+    for (unsigned i = 0; i < node.mNumChildren; ++i) append_node(out, scene, *node.mChildren[i], world, with_colors);
 }
 
 bool any_colors(const aiScene& scene) {
@@ -92,8 +85,8 @@ triangle_mesh load_mesh(const std::string& path) {
     // SortByPType splits off points and lines, which append_node then leaves out: they have no
     // surface to light. GenSmoothNormals only fills in meshes without normals. JoinIdentical-
     // Vertices merges the per-corner copies that OBJ and friends produce: each vertex is lit once.
-    const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType |
-                           aiProcess_GenSmoothNormals | aiProcess_JoinIdenticalVertices;
+    const unsigned flags =
+        aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_GenSmoothNormals | aiProcess_JoinIdenticalVertices;
     const aiScene* scene = importer.ReadFile(path, flags);
     if (scene == nullptr || scene->mRootNode == nullptr)
         throw std::runtime_error(context + ": " + importer.GetErrorString());
@@ -111,17 +104,12 @@ triangle_mesh load_mesh(const std::string& path) {
 
 void check_mesh(const triangle_mesh& mesh, const std::string& context) {
     const std::size_t n = mesh.positions.size();
-    const auto fail = [&](const std::string& problem) {
-        throw std::runtime_error(context + ": " + problem);
-    };
+    const auto fail = [&](const std::string& problem) { throw std::runtime_error(context + ": " + problem); };
     if (mesh.normals.size() != n)
-        fail(std::to_string(mesh.normals.size()) + " normals for " + std::to_string(n) +
-             " positions");
+        fail(std::to_string(mesh.normals.size()) + " normals for " + std::to_string(n) + " positions");
     if (!mesh.colors.empty() && mesh.colors.size() != n)
-        fail(std::to_string(mesh.colors.size()) + " colors for " + std::to_string(n) +
-             " positions");
-    if (mesh.indices.size() % 3 != 0)
-        fail(std::to_string(mesh.indices.size()) + " indices, not whole triangles");
+        fail(std::to_string(mesh.colors.size()) + " colors for " + std::to_string(n) + " positions");
+    if (mesh.indices.size() % 3 != 0) fail(std::to_string(mesh.indices.size()) + " indices, not whole triangles");
     for (const std::uint32_t i : mesh.indices)
         if (i >= n) fail("index " + std::to_string(i) + " out of range");
 }

@@ -34,8 +34,7 @@ glm::mat4 framing_camera(const triangle_mesh& mesh, float aspect) {
     const float distance = 1.1f * radius / std::sin(half_fov);  // 10% margin
     const glm::vec3 eye = centre + distance * glm::normalize(glm::vec3(0.0f, 0.5f, 1.0f));
     const glm::mat4 view = glm::lookAt(eye, centre, glm::vec3(0.0f, 1.0f, 0.0f));
-    const glm::mat4 projection =
-        glm::perspective(fov_y, aspect, 0.5f * (distance - radius), distance + 2.0f * radius);
+    const glm::mat4 projection = glm::perspective(fov_y, aspect, 0.5f * (distance - radius), distance + 2.0f * radius);
     return projection * view;
 }
 
@@ -59,8 +58,7 @@ struct screen_vertex {
     glm::vec3 color_over_w{0.0f};
 };
 
-screen_vertex project(const glm::mat4& vp, const glm::vec3& p, const glm::vec3& color, int width,
-                      int height) {
+screen_vertex project(const glm::mat4& vp, const glm::vec3& p, const glm::vec3& color, int width, int height) {
     const glm::vec4 clip = vp * glm::vec4(p, 1.0f);
     screen_vertex s;
     if (clip.w <= 0.0f) return s;
@@ -78,8 +76,7 @@ struct raster {
     std::vector<float> depth;
     std::vector<glm::vec3> color;
 
-    raster(int w, int h)
-        : width(w), height(h), depth(std::size_t(w) * h, 1.0f), color(depth.size(), background) {}
+    raster(int w, int h) : width(w), height(h), depth(std::size_t(w) * h, 1.0f), color(depth.size(), background) {}
 };
 
 float edge(const glm::vec2& a, const glm::vec2& b, const glm::vec2& p) {
@@ -87,14 +84,13 @@ float edge(const glm::vec2& a, const glm::vec2& b, const glm::vec2& p) {
 }
 
 // Both windings are drawn: dividing by the signed area makes the weights positive inside.
-void draw_triangle(raster& r, const screen_vertex& a, const screen_vertex& b,
-                   const screen_vertex& c) {
+void draw_triangle(raster& r, const screen_vertex& a, const screen_vertex& b, const screen_vertex& c) {
     if (a.inv_w == 0.0f || b.inv_w == 0.0f || c.inv_w == 0.0f) return;
     const float area = edge(a.xy, b.xy, c.xy);
     if (std::abs(area) < 1e-12f) return;
     const glm::vec2 lo = glm::max(glm::floor(glm::min(a.xy, glm::min(b.xy, c.xy))), 0.0f);
-    const glm::vec2 hi = glm::min(glm::ceil(glm::max(a.xy, glm::max(b.xy, c.xy))),
-                                  glm::vec2(float(r.width - 1), float(r.height - 1)));
+    const glm::vec2 hi =
+        glm::min(glm::ceil(glm::max(a.xy, glm::max(b.xy, c.xy))), glm::vec2(float(r.width - 1), float(r.height - 1)));
     for (int y = int(lo.y); y <= int(hi.y); ++y) {
         for (int x = int(lo.x); x <= int(hi.x); ++x) {
             const glm::vec2 p(float(x) + 0.5f, float(y) + 0.5f);
@@ -119,8 +115,7 @@ raster render(const triangle_mesh& mesh, const float* rgba, int width, int heigh
     for (std::size_t v = 0; v < screen.size(); ++v)
         screen[v] = project(vp, mesh.positions[v], colors[v], width, height);
     for (std::size_t t = 0; t < mesh.triangle_count(); ++t)
-        draw_triangle(r, screen[mesh.indices[3 * t]], screen[mesh.indices[3 * t + 1]],
-                      screen[mesh.indices[3 * t + 2]]);
+        draw_triangle(r, screen[mesh.indices[3 * t]], screen[mesh.indices[3 * t + 1]], screen[mesh.indices[3 * t + 2]]);
     return r;
 }
 
@@ -136,15 +131,13 @@ std::vector<std::uint8_t> downsample(const raster& r, int factor) {
                     sum += r.color[std::size_t(y * factor + dy) * r.width + x * factor + dx];
             const glm::vec3 c = glm::clamp(sum / float(factor * factor), 0.0f, 1.0f);
             for (int k = 0; k < 3; ++k)
-                rgb[(std::size_t(y) * w + x) * 3 + k] =
-                    static_cast<std::uint8_t>(std::lround(c[k] * 255.0f));
+                rgb[(std::size_t(y) * w + x) * 3 + k] = static_cast<std::uint8_t>(std::lround(c[k] * 255.0f));
         }
     }
     return rgb;
 }
 
-void save_png(const std::string& path, int width, int height,
-              const std::vector<std::uint8_t>& rgb) {
+void save_png(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
     png_image image{};
     image.version = PNG_IMAGE_VERSION;
     image.width = static_cast<png_uint_32>(width);
@@ -156,13 +149,12 @@ void save_png(const std::string& path, int width, int height,
 
 }  // namespace
 
-void write_png(const std::string& path, const triangle_mesh& mesh, const float* rgba, int width,
-               int height) {
+void write_png(const std::string& path, const triangle_mesh& mesh, const float* rgba, int width, int height) {
     check_mesh(mesh, "cannot write " + path);
     constexpr int max_size = 16384;
     if (width <= 0 || height <= 0 || width > max_size || height > max_size)
-        throw std::runtime_error("cannot write " + path + ": bad picture size " +
-                                 std::to_string(width) + "x" + std::to_string(height));
+        throw std::runtime_error("cannot write " + path + ": bad picture size " + std::to_string(width) + "x" +
+                                 std::to_string(height));
     const raster r = render(mesh, rgba, width * supersample, height * supersample);
     save_png(path, width, height, downsample(r, supersample));
 }

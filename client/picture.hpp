@@ -12,7 +12,7 @@ namespace fflight::client {
 // looking from front-above (+z, +y) that frames the bounding box, on a dark background, written
 // as an RGB PNG. rgba: 4 floats per vertex in [0,1] (alpha ignored), or nullptr for the mesh's
 // own colors (mid grey when it has none).
-void write_png(const std::string& path, const triangle_mesh& mesh, const float* rgba,
-               int width = 1024, int height = 768);
+void write_png(const std::string& path, const triangle_mesh& mesh, const float* rgba, int width = 1024,
+               int height = 768);
 
 }  // namespace fflight::client

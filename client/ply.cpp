@@ -89,14 +89,12 @@ struct ply_header {
 
 ply_type parse_type(const std::string& name) {
     static const std::pair<const char*, ply_type> names[] = {
-        {"char", ply_type::int8},      {"int8", ply_type::int8},
-        {"uchar", ply_type::uint8},    {"uint8", ply_type::uint8},
-        {"short", ply_type::int16},    {"int16", ply_type::int16},
-        {"ushort", ply_type::uint16},  {"uint16", ply_type::uint16},
-        {"int", ply_type::int32},      {"int32", ply_type::int32},
-        {"uint", ply_type::uint32},    {"uint32", ply_type::uint32},
-        {"float", ply_type::float32},  {"float32", ply_type::float32},
-        {"double", ply_type::float64}, {"float64", ply_type::float64}};
+        {"char", ply_type::int8},      {"int8", ply_type::int8},       {"uchar", ply_type::uint8},
+        {"uint8", ply_type::uint8},    {"short", ply_type::int16},     {"int16", ply_type::int16},
+        {"ushort", ply_type::uint16},  {"uint16", ply_type::uint16},   {"int", ply_type::int32},
+        {"int32", ply_type::int32},    {"uint", ply_type::uint32},     {"uint32", ply_type::uint32},
+        {"float", ply_type::float32},  {"float32", ply_type::float32}, {"double", ply_type::float64},
+        {"float64", ply_type::float64}};
     for (const auto& [n, t] : names)
         if (name == n) return t;
     throw std::runtime_error("unknown property type '" + name + "'");
@@ -119,8 +117,7 @@ ply_property parse_property(std::istringstream& words) {
 
 ply_header read_header(std::istream& in) {
     std::string line;
-    if (!std::getline(in, line) || line.rfind("ply", 0) != 0)
-        throw std::runtime_error("not a PLY file");
+    if (!std::getline(in, line) || line.rfind("ply", 0) != 0) throw std::runtime_error("not a PLY file");
     ply_header h;
     while (std::getline(in, line)) {
         if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -202,8 +199,7 @@ void read_item(std::istream& in, bool ascii, const ply_element& e, ply_item& ite
         const double n = read_value(in, ascii, *prop.list_count);
         if (n < 0 || n > 1e6) throw std::runtime_error("bad list length in " + e.name);
         item.lists[p].clear();
-        for (int i = 0; i < static_cast<int>(n); ++i)
-            item.lists[p].push_back(read_value(in, ascii, prop.type));
+        for (int i = 0; i < static_cast<int>(n); ++i) item.lists[p].push_back(read_value(in, ascii, prop.type));
     }
 }
 
@@ -214,14 +210,12 @@ std::optional<std::size_t> find_property(const ply_element& e, const std::string
 }
 
 // The positions of the named scalar properties; throws if a required one is missing.
-std::vector<std::size_t> scalar_properties(const ply_element& e,
-                                           std::initializer_list<const char*> names) {
+std::vector<std::size_t> scalar_properties(const ply_element& e, std::initializer_list<const char*> names) {
     std::vector<std::size_t> out;
     for (const char* name : names) {
         const auto p = find_property(e, name);
         if (!p || e.properties[*p].list_count)
-            throw std::runtime_error("vertices have no scalar property '" + std::string(name) +
-                                     "'");
+            throw std::runtime_error("vertices have no scalar property '" + std::string(name) + "'");
         out.push_back(*p);
     }
     return out;
@@ -254,8 +248,7 @@ void read_vertices(std::istream& in, bool ascii, const ply_element& e, triangle_
 void read_faces(std::istream& in, bool ascii, const ply_element& e, triangle_mesh& mesh) {
     auto list = find_property(e, "vertex_indices");
     if (!list) list = find_property(e, "vertex_index");
-    if (!list || !e.properties[*list].list_count)
-        throw std::runtime_error("faces have no vertex_indices list");
+    if (!list || !e.properties[*list].list_count) throw std::runtime_error("faces have no vertex_indices list");
     ply_item item;
     for (std::size_t f = 0; f < e.count; ++f) {
         read_item(in, ascii, e, item);

@@ -9,7 +9,7 @@
 namespace fflight::client {
 
 class progress_bar {
-public:
+  public:
     explicit progress_bar(std::string label, bool enabled);
     ~progress_bar();
     // `total` 0: unknown, bytes only.
@@ -18,7 +18,7 @@ public:
 
     static bool stderr_is_terminal();
 
-private:
+  private:
     std::string label_;
     bool enabled_;
     bool drawn_ = false;

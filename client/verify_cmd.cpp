@@ -60,8 +60,10 @@ int verify_command(int argc, char** argv) {
         const job j = random_job(rng, o);
         const bool binary = encoding == "binary" || (encoding == "both" && k % 2 == 1);
         const std::string id = std::to_string(seed + k);
-        if (binary) c.send(encode_binary_request(id, j, token), timeout);
-        else c.send(encode_json_request(id, j, token), timeout);
+        if (binary)
+            c.send(encode_binary_request(id, j, token), timeout);
+        else
+            c.send(encode_json_request(id, j, token), timeout);
         const response r = c.receive(timeout);
 
         std::vector<std::uint8_t> ill;
@@ -86,13 +88,14 @@ int verify_command(int argc, char** argv) {
         vertices += j.mesh.vertex_count;
         if (!cl.has("--quiet")) {
             std::printf("job %llu (seed %llu, %s, %s): %s\n", static_cast<unsigned long long>(k),
-                        static_cast<unsigned long long>(seed + k), binary ? "binary" : "json", describe(j.scene).c_str(),
-                        verdict.c_str());
+                        static_cast<unsigned long long>(seed + k), binary ? "binary" : "json",
+                        describe(j.scene).c_str(), verdict.c_str());
         }
     }
-    std::printf("verify %s: %llu jobs, %zu vertices (%zu ill-conditioned skipped), worst difference %.3g, tolerance %.0e: %s\n",
-                server.to_string().c_str(), static_cast<unsigned long long>(jobs), vertices, skipped, worst,
-                static_cast<double>(color_tolerance), failures == 0 ? "PASS" : "FAIL");
+    std::printf(
+        "verify %s: %llu jobs, %zu vertices (%zu ill-conditioned skipped), worst difference %.3g, tolerance %.0e: %s\n",
+        server.to_string().c_str(), static_cast<unsigned long long>(jobs), vertices, skipped, worst,
+        static_cast<double>(color_tolerance), failures == 0 ? "PASS" : "FAIL");
     return failures == 0 ? 0 : 1;
 }
 

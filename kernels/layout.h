@@ -7,14 +7,15 @@
 
 /* One light, 8 float4s. */
 #define FFL_LIGHT_FLOAT4S 8
-#define FFL_L_POSITION 0 /* xyz: eye position P/w (positional) or VP = normalize(P.xyz)
-                            (directional); w: flags (FFL_LIGHT_*) */
-#define FFL_L_SPOT 1     /* xyz: spot direction ŝ (normalized); w: cos(cutoff) */
-#define FFL_L_PARAMS 2   /* x: spot exponent; y, z, w: k0, k1, k2 */
-#define FFL_L_AMBIENT 3  /* xyz: a_cli; w: spot factor of a directional light */
-#define FFL_L_DIFFUSE 4  /* xyz: d_cli */
-#define FFL_L_SPECULAR 5 /* xyz: s_cli */
-#define FFL_L_HALFWAY 6  /* xyz: ĥ of a directional light for the infinite viewer; w: 1/|ĥ|² (0 for ĥ = 0) */
+/* FFL_L_POSITION, xyz: eye position P/w (positional) or VP = normalize(P.xyz)
+ * (directional); w: flags (FFL_LIGHT_*) */
+#define FFL_L_POSITION 0
+#define FFL_L_SPOT 1      /* xyz: spot direction ŝ (normalized); w: cos(cutoff) */
+#define FFL_L_PARAMS 2    /* x: spot exponent; y, z, w: k0, k1, k2 */
+#define FFL_L_AMBIENT 3   /* xyz: a_cli; w: spot factor of a directional light */
+#define FFL_L_DIFFUSE 4   /* xyz: d_cli */
+#define FFL_L_SPECULAR 5  /* xyz: s_cli */
+#define FFL_L_HALFWAY 6   /* xyz: ĥ of a directional light for the infinite viewer; w: 1/|ĥ|² (0 for ĥ = 0) */
 #define FFL_L_SPOT_NORM 7 /* x: 1/|ŝ|² of the float ŝ */
 
 #define FFL_LIGHT_POSITIONAL 1 /* P.w != 0 */
@@ -23,19 +24,20 @@
 #define FFL_LIGHT_UNBOUNDED 8  /* k0 so small that 1/denominator may overflow */
 #define FFL_LIGHT_SPECULAR 16  /* s_cli.rgb != 0: the highlight can contribute */
 
-
 /* One job of a batch, 20 float4s. */
 #define FFL_JOB_FLOAT4S 20
-#define FFL_J_MODELVIEW 0  /* 3 rows of M (affine), divided by M's w */
-#define FFL_J_NORMAL 3     /* 3 rows of the normal matrix, rescale folded in */
+#define FFL_J_MODELVIEW 0 /* 3 rows of M (affine), divided by M's w */
+#define FFL_J_NORMAL 3    /* 3 rows of the normal matrix, rescale folded in */
 #define FFL_J_SCENE_AMBIENT 6
 #define FFL_J_FRONT 7      /* emission, ambient, diffuse, specular */
 #define FFL_J_BACK 11      /* emission, ambient, diffuse, specular */
 #define FFL_J_SHININESS 15 /* x: front s_rm, y: back s_rm */
-#define FFL_J_CONTROL 16   /* x: flags (FFL_JOB_*), y: first light, z: light count,
-                              w: color material mode (FFL_CM_*) */
-#define FFL_J_NORMAL_LO 17 /* 3 rows: the normal matrix's rounding error (hi + lo = the
-                              double matrix), for the per-vertex normal in double */
+/* FFL_J_CONTROL, x: flags (FFL_JOB_*), y: first light, z: light count,
+ * w: color material mode (FFL_CM_*) */
+#define FFL_J_CONTROL 16
+/* FFL_J_NORMAL_LO, 3 rows: the normal matrix's rounding error (hi + lo =
+ * the double matrix), for the per-vertex normal in double */
+#define FFL_J_NORMAL_LO 17
 
 #define FFL_JOB_TWO_SIDE 1
 #define FFL_JOB_SEPARATE_SPECULAR 2

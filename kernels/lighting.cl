@@ -141,12 +141,9 @@ static inline vec3r load_xyz(__global const float* p, int chunk) {
 #if FFL_WIDTH == 16
     const __global float* q = p + 48 * (size_t)chunk;
     const float16 a = vload16(0, q), b = vload16(1, q), c = vload16(2, q);
-    v.x = (float16)(a.s0, a.s3, a.s6, a.s9, a.sc, a.sf, b.s2, b.s5,
-                    b.s8, b.sb, b.se, c.s1, c.s4, c.s7, c.sa, c.sd);
-    v.y = (float16)(a.s1, a.s4, a.s7, a.sa, a.sd, b.s0, b.s3, b.s6,
-                    b.s9, b.sc, b.sf, c.s2, c.s5, c.s8, c.sb, c.se);
-    v.z = (float16)(a.s2, a.s5, a.s8, a.sb, a.se, b.s1, b.s4, b.s7,
-                    b.sa, b.sd, c.s0, c.s3, c.s6, c.s9, c.sc, c.sf);
+    v.x = (float16)(a.s0, a.s3, a.s6, a.s9, a.sc, a.sf, b.s2, b.s5, b.s8, b.sb, b.se, c.s1, c.s4, c.s7, c.sa, c.sd);
+    v.y = (float16)(a.s1, a.s4, a.s7, a.sa, a.sd, b.s0, b.s3, b.s6, b.s9, b.sc, b.sf, c.s2, c.s5, c.s8, c.sb, c.se);
+    v.z = (float16)(a.s2, a.s5, a.s8, a.sb, a.se, b.s1, b.s4, b.s7, b.sa, b.sd, c.s0, c.s3, c.s6, c.s9, c.sc, c.sf);
 #elif FFL_WIDTH == 8
     const __global float* q = p + 24 * (size_t)chunk;
     const float8 a = vload8(0, q), b = vload8(1, q), c = vload8(2, q);
@@ -530,9 +527,9 @@ static inline real highlight_weight(real att_spot, scaled n_power, power_range r
     } else {
         const int integer = e == rint(e);
         if (integer && range != power_wide) {
-            const real p = n_power.mantissa *
-                           (e <= FFL_DIRECT_POWER_MAX ? power_of_square(clamp(c2, 0.0f, 1.0f), (int)e)
-                                                      : power_integer(c2, s2, (int)e));
+            const real p =
+                n_power.mantissa * (e <= FFL_DIRECT_POWER_MAX ? power_of_square(clamp(c2, 0.0f, 1.0f), (int)e)
+                                                              : power_integer(c2, s2, (int)e));
             w = range == power_unit ? (guarded ? times(att_spot, p) : att_spot * p)
                                     : scale2(times(att_spot, p), n_power.exponent);
         } else {
@@ -613,8 +610,8 @@ static inline real finish(real c, int clamp_on) {
 }
 
 /* The color of one face: material times the summed light terms. */
-static inline color4r face_color(materialr m, float4 scene_ambient, sum3 A, sum3 D, sum3 S,
-                                 int with_specular, int clamp_on) {
+static inline color4r face_color(materialr m, float4 scene_ambient, sum3 A, sum3 D, sum3 S, int with_specular,
+                                 int clamp_on) {
     color4r c;
     c.r = m.emission.r + times(m.ambient.r, scene_ambient.x + A.r) + times(m.diffuse.r, D.r);
     c.g = m.emission.g + times(m.ambient.g, scene_ambient.y + A.g) + times(m.diffuse.g, D.g);
@@ -644,8 +641,8 @@ static inline color4r secondary_color(materialr m, sum3 S, int clamp_on) {
 
 /* What a vertex brings to every light. */
 typedef struct {
-    vec3r V, n, VPe;  /* eye position, eye normal, unit vector to the eye (local viewer) */
-    real inv_n2;      /* 1/|n|² */
+    vec3r V, n, VPe; /* eye position, eye normal, unit vector to the eye (local viewer) */
+    real inv_n2;     /* 1/|n|² */
     scaled n_power_front, n_power_back;
     power_range range_front, range_back;
     float shininess_front, shininess_back;
@@ -757,8 +754,8 @@ static inline light_weights shade(__global const float4* L, const int lflags, li
         w.specular = highlight_weight(r.att_spot, v->n_power_front, v->range_front, c2, sin2, v->shininess_front,
                                       n_dot_h, n_dot_VP, guarded);
         if (two_side) { /* the back face: −n, the same angle */
-            w.specular_back = highlight_weight(r.att_spot, v->n_power_back, v->range_back, c2, sin2,
-                                               v->shininess_back, -n_dot_h, -n_dot_VP, guarded);
+            w.specular_back = highlight_weight(r.att_spot, v->n_power_back, v->range_back, c2, sin2, v->shininess_back,
+                                               -n_dot_h, -n_dot_VP, guarded);
         }
     }
     return w;
@@ -793,11 +790,9 @@ static inline void light_loop(light_sums* s, __global const float4* lights, int 
  * -1 for padding. Vertex data and outputs of all jobs of a batch are
  * concatenated, each job starting on a chunk boundary. */
 __kernel void light_vertices(__global const float* positions, __global const float* normals,
-                             __global const float* colors, __global const int* chunk_jobs,
-                             __global const float4* jobs, __global const float4* lights,
-                             __global out_t* front, __global out_t* back,
-                             __global out_t* front_secondary, __global out_t* back_secondary,
-                             const int chunk_count) {
+                             __global const float* colors, __global const int* chunk_jobs, __global const float4* jobs,
+                             __global const float4* lights, __global out_t* front, __global out_t* back,
+                             __global out_t* front_secondary, __global out_t* back_secondary, const int chunk_count) {
     const int chunk = (int)get_global_id(0);
     if (chunk >= chunk_count) return;
     const int job = chunk_jobs[chunk];
@@ -922,7 +917,8 @@ __kernel void light_vertices(__global const float* positions, __global const flo
             n_power_front = n_power_back = unscaled((real)1.0f);
         } else {
             const real lg_n2 = log2_deficit(len2, 1.0f - len2);
-            n_power_front = unscaled(shininess_front == 0.0f ? (real)1.0f : exp2_vector(0.5f * shininess_front * lg_n2));
+            n_power_front =
+                unscaled(shininess_front == 0.0f ? (real)1.0f : exp2_vector(0.5f * shininess_front * lg_n2));
             n_power_back = unscaled(shininess_back == 0.0f ? (real)1.0f : exp2_vector(0.5f * shininess_back * lg_n2));
         }
     }
@@ -944,7 +940,8 @@ __kernel void light_vertices(__global const float* positions, __global const flo
     const int cm_mode = control.w;
     color4r vertex_color;
 #if HAS(FFL_FEATURE_COLOR_MATERIAL)
-    if (flags & (FFL_JOB_CM_FRONT | FFL_JOB_CM_BACK)) vertex_color = load_rgba(colors, chunk);
+    if (flags & (FFL_JOB_CM_FRONT | FFL_JOB_CM_BACK))
+        vertex_color = load_rgba(colors, chunk);
     else
 #endif
         vertex_color = broadcast((float4)(1.0f));

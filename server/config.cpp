@@ -18,7 +18,8 @@ endpoint endpoint::parse(const std::string& text, const std::string& option) {
     }
     endpoint e;
     e.host = text.substr(0, colon);
-    if (e.host.size() >= 2 && e.host.front() == '[' && e.host.back() == ']') e.host = e.host.substr(1, e.host.size() - 2);
+    if (e.host.size() >= 2 && e.host.front() == '[' && e.host.back() == ']')
+        e.host = e.host.substr(1, e.host.size() - 2);
     if (e.host.empty()) e.host = "127.0.0.1";
     const std::string ports = text.substr(colon + 1);
     auto port_of = [&](const std::string& text_port) {
@@ -51,9 +52,12 @@ std::uint64_t parse_count(const std::string& v, const std::string& name) {
     const unsigned long long n = std::strtoull(v.c_str(), &end, 10);
     std::string rest(end);
     std::uint64_t scale = 1;
-    if (rest == "k" || rest == "K") scale = 1024;
-    else if (rest == "M") scale = std::uint64_t{1} << 20;
-    else if (rest == "G") scale = std::uint64_t{1} << 30;
+    if (rest == "k" || rest == "K")
+        scale = 1024;
+    else if (rest == "M")
+        scale = std::uint64_t{1} << 20;
+    else if (rest == "G")
+        scale = std::uint64_t{1} << 30;
     else if (!rest.empty() || v.empty() || v[0] == '-') {
         throw std::invalid_argument(name + ": '" + v + "' is not a count (digits, optionally k, M or G)");
     }
@@ -80,7 +84,8 @@ const std::vector<option>& options() {
     static const std::vector<option> list = {
         {"--stdio", "FFLIGHT_STDIO", false, "serve JSON requests on stdin/stdout (one per line) instead of TCP",
          [](config& c, const std::string& v) { c.stdio = boolean(v, "--stdio"); }},
-        {"--listen", "FFLIGHT_LISTEN", true, "HOST:PORT to accept connections on (default 127.0.0.1:7878; port 0 picks one)",
+        {"--listen", "FFLIGHT_LISTEN", true,
+         "HOST:PORT to accept connections on (default 127.0.0.1:7878; port 0 picks one)",
          [](config& c, const std::string& v) { c.listen = endpoint::parse(v, "--listen"); }},
         {"--metrics-listen", "FFLIGHT_METRICS_LISTEN", true,
          "HOST:PORT for HTTP /metrics (Prometheus), /healthz, /readyz (default off)",
@@ -109,10 +114,12 @@ const std::vector<option>& options() {
          }},
         {"--io-threads", "FFLIGHT_IO_THREADS", true, "threads serving the network (default: one per core)",
          [](config& c, const std::string& v) { c.io_threads = positive(v, "--io-threads"); }},
-        {"--max-message-bytes", "FFLIGHT_MAX_MESSAGE_BYTES", true, "largest request, JSON line or binary frame (default 512M)",
+        {"--max-message-bytes", "FFLIGHT_MAX_MESSAGE_BYTES", true,
+         "largest request, JSON line or binary frame (default 512M)",
          [](config& c, const std::string& v) { c.max_message_bytes = positive(v, "--max-message-bytes"); }},
         {"--max-receive-bytes", "FFLIGHT_MAX_RECEIVE_BYTES", true,
-         "bytes of requests being received or waiting for a device, all connections together; beyond, 'busy' (default 2G)",
+         "bytes of requests being received or waiting for a device, all connections together; beyond, 'busy' (default "
+         "2G)",
          [](config& c, const std::string& v) { c.max_receive_bytes = positive(v, "--max-receive-bytes"); }},
         {"--buffer-pool-bytes", "FFLIGHT_BUFFER_POOL_BYTES", true,
          "freed buffers kept for reuse by later jobs, whose first touch of fresh memory is slow (default 2G)",
@@ -132,10 +139,14 @@ const std::vector<option>& options() {
          [](config& c, const std::string& v) { c.dispatch.max_queued_jobs = positive(v, "--max-queue"); }},
         {"--max-pending-vertices", "FFLIGHT_MAX_PENDING_VERTICES", true,
          "most vertices queued or running; beyond, 'busy' (default 64M)",
-         [](config& c, const std::string& v) { c.dispatch.max_pending_vertices = positive(v, "--max-pending-vertices"); }},
-        {"--max-batch", "FFLIGHT_MAX_BATCH", true, "most jobs batched into one launch (default 64; 1 disables batching)",
+         [](config& c, const std::string& v) {
+             c.dispatch.max_pending_vertices = positive(v, "--max-pending-vertices");
+         }},
+        {"--max-batch", "FFLIGHT_MAX_BATCH", true,
+         "most jobs batched into one launch (default 64; 1 disables batching)",
          [](config& c, const std::string& v) { c.dispatch.max_batch_jobs = positive(v, "--max-batch"); }},
-        {"--max-batch-vertices", "FFLIGHT_MAX_BATCH_VERTICES", true, "most vertices in one batched launch (default 256k)",
+        {"--max-batch-vertices", "FFLIGHT_MAX_BATCH_VERTICES", true,
+         "most vertices in one batched launch (default 256k)",
          [](config& c, const std::string& v) { c.dispatch.max_batch_vertices = positive(v, "--max-batch-vertices"); }},
         {"--large-job-vertices", "FFLIGHT_LARGE_JOB_VERTICES", true, "jobs this big run alone (default 64k)",
          [](config& c, const std::string& v) { c.dispatch.large_job_vertices = positive(v, "--large-job-vertices"); }},

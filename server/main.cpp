@@ -49,9 +49,7 @@ server_info make_info(const config& c, const compute_backend& backend) {
     return info;
 }
 
-bool loopback(const std::string& host) {
-    return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
-}
+bool loopback(const std::string& host) { return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0; }
 
 // What a deployment should know about who can reach this server.
 void report_access(const config& c) {
@@ -61,8 +59,8 @@ void report_access(const config& c) {
         if (::stat(c.token_file.c_str(), &st) == 0 && (st.st_mode & 077) != 0) {
             char mode[8];
             std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
-            log_warn("token file " + c.token_file + " has mode " + mode +
-                     ": other users can read it (chmod 600 " + c.token_file + ")");
+            log_warn("token file " + c.token_file + " has mode " + mode + ": other users can read it (chmod 600 " +
+                     c.token_file + ")");
         }
     }
     if (!c.stdio && !loopback(c.listen.host) && c.token_file.empty()) {
@@ -122,7 +120,8 @@ int main(int argc, char** argv) {
         compute_backend& b = *backend;
         std::string devices;
         for (std::size_t d = 0; d < b.device_count(); ++d) devices += (d ? ", " : "") + b.device(d).path;
-        const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - started);
+        const auto ms =
+            std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - started);
         log_info("devices ready in " + std::to_string(ms.count()) + " ms: " + devices);
 
         const server_info info = make_info(c, b);

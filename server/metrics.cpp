@@ -17,11 +17,12 @@ std::string number(double v) {
 }
 
 std::vector<double> time_buckets() {
-    return {0.00005, 0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30};
+    return {0.00005, 0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
+            0.05,    0.1,    0.25,    0.5,    1,     2.5,    5,     10,   30};
 }
 
-constexpr std::string_view outcome_names[] = {"ok", "parse_error", "invalid_argument", "too_large",
-                                              "busy", "unavailable", "internal", "unauthorized"};
+constexpr std::string_view outcome_names[] = {"ok",   "parse_error", "invalid_argument", "too_large",
+                                              "busy", "unavailable", "internal",         "unauthorized"};
 
 std::size_t outcome_index(bool ok, error_code code) { return ok ? 0 : 1 + static_cast<std::size_t>(code); }
 
@@ -82,12 +83,13 @@ void metrics::connection_opened() {
 std::string metrics::prometheus_text() const {
     static_assert(std::size(outcome_names) == outcome_count, "one name per outcome");
     std::string out;
-    out += "# HELP fflight_requests_total Requests answered, by op and outcome (ok or the error code).\n"
-           "# TYPE fflight_requests_total counter\n";
+    out +=
+        "# HELP fflight_requests_total Requests answered, by op and outcome (ok or the error code).\n"
+        "# TYPE fflight_requests_total counter\n";
     for (std::size_t op = 0; op < op_count; ++op) {
         for (std::size_t o = 0; o < outcome_count; ++o) {
-            out += "fflight_requests_total{op=\"" + std::string(to_string(static_cast<op_kind>(op))) +
-                   "\",outcome=\"" + std::string(outcome_names[o]) + "\"} " +
+            out += "fflight_requests_total{op=\"" + std::string(to_string(static_cast<op_kind>(op))) + "\",outcome=\"" +
+                   std::string(outcome_names[o]) + "\"} " +
                    std::to_string(requests_[op * outcome_count + o].load(std::memory_order_relaxed)) + "\n";
         }
     }
@@ -122,17 +124,20 @@ stats_snapshot metrics::snapshot() const {
     for (std::size_t i = 0; i < requests_.size(); ++i) {
         (i % outcome_count == 0 ? ok : failed) += requests_[i].load(std::memory_order_relaxed);
     }
-    s.values = {{"requests_ok", static_cast<double>(ok)},
-                {"requests_failed", static_cast<double>(failed)},
-                {"jobs", static_cast<double>(jobs_.load())},
-                {"vertices", static_cast<double>(vertices_.load())},
-                {"bytes_in", static_cast<double>(bytes_in_.load())},
-                {"bytes_out", static_cast<double>(bytes_out_.load())},
-                {"open_connections", static_cast<double>(open_connections_.load())},
-                {"connections_total", static_cast<double>(total_connections_.load())},
-                {"mean_queue_us", queue_seconds_.count() ? queue_seconds_.sum() / static_cast<double>(queue_seconds_.count()) * 1e6 : 0.0},
-                {"mean_compute_us", compute_seconds_.count() ? compute_seconds_.sum() / static_cast<double>(compute_seconds_.count()) * 1e6 : 0.0},
-                {"mean_batch_size", batch_size_.count() ? batch_size_.sum() / static_cast<double>(batch_size_.count()) : 0.0}};
+    s.values = {
+        {"requests_ok", static_cast<double>(ok)},
+        {"requests_failed", static_cast<double>(failed)},
+        {"jobs", static_cast<double>(jobs_.load())},
+        {"vertices", static_cast<double>(vertices_.load())},
+        {"bytes_in", static_cast<double>(bytes_in_.load())},
+        {"bytes_out", static_cast<double>(bytes_out_.load())},
+        {"open_connections", static_cast<double>(open_connections_.load())},
+        {"connections_total", static_cast<double>(total_connections_.load())},
+        {"mean_queue_us",
+         queue_seconds_.count() ? queue_seconds_.sum() / static_cast<double>(queue_seconds_.count()) * 1e6 : 0.0},
+        {"mean_compute_us",
+         compute_seconds_.count() ? compute_seconds_.sum() / static_cast<double>(compute_seconds_.count()) * 1e6 : 0.0},
+        {"mean_batch_size", batch_size_.count() ? batch_size_.sum() / static_cast<double>(batch_size_.count()) : 0.0}};
     if (gauges_) {
         for (const auto& g : gauges_()) s.values.push_back(g);
     }

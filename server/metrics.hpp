@@ -22,14 +22,14 @@ namespace fflight::server {
 
 // A histogram with fixed upper bounds (Prometheus "le" buckets).
 class histogram {
-public:
+  public:
     explicit histogram(std::vector<double> upper_bounds);
     void observe(double value);
     void render(std::string& out, const std::string& name, const std::string& help) const;
     std::uint64_t count() const { return count_.load(std::memory_order_relaxed); }
     double sum() const;
 
-private:
+  private:
     std::vector<double> bounds_;
     std::unique_ptr<std::atomic<std::uint64_t>[]> buckets_;  // one per bound, plus +Inf
     std::atomic<std::uint64_t> count_{0};
@@ -37,7 +37,7 @@ private:
 };
 
 class metrics {
-public:
+  public:
     metrics();
 
     // One answered request: its op, outcome, and the times it took.
@@ -57,7 +57,7 @@ public:
     std::string prometheus_text() const;
     stats_snapshot snapshot() const;
 
-private:
+  private:
     static constexpr std::size_t op_count = 4;
     static constexpr std::size_t outcome_count = 8;  // ok + 7 error codes
     std::array<std::atomic<std::uint64_t>, op_count * outcome_count> requests_{};

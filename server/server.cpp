@@ -68,7 +68,7 @@ std::string endpoint_text(const tcp::endpoint& e) {
 }
 
 class tcp_server {
-public:
+  public:
     tcp_server(request_handler& handler, const config& c)
         : cfg_(c),
           ioc_(static_cast<int>(threads())),
@@ -118,7 +118,7 @@ public:
         return 0;
     }
 
-private:
+  private:
     // HOST:PORT, or the first port of HOST:PORT-LAST that is free (replicas
     // sharing the host's network, each on its own port).
     void listen_on_first_free(tcp::acceptor& acceptor, const endpoint& e) {
@@ -158,8 +158,9 @@ private:
 
     asio::awaitable<void> refuse(tcp::socket socket) {
         const std::string line = encode_json_response(request_handler::failure(
-            "null", error(error_code::busy, "",
-                          "too many connections (the limit is " + std::to_string(cfg_.max_connections) + "): retry later")));
+            "null",
+            error(error_code::busy, "",
+                  "too many connections (the limit is " + std::to_string(cfg_.max_connections) + "): retry later")));
         asio::steady_timer timer(socket.get_executor(), refuse_timeout);
         using namespace asio::experimental::awaitable_operators;
         co_await (asio::async_write(socket, asio::buffer(line), use_tuple) || timer.async_wait(use_tuple));

@@ -19,7 +19,7 @@ namespace fflight::server {
 // Closed once the I/O threads are about to stop: completions that arrive
 // later (a job still running past the grace period) are dropped.
 class completion_gate {
-public:
+  public:
     template <class F>
     bool run(F&& f) {
         std::lock_guard lock(mutex_);
@@ -32,7 +32,7 @@ public:
         open_ = false;
     }
 
-private:
+  private:
     std::mutex mutex_;
     bool open_ = true;
 };
@@ -41,7 +41,7 @@ private:
 // (--max-receive-bytes): a message that would take more waits for none; it
 // is answered `busy` and skipped, and the connection carries on.
 class receive_budget {
-public:
+  public:
     explicit receive_budget(std::size_t limit) : limit_(limit) {}
 
     bool try_reserve(std::size_t bytes) {
@@ -55,7 +55,7 @@ public:
     std::size_t used() const { return used_.load(std::memory_order_relaxed); }
     std::size_t limit() const { return limit_; }
 
-private:
+  private:
     const std::size_t limit_;
     std::atomic<std::size_t> used_{0};
 };
@@ -63,7 +63,7 @@ private:
 // A reservation of a receive_budget, given back when the lease is destroyed
 // (a request's lease travels with it until its answer is written).
 class budget_lease {
-public:
+  public:
     budget_lease() = default;
     budget_lease(receive_budget& b, std::size_t bytes) : budget_(&b), bytes_(bytes) {}
     budget_lease(budget_lease&& o) noexcept : budget_(o.budget_), bytes_(std::exchange(o.bytes_, 0)) {}
@@ -90,7 +90,7 @@ public:
     }
     std::size_t bytes() const { return bytes_; }
 
-private:
+  private:
     receive_budget* budget_ = nullptr;
     std::size_t bytes_ = 0;
 };

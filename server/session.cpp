@@ -25,7 +25,7 @@ constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
 
 namespace {
 constexpr std::size_t initial_buffer = 64 * 1024;
-constexpr std::size_t max_id_envelope = 1 << 20;  // read an oversized frame's envelope for its id up to this
+constexpr std::size_t max_id_envelope = 1 << 20;          // read an oversized frame's envelope for its id up to this
 constexpr auto linger_timeout = std::chrono::seconds(2);  // reading what a closed connection's client still sends
 
 // The id of a request whose text starts `{"id":…` (what fflight and most
@@ -60,8 +60,8 @@ std::string leading_id(std::string_view text) {
 
 error receive_budget_error(const receive_budget& b) {
     return error(error_code::busy, "",
-                 "the server is receiving " + std::to_string(b.used()) + " bytes of other requests (--max-receive-bytes " +
-                     std::to_string(b.limit()) + "): retry later");
+                 "the server is receiving " + std::to_string(b.used()) +
+                     " bytes of other requests (--max-receive-bytes " + std::to_string(b.limit()) + "): retry later");
 }
 
 bool is_space(char c) { return c == ' ' || c == '\n' || c == '\r' || c == '\t'; }
@@ -188,8 +188,9 @@ asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::rea
 // armed is an event then or later plus a timeout of at least `tick`, so none
 // can fall before the timer's wake-up.
 asio::awaitable<void> session::watchdog() {
-    const auto tick = std::max<clock_type::duration>(
-        std::min({ctx_.cfg.read_timeout, ctx_.cfg.idle_timeout, ctx_.cfg.write_timeout}), std::chrono::milliseconds(10));
+    const auto tick =
+        std::max<clock_type::duration>(std::min({ctx_.cfg.read_timeout, ctx_.cfg.idle_timeout, ctx_.cfg.write_timeout}),
+                                       std::chrono::milliseconds(10));
     while (!closed_) {
         const auto now = clock_type::now();
         const auto read_due = reading_ ? read_deadline() : clock_type::time_point::max();
@@ -197,7 +198,9 @@ asio::awaitable<void> session::watchdog() {
         if (now >= read_due || now >= write_due) {
             timed_out_ = true;
             log_debug("closing " + peer_ + ": " +
-                      (now >= write_due ? "write timeout" : in_message_ ? "read timeout" : "idle timeout"));
+                      (now >= write_due ? "write timeout"
+                       : in_message_    ? "read timeout"
+                                        : "idle timeout"));
             close();
             break;
         }
@@ -264,7 +267,8 @@ asio::awaitable<session::read_status> session::skip(std::uint64_t bytes) {
         bytes -= buffered;
         if (bytes == 0) break;
         begin_ = end_ = 0;
-        const std::size_t want = static_cast<std::size_t>(std::min<std::uint64_t>(bytes, buffer_.size() - json_padding));
+        const std::size_t want =
+            static_cast<std::size_t>(std::min<std::uint64_t>(bytes, buffer_.size() - json_padding));
         if (co_await fill(want) != read_status::ok) co_return read_status::failed;
     }
     co_return read_status::ok;
@@ -335,9 +339,8 @@ asio::awaitable<session::read_status> session::read_json_line() {
                 begin_ = 0;
                 buffer_ = std::move(fresh);
                 asio::post(ctx_.codec_pool, [owned, line, reply = make_reply(wire_encoding::json, lease),
-                                             ready = ctx_.handler.state() == service_state::ready, this] {
-                    ctx_.handler.handle_json(line, true, reply, ready);
-                });
+                                             ready = ctx_.handler.state() == service_state::ready,
+                                             this] { ctx_.handler.handle_json(line, true, reply, ready); });
             } else {
                 ctx_.handler.handle_json(line, true, make_reply(wire_encoding::json));
             }
@@ -353,11 +356,11 @@ asio::awaitable<session::read_status> session::read_json_line() {
             if (co_await drop_line(dropped) != read_status::ok) co_return read_status::failed;
             ++in_flight_;
             answer_now(wire_encoding::json,
-                       request_handler::failure(
-                           id, too_long ? error(error_code::too_large, "",
-                                                "the line is " + std::to_string(dropped) + " bytes, over the limit of " +
-                                                    std::to_string(ctx_.cfg.max_message_bytes))
-                                        : receive_budget_error(ctx_.receiving)));
+                       request_handler::failure(id, too_long ? error(error_code::too_large, "",
+                                                                     "the line is " + std::to_string(dropped) +
+                                                                         " bytes, over the limit of " +
+                                                                         std::to_string(ctx_.cfg.max_message_bytes))
+                                                             : receive_budget_error(ctx_.receiving)));
             co_return read_status::ok;
         }
         if (st == read_status::eof && end_ > begin_) {
@@ -429,8 +432,8 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
 
     std::uint64_t payload = 0;
     for (const auto& s : sections) payload = saturating_add(payload, s.bytes);
-    const std::uint64_t total =
-        saturating_add(binary::header_bytes + sections.size() * binary::section_entry_bytes + h.envelope_bytes, payload);
+    const std::uint64_t total = saturating_add(
+        binary::header_bytes + sections.size() * binary::section_entry_bytes + h.envelope_bytes, payload);
 
     ++in_flight_;
     std::optional<error> refusal;
@@ -504,7 +507,8 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
     }
     if (out_of_memory) {
         answer_now(wire_encoding::binary,
-                   request_handler::failure(peek_id(envelope), error(error_code::too_large, "", "out of memory for the mesh")));
+                   request_handler::failure(peek_id(envelope),
+                                            error(error_code::too_large, "", "out of memory for the mesh")));
         if (co_await skip(payload) != read_status::ok) co_return read_status::failed;
         co_return read_status::ok;
     }
@@ -521,9 +525,8 @@ asio::awaitable<session::read_status> session::read_binary_frame() {
         auto env = std::make_shared<std::string>(std::move(envelope));
         auto owned = std::make_shared<mesh>(std::move(m));
         asio::post(ctx_.codec_pool, [env, owned, reply = make_reply(wire_encoding::binary, lease),
-                                     ready = ctx_.handler.state() == service_state::ready, this] {
-            ctx_.handler.handle_binary(*env, std::move(*owned), reply, ready);
-        });
+                                     ready = ctx_.handler.state() == service_state::ready,
+                                     this] { ctx_.handler.handle_binary(*env, std::move(*owned), reply, ready); });
     } else {
         ctx_.handler.handle_binary(envelope, std::move(m), make_reply(wire_encoding::binary, lease));
     }
@@ -589,7 +592,8 @@ void session::on_response(wire_encoding encoding, clock_type::time_point receive
     if (encoding == wire_encoding::json && rp->vertices >= server_context::offload_vertices) {
         asio::post(ctx_.codec_pool, [self = shared_from_this(), encode] {
             outgoing m = encode();
-            asio::post(self->socket_.get_executor(), [self, m = std::move(m)]() mutable { self->enqueue(std::move(m)); });
+            asio::post(self->socket_.get_executor(),
+                       [self, m = std::move(m)]() mutable { self->enqueue(std::move(m)); });
         });
         return;
     }

@@ -22,7 +22,7 @@
 namespace fflight::server {
 
 class session : public std::enable_shared_from_this<session> {
-public:
+  public:
     using tcp = boost::asio::ip::tcp;
 
     session(tcp::socket socket, server_context& ctx);
@@ -40,13 +40,13 @@ public:
     // Requests read but not yet answered.
     std::size_t in_flight() const { return in_flight_.load(); }
 
-private:
+  private:
     // close()'s work, on the session's strand.
     void close_now();
     struct outgoing {
         std::string head;
         std::vector<std::span<const std::byte>> sections;
-        std::shared_ptr<void> keep;  // owns what `sections` points into
+        std::shared_ptr<void> keep;           // owns what `sections` points into
         std::shared_ptr<budget_lease> lease;  // the request's share of the receive budget
         op_kind op = op_kind::light;
     };
@@ -113,7 +113,7 @@ private:
     std::deque<outgoing> queue_;
     std::atomic<std::size_t> in_flight_{0};
     bool reading_done_ = false;
-    bool finishing_ = false;  // finish(): close once what was sent before it is answered
+    bool finishing_ = false;       // finish(): close once what was sent before it is answered
     std::uint64_t received_ = 0;   // bytes read from the socket
     std::uint64_t finish_at_ = 0;  // received_ plus what waited in the socket at finish()
     std::chrono::steady_clock::time_point finish_deadline_{};  // finish()'s give_up

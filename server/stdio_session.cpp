@@ -44,9 +44,9 @@ int run_stdio(request_handler& handler, const config& c) {
             ++in_flight;
         }
         if (line.size() > c.max_message_bytes) {
-            write(request_handler::failure(
-                      "null", error(error_code::too_large, "", std::to_string(line.size()) + " bytes is over the limit of " +
-                                                                   std::to_string(c.max_message_bytes))),
+            write(request_handler::failure("null", error(error_code::too_large, "",
+                                                         std::to_string(line.size()) + " bytes is over the limit of " +
+                                                             std::to_string(c.max_message_bytes))),
                   received);
             continue;
         }

@@ -48,16 +48,21 @@ inline std::vector<hand_case> hand_cases() {
     };
 
     // c = e_cm + a_cm·a_cs with no lights: 0 + 0.2·0.2.
-    add("GL defaults, no lights: emission + ambient·scene ambient", [](hand_case&) {}, grey(0.04f));
+    add(
+        "GL defaults, no lights: emission + ambient·scene ambient", [](hand_case&) {}, grey(0.04f));
     add("emission adds; alpha is the diffuse material's, not emission's",
-        [](hand_case& c) { c.s.front.emission = {0.1f, 0.2f, 0.3f, 0.5f}; }, {0.14f, 0.24f, 0.34f, 1.0f});
+        [](hand_case& c) {
+            c.s.front.emission = {0.1f, 0.2f, 0.3f, 0.5f};
+        },
+        {0.14f, 0.24f, 0.34f, 1.0f});
     add("scene ambient times material ambient, per channel",
         [](hand_case& c) {
             c.s.light_model.ambient = {0.5f, 0.25f, 0.0f, 1.0f};
             c.s.front.ambient = {0.2f, 0.4f, 0.6f, 1.0f};
         },
         {0.1f, 0.1f, 0.0f, 1.0f});
-    add("light ambient counts even facing away: 0.04 + 0.2·0.5",
+    add(
+        "light ambient counts even facing away: 0.04 + 0.2·0.5",
         [&](hand_case& c) {
             light l = light::gl_default(1);
             l.ambient = grey(0.5f);
@@ -65,25 +70,32 @@ inline std::vector<hand_case> hand_cases() {
             c.normal = {0, 0, -1};
         },
         grey(0.14f));
-    add("diffuse head-on: 0.04 + 0.8", [&](hand_case& c) { c.s.lights = {sun()}; }, grey(0.84f));
-    add("diffuse at an angle: 0.04 + 0.8·0.8",
+    add(
+        "diffuse head-on: 0.04 + 0.8", [&](hand_case& c) { c.s.lights = {sun()}; }, grey(0.84f));
+    add(
+        "diffuse at an angle: 0.04 + 0.8·0.8",
         [&](hand_case& c) {
             c.s.lights = {sun()};
             c.normal = {0.0f, 0.6f, 0.8f};
         },
         grey(0.68f));
-    add("no light from behind", [&](hand_case& c) {
-        c.s.lights = {sun()};
-        c.normal = {0, 0, -1};
-    }, grey(0.04f));
-    add("Blinn-Phong, infinite viewer: ĥ = norm(VP + z), (n·ĥ)^10 = 0.9^5",
+    add(
+        "no light from behind",
+        [&](hand_case& c) {
+            c.s.lights = {sun()};
+            c.normal = {0, 0, -1};
+        },
+        grey(0.04f));
+    add(
+        "Blinn-Phong, infinite viewer: ĥ = norm(VP + z), (n·ĥ)^10 = 0.9^5",
         [&](hand_case& c) {
             c.s.lights = {sun({0.6f, 0.0f, 0.8f, 0.0f})};
             c.s.front.specular = grey(0.5f);
             c.s.front.shininess = 10.0f;
         },
         grey(0.04f + 0.64f + 0.5f * 0.59049f));
-    add("Blinn-Phong, local viewer: VP_e = VP here, so ĥ = VP and (n·ĥ)^10 = 0.8^10",
+    add(
+        "Blinn-Phong, local viewer: VP_e = VP here, so ĥ = VP and (n·ĥ)^10 = 0.8^10",
         [&](hand_case& c) {
             c.s.lights = {sun({0.6f, 0.0f, 0.8f, 0.0f})};
             c.s.front.specular = grey(0.5f);
@@ -92,21 +104,24 @@ inline std::vector<hand_case> hand_cases() {
             c.position = {-3.0f, 0.0f, -4.0f};
         },
         grey(0.7336870912f));
-    add("f_i: no highlight when n·VP <= 0, even with shininess 0",
+    add(
+        "f_i: no highlight when n·VP <= 0, even with shininess 0",
         [&](hand_case& c) {
             c.s.lights = {sun()};
             c.s.front.specular = grey(1.0f);
             c.normal = {0, 0, -1};
         },
         grey(0.04f));
-    add("0^0 = 1: shininess 0 gives the full highlight where n·VP > 0, even if n·ĥ <= 0",
+    add(
+        "0^0 = 1: shininess 0 gives the full highlight where n·VP > 0, even if n·ĥ <= 0",
         [&](hand_case& c) {
             c.s.lights = {sun({1, 0, 0, 0})};
             c.s.front.specular = grey(0.25f);
             c.normal = {0.6f, 0.0f, -0.8f};
         },
         grey(0.04f + 0.48f + 0.25f));
-    add("shininess 1 with n·ĥ < 0: no highlight",
+    add(
+        "shininess 1 with n·ĥ < 0: no highlight",
         [&](hand_case& c) {
             c.s.lights = {sun({1, 0, 0, 0})};
             c.s.front.specular = grey(0.25f);
@@ -114,28 +129,32 @@ inline std::vector<hand_case> hand_cases() {
             c.normal = {0.6f, 0.0f, -0.8f};
         },
         grey(0.04f + 0.48f));
-    add("attenuation uses the distance: 1/(1 + 0.5·2 + 0.25·4)",
+    add(
+        "attenuation uses the distance: 1/(1 + 0.5·2 + 0.25·4)",
         [&](hand_case& c) {
             light l = sun({0, 0, 2, 1});
             l.attenuation = {1.0f, 0.5f, 0.25f};
             c.s.lights = {l};
         },
         grey(0.04f + 0.8f / 3.0f));
-    add("a positional light's w divides its position",
+    add(
+        "a positional light's w divides its position",
         [&](hand_case& c) {
             light l = sun({0, 0, 4, 2});
             l.attenuation = {1.0f, 0.5f, 0.25f};
             c.s.lights = {l};
         },
         grey(0.04f + 0.8f / 3.0f));
-    add("a directional light is not attenuated",
+    add(
+        "a directional light is not attenuated",
         [&](hand_case& c) {
             light l = sun();
             l.attenuation = {2.0f, 1.0f, 1.0f};
             c.s.lights = {l};
         },
         grey(0.84f));
-    add("the modelview moves the vertex into eye space",
+    add(
+        "the modelview moves the vertex into eye space",
         [&](hand_case& c) {
             light l = sun({0, 0, 1, 1});
             l.attenuation = {1.0f, 0.5f, 0.25f};
@@ -143,7 +162,8 @@ inline std::vector<hand_case> hand_cases() {
             c.s.modelview[3] = glm::vec4(0.0f, 0.0f, -1.0f, 1.0f);
         },
         grey(0.04f + 0.8f / 3.0f));
-    add("spotlight inside the cone: x = 2/√4.25, spot = x² = 16/17, on all three terms",
+    add(
+        "spotlight inside the cone: x = 2/√4.25, spot = x² = 16/17, on all three terms",
         [&](hand_case& c) {
             light l = sun({0, 0, 2, 1});
             l.spot_direction = {0, 0, -1};
@@ -154,7 +174,8 @@ inline std::vector<hand_case> hand_cases() {
             c.position = {0.5f, 0.0f, 0.0f};
         },
         grey(0.8645778824623676f));
-    add("outside the cone the light gives nothing, ambient included",
+    add(
+        "outside the cone the light gives nothing, ambient included",
         [&](hand_case& c) {
             light l = sun({0, 0, 2, 1});
             l.spot_direction = {0, 0, -1};
@@ -165,7 +186,8 @@ inline std::vector<hand_case> hand_cases() {
         },
         grey(0.04f));
     for (const auto& [x, expect] : {std::pair{-1e-8f, 0.04f}, std::pair{0.0f, 0.14f}, std::pair{-1.0f, 0.04f}}) {
-        add("cutoff 90 is exactly cos 0: x = " + std::to_string(x),
+        add(
+            "cutoff 90 is exactly cos 0: x = " + std::to_string(x),
             [&, x = x](hand_case& c) {
                 light l = light::gl_default(1);
                 l.position = {0, 0, 0, 1};
@@ -177,7 +199,8 @@ inline std::vector<hand_case> hand_cases() {
             },
             grey(expect));
     }
-    add("directional spotlight inside: P_pliV = -P̂",
+    add(
+        "directional spotlight inside: P_pliV = -P̂",
         [&](hand_case& c) {
             light l = sun();
             l.spot_direction = {0, 0, -1};
@@ -185,7 +208,8 @@ inline std::vector<hand_case> hand_cases() {
             c.s.lights = {l};
         },
         grey(0.84f));
-    add("directional spotlight with exponent: x = 0.8, spot = 0.64",
+    add(
+        "directional spotlight with exponent: x = 0.8, spot = 0.64",
         [&](hand_case& c) {
             light l = sun();
             l.spot_direction = {0.6f, 0.0f, -0.8f};
@@ -194,7 +218,8 @@ inline std::vector<hand_case> hand_cases() {
             c.s.lights = {l};
         },
         grey(0.04f + 0.64f * 0.8f));
-    add("directional spotlight outside: dark, ambient included",
+    add(
+        "directional spotlight outside: dark, ambient included",
         [&](hand_case& c) {
             light l = sun();
             l.spot_direction = {1, 0, 0};
@@ -203,7 +228,8 @@ inline std::vector<hand_case> hand_cases() {
             c.s.lights = {l};
         },
         grey(0.04f));
-    add("a vertex at a positional light: VP = 0, only its ambient, with att = 1/k0",
+    add(
+        "a vertex at a positional light: VP = 0, only its ambient, with att = 1/k0",
         [&](hand_case& c) {
             light l = sun({1, 2, 3, 1});
             l.ambient = grey(0.5f);
@@ -213,7 +239,8 @@ inline std::vector<hand_case> hand_cases() {
             c.position = {1, 2, 3};
         },
         grey(0.04f + 0.5f * 0.2f * 0.5f));
-    add("a zero normal stays zero under normalize: ambient and emission only",
+    add(
+        "a zero normal stays zero under normalize: ambient and emission only",
         [&](hand_case& c) {
             c.s.lights = {sun()};
             c.s.normalize = true;
@@ -223,17 +250,19 @@ inline std::vector<hand_case> hand_cases() {
         },
         grey(0.14f));
     {
-        hand_case* h = add("zero-length halfway vector: ĥ = 0, and 0^0 gives the full highlight",
-                           [&](hand_case& c) {
-                               c.s.lights = {sun({0, 0, -1, 0})};
-                               c.s.front.specular = grey(0.5f);
-                               c.s.output.clamp = false;
-                               c.normal = {0, 0, -1};
-                           },
-                           grey(1.34f));
+        hand_case* h = add(
+            "zero-length halfway vector: ĥ = 0, and 0^0 gives the full highlight",
+            [&](hand_case& c) {
+                c.s.lights = {sun({0, 0, -1, 0})};
+                c.s.front.specular = grey(0.5f);
+                c.s.output.clamp = false;
+                c.normal = {0, 0, -1};
+            },
+            grey(1.34f));
         (void)h;
     }
-    add("zero-length halfway vector with shininess 5: no highlight",
+    add(
+        "zero-length halfway vector with shininess 5: no highlight",
         [&](hand_case& c) {
             c.s.lights = {sun({0, 0, -1, 0})};
             c.s.front.specular = grey(0.5f);
@@ -241,7 +270,8 @@ inline std::vector<hand_case> hand_cases() {
             c.normal = {0, 0, -1};
         },
         grey(0.84f));
-    add("alpha is the diffuse material's alpha, not a sum",
+    add(
+        "alpha is the diffuse material's alpha, not a sum",
         [&](hand_case& c) {
             c.s.lights = {sun()};
             c.s.front.diffuse = {0.8f, 0.8f, 0.8f, 0.3f};
@@ -249,28 +279,38 @@ inline std::vector<hand_case> hand_cases() {
             c.s.front.ambient = {0.2f, 0.2f, 0.2f, 0.5f};
         },
         grey(0.84f, 0.3f));
-    add("clamped: 1.64 becomes 1", [&](hand_case& c) {
-        light l = sun();
-        l.diffuse = grey(2.0f);
-        c.s.lights = {l};
-    }, grey(1.0f));
-    add("unclamped: 1.64 stays", [&](hand_case& c) {
-        light l = sun();
-        l.diffuse = grey(2.0f);
-        c.s.lights = {l};
-        c.s.output.clamp = false;
-    }, grey(1.64f));
-    add("clamped below: a negative light color gives 0", [&](hand_case& c) {
-        light l = sun();
-        l.diffuse = grey(-1.0f);
-        c.s.lights = {l};
-    }, {0.0f, 0.0f, 0.0f, 1.0f});
-    add("unclamped below: -0.76 stays", [&](hand_case& c) {
-        light l = sun();
-        l.diffuse = grey(-1.0f);
-        c.s.lights = {l};
-        c.s.output.clamp = false;
-    }, {-0.76f, -0.76f, -0.76f, 1.0f});
+    add(
+        "clamped: 1.64 becomes 1",
+        [&](hand_case& c) {
+            light l = sun();
+            l.diffuse = grey(2.0f);
+            c.s.lights = {l};
+        },
+        grey(1.0f));
+    add(
+        "unclamped: 1.64 stays",
+        [&](hand_case& c) {
+            light l = sun();
+            l.diffuse = grey(2.0f);
+            c.s.lights = {l};
+            c.s.output.clamp = false;
+        },
+        grey(1.64f));
+    add("clamped below: a negative light color gives 0",
+        [&](hand_case& c) {
+            light l = sun();
+            l.diffuse = grey(-1.0f);
+            c.s.lights = {l};
+        },
+        {0.0f, 0.0f, 0.0f, 1.0f});
+    add("unclamped below: -0.76 stays",
+        [&](hand_case& c) {
+            light l = sun();
+            l.diffuse = grey(-1.0f);
+            c.s.lights = {l};
+            c.s.output.clamp = false;
+        },
+        {-0.76f, -0.76f, -0.76f, 1.0f});
     add("an attenuation denominator of 0 is unbounded: touched channels clamp to 1",
         [&](hand_case& c) {
             light l = light::gl_default(1);
@@ -291,43 +331,49 @@ inline std::vector<hand_case> hand_cases() {
         },
         {inf, 0.04f, inf, 1.0f});
     {
-        hand_case* h = add("two-sided: the back color uses the back material and -n",
-                           [&](hand_case& c) {
-                               c.s.lights = {sun()};
-                               c.s.light_model.two_side = true;
-                               c.s.back.diffuse = {0.2f, 0.9f, 0.3f, 0.7f};
-                               c.normal = {0, 0, -1};
-                           },
-                           grey(0.04f));
+        hand_case* h = add(
+            "two-sided: the back color uses the back material and -n",
+            [&](hand_case& c) {
+                c.s.lights = {sun()};
+                c.s.light_model.two_side = true;
+                c.s.back.diffuse = {0.2f, 0.9f, 0.3f, 0.7f};
+                c.normal = {0, 0, -1};
+            },
+            grey(0.04f));
         h->back = glm::vec4(0.24f, 0.94f, 0.34f, 0.7f);
     }
     {
-        hand_case* h = add("two-sided, back highlight uses the back shininess and f with -n",
-                           [&](hand_case& c) {
-                               c.s.lights = {sun({0.6f, 0.0f, 0.8f, 0.0f})};
-                               c.s.light_model.two_side = true;
-                               c.s.back.specular = grey(0.5f);
-                               c.s.back.shininess = 10.0f;
-                               c.s.front.specular = grey(1.0f);
-                               c.normal = {0, 0, -1};
-                           },
-                           grey(0.04f));
+        hand_case* h = add(
+            "two-sided, back highlight uses the back shininess and f with -n",
+            [&](hand_case& c) {
+                c.s.lights = {sun({0.6f, 0.0f, 0.8f, 0.0f})};
+                c.s.light_model.two_side = true;
+                c.s.back.specular = grey(0.5f);
+                c.s.back.shininess = 10.0f;
+                c.s.front.specular = grey(1.0f);
+                c.normal = {0, 0, -1};
+            },
+            grey(0.04f));
         h->back = grey(0.04f + 0.64f + 0.5f * 0.59049f);
     }
     {
-        hand_case* h = add("separate specular color: primary without the highlight, secondary alpha 0",
-                           [&](hand_case& c) {
-                               c.s.lights = {sun()};
-                               c.s.front.specular = grey(0.1f);
-                               c.s.light_model.color_control = color_control::separate_specular_color;
-                           },
-                           grey(0.84f));
+        hand_case* h = add(
+            "separate specular color: primary without the highlight, secondary alpha 0",
+            [&](hand_case& c) {
+                c.s.lights = {sun()};
+                c.s.front.specular = grey(0.1f);
+                c.s.light_model.color_control = color_control::separate_specular_color;
+            },
+            grey(0.84f));
         h->front_secondary = grey(0.1f, 0.0f);
     }
-    add("single color: the highlight is in the one color", [&](hand_case& c) {
-        c.s.lights = {sun()};
-        c.s.front.specular = grey(0.1f);
-    }, grey(0.94f));
+    add(
+        "single color: the highlight is in the one color",
+        [&](hand_case& c) {
+            c.s.lights = {sun()};
+            c.s.front.specular = grey(0.1f);
+        },
+        grey(0.94f));
 
     const glm::vec4 vc(0.5f, 0.25f, 1.0f, 0.6f);
     auto with_cm = [&](color_material_mode mode, face f = face::front_and_back) {
@@ -372,23 +418,26 @@ inline std::vector<hand_case> hand_cases() {
         h->back = glm::vec4(0.04f, 0.04f, 0.04f, 0.4f);
     }
     {
-        hand_case* h = add("color material on the back face only",
-                           [&](hand_case& c) {
-                               with_cm(color_material_mode::diffuse, face::back)(c);
-                               c.s.light_model.two_side = true;
-                               c.normal = {0, 0, -1};
-                           },
-                           grey(0.04f));
+        hand_case* h = add(
+            "color material on the back face only",
+            [&](hand_case& c) {
+                with_cm(color_material_mode::diffuse, face::back)(c);
+                c.s.light_model.two_side = true;
+                c.normal = {0, 0, -1};
+            },
+            grey(0.04f));
         h->back = glm::vec4(0.54f, 0.29f, 1.0f, 0.6f);
     }
-    add("normals go through the inverse transpose (non-uniform modelview), unnormalized",
+    add(
+        "normals go through the inverse transpose (non-uniform modelview), unnormalized",
         [&](hand_case& c) {
             c.s.lights = {sun({0, 1, 0, 0})};
             c.s.modelview[0][0] = 2.0f;
             c.normal = {0.70710678f, 0.70710678f, 0.0f};
         },
         grey(0.6056854240f));
-    add("... and normalized when asked",
+    add(
+        "... and normalized when asked",
         [&](hand_case& c) {
             c.s.lights = {sun({0, 1, 0, 0})};
             c.s.modelview[0][0] = 2.0f;
@@ -396,14 +445,16 @@ inline std::vector<hand_case> hand_cases() {
             c.normal = {0.70710678f, 0.70710678f, 0.0f};
         },
         grey(0.7555417528f));
-    add("a uniform scale shrinks the eye normal without rescale_normal",
+    add(
+        "a uniform scale shrinks the eye normal without rescale_normal",
         [&](hand_case& c) {
             c.s.lights = {sun()};
             c.s.modelview = glm::mat4(2.0f);
             c.s.modelview[3][3] = 1.0f;
         },
         grey(0.44f));
-    add("rescale_normal restores it",
+    add(
+        "rescale_normal restores it",
         [&](hand_case& c) {
             c.s.lights = {sun()};
             c.s.modelview = glm::mat4(2.0f);
@@ -411,12 +462,16 @@ inline std::vector<hand_case> hand_cases() {
             c.s.rescale_normal = true;
         },
         grey(0.84f));
-    add("a long normal is not normalized unless asked", [&](hand_case& c) {
-        c.s.lights = {sun()};
-        c.s.output.clamp = false;
-        c.normal = {0, 0, 2};
-    }, grey(1.64f));
-    add("several lights add; light 1's GL defaults are black",
+    add(
+        "a long normal is not normalized unless asked",
+        [&](hand_case& c) {
+            c.s.lights = {sun()};
+            c.s.output.clamp = false;
+            c.normal = {0, 0, 2};
+        },
+        grey(1.64f));
+    add(
+        "several lights add; light 1's GL defaults are black",
         [&](hand_case& c) {
             light second = light::gl_default(1);
             second.position = {0, 0, 1, 0};

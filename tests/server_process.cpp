@@ -59,7 +59,8 @@ server_process server_process::start(std::vector<std::string> args, std::chrono:
     std::string text;
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (text.find('\n') == std::string::npos) {
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+        const auto left =
+            std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
         pollfd p{out[0], POLLIN, 0};
         if (left.count() <= 0 || ::poll(&p, 1, static_cast<int>(left.count())) <= 0) {
             ::close(out[0]);
@@ -77,7 +78,8 @@ server_process server_process::start(std::vector<std::string> args, std::chrono:
     const std::string prefix = "listening on ";
     const auto at = text.find(prefix);
     if (at == std::string::npos) throw std::runtime_error("unexpected first line from fflightd: " + text);
-    s.address_ = client::server_address::parse(text.substr(at + prefix.size(), text.find('\n', at) - at - prefix.size()));
+    s.address_ =
+        client::server_address::parse(text.substr(at + prefix.size(), text.find('\n', at) - at - prefix.size()));
     return s;
 }
 

@@ -14,7 +14,7 @@
 namespace fflight::test {
 
 class server_process {
-public:
+  public:
     // Starts $FFLIGHTD with `args` (plus --listen 127.0.0.1:0 unless
     // `args` has --listen) and waits until it listens.
     static server_process start(std::vector<std::string> args = {},
@@ -32,7 +32,7 @@ public:
     std::string log() const;  // what it wrote to stderr
     client::connection connect() const;
 
-private:
+  private:
     server_process() = default;
     pid_t pid_ = -1;
     client::server_address address_;

@@ -46,9 +46,9 @@ extern char** environ;
 
 using namespace fflight;
 using namespace std::chrono_literals;
+using client::histogram;
 using fflight::test::temp_dir;
 using fflight::test::write_file;
-using client::histogram;
 using test::server_process;
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -65,8 +65,7 @@ struct run_result {
 };
 
 std::ostream& operator<<(std::ostream& os, const run_result& r) {
-    return os << "$ " << r.command << "\nexit " << r.status << (r.timed_out ? " (timed out)" : "")
-              << "\n--- stdout:\n"
+    return os << "$ " << r.command << "\nexit " << r.status << (r.timed_out ? " (timed out)" : "") << "\n--- stdout:\n"
               << r.out << "--- stderr:\n"
               << r.err;
 }
@@ -86,8 +85,7 @@ run_result run_program(const std::string& exe, const std::vector<std::string>& a
     for (const auto& a : args) r.command += " " + a;
 
     int out[2], err[2];
-    if (::pipe2(out, O_CLOEXEC) != 0 || ::pipe2(err, O_CLOEXEC) != 0)
-        throw std::runtime_error("pipe failed");
+    if (::pipe2(out, O_CLOEXEC) != 0 || ::pipe2(err, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
     posix_spawn_file_actions_t actions;
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
@@ -114,8 +112,8 @@ run_result run_program(const std::string& exe, const std::vector<std::string>& a
     std::string* sinks[2] = {&r.out, &r.err};
     int open = 2;
     while (open > 0) {
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-            deadline - std::chrono::steady_clock::now());
+        const auto left =
+            std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
         if (left.count() <= 0) {
             r.timed_out = true;
             ::kill(pid, SIGKILL);
@@ -147,22 +145,17 @@ run_result run_program(const std::string& exe, const std::vector<std::string>& a
     return r;
 }
 
-run_result run_fflight(const std::vector<std::string>& args,
-                       std::chrono::milliseconds timeout = 90s) {
+run_result run_fflight(const std::vector<std::string>& args, std::chrono::milliseconds timeout = 90s) {
     return run_program(fflight_path(), args, timeout);
 }
 
-bool contains(const std::string& text, const std::string& part) {
-    return text.find(part) != std::string::npos;
-}
+bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 // ---- files --------------------------------------------------------------------------------
 
-
 // The 2×2×2 cube around the origin with a normal per face, faces counter-clockwise from outside.
 std::string cube_obj() {
-    const int faces[6][4] = {{1, 4, 3, 2}, {5, 6, 7, 8}, {1, 2, 6, 5},
-                             {4, 8, 7, 3}, {1, 5, 8, 4}, {2, 3, 7, 6}};
+    const int faces[6][4] = {{1, 4, 3, 2}, {5, 6, 7, 8}, {1, 2, 6, 5}, {4, 8, 7, 3}, {1, 5, 8, 4}, {2, 3, 7, 6}};
     std::string obj =
         "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n"
         "vn 0 0 -1\nvn 0 0 1\nvn 0 -1 0\nvn 0 1 0\nvn -1 0 0\nvn 1 0 0\n";
@@ -224,8 +217,8 @@ json bench_json(const run_result& r) {
 
 void check_latency_order(const json& latency) {
     INFO(latency.dump());
-    const double min = latency.at("min"), p50 = latency.at("p50"), p90 = latency.at("p90"),
-                 p99 = latency.at("p99"), p999 = latency.at("p999"), max = latency.at("max");
+    const double min = latency.at("min"), p50 = latency.at("p50"), p90 = latency.at("p90"), p99 = latency.at("p99"),
+                 p999 = latency.at("p999"), max = latency.at("max");
     CHECK(min > 0.0);
     CHECK(min <= p50);
     CHECK(p50 <= p90);
@@ -289,8 +282,7 @@ TEST_CASE("histogram: a uniform distribution's percentiles within 1/128", "[clie
     }
 }
 
-TEST_CASE("histogram: exact percentiles of small values, whatever the rounding of p / 100",
-          "[client]") {
+TEST_CASE("histogram: exact percentiles of small values, whatever the rounding of p / 100", "[client]") {
     // Values below 128 have a bucket each: the percentiles are exact.
     histogram h;
     for (std::uint64_t v = 1; v <= 100; ++v) h.record(v);
@@ -310,16 +302,15 @@ TEST_CASE("histogram: exact percentiles of small values, whatever the rounding o
 }
 
 TEST_CASE("histogram: a constant is every percentile exactly", "[client]") {
-    for (const std::uint64_t value : {std::uint64_t{0}, std::uint64_t{1}, std::uint64_t{127},
-                                      std::uint64_t{1234567}, std::uint64_t{987654321987}}) {
+    for (const std::uint64_t value : {std::uint64_t{0}, std::uint64_t{1}, std::uint64_t{127}, std::uint64_t{1234567},
+                                      std::uint64_t{987654321987}}) {
         histogram h;
         for (int k = 0; k < 1000; ++k) h.record(value);
         INFO("value " << value);
         CHECK(h.min() == value);
         CHECK(h.max() == value);
         CHECK(h.mean() == Approx(static_cast<double>(value)));
-        for (const double p : {0.0, 0.1, 50.0, 90.0, 99.0, 99.999, 100.0})
-            CHECK(h.percentile(p) == value);
+        for (const double p : {0.0, 0.1, 50.0, 90.0, 99.0, 99.999, 100.0}) CHECK(h.percentile(p) == value);
     }
 }
 
@@ -332,8 +323,7 @@ TEST_CASE("histogram: a two-point distribution, 90% at 1 ms and 10% at 100 ms", 
     for (const std::uint64_t n : {10, 100, 1000, 12340, 100000}) {
         histogram h;
         for (std::uint64_t k = 0; k < n; ++k) h.record(k % 10 == 9 ? slow : fast);
-        INFO(n << " values: p50 " << h.percentile(50) << ", p90 " << h.percentile(90) << ", p91 "
-               << h.percentile(91));
+        INFO(n << " values: p50 " << h.percentile(50) << ", p90 " << h.percentile(90) << ", p91 " << h.percentile(91));
         CHECK(h.min() == fast);
         CHECK(h.max() == slow);
         CHECK(h.percentile(0) == fast);
@@ -433,15 +423,14 @@ TEST_CASE("fflight health: 0 when ready, 2 when nothing listens", "[client]") {
     CHECK(contains(down.out, "unreachable"));
 }
 
-TEST_CASE("fflight light: the demo mesh and an OBJ file, read back as PLY, with a PNG",
-          "[client]") {
+TEST_CASE("fflight light: the demo mesh and an OBJ file, read back as PLY, with a PNG", "[client]") {
     server_process s = server_process::start();
     temp_dir dir("fflight_client");
     const std::string server = s.address().to_string();
 
     SECTION("the demo mesh") {
-        const run_result r = run_fflight({"light", "--server", server, "-o", dir.file("demo.ply"),
-                                          "--png", dir.file("demo.png")});
+        const run_result r =
+            run_fflight({"light", "--server", server, "-o", dir.file("demo.ply"), "--png", dir.file("demo.png")});
         INFO(r);
         REQUIRE(r.status == 0);
         CHECK(contains(r.out, "the demo mesh"));
@@ -456,8 +445,8 @@ TEST_CASE("fflight light: the demo mesh and an OBJ file, read back as PLY, with 
         for (const std::string encoding : {"json", "binary"}) {
             const std::string ply = dir.file("cube-" + encoding + ".ply");
             const std::string png = dir.file("cube-" + encoding + ".png");
-            const run_result r = run_fflight({"light", dir.file("cube.obj"), "--server", server,
-                                              "--encoding", encoding, "-o", ply, "--png", png});
+            const run_result r = run_fflight(
+                {"light", dir.file("cube.obj"), "--server", server, "--encoding", encoding, "-o", ply, "--png", png});
             INFO(r);
             REQUIRE(r.status == 0);
             const client::triangle_mesh lit = client::read_ply(ply);
@@ -476,9 +465,8 @@ TEST_CASE("fflight light --scene: one red directional light and no ambient light
                R"({"lights": [{"ambient": [0, 0, 0, 1], "diffuse": [1, 0, 0, 1],
                                "specular": [0, 0, 0, 1], "position": [0, 0.6, 0.8, 0]}],
                    "light_model": {"ambient": [0, 0, 0, 1]}})");
-    const run_result r =
-        run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("red.json"), "--server",
-                     s.address().to_string(), "-o", dir.file("red.ply")});
+    const run_result r = run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("red.json"), "--server",
+                                      s.address().to_string(), "-o", dir.file("red.ply")});
     INFO(r);
     REQUIRE(r.status == 0);
     CHECK(contains(r.out, "1 lights"));
@@ -508,9 +496,8 @@ TEST_CASE("fflight light --scene: an invalid field names itself and fails", "[cl
     };
     for (const auto& [text, field] : cases) {
         write_file(dir.file("bad.json"), text);
-        const run_result r =
-            run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("bad.json"), "--server",
-                         server, "-o", dir.file("bad.ply")});
+        const run_result r = run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("bad.json"), "--server",
+                                          server, "-o", dir.file("bad.ply")});
         INFO(text << "\n" << r);
         CHECK(r.status != 0);
         CHECK_FALSE(r.timed_out);
@@ -521,8 +508,8 @@ TEST_CASE("fflight light --scene: an invalid field names itself and fails", "[cl
 
 TEST_CASE("fflight verify passes against a real server", "[client]") {
     server_process s = server_process::start();
-    const run_result r = run_fflight(
-        {"verify", "--server", s.address().to_string(), "--jobs", "5", "--vertices", "500"});
+    const run_result r =
+        run_fflight({"verify", "--server", s.address().to_string(), "--jobs", "5", "--vertices", "500"});
     INFO(r);
     CHECK(r.status == 0);
     CHECK(contains(r.out, "PASS"));
@@ -533,9 +520,9 @@ TEST_CASE("fflight verify passes against a real server", "[client]") {
 TEST_CASE("fflight bench against a healthy server: no errors, ordered percentiles", "[client]") {
     server_process s = server_process::start();
     const std::string server = s.address().to_string();
-    const std::vector<std::string> closed = {
-        "bench",         "--server", server,       "--duration", "2",         "--warmup", "0.5",
-        "--concurrency", "8",        "--vertices", "500",        "--timeout", "10",       "--json"};
+    const std::vector<std::string> closed = {"bench", "--server",      server, "--duration", "2",   "--warmup",
+                                             "0.5",   "--concurrency", "8",    "--vertices", "500", "--timeout",
+                                             "10",    "--json"};
 
     SECTION("closed loop, binary") {
         const json report = bench_json(run_fflight(closed));
@@ -553,16 +540,16 @@ TEST_CASE("fflight bench against a healthy server: no errors, ordered percentile
         CHECK(report.at("encoding") == "json");
     }
     SECTION("closed loop, a number of requests") {
-        const json report = bench_json(
-            run_fflight({"bench", "--server", server, "--requests", "200", "--warmup", "0",
-                         "--concurrency", "4", "--vertices", "200", "--timeout", "10", "--json"}));
+        const json report =
+            bench_json(run_fflight({"bench", "--server", server, "--requests", "200", "--warmup", "0", "--concurrency",
+                                    "4", "--vertices", "200", "--timeout", "10", "--json"}));
         check_healthy_bench(report);
         CHECK(report.at("jobs") == 200);
     }
     SECTION("open loop at 200 jobs/s") {
-        const json report = bench_json(
-            run_fflight({"bench", "--server", server, "--rate", "200", "--duration", "2",
-                         "--warmup", "0.5", "--vertices", "500", "--timeout", "10", "--json"}));
+        const json report =
+            bench_json(run_fflight({"bench", "--server", server, "--rate", "200", "--duration", "2", "--warmup", "0.5",
+                                    "--vertices", "500", "--timeout", "10", "--json"}));
         check_healthy_bench(report);
         CHECK(report.at("mode") == "open");
         CHECK(report.at("rate") == 200.0);
@@ -572,9 +559,8 @@ TEST_CASE("fflight bench against a healthy server: no errors, ordered percentile
         CHECK(report.at("jobs_per_s").get<double>() == Approx(200.0).epsilon(0.15));
     }
     SECTION("the text report") {
-        const run_result r =
-            run_fflight({"bench", "--server", server, "--duration", "1", "--warmup", "0.2",
-                         "--concurrency", "2", "--vertices", "200", "--timeout", "10"});
+        const run_result r = run_fflight({"bench", "--server", server, "--duration", "1", "--warmup", "0.2",
+                                          "--concurrency", "2", "--vertices", "200", "--timeout", "10"});
         INFO(r);
         CHECK(r.status == 0);
         CHECK(contains(r.out, "0 errors"));
@@ -589,10 +575,9 @@ TEST_CASE("fflight bench gives up on a server that stops answering after --timeo
     server_process s = server_process::start();
     const auto start = std::chrono::steady_clock::now();
     auto running = std::async(std::launch::async, [&] {
-        return run_fflight(
-            {"bench", "--server", s.address().to_string(), "--duration", "1", "--warmup", "0",
-             "--concurrency", "4", "--vertices", "200", "--timeout", "1", "--json"},
-            30s);
+        return run_fflight({"bench", "--server", s.address().to_string(), "--duration", "1", "--warmup", "0",
+                            "--concurrency", "4", "--vertices", "200", "--timeout", "1", "--json"},
+                           30s);
     });
     std::this_thread::sleep_for(500ms);
     s.signal(SIGSTOP);
@@ -613,9 +598,8 @@ TEST_CASE("fflight bench spreads its connections over two servers", "[client]") 
     server_process a = server_process::start(), b = server_process::start();
     const double a_before = server_jobs(a), b_before = server_jobs(b);
     const json report = bench_json(
-        run_fflight({"bench", "--server", a.address().to_string() + "," + b.address().to_string(),
-                     "--duration", "1.5", "--warmup", "0.3", "--concurrency", "4", "--vertices",
-                     "500", "--timeout", "10", "--json"}));
+        run_fflight({"bench", "--server", a.address().to_string() + "," + b.address().to_string(), "--duration", "1.5",
+                     "--warmup", "0.3", "--concurrency", "4", "--vertices", "500", "--timeout", "10", "--json"}));
     check_healthy_bench(report);
     REQUIRE(report.at("servers").size() == 2);
     CHECK(report.at("servers")[0] == a.address().to_string());
@@ -629,8 +613,7 @@ TEST_CASE("fflight bench spreads its connections over two servers", "[client]") 
     CHECK(a_jobs + b_jobs >= report.at("jobs").get<double>());
 }
 
-TEST_CASE("fflight bench reconnects past a server killed and restarted on the same port",
-          "[client]") {
+TEST_CASE("fflight bench reconnects past a server killed and restarted on the same port", "[client]") {
     // As through a load balancer whose replica dies: each connection's job in flight fails, the
     // connection is reopened to the same address (after backoff, while nothing listens), and the
     // run completes its jobs on the new server.
@@ -639,15 +622,14 @@ TEST_CASE("fflight bench reconnects past a server killed and restarted on the sa
     constexpr std::uint64_t requests = 4000;
     constexpr int concurrency = 4;
     auto running = std::async(std::launch::async, [&] {
-        return run_fflight({"bench", "--server", address, "--requests", std::to_string(requests),
-                            "--warmup", "0", "--concurrency", std::to_string(concurrency),
-                            "--vertices", "200", "--timeout", "30", "--json"},
-                           120s);
+        return run_fflight(
+            {"bench", "--server", address, "--requests", std::to_string(requests), "--warmup", "0", "--concurrency",
+             std::to_string(concurrency), "--vertices", "200", "--timeout", "30", "--json"},
+            120s);
     });
     // Kill it once it has done some of the work, not all of it.
     const auto give_up = std::chrono::steady_clock::now() + 30s;
-    while (server_jobs(*first) < 200.0 && std::chrono::steady_clock::now() < give_up)
-        std::this_thread::sleep_for(10ms);
+    while (server_jobs(*first) < 200.0 && std::chrono::steady_clock::now() < give_up) std::this_thread::sleep_for(10ms);
     const double done_before_kill = server_jobs(*first);
     first->signal(SIGKILL);
     first->wait(10s);
@@ -688,9 +670,11 @@ TEST_CASE("fflight bench --token-file: load on a server that requires a token", 
     const std::string token_file = dir.file("token");
     write_file(token_file, secret + "\n");
     server_process s = server_process::start({"--token-file", token_file});
-    const std::vector<std::string> args = {
-        "bench",         "--server", s.address().to_string(), "--requests", "100", "--warmup", "0",
-        "--concurrency", "2",        "--vertices", "200",     "--timeout",  "10",  "--json"};
+    const std::vector<std::string> args = {"bench",      "--server",      s.address().to_string(),
+                                           "--requests", "100",           "--warmup",
+                                           "0",          "--concurrency", "2",
+                                           "--vertices", "200",           "--timeout",
+                                           "10",         "--json"};
 
     SECTION("with the token: no errors") {
         auto with = args;
@@ -728,10 +712,9 @@ namespace {
 constexpr auto stall = 1500ms;
 
 std::vector<std::string> bench_args(const server_process& s, std::vector<std::string> extra) {
-    std::vector<std::string> a = {"bench",     "--server", s.address().to_string(),
-                                  "--rate",    "100",      "--duration",
-                                  "4",         "--warmup", "0",
-                                  "--timeout", "10",       "--json"};
+    std::vector<std::string> a = {
+        "bench", "--server", s.address().to_string(), "--rate", "100", "--duration", "4", "--warmup", "0", "--timeout",
+        "10",    "--json"};
     a.insert(a.end(), extra.begin(), extra.end());
     return a;
 }
@@ -762,8 +745,7 @@ TEST_CASE("open-loop latency grows by the time a server stalls", "[client]") {
 
     // The jobs keep going out while the server is stopped (they fit in the sockets' buffers),
     // and wait there.
-    auto running =
-        std::async(std::launch::async, [&] { return run_fflight(bench_args(s, small)); });
+    auto running = std::async(std::launch::async, [&] { return run_fflight(bench_args(s, small)); });
     std::this_thread::sleep_for(1s);
     s.signal(SIGSTOP);
     std::this_thread::sleep_for(stall);
@@ -771,8 +753,8 @@ TEST_CASE("open-loop latency grows by the time a server stalls", "[client]") {
     const json stalled = bench_json(running.get());
     check_healthy_bench(stalled);
 
-    INFO("without a stall: " << steady.at("latency_ms").dump() << "\nwith a stall of "
-                             << stall.count() << " ms: " << stalled.at("latency_ms").dump()
+    INFO("without a stall: " << steady.at("latency_ms").dump() << "\nwith a stall of " << stall.count()
+                             << " ms: " << stalled.at("latency_ms").dump()
                              << "\nuncorrected: " << stalled.at("latency_uncorrected_ms").dump());
     CHECK(ms_at(steady, "latency_ms", "max") < 500.0);
     CHECK(ms_at(stalled, "latency_ms", "max") >= 0.8 * static_cast<double>(stall.count()));
@@ -782,16 +764,14 @@ TEST_CASE("open-loop latency grows by the time a server stalls", "[client]") {
     CHECK(steady.at("jobs") == 400);
 }
 
-TEST_CASE("open-loop latency is corrected for the jobs a stalled server keeps from being sent",
-          "[client]") {
+TEST_CASE("open-loop latency is corrected for the jobs a stalled server keeps from being sent", "[client]") {
     // A job whose send starts while the server is stopped carries the whole stall in both
     // measures, and the sockets take several MB before a send blocks (up to net.ipv4.tcp_wmem's
     // limit on the client's side and tcp_rmem's on the server's): with jobs of 100k vertices
     // (2.4 MB), a few, against 40 for the top 10% of 400 jobs. The jobs due after those wait in
     // the client, and only the latency from each job's due time sees how long they waited.
-    const std::vector<std::string> big = {"--connections", "1",  "--vertices", "100000",
-                                          "--lights",      "1",  "--format",   "unorm8",
-                                          "--rate",        "50", "--duration", "8"};
+    const std::vector<std::string> big = {"--connections", "1",      "--vertices", "100000", "--lights",   "1",
+                                          "--format",      "unorm8", "--rate",     "50",     "--duration", "8"};
     server_process s = server_process::start();
     warm_up(s, big);
     // The stall begins once the bench is sending (a few of its jobs answered), not when its

@@ -2,18 +2,18 @@
 // each written and read back bit-exactly, and each malformed frame refused
 // with its code and field.
 #include <algorithm>
-#include <charconv>
-#include <cstdio>
-#include <cstdlib>
-#include <functional>
-#include <random>
 #include <array>
 #include <bit>
 #include <cfloat>
+#include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -36,13 +36,9 @@ const float tricky[] = {0.1f,     1e-30f,      -0.0f,       3.4e38f,     -3.4e38
                         -1.5f,    16777217.0f, 2.71828182f, 123456.789f, -7e-20f,  0.999999940f};
 constexpr std::size_t tricky_count = sizeof tricky / sizeof tricky[0];
 
-float tricky_at(std::size_t i) {
-    return tricky[i % tricky_count];
-}
+float tricky_at(std::size_t i) { return tricky[i % tricky_count]; }
 
-bool same_bits(float a, float b) {
-    return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b);
-}
+bool same_bits(float a, float b) { return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b); }
 
 template <int N>
 bool same_bits(const glm::vec<N, float>& a, const glm::vec<N, float>& b) {
@@ -132,11 +128,7 @@ scene busy_scene() {
                {0.5f, 0.6f, 0.7f, 0.8f},
                {0.9f, 1.0f, 1.4e-45f, 0.123456789f},
                0.1f};
-    s.back = {{0.01f, 0.02f, 0.03f, 0.04f},
-              {1, 1, 1, 1},
-              {0.2f, 0.9f, 0.3f, 1},
-              {1e-10f, 0, 0, 1},
-              127.99999f};
+    s.back = {{0.01f, 0.02f, 0.03f, 0.04f}, {1, 1, 1, 1}, {0.2f, 0.9f, 0.3f, 1}, {1e-10f, 0, 0, 1}, 127.99999f};
     for (std::size_t i = 0; i < 3; ++i) {
         light l = light::gl_default(i);
         const float f = static_cast<float>(i);
@@ -212,22 +204,18 @@ parsed_frame parse_head(const std::string& head) {
     REQUIRE(head.size() >= binary::header_bytes);
     parsed_frame f;
     const auto* bytes = reinterpret_cast<const unsigned char*>(head.data());
-    f.header = binary::parse_header(
-        std::span<const unsigned char, binary::header_bytes>(bytes, binary::header_bytes));
+    f.header = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(bytes, binary::header_bytes));
     const std::size_t table = f.header.section_count * binary::section_entry_bytes;
     REQUIRE(head.size() == binary::header_bytes + table + f.header.envelope_bytes);
-    f.sections =
-        binary::parse_sections(std::span<const unsigned char>(bytes + binary::header_bytes, table),
-                               f.header.section_count);
+    f.sections = binary::parse_sections(std::span<const unsigned char>(bytes + binary::header_bytes, table),
+                                        f.header.section_count);
     f.envelope = head.substr(binary::header_bytes + table);
     return f;
 }
 
 // A 16-byte header with the given fields.
-std::array<unsigned char, binary::header_bytes> header_bytes(const char* magic,
-                                                             std::uint16_t version,
-                                                             std::uint16_t sections,
-                                                             std::uint32_t envelope,
+std::array<unsigned char, binary::header_bytes> header_bytes(const char* magic, std::uint16_t version,
+                                                             std::uint16_t sections, std::uint32_t envelope,
                                                              std::uint32_t flags) {
     std::array<unsigned char, binary::header_bytes> h{};
     std::memcpy(h.data(), magic, 4);
@@ -255,10 +243,9 @@ request receive_binary(const binary_message& m, const decode_limits& limits = {}
     REQUIRE(m.sections.size() == f.sections.size());
     for (std::size_t i = 0; i < f.sections.size(); ++i) {
         REQUIRE(m.sections[i].size() == f.sections[i].bytes);
-        std::byte* dst =
-            f.sections[i].kind == binary::section_kind::positions ? received.positions.data()
-            : f.sections[i].kind == binary::section_kind::normals ? received.normals.data()
-                                                                  : received.colors.data();
+        std::byte* dst = f.sections[i].kind == binary::section_kind::positions ? received.positions.data()
+                         : f.sections[i].kind == binary::section_kind::normals ? received.normals.data()
+                                                                               : received.colors.data();
         if (!m.sections[i].empty()) std::memcpy(dst, m.sections[i].data(), m.sections[i].size());
     }
     std::string id = "null";
@@ -286,8 +273,7 @@ response light_response(const scene& s, std::size_t vertices) {
             if (c.format == color_format::float32) {
                 outs[k]->as<float>()[i] = tricky_at(i + 3 * k);
             } else {
-                outs[k]->as<unsigned char>()[i] =
-                    static_cast<unsigned char>((i * 37 + k * 101) % 256);
+                outs[k]->as<unsigned char>()[i] = static_cast<unsigned char>((i * 37 + k * 101) % 256);
             }
         }
     }
@@ -345,8 +331,7 @@ TEST_CASE("a JSON request round-trips bit-exactly", "[protocol]") {
     }
     SECTION("-0.0 keeps its sign in the bulk arrays") {
         // (An integer "-0" is the integer 0: the encoder writes "-0.0".)
-        const request r =
-            decode(R"({"mesh":{"positions":[-0.0,-0e0,-0.0e5],"normals":[0,-0.0,1]}})");
+        const request r = decode(R"({"mesh":{"positions":[-0.0,-0e0,-0.0e5],"normals":[0,-0.0,1]}})");
         for (int i = 0; i < 3; ++i) CHECK(std::signbit(r.job->mesh.position_data()[i]));
         CHECK(!std::signbit(r.job->mesh.normal_data()[0]));
         CHECK(std::signbit(r.job->mesh.normal_data()[1]));
@@ -431,10 +416,14 @@ TEST_CASE("a big JSON job takes the fast path and reads back bit-exactly", "[pro
         std::vector<std::string> texts(60000);
         char buf[64];
         for (std::size_t i = 0; i < texts.size(); ++i) {
-            const float x = i % 5 == 4 ? std::bit_cast<float>(static_cast<std::uint32_t>(rng()) & 0xBFFFFFFFu) : unit(rng);
-            if (i % 3 == 0) std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(x));
-            else if (i % 3 == 1) std::snprintf(buf, sizeof buf, "%.*f", static_cast<int>(1 + rng() % 15), static_cast<double>(x));
-            else *std::to_chars(buf, buf + 63, x).ptr = '\0';
+            const float x =
+                i % 5 == 4 ? std::bit_cast<float>(static_cast<std::uint32_t>(rng()) & 0xBFFFFFFFu) : unit(rng);
+            if (i % 3 == 0)
+                std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(x));
+            else if (i % 3 == 1)
+                std::snprintf(buf, sizeof buf, "%.*f", static_cast<int>(1 + rng() % 15), static_cast<double>(x));
+            else
+                *std::to_chars(buf, buf + 63, x).ptr = '\0';
             texts[i] = std::isfinite(x) ? buf : "0.5";
         }
         const auto number = [&](std::size_t i) { return texts[i]; };
@@ -448,11 +437,30 @@ TEST_CASE("a big JSON job takes the fast path and reads back bit-exactly", "[pro
         // Integers, "-0" (the integer 0), exponents, long fractions, leading
         // zeros in fractions, more than 19 digits, denormals (integers past
         // 2^53 are left to the DOM: below).
-        const std::vector<std::string> forms = {
-            "0", "-0", "-0.0", "1", "-17", "0.5", "-2.4137583", "3.0e0", "1E5", "-1e-5", "2.5E+3",
-            "0.000001234", "123456.789", "9007199254740992", "0.1000000000000000055511151231257827",
-            "1234567890123456789.0123", "1.17549435e-38", "1e-40", "3.4028234e38", "-0e-0",
-            "0.70710677", "1.0000001", "99999999.5", "7.006492e-46"};
+        const std::vector<std::string> forms = {"0",
+                                                "-0",
+                                                "-0.0",
+                                                "1",
+                                                "-17",
+                                                "0.5",
+                                                "-2.4137583",
+                                                "3.0e0",
+                                                "1E5",
+                                                "-1e-5",
+                                                "2.5E+3",
+                                                "0.000001234",
+                                                "123456.789",
+                                                "9007199254740992",
+                                                "0.1000000000000000055511151231257827",
+                                                "1234567890123456789.0123",
+                                                "1.17549435e-38",
+                                                "1e-40",
+                                                "3.4028234e38",
+                                                "-0e-0",
+                                                "0.70710677",
+                                                "1.0000001",
+                                                "99999999.5",
+                                                "7.006492e-46"};
         const auto number = [&](std::size_t i) { return forms[i % forms.size()]; };
         const std::size_t n = 3000;
         const std::string gap = " \t\r\n ";
@@ -462,10 +470,10 @@ TEST_CASE("a big JSON job takes the fast path and reads back bit-exactly", "[pro
             return t + gap + "]";
         };
         // normals (numbers 3n..6n), positions (0..3n), colors (6n..10n)
-        const std::string text = "{" + gap + R"("mesh")" + gap + ":" + gap + "{" + gap + R"("normals":)" +
-                                 array(3 * n, 3 * n) + "," + gap + R"("positions" :)" + array(0, 3 * n) + "," +
-                                 R"("colors":)" + array(6 * n, 4 * n) + gap + "}" + gap + "," +
-                                 R"("id":7,"op":"light","color_material":{"face":"front","mode":"diffuse"})" + gap + "}" + gap;
+        const std::string text =
+            "{" + gap + R"("mesh")" + gap + ":" + gap + "{" + gap + R"("normals":)" + array(3 * n, 3 * n) + "," + gap +
+            R"("positions" :)" + array(0, 3 * n) + "," + R"("colors":)" + array(6 * n, 4 * n) + gap + "}" + gap + "," +
+            R"("id":7,"op":"light","color_material":{"face":"front","mode":"diffuse"})" + gap + "}" + gap;
         REQUIRE(json_bulk::split_mesh(text, 1u << 24).has_value());
         const request r = decode(text);
         REQUIRE(r.job);
@@ -475,8 +483,7 @@ TEST_CASE("a big JSON job takes the fast path and reads back bit-exactly", "[pro
     }
 }
 
-TEST_CASE("json_bulk reads each JSON number as simdjson's DOM does, and refuses what is not one",
-          "[protocol][bulk]") {
+TEST_CASE("json_bulk reads each JSON number as simdjson's DOM does, and refuses what is not one", "[protocol][bulk]") {
     // As in an array: ']' after the number (and enough of the array's text
     // after it for the 8-byte reads of the plain shape, or not).
     const auto read = [](const std::string& text, double& value) {
@@ -484,8 +491,8 @@ TEST_CASE("json_bulk reads each JSON number as simdjson's DOM does, and refuses 
             const std::string padded = text + std::string(after, ']');
             const char* p = padded.data();
             double v;
-            const bool ok = json_bulk::parse_number(p, padded.data() + padded.size() - 1, v) &&
-                            p == padded.data() + text.size();
+            const bool ok =
+                json_bulk::parse_number(p, padded.data() + padded.size() - 1, v) && p == padded.data() + text.size();
             if (after == 32) {
                 value = v;
                 if (!ok) return false;
@@ -527,13 +534,18 @@ TEST_CASE("json_bulk reads each JSON number as simdjson's DOM does, and refuses 
             if (!std::isfinite(x)) continue;
             const int precision = 1 + static_cast<int>(rng() % 19);
             switch (rng() % 4) {
-                case 0: std::snprintf(buf, sizeof buf, "%.*g", precision, x); break;
-                case 1: std::snprintf(buf, sizeof buf, "%.*e", precision, x); break;
+                case 0:
+                    std::snprintf(buf, sizeof buf, "%.*g", precision, x);
+                    break;
+                case 1:
+                    std::snprintf(buf, sizeof buf, "%.*e", precision, x);
+                    break;
                 case 2:
                     if (std::fabs(x) > 1e20) continue;
                     std::snprintf(buf, sizeof buf, "%.*f", precision % 12, x);
                     break;
-                default: *std::to_chars(buf, buf + 63, static_cast<float>(x)).ptr = '\0';
+                default:
+                    *std::to_chars(buf, buf + 63, static_cast<float>(x)).ptr = '\0';
             }
             if (std::strchr(buf, 'n') || std::strchr(buf, 'i')) continue;  // inf, nan
             const std::string t = buf;
@@ -583,7 +595,8 @@ TEST_CASE("a big JSON job that is anything but plain is read whole, with the sam
     SECTION("a bad element names its index") {
         const std::string t = with(3 * n - 1, "\"x\"");
         CHECK(!json_bulk::split_mesh(t, 1u << 24));
-        CHECK_ERROR(decode(t), error_code::invalid_argument, "mesh.positions[11999]", "expected a number, got a string");
+        CHECK_ERROR(decode(t), error_code::invalid_argument, "mesh.positions[11999]",
+                    "expected a number, got a string");
         CHECK_ERROR(decode(with(3 * n + 5, "[1]")), error_code::invalid_argument, "mesh.normals[5]",
                     "expected a number, got an array");
         CHECK_ERROR(decode(with(7, "1e39")), error_code::invalid_argument, "mesh.positions[7]",
@@ -599,9 +612,10 @@ TEST_CASE("a big JSON job that is anything but plain is read whole, with the sam
                     "11999 numbers, but positions has 4000 vertices: expected 12000");
         decode_limits small;
         small.max_vertices = 1000;
-        CHECK_ERROR(decode(good, small), error_code::too_large, "mesh.positions", "4000 vertices is over the limit of 1000");
-        CHECK_ERROR(decode(big_job_text(n, plain, false, R"(,"uvs":[0,1])")), error_code::invalid_argument,
-                    "mesh.uvs", "unknown field");
+        CHECK_ERROR(decode(good, small), error_code::too_large, "mesh.positions",
+                    "4000 vertices is over the limit of 1000");
+        CHECK_ERROR(decode(big_job_text(n, plain, false, R"(,"uvs":[0,1])")), error_code::invalid_argument, "mesh.uvs",
+                    "unknown field");
         CHECK_ERROR(decode(big_job_text(n, plain, false, "", R"(,"lights":[{"spot_cutoff":100}])")),
                     error_code::invalid_argument, "lights[0].spot_cutoff", "");
         CHECK_ERROR(decode(good + "x"), error_code::parse_error, "", "invalid JSON");
@@ -652,8 +666,7 @@ TEST_CASE("a big JSON response's colors take the fast path and read back bit-exa
     check_same_colors(*bytes.colors, *db.colors);
 }
 
-TEST_CASE("append_json_floats writes shortest round-trip text and ±FLT_MAX for infinities",
-          "[protocol]") {
+TEST_CASE("append_json_floats writes shortest round-trip text and ±FLT_MAX for infinities", "[protocol]") {
     std::string out;
     const float v[] = {1.0f, 0.5f, 0.1f, -0.0f};
     append_json_floats(out, v, 4);
@@ -661,8 +674,7 @@ TEST_CASE("append_json_floats writes shortest round-trip text and ±FLT_MAX for 
     out = "x";
     append_json_floats(out, v, 0);
     CHECK(out == "x[]");
-    const float inf[] = {std::numeric_limits<float>::infinity(),
-                         -std::numeric_limits<float>::infinity()};
+    const float inf[] = {std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity()};
     out.clear();
     append_json_floats(out, inf, 2);
     const auto parsed = nlohmann::json::parse(out);
@@ -672,8 +684,8 @@ TEST_CASE("append_json_floats writes shortest round-trip text and ±FLT_MAX for 
     // Repeats within a lane of four (a color's alpha, say) are copied from
     // the lane's last text: long and short texts, repeated and not, zeros of
     // both signs and infinities, against each value written on its own.
-    const float lane_values[] = {0.8f,  -1.17549435e-38f, 0.0f,  -0.0f, 1.0f, 3.4028235e38f,
-                                 1e-7f, std::numeric_limits<float>::infinity(), 0.25f};
+    const float lane_values[] = {
+        0.8f, -1.17549435e-38f, 0.0f, -0.0f, 1.0f, 3.4028235e38f, 1e-7f, std::numeric_limits<float>::infinity(), 0.25f};
     std::vector<float> rgba;
     std::string expected = "[";
     for (std::size_t i = 0; i < 400; ++i) {
@@ -801,8 +813,7 @@ TEST_CASE("light responses round-trip through JSON", "[protocol]") {
         const nlohmann::json j = nlohmann::json::parse(line);
         CHECK(j["format"] == "unorm8");
         REQUIRE(j["front"].size() == 280);
-        for (const auto& v : j["front"])
-            CHECK((v.is_number_unsigned() && v.get<unsigned>() <= 255));
+        for (const auto& v : j["front"]) CHECK((v.is_number_unsigned() && v.get<unsigned>() <= 255));
         const response d = decode_json_response(line);
         REQUIRE(d.colors);
         CHECK(d.colors->format == color_format::unorm8);
@@ -884,13 +895,11 @@ TEST_CASE("unclamped infinities are written as ±FLT_MAX", "[protocol]") {
 }
 
 TEST_CASE("error responses round-trip through JSON", "[protocol]") {
-    for (error_code c :
-         {error_code::parse_error, error_code::invalid_argument, error_code::too_large,
-          error_code::busy, error_code::unavailable, error_code::internal}) {
+    for (error_code c : {error_code::parse_error, error_code::invalid_argument, error_code::too_large, error_code::busy,
+                         error_code::unavailable, error_code::internal}) {
         INFO(to_string(c));
         const response r = response::failure(
-            "\"q\"", op_kind::light,
-            error(c, "lights[3].spot_cutoff", "95 is outside [0,90] \"quoted\" \xc3\xa9\n"));
+            "\"q\"", op_kind::light, error(c, "lights[3].spot_cutoff", "95 is outside [0,90] \"quoted\" \xc3\xa9\n"));
         const std::string line = encode_json_response(r);
         CHECK(line.find('\n') == line.size() - 1);
         const nlohmann::json j = nlohmann::json::parse(line);
@@ -905,8 +914,7 @@ TEST_CASE("error responses round-trip through JSON", "[protocol]") {
         CHECK(d.message == "95 is outside [0,90] \"quoted\" \xc3\xa9\n");
     }
     SECTION("without a field, none is written") {
-        const response r =
-            response::failure("null", op_kind::light, error(error_code::busy, "", "retry later"));
+        const response r = response::failure("null", op_kind::light, error(error_code::busy, "", "retry later"));
         const std::string line = encode_json_response(r);
         const nlohmann::json j = nlohmann::json::parse(line);
         CHECK(j["id"].is_null());
@@ -945,8 +953,7 @@ TEST_CASE("health, info and stats responses round-trip through JSON", "[protocol
         info.version = "1.0.0";
         info.device = "opencl";
         info.devices = {{"cpu \"one\"", "opencl:cpu \"one\"", 8, 4}, {"two", "opencl:two", 1, 1}};
-        info.limits = {
-            {"max_vertices", 16777216}, {"max_lights", 4096}, {"big", std::uint64_t{1} << 63}};
+        info.limits = {{"max_vertices", 16777216}, {"max_lights", 4096}, {"big", std::uint64_t{1} << 63}};
         r.body = info;
         const std::string line = encode_json_response(r);
         const nlohmann::json j = nlohmann::json::parse(line);
@@ -1063,9 +1070,9 @@ TEST_CASE("binary responses carry float32 or unorm8 sections of the right sizes"
         const binary_message m = encode_binary_response(r);
         const parsed_frame f = parse_head(m.head);
         REQUIRE(f.sections.size() == 4);
-        const binary::section_kind kinds[] = {
-            binary::section_kind::front, binary::section_kind::back,
-            binary::section_kind::front_secondary, binary::section_kind::back_secondary};
+        const binary::section_kind kinds[] = {binary::section_kind::front, binary::section_kind::back,
+                                              binary::section_kind::front_secondary,
+                                              binary::section_kind::back_secondary};
         for (std::size_t k = 0; k < 4; ++k) {
             CHECK(f.sections[k].kind == kinds[k]);
             CHECK(f.sections[k].format == binary::section_format::float32);
@@ -1103,8 +1110,8 @@ TEST_CASE("binary responses carry float32 or unorm8 sections of the right sizes"
         CHECK(nlohmann::json::parse(f.envelope)["format"] == "unorm8");
     }
     SECTION("an error has no sections") {
-        const response r = response::failure(
-            "4", op_kind::light, error(error_code::too_large, "mesh.positions", "too many"));
+        const response r =
+            response::failure("4", op_kind::light, error(error_code::too_large, "mesh.positions", "too many"));
         const binary_message m = encode_binary_response(r);
         const parsed_frame f = parse_head(m.head);
         CHECK(f.sections.empty());
@@ -1125,15 +1132,11 @@ TEST_CASE("malformed binary headers are parse errors", "[protocol]") {
     CHECK_ERROR(parse(header_bytes("{\"id", 1, 2, 10, 0)), error_code::parse_error, "", "magic");
     CHECK_ERROR(parse(header_bytes("FFLB", 2, 2, 10, 0)), error_code::parse_error, "", "version 2");
     CHECK_ERROR(parse(header_bytes("FFLB", 0, 2, 10, 0)), error_code::parse_error, "", "version 0");
-    CHECK_ERROR(parse(header_bytes("FFLB", 256, 2, 10, 0)), error_code::parse_error, "",
-                "version 256");
-    CHECK_ERROR(parse(header_bytes("FFLB", 1, 9, 10, 0)), error_code::parse_error, "",
-                "declares 9");
-    CHECK_ERROR(parse(header_bytes("FFLB", 1, 0xffff, 10, 0)), error_code::parse_error, "",
-                "at most 8");
+    CHECK_ERROR(parse(header_bytes("FFLB", 256, 2, 10, 0)), error_code::parse_error, "", "version 256");
+    CHECK_ERROR(parse(header_bytes("FFLB", 1, 9, 10, 0)), error_code::parse_error, "", "declares 9");
+    CHECK_ERROR(parse(header_bytes("FFLB", 1, 0xffff, 10, 0)), error_code::parse_error, "", "at most 8");
     CHECK_ERROR(parse(header_bytes("FFLB", 1, 2, 10, 1)), error_code::parse_error, "", "flags");
-    CHECK_ERROR(parse(header_bytes("FFLB", 1, 2, 10, 0x80000000u)), error_code::parse_error, "",
-                "flags");
+    CHECK_ERROR(parse(header_bytes("FFLB", 1, 2, 10, 0x80000000u)), error_code::parse_error, "", "flags");
 }
 
 TEST_CASE("check_binary_request refuses bad section tables with their fields", "[protocol]") {
@@ -1141,49 +1144,37 @@ TEST_CASE("check_binary_request refuses bad section tables with their fields", "
     using sections = std::vector<binary::section>;
     const decode_limits limits{};
     CHECK(check_binary_request({sec(k::positions, 36), sec(k::normals, 36)}, limits).vertices == 3);
-    CHECK(check_binary_request({sec(k::normals, 36), sec(k::colors, 48), sec(k::positions, 36)},
-                               limits)
-              .colors);
+    CHECK(check_binary_request({sec(k::normals, 36), sec(k::colors, 48), sec(k::positions, 36)}, limits).colors);
 
-    CHECK_ERROR(check_binary_request({sec(k::normals, 36)}, limits), error_code::invalid_argument,
-                "mesh.positions", "required");
-    CHECK_ERROR(check_binary_request({sec(k::positions, 36)}, limits), error_code::invalid_argument,
-                "mesh.normals", "required");
-    CHECK_ERROR(check_binary_request(sections{}, limits), error_code::invalid_argument,
-                "mesh.positions", "required");
+    CHECK_ERROR(check_binary_request({sec(k::normals, 36)}, limits), error_code::invalid_argument, "mesh.positions",
+                "required");
+    CHECK_ERROR(check_binary_request({sec(k::positions, 36)}, limits), error_code::invalid_argument, "mesh.normals",
+                "required");
+    CHECK_ERROR(check_binary_request(sections{}, limits), error_code::invalid_argument, "mesh.positions", "required");
     CHECK_ERROR(check_binary_request({sec(k::positions, 13), sec(k::normals, 13)}, limits),
                 error_code::invalid_argument, "mesh.positions", "13 bytes is not 12 per vertex");
     CHECK_ERROR(check_binary_request({sec(k::positions, 36), sec(k::normals, 24)}, limits),
                 error_code::invalid_argument, "mesh.normals", "24 bytes, but positions has 36");
-    CHECK_ERROR(check_binary_request(
-                    {sec(k::positions, 36), sec(k::normals, 36), sec(k::colors, 32)}, limits),
-                error_code::invalid_argument, "mesh.colors",
-                "32 bytes for 3 vertices: expected 48");
-    CHECK_ERROR(
-        check_binary_request(
-            {sec(k::positions, 36), sec(k::normals, 36), sec(static_cast<k>(4), 8)}, limits),
-        error_code::invalid_argument, "sections", "section kind 4");
-    CHECK_ERROR(
-        check_binary_request(
-            {sec(static_cast<k>(0), 0), sec(k::positions, 36), sec(k::normals, 36)}, limits),
-        error_code::invalid_argument, "sections", "section kind 0");
-    CHECK_ERROR(check_binary_request(
-                    {sec(k::positions, 36), sec(k::normals, 36), sec(k::front, 48)}, limits),
+    CHECK_ERROR(check_binary_request({sec(k::positions, 36), sec(k::normals, 36), sec(k::colors, 32)}, limits),
+                error_code::invalid_argument, "mesh.colors", "32 bytes for 3 vertices: expected 48");
+    CHECK_ERROR(check_binary_request({sec(k::positions, 36), sec(k::normals, 36), sec(static_cast<k>(4), 8)}, limits),
+                error_code::invalid_argument, "sections", "section kind 4");
+    CHECK_ERROR(check_binary_request({sec(static_cast<k>(0), 0), sec(k::positions, 36), sec(k::normals, 36)}, limits),
+                error_code::invalid_argument, "sections", "section kind 0");
+    CHECK_ERROR(check_binary_request({sec(k::positions, 36), sec(k::normals, 36), sec(k::front, 48)}, limits),
                 error_code::invalid_argument, "sections", "section kind 16");
     CHECK_ERROR(
-        check_binary_request(
-            {sec(k::positions, 12, binary::section_format::unorm8), sec(k::normals, 12)}, limits),
+        check_binary_request({sec(k::positions, 12, binary::section_format::unorm8), sec(k::normals, 12)}, limits),
         error_code::invalid_argument, "mesh.positions", "float32");
-    CHECK_ERROR(check_binary_request({sec(k::positions, 12), sec(k::normals, 12),
-                                      sec(k::colors, 4, binary::section_format::unorm8)},
-                                     limits),
-                error_code::invalid_argument, "mesh.colors", "float32");
+    CHECK_ERROR(
+        check_binary_request(
+            {sec(k::positions, 12), sec(k::normals, 12), sec(k::colors, 4, binary::section_format::unorm8)}, limits),
+        error_code::invalid_argument, "mesh.colors", "float32");
     CHECK_ERROR(check_binary_request({sec(k::positions, 12), sec(k::normals, 12),
                                       sec(k::normals, 12, static_cast<binary::section_format>(7))},
                                      limits),
                 error_code::invalid_argument, "mesh.normals", "");
-    CHECK_ERROR(check_binary_request(
-                    {sec(k::positions, 12), sec(k::normals, 12), sec(k::positions, 12)}, limits),
+    CHECK_ERROR(check_binary_request({sec(k::positions, 12), sec(k::normals, 12), sec(k::positions, 12)}, limits),
                 error_code::invalid_argument, "mesh.positions", "given twice");
 }
 
@@ -1193,38 +1184,37 @@ TEST_CASE("binary requests over the limits are too_large", "[protocol]") {
     limits.max_vertices = 2;
     limits.max_lights = 1;
     CHECK(check_binary_request({sec(k::positions, 24), sec(k::normals, 24)}, limits).vertices == 2);
-    CHECK_ERROR(check_binary_request({sec(k::positions, 36), sec(k::normals, 36)}, limits),
-                error_code::too_large, "mesh.positions", "3 vertices is over the limit of 2");
+    CHECK_ERROR(check_binary_request({sec(k::positions, 36), sec(k::normals, 36)}, limits), error_code::too_large,
+                "mesh.positions", "3 vertices is over the limit of 2");
     // Declared sizes far past memory, refused before anything is allocated.
     const std::uint64_t huge = std::uint64_t{12} << 60;
-    CHECK_ERROR(check_binary_request({sec(k::positions, huge), sec(k::normals, huge)}, limits),
+    CHECK_ERROR(check_binary_request({sec(k::positions, huge), sec(k::normals, huge)}, limits), error_code::too_large,
+                "mesh.positions", "over the limit");
+    CHECK_ERROR(check_binary_request({sec(k::positions, huge), sec(k::normals, 24)}, decode_limits{}),
                 error_code::too_large, "mesh.positions", "over the limit");
-    CHECK_ERROR(
-        check_binary_request({sec(k::positions, huge), sec(k::normals, 24)}, decode_limits{}),
-        error_code::too_large, "mesh.positions", "over the limit");
 
     scene s;
     s.lights = {light::gl_default(0), light::gl_default(1)};
-    CHECK_ERROR(receive_binary(encode_binary_request("1", make_job(s, 2)), limits),
-                error_code::too_large, "lights", "2 lights is over the limit of 1");
+    CHECK_ERROR(receive_binary(encode_binary_request("1", make_job(s, 2)), limits), error_code::too_large, "lights",
+                "2 lights is over the limit of 1");
 }
 
 TEST_CASE("binary envelopes are held to the same rules", "[protocol]") {
     std::string id = "null";
     SECTION("the mesh does not travel in the envelope") {
-        CHECK_ERROR(decode_binary_request(R"({"id":1,"mesh":{"positions":[],"normals":[]}})",
-                                          mesh::allocate(0, false), {}, id),
-                    error_code::invalid_argument, "mesh", "sections");
+        CHECK_ERROR(
+            decode_binary_request(R"({"id":1,"mesh":{"positions":[],"normals":[]}})", mesh::allocate(0, false), {}, id),
+            error_code::invalid_argument, "mesh", "sections");
         CHECK(id == "1");
     }
     SECTION("validation applies") {
-        CHECK_ERROR(decode_binary_request(R"({"id":2,"lights":[{"spot_cutoff":95}]})",
-                                          mesh::allocate(1, false), {}, id),
-                    error_code::invalid_argument, "lights[0].spot_cutoff", "95");
+        CHECK_ERROR(
+            decode_binary_request(R"({"id":2,"lights":[{"spot_cutoff":95}]})", mesh::allocate(1, false), {}, id),
+            error_code::invalid_argument, "lights[0].spot_cutoff", "95");
         job j = make_job(scene{}, 3);
         j.mesh.normal_data()[7] = std::numeric_limits<float>::quiet_NaN();
-        CHECK_ERROR(receive_binary(encode_binary_request("3", j)), error_code::invalid_argument,
-                    "mesh.normals[7]", "NaN");
+        CHECK_ERROR(receive_binary(encode_binary_request("3", j)), error_code::invalid_argument, "mesh.normals[7]",
+                    "NaN");
     }
     SECTION("a non-finite value anywhere in a big section is found and named") {
         // Validation checks 4 values at a time and then the rest one by one: every place
@@ -1249,15 +1239,14 @@ TEST_CASE("binary envelopes are held to the same rules", "[protocol]") {
         CHECK_NOTHROW(receive_binary(encode_binary_request("5", j)));
     }
     SECTION("colors need color material") {
-        CHECK_ERROR(decode_binary_request(R"({"id":3})", mesh::allocate(1, true), {}, id),
-                    error_code::invalid_argument, "mesh.colors", "without color_material");
-        CHECK_ERROR(decode_binary_request(R"({"id":3,"color_material":{}})",
-                                          mesh::allocate(1, false), {}, id),
+        CHECK_ERROR(decode_binary_request(R"({"id":3})", mesh::allocate(1, true), {}, id), error_code::invalid_argument,
+                    "mesh.colors", "without color_material");
+        CHECK_ERROR(decode_binary_request(R"({"id":3,"color_material":{}})", mesh::allocate(1, false), {}, id),
                     error_code::invalid_argument, "mesh.colors", "required");
     }
     SECTION("an envelope that is not JSON") {
-        CHECK_ERROR(decode_binary_request(R"({"id":4,)", mesh::allocate(1, false), {}, id),
-                    error_code::parse_error, "", "invalid JSON");
+        CHECK_ERROR(decode_binary_request(R"({"id":4,)", mesh::allocate(1, false), {}, id), error_code::parse_error, "",
+                    "invalid JSON");
     }
     SECTION("peek_id") {
         CHECK(peek_id(R"({"op":"bogus","id":"x"})") == "\"x\"");
@@ -1281,35 +1270,31 @@ TEST_CASE("decode_scene reads a job without its mesh", "[protocol]") {
         check_same_scene(s, decode_scene(text));
     }
     SECTION("id and op light are allowed") {
-        const scene s =
-            decode_scene(R"({"id":"scene-1","op":"light","lights":[{},{"diffuse":[1,0,0,1]}]})");
+        const scene s = decode_scene(R"({"id":"scene-1","op":"light","lights":[{},{"diffuse":[1,0,0,1]}]})");
         REQUIRE(s.lights.size() == 2);
         CHECK(s.lights[0].diffuse == glm::vec4(1.0f));
         CHECK(s.lights[1].diffuse == glm::vec4(1, 0, 0, 1));
         CHECK(decode_scene("{}").lights.empty());
     }
     SECTION("the mesh is refused with a clear message") {
-        CHECK_ERROR(decode_scene(R"({"mesh":{"positions":[],"normals":[]}})"),
-                    error_code::invalid_argument, "mesh", "a scene file has no mesh");
+        CHECK_ERROR(decode_scene(R"({"mesh":{"positions":[],"normals":[]}})"), error_code::invalid_argument, "mesh",
+                    "a scene file has no mesh");
     }
     SECTION("other ops are refused") {
-        CHECK_ERROR(decode_scene(R"({"op":"health"})"), error_code::invalid_argument, "op",
-                    "\"light\"");
-        CHECK_ERROR(decode_scene(R"({"op":3})"), error_code::invalid_argument, "op",
-                    "expected a string");
+        CHECK_ERROR(decode_scene(R"({"op":"health"})"), error_code::invalid_argument, "op", "\"light\"");
+        CHECK_ERROR(decode_scene(R"({"op":3})"), error_code::invalid_argument, "op", "expected a string");
     }
     SECTION("the scene's rules apply") {
-        CHECK_ERROR(decode_scene(R"({"lights":[{},{"spot_cutoff":95}]})"),
-                    error_code::invalid_argument, "lights[1].spot_cutoff",
-                    "95 is outside [0,90] and is not 180");
-        CHECK_ERROR(decode_scene(R"({"light_model":{"twoside":true}})"),
-                    error_code::invalid_argument, "light_model.twoside", "unknown field");
-        CHECK_ERROR(decode_scene(R"({"colour_material":{}})"), error_code::invalid_argument,
-                    "colour_material", "unknown field");
-        CHECK_ERROR(decode_scene(R"({"modelview":[0,0,0,0, 0,0,0,0, 0,0,0,0, 0,0,0,1]})"),
-                    error_code::invalid_argument, "modelview", "not invertible");
-        CHECK_ERROR(decode_scene(R"({"output":{"format":"unorm8","clamp":false}})"),
-                    error_code::invalid_argument, "output.format", "clamp");
+        CHECK_ERROR(decode_scene(R"({"lights":[{},{"spot_cutoff":95}]})"), error_code::invalid_argument,
+                    "lights[1].spot_cutoff", "95 is outside [0,90] and is not 180");
+        CHECK_ERROR(decode_scene(R"({"light_model":{"twoside":true}})"), error_code::invalid_argument,
+                    "light_model.twoside", "unknown field");
+        CHECK_ERROR(decode_scene(R"({"colour_material":{}})"), error_code::invalid_argument, "colour_material",
+                    "unknown field");
+        CHECK_ERROR(decode_scene(R"({"modelview":[0,0,0,0, 0,0,0,0, 0,0,0,0, 0,0,0,1]})"), error_code::invalid_argument,
+                    "modelview", "not invertible");
+        CHECK_ERROR(decode_scene(R"({"output":{"format":"unorm8","clamp":false}})"), error_code::invalid_argument,
+                    "output.format", "clamp");
     }
     SECTION("what is not a JSON object") {
         CHECK_ERROR(decode_scene("[]"), error_code::invalid_argument, "", "JSON object");
@@ -1338,7 +1323,8 @@ TEST_CASE("a required token is checked before the job is read", "[protocol][secu
     }
     // Right: decoded as usual; health needs none.
     const request ok = decode_json_request(
-        R"({"id":2,"token":"0123456789abcdef-token","mesh":{"positions":[0,0,0],"normals":[0,0,1]}})", false, limits, id);
+        R"({"id":2,"token":"0123456789abcdef-token","mesh":{"positions":[0,0,0],"normals":[0,0,1]}})", false, limits,
+        id);
     REQUIRE(ok.job);
     CHECK(ok.job->mesh.vertex_count == 1);
     CHECK(decode_json_request(R"({"id":3,"op":"health"})", false, limits, id).op == op_kind::health);
@@ -1347,7 +1333,8 @@ TEST_CASE("a required token is checked before the job is read", "[protocol][secu
     CHECK_NOTHROW(check_token(R"({"id":4,"token":"0123456789abcdef-token"})", limits));
     CHECK_NOTHROW(check_token(R"({"id":4})", decode_limits{}));
     // Without a required token, a token is accepted and ignored.
-    CHECK(decode_json_request(R"({"id":5,"token":"whatever","op":"info"})", false, decode_limits{}, id).op == op_kind::info);
+    CHECK(decode_json_request(R"({"id":5,"token":"whatever","op":"info"})", false, decode_limits{}, id).op ==
+          op_kind::info);
 }
 
 TEST_CASE("access_token compares whole tokens and refuses bad ones", "[security]") {

@@ -72,8 +72,8 @@ const std::string M = R"("mesh":{"positions":[0,0,0],"normals":[0,0,1]})";
 // measurements meant for the hostile input alone.
 server_process start_battery_server() {
     ::setenv("FFLIGHT_SPECIALIZE", "0", 1);
-    server_process s = server_process::start({"--read-timeout", std::to_string(read_timeout_s), "--idle-timeout",
-                                              std::to_string(idle_timeout_s)});
+    server_process s = server_process::start(
+        {"--read-timeout", std::to_string(read_timeout_s), "--idle-timeout", std::to_string(idle_timeout_s)});
     ::unsetenv("FFLIGHT_SPECIALIZE");
     return s;
 }
@@ -136,8 +136,7 @@ void good_job(connection& c) {
     else
         c.send(encode_binary_request(id, j), io_timeout);
     const response r = c.receive(io_timeout);
-    INFO("the good job after it: " << (r.ok ? "ok"
-                                            : std::string(to_string(r.code)) + ": " + r.message));
+    INFO("the good job after it: " << (r.ok ? "ok" : std::string(to_string(r.code)) + ": " + r.message));
     REQUIRE(r.ok);
     CHECK(r.id == id);
     REQUIRE(r.colors.has_value());
@@ -154,8 +153,7 @@ void good_job_on_new_connection(const server_process& s) {
 
 std::string describe(const response& r) {
     if (r.ok) return "ok (id " + r.id + ")";
-    return std::string(to_string(r.code)) + " (id " + r.id + ", field '" + r.field +
-           "'): " + r.message;
+    return std::string(to_string(r.code)) + " (id " + r.id + ", field '" + r.field + "'): " + r.message;
 }
 
 // The next answer on `c` is the error `code` naming `field`, for request `id`.
@@ -229,9 +227,7 @@ std::string raw_header(std::uint16_t version, std::uint16_t sections, std::uint3
     return "FFLB" + le(version, 2) + le(sections, 2) + le(envelope_bytes, 4) + le(flags, 4);
 }
 
-binary::section sec(binary::section_kind k, std::uint64_t bytes) {
-    return {k, binary::section_format::float32, bytes};
-}
+binary::section sec(binary::section_kind k, std::uint64_t bytes) { return {k, binary::section_format::float32, bytes}; }
 
 std::string floats(std::initializer_list<float> values) {
     std::string s(values.size() * 4, '\0');
@@ -245,9 +241,7 @@ bool wait_closed(int fd, std::chrono::milliseconds timeout, std::string* seen = 
     const auto deadline = clock_type::now() + timeout;
     char buf[4096];
     for (;;) {
-        const auto left =
-            std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock_type::now())
-                .count();
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock_type::now()).count();
         if (left <= 0) return false;
         pollfd p{fd, POLLIN, 0};
         const int r = ::poll(&p, 1, static_cast<int>(left));
@@ -282,8 +276,8 @@ double trickle(const server_process& s, std::string_view text, std::chrono::seco
 std::size_t lines_with_content(const std::string& bytes) {
     std::size_t pos = 0, n = 0;
     while (pos < bytes.size()) {
-        while (pos < bytes.size() && (bytes[pos] == ' ' || bytes[pos] == '\n' ||
-                                      bytes[pos] == '\r' || bytes[pos] == '\t')) {
+        while (pos < bytes.size() &&
+               (bytes[pos] == ' ' || bytes[pos] == '\n' || bytes[pos] == '\r' || bytes[pos] == '\t')) {
             ++pos;
         }
         if (pos == bytes.size()) break;
@@ -317,14 +311,12 @@ std::string read_file(const std::string& path) {
 
 // Runs $FFLIGHTD with `args` and the environment changed by `env` (an empty
 // value unsets), to its exit (killed after `timeout`).
-run_result run_fflightd(std::vector<std::string> args,
-                        const std::map<std::string, std::string>& env,
+run_result run_fflightd(std::vector<std::string> args, const std::map<std::string, std::string>& env,
                         std::chrono::seconds timeout = 120s) {
     const char* exe = std::getenv("FFLIGHTD");
     REQUIRE(exe != nullptr);
     static std::atomic<int> counter{0};
-    const std::string base =
-        "/tmp/fflight-hostile-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+    const std::string base = "/tmp/fflight-hostile-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
     const std::string out_path = base + ".out", err_path = base + ".err";
     const pid_t pid = ::fork();
     REQUIRE(pid >= 0);
@@ -367,7 +359,6 @@ run_result run_fflightd(std::vector<std::string> args,
     return r;
 }
 
-
 std::filesystem::path kernel_source_dir() {
     const char* t = std::getenv("FFLIGHT_TEST_SOURCE_DIR");
     REQUIRE(t != nullptr);  // ctest sets it
@@ -385,8 +376,7 @@ void write_file(const std::filesystem::path& p, const std::string& text) {
 // The battery: one server takes every hostile input in turn.
 // ===========================================================================
 
-TEST_CASE("malformed JSON is parse_error with a null id; the connection stays usable",
-          "[hostile]") {
+TEST_CASE("malformed JSON is parse_error with a null id; the connection stays usable", "[hostile]") {
     run_json_cases({
         {R"({"id":1,)", error_code::parse_error, "", "null", "invalid JSON"},
         {R"({"id":1 "op":"health"})", error_code::parse_error, "", "null", "invalid JSON"},
@@ -396,8 +386,7 @@ TEST_CASE("malformed JSON is parse_error with a null id; the connection stays us
         {R"(})", error_code::parse_error, "", "null", "invalid JSON"},
         {R"({"id":1}{"id":2})", error_code::parse_error, "", "null", "invalid JSON"},
         {R"({"id":0x10})", error_code::parse_error, "", "null", "invalid JSON"},
-        {R"({"id":123456789012345678901234567890})", error_code::parse_error, "", "null",
-         "64 bits"},
+        {R"({"id":123456789012345678901234567890})", error_code::parse_error, "", "null", "64 bits"},
         {"\"just a string\"", error_code::invalid_argument, "", "null", "JSON object"},
         {"[1,2,3]", error_code::invalid_argument, "", "null", "JSON object"},
     });
@@ -405,57 +394,46 @@ TEST_CASE("malformed JSON is parse_error with a null id; the connection stays us
 
 TEST_CASE("wrong types are invalid_argument naming the field", "[hostile]") {
     run_json_cases({
-        {R"({"id":20,"lights":{},)" + M + "}", error_code::invalid_argument, "lights", "20",
-         "expected an array"},
-        {R"({"id":21,"normalize":"yes",)" + M + "}", error_code::invalid_argument, "normalize",
-         "21", "true or false"},
-        {R"({"id":22,"material":{"front":{"shininess":"high"}},)" + M + "}",
-         error_code::invalid_argument, "material.front.shininess", "22",
-         "expected a number, got a string"},
-        {R"({"id":23,"mesh":{"positions":"0,0,0","normals":[0,0,1]}})",
-         error_code::invalid_argument, "mesh.positions", "23", "expected an array"},
-        {R"({"id":24,"mesh":{"positions":[0,"0",0],"normals":[0,0,1]}})",
-         error_code::invalid_argument, "mesh.positions[1]", "24", "a number"},
-        {R"({"id":25,"lights":[{"position":[0,0,1,true]}],)" + M + "}",
-         error_code::invalid_argument, "lights[0].position[3]", "25", "a number"},
+        {R"({"id":20,"lights":{},)" + M + "}", error_code::invalid_argument, "lights", "20", "expected an array"},
+        {R"({"id":21,"normalize":"yes",)" + M + "}", error_code::invalid_argument, "normalize", "21", "true or false"},
+        {R"({"id":22,"material":{"front":{"shininess":"high"}},)" + M + "}", error_code::invalid_argument,
+         "material.front.shininess", "22", "expected a number, got a string"},
+        {R"({"id":23,"mesh":{"positions":"0,0,0","normals":[0,0,1]}})", error_code::invalid_argument, "mesh.positions",
+         "23", "expected an array"},
+        {R"({"id":24,"mesh":{"positions":[0,"0",0],"normals":[0,0,1]}})", error_code::invalid_argument,
+         "mesh.positions[1]", "24", "a number"},
+        {R"({"id":25,"lights":[{"position":[0,0,1,true]}],)" + M + "}", error_code::invalid_argument,
+         "lights[0].position[3]", "25", "a number"},
         {R"({"id":26,"op":7})", error_code::invalid_argument, "op", "26", "a string"},
-        {R"({"id":[1],"op":"health"})", error_code::invalid_argument, "id", "null",
-         "a string or a number"},
-        {R"({"id":{"a":1},"op":"health"})", error_code::invalid_argument, "id", "null",
-         "a string or a number"},
+        {R"({"id":[1],"op":"health"})", error_code::invalid_argument, "id", "null", "a string or a number"},
+        {R"({"id":{"a":1},"op":"health"})", error_code::invalid_argument, "id", "null", "a string or a number"},
         {R"({"id":27,"mesh":[]})", error_code::invalid_argument, "mesh", "27", "an object"},
-        {R"({"id":28,"output":{"format":"rgb"},)" + M + "}", error_code::invalid_argument,
-         "output.format", "28", "not one of"},
-        {R"({"id":29,"lights":[null],)" + M + "}", error_code::invalid_argument, "lights[0]", "29",
-         "an object"},
-        {R"({"id":"s","light_model":{"two_side":1},)" + M + "}", error_code::invalid_argument,
-         "light_model.two_side", "\"s\"", "true or false"},
+        {R"({"id":28,"output":{"format":"rgb"},)" + M + "}", error_code::invalid_argument, "output.format", "28",
+         "not one of"},
+        {R"({"id":29,"lights":[null],)" + M + "}", error_code::invalid_argument, "lights[0]", "29", "an object"},
+        {R"({"id":"s","light_model":{"two_side":1},)" + M + "}", error_code::invalid_argument, "light_model.two_side",
+         "\"s\"", "true or false"},
     });
 }
 
 TEST_CASE("a missing mesh or array is invalid_argument naming it", "[hostile]") {
     run_json_cases({
         {R"({"id":30,"lights":[{}]})", error_code::invalid_argument, "mesh", "30", "required"},
-        {R"({"id":31,"mesh":{"positions":[0,0,0]}})", error_code::invalid_argument, "mesh.normals",
-         "31", "required"},
-        {R"({"id":32,"mesh":{"normals":[0,0,1]}})", error_code::invalid_argument, "mesh.positions",
-         "32", "required"},
+        {R"({"id":31,"mesh":{"positions":[0,0,0]}})", error_code::invalid_argument, "mesh.normals", "31", "required"},
+        {R"({"id":32,"mesh":{"normals":[0,0,1]}})", error_code::invalid_argument, "mesh.positions", "32", "required"},
         {R"({"id":33,"mesh":null})", error_code::invalid_argument, "mesh", "33", "null"},
-        {R"({"id":34,"color_material":{},)" + M + "}", error_code::invalid_argument, "mesh.colors",
-         "34", "required"},
+        {R"({"id":34,"color_material":{},)" + M + "}", error_code::invalid_argument, "mesh.colors", "34", "required"},
         {R"({"id":35})", error_code::invalid_argument, "mesh", "35", "required"},
     });
     // Binary: a frame without its normals section, and one with a mesh in
     // its envelope; both are well-formed frames, so the connection stays.
     server_process& s = battery_server();
     connection c = s.connect();
-    c.send(binary::encode_head({sec(binary::section_kind::positions, 12)}, R"({"id":36})") +
-               floats({0, 0, 0}),
+    c.send(binary::encode_head({sec(binary::section_kind::positions, 12)}, R"({"id":36})") + floats({0, 0, 0}),
            io_timeout);
     expect_error(c, error_code::invalid_argument, "mesh.normals", "36", "required");
-    c.send(binary::encode_head(
-               {sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 12)},
-               R"({"id":37,)" + M + "}") +
+    c.send(binary::encode_head({sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 12)},
+                               R"({"id":37,)" + M + "}") +
                floats({0, 0, 0}) + floats({0, 0, 1}),
            io_timeout);
     expect_error(c, error_code::invalid_argument, "mesh", "37", "sections");
@@ -464,37 +442,34 @@ TEST_CASE("a missing mesh or array is invalid_argument naming it", "[hostile]") 
 
 TEST_CASE("arrays of the wrong length are invalid_argument naming the array", "[hostile]") {
     run_json_cases({
-        {R"({"id":40,"mesh":{"positions":[0,0,0,1],"normals":[0,0,1,0]}})",
-         error_code::invalid_argument, "mesh.positions", "40", "not 3 per vertex"},
-        {R"({"id":41,"mesh":{"positions":[0,0,0],"normals":[0,0,1,0,0,1]}})",
-         error_code::invalid_argument, "mesh.normals", "41", "expected 3"},
-        {R"({"id":42,"lights":[{"position":[0,0,1]}],)" + M + "}", error_code::invalid_argument,
-         "lights[0].position", "42", "expected 4 numbers, got 3"},
-        {R"({"id":43,"modelview":[1,0,0,0,0,1,0,0,0,0,1,0,0,0,0],)" + M + "}",
-         error_code::invalid_argument, "modelview", "43", "expected 16 numbers"},
-        {R"({"id":44,"lights":[{},{"spot_direction":[0,0,-1,0]}],)" + M + "}",
-         error_code::invalid_argument, "lights[1].spot_direction", "44",
-         "expected 3 numbers, got 4"},
+        {R"({"id":40,"mesh":{"positions":[0,0,0,1],"normals":[0,0,1,0]}})", error_code::invalid_argument,
+         "mesh.positions", "40", "not 3 per vertex"},
+        {R"({"id":41,"mesh":{"positions":[0,0,0],"normals":[0,0,1,0,0,1]}})", error_code::invalid_argument,
+         "mesh.normals", "41", "expected 3"},
+        {R"({"id":42,"lights":[{"position":[0,0,1]}],)" + M + "}", error_code::invalid_argument, "lights[0].position",
+         "42", "expected 4 numbers, got 3"},
+        {R"({"id":43,"modelview":[1,0,0,0,0,1,0,0,0,0,1,0,0,0,0],)" + M + "}", error_code::invalid_argument,
+         "modelview", "43", "expected 16 numbers"},
+        {R"({"id":44,"lights":[{},{"spot_direction":[0,0,-1,0]}],)" + M + "}", error_code::invalid_argument,
+         "lights[1].spot_direction", "44", "expected 3 numbers, got 4"},
         {R"({"id":45,"color_material":{},"mesh":{"positions":[0,0,0],"normals":[0,0,1],"colors":[1,1,1]}})",
          error_code::invalid_argument, "mesh.colors", "45", "expected 4"},
-        {R"({"id":46,"light_model":{"ambient":[]},)" + M + "}", error_code::invalid_argument,
-         "light_model.ambient", "46", "got 0"},
-        {R"({"id":47,"lights":[{"attenuation":[1,0,0,0,0,0,0,0]}],)" + M + "}",
-         error_code::invalid_argument, "lights[0].attenuation", "47", "got 8"},
+        {R"({"id":46,"light_model":{"ambient":[]},)" + M + "}", error_code::invalid_argument, "light_model.ambient",
+         "46", "got 0"},
+        {R"({"id":47,"lights":[{"attenuation":[1,0,0,0,0,0,0,0]}],)" + M + "}", error_code::invalid_argument,
+         "lights[0].attenuation", "47", "got 8"},
     });
     // Binary section sizes that do not agree: answered, payload skipped, the
     // connection stays usable.
     server_process& s = battery_server();
     connection c = s.connect();
-    c.send(binary::encode_head(
-               {sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 24)},
-               R"({"id":48})") +
+    c.send(binary::encode_head({sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 24)},
+                               R"({"id":48})") +
                floats({0, 0, 0}) + floats({0, 0, 1, 0, 0, 1}),
            io_timeout);
     expect_error(c, error_code::invalid_argument, "mesh.normals", "48", "24 bytes");
-    c.send(binary::encode_head(
-               {sec(binary::section_kind::positions, 13), sec(binary::section_kind::normals, 13)},
-               R"({"id":49})") +
+    c.send(binary::encode_head({sec(binary::section_kind::positions, 13), sec(binary::section_kind::normals, 13)},
+                               R"({"id":49})") +
                std::string(26, '\0'),
            io_timeout);
     expect_error(c, error_code::invalid_argument, "mesh.positions", "49", "not 12 per vertex");
@@ -503,39 +478,35 @@ TEST_CASE("arrays of the wrong length are invalid_argument naming the array", "[
 
 TEST_CASE("NaN, Infinity and 1e39: not JSON, or beyond float32, each named", "[hostile]") {
     run_json_cases({
-        {R"({"id":50,"material":{"front":{"shininess":NaN}},)" + M + "}", error_code::parse_error,
-         "", "null", "invalid JSON"},
-        {R"({"id":51,"mesh":{"positions":[0,Infinity,0],"normals":[0,0,1]}})",
-         error_code::parse_error, "", "null", "invalid JSON"},
-        {R"({"id":52,"mesh":{"positions":[0,-Infinity,0],"normals":[0,0,1]}})",
-         error_code::parse_error, "", "null", "invalid JSON"},
-        {R"({"id":53,"mesh":{"positions":[0,0,0],"normals":[nan,0,1]}})", error_code::parse_error,
-         "", "null", "invalid JSON"},
-        {R"({"id":54,"mesh":{"positions":[0,1e39,0],"normals":[0,0,1]}})",
-         error_code::invalid_argument, "mesh.positions[1]", "54", "beyond float32's finite range"},
-        {R"({"id":55,"lights":[{"ambient":[0,0,-1e39,1]}],)" + M + "}",
-         error_code::invalid_argument, "lights[0].ambient[2]", "55",
-         "beyond float32's finite range"},
-        {R"({"id":56,"modelview":[1e39,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1],)" + M + "}",
-         error_code::invalid_argument, "modelview[0]", "56", "beyond float32's finite range"},
-        {R"({"id":57,"material":{"front":{"shininess":1e400}},)" + M + "}", error_code::parse_error,
-         "", "null", "beyond double's range"},
-        {R"({"id":58,"mesh":{"positions":[0,0,0],"normals":[0,0,3.5e38]}})",
-         error_code::invalid_argument, "mesh.normals[2]", "58", "beyond float32's finite range"},
+        {R"({"id":50,"material":{"front":{"shininess":NaN}},)" + M + "}", error_code::parse_error, "", "null",
+         "invalid JSON"},
+        {R"({"id":51,"mesh":{"positions":[0,Infinity,0],"normals":[0,0,1]}})", error_code::parse_error, "", "null",
+         "invalid JSON"},
+        {R"({"id":52,"mesh":{"positions":[0,-Infinity,0],"normals":[0,0,1]}})", error_code::parse_error, "", "null",
+         "invalid JSON"},
+        {R"({"id":53,"mesh":{"positions":[0,0,0],"normals":[nan,0,1]}})", error_code::parse_error, "", "null",
+         "invalid JSON"},
+        {R"({"id":54,"mesh":{"positions":[0,1e39,0],"normals":[0,0,1]}})", error_code::invalid_argument,
+         "mesh.positions[1]", "54", "beyond float32's finite range"},
+        {R"({"id":55,"lights":[{"ambient":[0,0,-1e39,1]}],)" + M + "}", error_code::invalid_argument,
+         "lights[0].ambient[2]", "55", "beyond float32's finite range"},
+        {R"({"id":56,"modelview":[1e39,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1],)" + M + "}", error_code::invalid_argument,
+         "modelview[0]", "56", "beyond float32's finite range"},
+        {R"({"id":57,"material":{"front":{"shininess":1e400}},)" + M + "}", error_code::parse_error, "", "null",
+         "beyond double's range"},
+        {R"({"id":58,"mesh":{"positions":[0,0,0],"normals":[0,0,3.5e38]}})", error_code::invalid_argument,
+         "mesh.normals[2]", "58", "beyond float32's finite range"},
     });
     // Binary frames carry NaN and infinities for real: refused where they stand.
     server_process& s = battery_server();
     connection c = s.connect();
-    const float nan = std::numeric_limits<float>::quiet_NaN(),
-                inf = std::numeric_limits<float>::infinity();
+    const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
     const std::vector<binary::section> two = {sec(binary::section_kind::positions, 24),
                                               sec(binary::section_kind::normals, 24)};
-    c.send(binary::encode_head(two, R"({"id":59})") + floats({0, 0, 0, 1, 1, 1}) +
-               floats({0, 0, 1, 0, nan, 1}),
+    c.send(binary::encode_head(two, R"({"id":59})") + floats({0, 0, 0, 1, 1, 1}) + floats({0, 0, 1, 0, nan, 1}),
            io_timeout);
     expect_error(c, error_code::invalid_argument, "mesh.normals[4]", "59", "NaN");
-    c.send(binary::encode_head(two, R"({"id":60})") + floats({0, 0, 0, -inf, 1, 1}) +
-               floats({0, 0, 1, 0, 0, 1}),
+    c.send(binary::encode_head(two, R"({"id":60})") + floats({0, 0, 0, -inf, 1, 1}) + floats({0, 0, 1, 0, 0, 1}),
            io_timeout);
     expect_error(c, error_code::invalid_argument, "mesh.positions[3]", "60", "finite");
     good_job(c);
@@ -543,36 +514,32 @@ TEST_CASE("NaN, Infinity and 1e39: not JSON, or beyond float32, each named", "[h
 
 TEST_CASE("unknown fields are invalid_argument naming their path", "[hostile]") {
     run_json_cases({
-        {R"({"id":61,"colour":[1,0,0,1],)" + M + "}", error_code::invalid_argument, "colour", "61",
+        {R"({"id":61,"colour":[1,0,0,1],)" + M + "}", error_code::invalid_argument, "colour", "61", "unknown field"},
+        {R"({"id":62,"lights":[{"postion":[0,0,1,0]}],)" + M + "}", error_code::invalid_argument, "lights[0].postion",
+         "62", "unknown field"},
+        {R"({"id":63,"mesh":{"positions":[0,0,0],"normals":[0,0,1],"uvs":[0,0]}})", error_code::invalid_argument,
+         "mesh.uvs", "63", "unknown field"},
+        {R"({"id":64,"material":{"front":{"glow":1}},)" + M + "}", error_code::invalid_argument, "material.front.glow",
+         "64", "unknown field"},
+        {R"({"id":65,"material":{"side":{}},)" + M + "}", error_code::invalid_argument, "material.side", "65",
          "unknown field"},
-        {R"({"id":62,"lights":[{"postion":[0,0,1,0]}],)" + M + "}", error_code::invalid_argument,
-         "lights[0].postion", "62", "unknown field"},
-        {R"({"id":63,"mesh":{"positions":[0,0,0],"normals":[0,0,1],"uvs":[0,0]}})",
-         error_code::invalid_argument, "mesh.uvs", "63", "unknown field"},
-        {R"({"id":64,"material":{"front":{"glow":1}},)" + M + "}", error_code::invalid_argument,
-         "material.front.glow", "64", "unknown field"},
-        {R"({"id":65,"material":{"side":{}},)" + M + "}", error_code::invalid_argument,
-         "material.side", "65", "unknown field"},
-        {R"({"id":66,"output":{"gamma":2.2},)" + M + "}", error_code::invalid_argument,
-         "output.gamma", "66", "unknown field"},
-        {R"({"id":67,"op":"health","lights":[]})", error_code::invalid_argument, "lights", "67",
-         "takes no job fields"},
+        {R"({"id":66,"output":{"gamma":2.2},)" + M + "}", error_code::invalid_argument, "output.gamma", "66",
+         "unknown field"},
+        {R"({"id":67,"op":"health","lights":[]})", error_code::invalid_argument, "lights", "67", "takes no job fields"},
         {R"({"id":68,"op":"explode"})", error_code::invalid_argument, "op", "68", "not one of"},
         {R"({"id":69,"":1,)" + M + "}", error_code::invalid_argument, "", "69", "unknown field"},
     });
     server_process& s = battery_server();
     connection c = s.connect();
-    c.send(binary::encode_head(
-               {sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 12)},
-               R"({"id":70,"light_model":{"local_viewer":true,"fog":1}})") +
+    c.send(binary::encode_head({sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 12)},
+                               R"({"id":70,"light_model":{"local_viewer":true,"fog":1}})") +
                floats({0, 0, 0}) + floats({0, 0, 1}),
            io_timeout);
     expect_error(c, error_code::invalid_argument, "light_model.fog", "70", "unknown field");
-    c.send(binary::encode_head(
-               {sec(binary::section_kind::positions, 12),
-                sec(binary::section_kind::normals, 12),
-                {static_cast<binary::section_kind>(9), binary::section_format::float32, 4}},
-               R"({"id":71})") +
+    c.send(binary::encode_head({sec(binary::section_kind::positions, 12),
+                                sec(binary::section_kind::normals, 12),
+                                {static_cast<binary::section_kind>(9), binary::section_format::float32, 4}},
+                               R"({"id":71})") +
                floats({0, 0, 0}) + floats({0, 0, 1}) + floats({1}),
            io_timeout);
     expect_error(c, error_code::invalid_argument, "sections", "71", "section kind 9");
@@ -593,11 +560,9 @@ TEST_CASE("100,000 levels of nesting are parse_error, in a line or an envelope",
     });
     server_process& s = battery_server();
     connection c = s.connect();
-    const std::string envelope =
-        R"({"id":74,"lights":)" + std::string(depth, '[') + std::string(depth, ']') + "}";
-    c.send(binary::encode_head(
-               {sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 12)},
-               envelope) +
+    const std::string envelope = R"({"id":74,"lights":)" + std::string(depth, '[') + std::string(depth, ']') + "}";
+    c.send(binary::encode_head({sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 12)},
+                               envelope) +
                floats({0, 0, 0}) + floats({0, 0, 1}),
            io_timeout);
     expect_error(c, error_code::parse_error, "", "null", "deep");
@@ -613,9 +578,9 @@ TEST_CASE("a declared length of 2 GB is too_large at once, before any payload", 
     constexpr std::uint64_t two_gb = 2147483640;  // 12 bytes a vertex
     SECTION("positions and normals of 2 GB each") {
         connection c = s.connect();
-        c.send(binary::encode_head({sec(binary::section_kind::positions, two_gb),
-                                    sec(binary::section_kind::normals, two_gb)},
-                                   R"({"id":80})"),
+        c.send(binary::encode_head(
+                   {sec(binary::section_kind::positions, two_gb), sec(binary::section_kind::normals, two_gb)},
+                   R"({"id":80})"),
                io_timeout);
         // The answer comes without the payload: the client may stop sending.
         const response r = c.receive(5s);
@@ -652,9 +617,9 @@ TEST_CASE("a declared length of 2 GB is too_large at once, before any payload", 
         // 540 MB, over the default 512 MiB limit, sent for real at loopback speed.
         connection c = s.connect();
         constexpr std::uint64_t bytes = 270000000;  // per section
-        c.send(binary::encode_head({sec(binary::section_kind::positions, bytes),
-                                    sec(binary::section_kind::normals, bytes)},
-                                   R"({"id":83})"),
+        c.send(binary::encode_head(
+                   {sec(binary::section_kind::positions, bytes), sec(binary::section_kind::normals, bytes)},
+                   R"({"id":83})"),
                io_timeout);
         const response r = c.receive(5s);
         INFO("answer: " << describe(r));
@@ -662,14 +627,13 @@ TEST_CASE("a declared length of 2 GB is too_large at once, before any payload", 
         CHECK(r.id == "83");
         const std::string chunk(8 << 20, '\0');
         for (std::uint64_t sent = 0; sent < 2 * bytes; sent += chunk.size()) {
-            c.send(
-                std::string_view(chunk).substr(0, static_cast<std::size_t>(std::min<std::uint64_t>(
-                                                      chunk.size(), 2 * bytes - sent))),
-                io_timeout);
+            c.send(std::string_view(chunk).substr(
+                       0, static_cast<std::size_t>(std::min<std::uint64_t>(chunk.size(), 2 * bytes - sent))),
+                   io_timeout);
         }
         rss_after = status_kib(s.pid(), "VmRSS");
-        std::cout << "a refused 540 MB frame, skipped: server RSS " << rss_before / 1024
-                  << " MiB before, " << rss_after / 1024 << " MiB after\n";
+        std::cout << "a refused 540 MB frame, skipped: server RSS " << rss_before / 1024 << " MiB before, "
+                  << rss_after / 1024 << " MiB after\n";
         good_job(c);
     }
     good_job_on_new_connection(s);
@@ -687,9 +651,9 @@ TEST_CASE("a job over the default limits is too_large naming the limited field",
         // over the vertex limit; refused from the section table alone.
         connection c = s.connect();
         constexpr std::uint64_t bytes = 12 * ((std::uint64_t{1} << 24) + 1);
-        c.send(binary::encode_head({sec(binary::section_kind::positions, bytes),
-                                    sec(binary::section_kind::normals, bytes)},
-                                   R"({"id":84})"),
+        c.send(binary::encode_head(
+                   {sec(binary::section_kind::positions, bytes), sec(binary::section_kind::normals, bytes)},
+                   R"({"id":84})"),
                io_timeout);
         expect_error(c, error_code::too_large, "mesh.positions", "84",
                      "16777217 vertices is over the limit of 16777216");
@@ -719,8 +683,7 @@ TEST_CASE("truncated binary messages: the connection is closed, unanswered", "[h
     table_only.send(m.head.substr(0, binary::header_bytes + 8), io_timeout);
     connection half_payload = s.connect();
     half_payload.send(m.head, io_timeout);
-    half_payload.send(std::string_view(reinterpret_cast<const char*>(m.sections[0].data()), 1000),
-                      io_timeout);
+    half_payload.send(std::string_view(reinterpret_cast<const char*>(m.sections[0].data()), 1000), io_timeout);
     // Cut short by the end of the client's stream: closed at once.
     connection half_envelope = s.connect();
     half_envelope.send(m.head.substr(0, m.head.size() - 5), io_timeout);
@@ -741,8 +704,7 @@ TEST_CASE("truncated binary messages: the connection is closed, unanswered", "[h
 
     // Headers that cannot be read: parse_error, then the server closes (the
     // stream cannot be resynchronized).
-    for (const std::string& bad :
-         {raw_header(1, 9, 2), raw_header(1, 2, 2, 1), raw_header(0, 2, 2)}) {
+    for (const std::string& bad : {raw_header(1, 9, 2), raw_header(1, 2, 2, 1), raw_header(0, 2, 2)}) {
         connection c = s.connect();
         c.send(bad + "{}", io_timeout);
         const response r = c.receive(io_timeout);
@@ -758,37 +720,28 @@ TEST_CASE("truncated binary messages: the connection is closed, unanswered", "[h
 TEST_CASE("invalid UTF-8 is parse_error; valid UTF-8 is echoed verbatim", "[hostile]") {
     run_json_cases({
         {"{\"id\":91,\"op\":\"\xff\xfe\"}", error_code::parse_error, "", "null", "UTF-8"},
-        {"{\"id\":92,\"\xc0\xaf\":1}", error_code::parse_error, "", "null",
-         "UTF-8"},  // overlong '/'
-        {"{\"id\":93,\"op\":\"\xed\xa0\x80\"}", error_code::parse_error, "", "null",
-         "UTF-8"},  // a surrogate
-        {"{\"id\":94,\"op\":\"\xe2\x82\"}", error_code::parse_error, "", "null",
-         "UTF-8"},  // cut short
-        {"{\"id\":95,\"op\":\"\xf4\x90\x80\x80\"}", error_code::parse_error, "", "null",
-         "UTF-8"},  // past U+10FFFF
-        {"{\"id\":96,\xf8\x88\x80\x80\x80}", error_code::parse_error, "", "null",
-         "UTF-8"},  // outside a string
-        {"{\"id\":97,\"\\ud800\":1}", error_code::parse_error, "", "null",
-         "invalid JSON"},  // a lone escaped surrogate
-        {"{\"id\":\"h\xc3\xa9llo \xe2\x9c\x93\",\"op\":\"explode\"}", error_code::invalid_argument,
-         "op", "\"h\xc3\xa9llo \xe2\x9c\x93\"", "not one of"},
-        {"{\"id\":98,\"\xe2\x9c\x93\":1,\"op\":\"health\"}", error_code::invalid_argument,
-         "\xe2\x9c\x93", "98", "unknown field"},
+        {"{\"id\":92,\"\xc0\xaf\":1}", error_code::parse_error, "", "null", "UTF-8"},               // overlong '/'
+        {"{\"id\":93,\"op\":\"\xed\xa0\x80\"}", error_code::parse_error, "", "null", "UTF-8"},      // a surrogate
+        {"{\"id\":94,\"op\":\"\xe2\x82\"}", error_code::parse_error, "", "null", "UTF-8"},          // cut short
+        {"{\"id\":95,\"op\":\"\xf4\x90\x80\x80\"}", error_code::parse_error, "", "null", "UTF-8"},  // past U+10FFFF
+        {"{\"id\":96,\xf8\x88\x80\x80\x80}", error_code::parse_error, "", "null", "UTF-8"},         // outside a string
+        {"{\"id\":97,\"\\ud800\":1}", error_code::parse_error, "", "null", "invalid JSON"},  // a lone escaped surrogate
+        {"{\"id\":\"h\xc3\xa9llo \xe2\x9c\x93\",\"op\":\"explode\"}", error_code::invalid_argument, "op",
+         "\"h\xc3\xa9llo \xe2\x9c\x93\"", "not one of"},
+        {"{\"id\":98,\"\xe2\x9c\x93\":1,\"op\":\"health\"}", error_code::invalid_argument, "\xe2\x9c\x93", "98",
+         "unknown field"},
     });
     server_process& s = battery_server();
     connection c = s.connect();
-    c.send(binary::encode_head(
-               {sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 12)},
-               "{\"id\":99,\"op\":\"\xff\"}") +
+    c.send(binary::encode_head({sec(binary::section_kind::positions, 12), sec(binary::section_kind::normals, 12)},
+                               "{\"id\":99,\"op\":\"\xff\"}") +
                floats({0, 0, 0}) + floats({0, 0, 1}),
            io_timeout);
     expect_error(c, error_code::parse_error, "", "null", "UTF-8");
     good_job(c);
 }
 
-TEST_CASE(
-    "random bytes: every line answered with an error, or the connection closed after a bad header",
-    "[hostile]") {
+TEST_CASE("random bytes: every line answered with an error, or the connection closed after a bad header", "[hostile]") {
     server_process& s = battery_server();
     std::mt19937_64 rng(base_seed + 11);
     SECTION("random lines") {
@@ -838,8 +791,7 @@ TEST_CASE(
         // its payload is awaited until the read timeout closes the connection.
         for (std::size_t k = 0; k < conns.size(); ++k) {
             std::string seen;
-            const bool closed = wait_closed(conns[k].native_handle(),
-                                            std::chrono::seconds(read_timeout_s + 6), &seen);
+            const bool closed = wait_closed(conns[k].native_handle(), std::chrono::seconds(read_timeout_s + 6), &seen);
             INFO("connection " << k << ": answer bytes: " << seen.size());
             CHECK(closed);
         }
@@ -848,31 +800,25 @@ TEST_CASE(
     CHECK(alive(s.pid()));
 }
 
-TEST_CASE("a client sending a byte a second is cut off by the timeouts while others are served",
-          "[hostile]") {
+TEST_CASE("a client sending a byte a second is cut off by the timeouts while others are served", "[hostile]") {
     server_process& s = battery_server();
     const std::string message = R"({"id":100,"lights":[{}],)" + M + "}\n";
-    std::future<double> in_json =
-        std::async(std::launch::async, [&] { return trickle(s, message, 12s); });
+    std::future<double> in_json = std::async(std::launch::async, [&] { return trickle(s, message, 12s); });
     std::future<double> in_frame = std::async(std::launch::async, [&] {
-        return trickle(s, binary::encode_head({sec(binary::section_kind::positions, 12)}, "{}"),
-                       12s);
+        return trickle(s, binary::encode_head({sec(binary::section_kind::positions, 12)}, "{}"), 12s);
     });
     // Whitespace between messages is not a request: it does not keep the
     // connection from its idle timeout.
-    std::future<double> in_whitespace =
-        std::async(std::launch::async, [&] { return trickle(s, " ", 12s); });
+    std::future<double> in_whitespace = std::async(std::launch::async, [&] { return trickle(s, " ", 12s); });
     connection other = s.connect();
     int served = 0;
     while (in_whitespace.wait_for(250ms) != std::future_status::ready) {
         good_job(other);
         ++served;
     }
-    const double json_s = in_json.get(), frame_s = in_frame.get(),
-                 whitespace_s = in_whitespace.get();
-    std::cout << "byte a second: closed after " << json_s << " s (JSON line), " << frame_s
-              << " s (binary frame), " << whitespace_s << " s (whitespace); " << served
-              << " good jobs served meanwhile\n";
+    const double json_s = in_json.get(), frame_s = in_frame.get(), whitespace_s = in_whitespace.get();
+    std::cout << "byte a second: closed after " << json_s << " s (JSON line), " << frame_s << " s (binary frame), "
+              << whitespace_s << " s (whitespace); " << served << " good jobs served meanwhile\n";
     CHECK(json_s >= read_timeout_s - 0.5);
     CHECK(json_s < read_timeout_s + 3);
     CHECK(frame_s >= read_timeout_s - 0.5);
@@ -912,10 +858,8 @@ TEST_CASE("1,000 connections opened and dropped at once: none is left open", "[h
     const bool settled = stats_until(
         watcher, 20s,
         // At most as many as before: a connection of an earlier case may close meanwhile.
-        [&](const auto& st) { return st.at("open_connections") <= before.at("open_connections"); },
-        &last);
-    INFO("open connections before " << before.at("open_connections") << ", now "
-                                    << last["open_connections"]);
+        [&](const auto& st) { return st.at("open_connections") <= before.at("open_connections"); }, &last);
+    INFO("open connections before " << before.at("open_connections") << ", now " << last["open_connections"]);
     CHECK(settled);
     const double accepted = last["connections_total"] - before.at("connections_total");
     std::cout << "1,000 dropped connections: " << accepted << " reached the server, all closed\n";
@@ -926,8 +870,7 @@ TEST_CASE("1,000 connections opened and dropped at once: none is left open", "[h
     CHECK(alive(s.pid()));
 }
 
-TEST_CASE("a client that disconnects mid-job: its jobs are dropped, nothing leaks",
-          "[hostile][faults]") {
+TEST_CASE("a client that disconnects mid-job: its jobs are dropped, nothing leaks", "[hostile][faults]") {
     server_process& s = battery_server();
     connection watcher = s.connect();
     const job big = benchmark_job(200000, 8);
@@ -944,9 +887,7 @@ TEST_CASE("a client that disconnects mid-job: its jobs are dropped, nothing leak
         {
             connection c = s.connect();  // gone in the middle of sending a job
             c.send(big_binary.head, io_timeout);
-            c.send(std::string_view(reinterpret_cast<const char*>(big_binary.sections[0].data()),
-                                    100000),
-                   io_timeout);
+            c.send(std::string_view(reinterpret_cast<const char*>(big_binary.sections[0].data()), 100000), io_timeout);
         }
         std::map<std::string, double> last;
         const bool settled = stats_until(
@@ -956,15 +897,15 @@ TEST_CASE("a client that disconnects mid-job: its jobs are dropped, nothing leak
                        st.at("pending_vertices") == 0 && st.at("open_connections") == 1;
             },
             &last);
-        INFO("round " << round << ": in flight " << last["requests_in_flight"] << ", queued "
-                      << last["queue_depth"] << ", pending vertices " << last["pending_vertices"]
-                      << ", open connections " << last["open_connections"]);
+        INFO("round " << round << ": in flight " << last["requests_in_flight"] << ", queued " << last["queue_depth"]
+                      << ", pending vertices " << last["pending_vertices"] << ", open connections "
+                      << last["open_connections"]);
         REQUIRE(settled);
         if (round == 2) rss_early = status_kib(s.pid(), "VmRSS");
     }
     const std::size_t rss_late = status_kib(s.pid(), "VmRSS");
-    std::cout << "disconnects mid-job: RSS after round 3 " << rss_early / 1024
-              << " MiB, after round " << rounds << " " << rss_late / 1024 << " MiB\n";
+    std::cout << "disconnects mid-job: RSS after round 3 " << rss_early / 1024 << " MiB, after round " << rounds << " "
+              << rss_late / 1024 << " MiB\n";
     // Each round leaves ~35 MB of jobs behind: a leak would show seven times over.
     CHECK(rss_late < rss_early + 64 * 1024);
     good_job(watcher);
@@ -975,8 +916,8 @@ TEST_CASE("the battery's server stayed up; its peak RSS is bounded", "[hostile]"
     REQUIRE(alive(s.pid()));
     good_job_on_new_connection(s);
     const std::size_t hwm = status_kib(s.pid(), "VmHWM"), rss = status_kib(s.pid(), "VmRSS");
-    std::cout << "battery server: peak RSS (VmHWM) " << hwm / 1024 << " MiB, RSS now " << rss / 1024
-              << " MiB (bound " << peak_rss_bound_mib << " MiB)\n";
+    std::cout << "battery server: peak RSS (VmHWM) " << hwm / 1024 << " MiB, RSS now " << rss / 1024 << " MiB (bound "
+              << peak_rss_bound_mib << " MiB)\n";
     CHECK(hwm > 0);
     CHECK(hwm < peak_rss_bound_mib * 1024);
     CHECK(s.log().find("terminate") == std::string::npos);
@@ -986,18 +927,15 @@ TEST_CASE("the battery's server stayed up; its peak RSS is bounded", "[hostile]"
 // Connections by the thousand, on a server of their own.
 // ===========================================================================
 
-TEST_CASE("2,000 idle connections: the first max-connections wait, the rest get busy; all usable",
-          "[hostile]") {
+TEST_CASE("2,000 idle connections: the first max-connections wait, the rest get busy; all usable", "[hostile]") {
     const rlim_t fds = raise_fd_limit();
     std::size_t n = 2000, limit = 1024;  // the documented default
     if (fds < n + 200) {
         n = static_cast<std::size_t>(fds) - 200;
         limit = n / 2;
-        WARN("only " << fds << " file descriptors: " << n << " connections against a limit of "
-                     << limit);
+        WARN("only " << fds << " file descriptors: " << n << " connections against a limit of " << limit);
     }
-    server_process s = server_process::start(
-        {"--max-connections", std::to_string(limit), "--idle-timeout", "300"});
+    server_process s = server_process::start({"--max-connections", std::to_string(limit), "--idle-timeout", "300"});
     std::vector<connection> conns;
     conns.reserve(n);
     for (std::size_t k = 0; k < n; ++k) conns.push_back(s.connect());
@@ -1041,8 +979,7 @@ TEST_CASE("2,000 idle connections: the first max-connections wait, the rest get 
         if (closed[k]) {
             if (seen[k].empty()) continue;
             const response r = decode_json_response(seen[k].substr(0, seen[k].find('\n')));
-            if (!r.ok && r.code == error_code::busy &&
-                r.message.find("too many connections") != std::string::npos)
+            if (!r.ok && r.code == error_code::busy && r.message.find("too many connections") != std::string::npos)
                 ++busy;
         } else {
             ++accepted;
@@ -1050,8 +987,8 @@ TEST_CASE("2,000 idle connections: the first max-connections wait, the rest get 
             open.push_back(k);
         }
     }
-    std::cout << n << " connections: " << accepted << " accepted and idle, " << closed_count
-              << " closed, " << busy << " of them with busy\n";
+    std::cout << n << " connections: " << accepted << " accepted and idle, " << closed_count << " closed, " << busy
+              << " of them with busy\n";
     CHECK(accepted == limit);
     CHECK(closed_count == expect_refused);
     CHECK(busy == expect_refused);
@@ -1064,8 +1001,7 @@ TEST_CASE("2,000 idle connections: the first max-connections wait, the rest get 
     const auto st = stats_of(conns[open.front()]);
     CHECK(st.at("open_connections") == static_cast<double>(limit));
     const std::size_t hwm = status_kib(s.pid(), "VmHWM");
-    std::cout << "with " << limit << " idle connections: server peak RSS " << hwm / 1024
-              << " MiB\n";
+    std::cout << "with " << limit << " idle connections: server peak RSS " << hwm / 1024 << " MiB\n";
     CHECK(hwm < peak_rss_bound_mib * 1024);
 
     // Let them all go: a newcomer is served again.
@@ -1102,20 +1038,17 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
     for (int t = 0; t < clients; ++t) {
         for (int k = 0; k < jobs_per_client; ++k) {
             known w;
-            w.j = make_job(base_seed + 500 + static_cast<std::uint64_t>(t * jobs_per_client + k),
-                           10000);
+            w.j = make_job(base_seed + 500 + static_cast<std::uint64_t>(t * jobs_per_client + k), 10000);
             w.expected = run_reference(w.j, &w.ill);
             work[t].push_back(std::move(w));
         }
     }
     std::atomic<long long> signalled_ns{std::numeric_limits<long long>::max()};
     auto now_ns = [] {
-        return std::chrono::duration_cast<std::chrono::nanoseconds>(
-                   clock_type::now().time_since_epoch())
-            .count();
+        return std::chrono::duration_cast<std::chrono::nanoseconds>(clock_type::now().time_since_epoch()).count();
     };
-    std::atomic<int> wrong{0}, other{0}, ok_after_signal{0}, ok_total{0}, unavailable{0},
-        lost_before_signal{0}, lost_after_signal{0}, timeouts{0};
+    std::atomic<int> wrong{0}, other{0}, ok_after_signal{0}, ok_total{0}, unavailable{0}, lost_before_signal{0},
+        lost_after_signal{0}, timeouts{0};
     std::mutex report;
     std::vector<std::string> lost;  // ids never answered
     std::vector<std::thread> threads;
@@ -1163,9 +1096,7 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
                     if (r.ok) {
                         ++ok_total;
                         if (now_ns() > signalled_ns.load()) ++ok_after_signal;
-                        if (!r.colors ||
-                            !compare(w.expected, *r.colors, &w.ill).within(color_tolerance))
-                            ++wrong;
+                        if (!r.colors || !compare(w.expected, *r.colors, &w.ill).within(color_tolerance)) ++wrong;
                     } else if (r.code == error_code::unavailable) {
                         ++unavailable;
                         stop = true;  // the server is draining: send no more
@@ -1206,9 +1137,8 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
     s.signal(SIGTERM);
     for (auto& t : threads) t.join();
     const int status = s.wait(90s);
-    std::cout << "SIGTERM under load: " << ok_total.load() << " jobs answered ok ("
-              << ok_after_signal.load() << " after the signal), " << unavailable.load()
-              << " unavailable, " << lost_after_signal.load()
+    std::cout << "SIGTERM under load: " << ok_total.load() << " jobs answered ok (" << ok_after_signal.load()
+              << " after the signal), " << unavailable.load() << " unavailable, " << lost_after_signal.load()
               << " sent after the signal and never read\n";
     const std::string log = s.log();
     INFO("fflightd's log:\n" << log);
@@ -1236,13 +1166,11 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
     CHECK(answered_but_lost == 0);
 }
 
-TEST_CASE("OpenCL unavailable at start: a clear message and a non-zero exit, no silent fallback",
-          "[faults]") {
+TEST_CASE("OpenCL unavailable at start: a clear message and a non-zero exit, no silent fallback", "[faults]") {
     const fflight::test::temp_dir no_icd("fflight-hostile-no-icd");
     const std::filesystem::path& empty = no_icd.path;
     const run_result r =
-        run_fflightd({"--listen", "127.0.0.1:0"},
-                     {{"OCL_ICD_VENDORS", empty.string()}, {"OCL_ICD_FILENAMES", ""}});
+        run_fflightd({"--listen", "127.0.0.1:0"}, {{"OCL_ICD_VENDORS", empty.string()}, {"OCL_ICD_FILENAMES", ""}});
     INFO("stderr: " << r.err << "\nstdout: " << r.out);
     CHECK(r.status == 1);
     CHECK(r.err.find("cannot use OpenCL") != std::string::npos);
@@ -1251,8 +1179,7 @@ TEST_CASE("OpenCL unavailable at start: a clear message and a non-zero exit, no 
     CHECK(r.out.find("listening") == std::string::npos);
 }
 
-TEST_CASE("a kernel that fails to build, or is missing: the compiler's message and a non-zero exit",
-          "[faults]") {
+TEST_CASE("a kernel that fails to build, or is missing: the compiler's message and a non-zero exit", "[faults]") {
     const auto src = kernel_source_dir();
     const std::string layout = read_file((src / "layout.h").string()),
                       lighting = read_file((src / "lighting.cl").string());
@@ -1265,8 +1192,7 @@ TEST_CASE("a kernel that fails to build, or is missing: the compiler's message a
                        "__kernel void light_vertices(undeclared_type_on_purpose t, ");
         write_file(dir / "layout.h", layout);
         write_file(dir / "lighting.cl", broken);
-        const run_result r =
-            run_fflightd({"--listen", "127.0.0.1:0"}, {{"FFLIGHT_KERNEL_DIR", dir.string()}});
+        const run_result r = run_fflightd({"--listen", "127.0.0.1:0"}, {{"FFLIGHT_KERNEL_DIR", dir.string()}});
         INFO("stderr: " << r.err);
         CHECK(r.status == 1);
         CHECK(r.err.find("cannot build the OpenCL kernels") != std::string::npos);
@@ -1275,8 +1201,7 @@ TEST_CASE("a kernel that fails to build, or is missing: the compiler's message a
     }
     SECTION("a missing file") {
         write_file(dir / "layout.h", layout);
-        const run_result r =
-            run_fflightd({"--listen", "127.0.0.1:0"}, {{"FFLIGHT_KERNEL_DIR", dir.string()}});
+        const run_result r = run_fflightd({"--listen", "127.0.0.1:0"}, {{"FFLIGHT_KERNEL_DIR", dir.string()}});
         INFO("stderr: " << r.err);
         CHECK(r.status == 1);
         CHECK(r.err.find("lighting.cl") != std::string::npos);
@@ -1287,8 +1212,7 @@ TEST_CASE("a kernel that fails to build, or is missing: the compiler's message a
         // fmax(a, b) -> a: every clamp at 0 (n·VP, n·h, the spot cosine) gone.
         write_file(dir / "layout.h", layout + "\n#define fmax(a, b) (a)\n");
         write_file(dir / "lighting.cl", lighting);
-        const run_result r =
-            run_fflightd({"--listen", "127.0.0.1:0"}, {{"FFLIGHT_KERNEL_DIR", dir.string()}});
+        const run_result r = run_fflightd({"--listen", "127.0.0.1:0"}, {{"FFLIGHT_KERNEL_DIR", dir.string()}});
         INFO("stderr: " << r.err);
         CHECK(r.status == 1);
         CHECK(r.err.find("disagrees with the CPU reference") != std::string::npos);
@@ -1299,14 +1223,13 @@ TEST_CASE("a kernel that fails to build, or is missing: the compiler's message a
 TEST_CASE("a job too big for memory is too_large, not a crash", "[faults]") {
     SECTION("a binary frame within the limits whose mesh cannot be allocated") {
         // Limits raised past the address space: 2^46 vertices are 768 TiB of positions.
-        server_process s =
-            server_process::start({"--max-vertices", "65536G", "--max-message-bytes", "4194304G",
-                                   "--max-receive-bytes", "4194304G", "--read-timeout", "2"});
+        server_process s = server_process::start({"--max-vertices", "65536G", "--max-message-bytes", "4194304G",
+                                                  "--max-receive-bytes", "4194304G", "--read-timeout", "2"});
         connection c = s.connect();
         const std::uint64_t bytes = std::uint64_t{12} << 46;
-        c.send(binary::encode_head({sec(binary::section_kind::positions, bytes),
-                                    sec(binary::section_kind::normals, bytes)},
-                                   R"({"id":"huge"})"),
+        c.send(binary::encode_head(
+                   {sec(binary::section_kind::positions, bytes), sec(binary::section_kind::normals, bytes)},
+                   R"({"id":"huge"})"),
                io_timeout);
         const response r = c.receive(10s);
         INFO("answer: " << describe(r));

@@ -49,8 +49,7 @@ mesa_context& mesa() {
         c.context = OSMesaCreateContextExt(OSMESA_RGBA, 16, 0, 0, nullptr);
         REQUIRE(c.context != nullptr);
         c.pixels.assign(4 * buffer_size * buffer_size, 0);
-        REQUIRE(OSMesaMakeCurrent(c.context, c.pixels.data(), GL_UNSIGNED_BYTE, buffer_size,
-                                  buffer_size));
+        REQUIRE(OSMesaMakeCurrent(c.context, c.pixels.data(), GL_UNSIGNED_BYTE, buffer_size, buffer_size));
         glGetIntegerv(GL_MAX_LIGHTS, &c.max_lights);
         REQUIRE(c.max_lights >= 8);
         glViewport(0, 0, buffer_size, buffer_size);
@@ -130,8 +129,8 @@ struct projection {
     }
     // Window coordinates (viewport 0..buffer_size, depth range 0..1).
     glm::dvec3 window(const glm::dvec3& e) const {
-        return {(e.x - lo.x) / (hi.x - lo.x) * buffer_size,
-                (e.y - lo.y) / (hi.y - lo.y) * buffer_size, (hi.z - e.z) / (hi.z - lo.z)};
+        return {(e.x - lo.x) / (hi.x - lo.x) * buffer_size, (e.y - lo.y) / (hi.y - lo.y) * buffer_size,
+                (hi.z - e.z) / (hi.z - lo.z)};
     }
 };
 
@@ -182,8 +181,7 @@ void set_state(const scene& s, const mesa_input& in) {
     glLightModelfv(GL_LIGHT_MODEL_AMBIENT, &s.light_model.ambient[0]);
     glLightModeli(GL_LIGHT_MODEL_LOCAL_VIEWER, s.light_model.local_viewer ? GL_TRUE : GL_FALSE);
     glLightModeli(GL_LIGHT_MODEL_TWO_SIDE, s.light_model.two_side ? GL_TRUE : GL_FALSE);
-    glLightModeli(GL_LIGHT_MODEL_COLOR_CONTROL,
-                  s.has_secondary() ? GL_SEPARATE_SPECULAR_COLOR : GL_SINGLE_COLOR);
+    glLightModeli(GL_LIGHT_MODEL_COLOR_CONTROL, s.has_secondary() ? GL_SEPARATE_SPECULAR_COLOR : GL_SINGLE_COLOR);
 
     if (s.normalize) {
         glEnable(GL_NORMALIZE);
@@ -217,8 +215,7 @@ struct feedback_primitive {
 
 // Draws the first `count` vertices of the mesh as `mode` in feedback mode and
 // parses what comes back.
-std::vector<feedback_primitive> feedback(const job& j, const mesa_input& in, GLenum mode,
-                                         std::size_t count) {
+std::vector<feedback_primitive> feedback(const job& j, const mesa_input& in, GLenum mode, std::size_t count) {
     // Per vertex: x y z r g b a; per primitive a token, and for polygons
     // their vertex count.
     std::vector<GLfloat> buffer(count * 9 + 64);
@@ -298,8 +295,8 @@ glm::vec4 at(const host_buffer& b, std::size_t v) {
 // checks that feedback returns the vertices in order).
 constexpr double window_tolerance = 1e-3;
 
-void compare_vertex(const std::string& what, std::size_t v, const glm::vec4& expected,
-                    const glm::vec4& got, mesa_result& r) {
+void compare_vertex(const std::string& what, std::size_t v, const glm::vec4& expected, const glm::vec4& got,
+                    mesa_result& r) {
     ++r.compared;
     for (int c = 0; c < 4; ++c) {
         const float d = std::fabs(got[c] - expected[c]);
@@ -307,8 +304,8 @@ void compare_vertex(const std::string& what, std::size_t v, const glm::vec4& exp
             r.worst = std::isnan(d) ? std::numeric_limits<float>::infinity() : d;
             std::ostringstream s;
             s.precision(9);
-            s << what << " vertex " << v << " channel " << c << ": reference " << str(expected)
-              << ", Mesa " << str(got);
+            s << what << " vertex " << v << " channel " << c << ": reference " << str(expected) << ", Mesa "
+              << str(got);
             r.where = s.str();
         }
     }
@@ -346,8 +343,7 @@ std::vector<std::uint8_t> float32_limited(const job& j) {
     for (std::size_t v = 0; v < j.mesh.vertex_count; ++v) {
         const glm::vec3 p(P[3 * v], P[3 * v + 1], P[3 * v + 2]);
         const glm::vec3 n(N[3 * v], N[3 * v + 1], N[3 * v + 2]);
-        const glm::vec4 c =
-            C ? glm::vec4(C[4 * v], C[4 * v + 1], C[4 * v + 2], C[4 * v + 3]) : glm::vec4(1.0f);
+        const glm::vec4 c = C ? glm::vec4(C[4 * v], C[4 * v + 1], C[4 * v + 2], C[4 * v + 3]) : glm::vec4(1.0f);
         const vertex_colors c0 = reference_light_vertex(base, p, n, c);
         const vertex_colors all = reference_light_vertex(unclamped, p, n, c);
         glm::dvec3 bound_front(0.0), bound_back(0.0);
@@ -356,9 +352,8 @@ std::vector<std::uint8_t> float32_limited(const job& j) {
             const double spot = l.spot_cutoff != 180.0f ? l.spot_exponent : 0.0;
             const vertex_colors ci = reference_light_vertex(alone[i], p, n, c);
             const vertex_colors di = reference_light_vertex(alone_dark[i], p, n, c);
-            bound_front +=
-                spot * glm::abs(glm::dvec3(ci.front - c0.front)) +
-                double(j.scene.front.shininess) * glm::abs(glm::dvec3(ci.front - di.front));
+            bound_front += spot * glm::abs(glm::dvec3(ci.front - c0.front)) +
+                           double(j.scene.front.shininess) * glm::abs(glm::dvec3(ci.front - di.front));
             bound_back += spot * glm::abs(glm::dvec3(ci.back - c0.back)) +
                           double(j.scene.back.shininess) * glm::abs(glm::dvec3(ci.back - di.back));
         }
@@ -369,8 +364,7 @@ std::vector<std::uint8_t> float32_limited(const job& j) {
             }
             return false;
         };
-        limited[v] = exceeds(bound_front, all.front) ||
-                     (j.scene.has_back() && exceeds(bound_back, all.back));
+        limited[v] = exceeds(bound_front, all.front) || (j.scene.has_back() && exceeds(bound_back, all.back));
     }
     return limited;
 }
@@ -401,8 +395,7 @@ mesa_result check_job(const job& j, bool triangles = false) {
         REQUIRE(p.vertices.size() == 1);
         const glm::dvec3 w = proj.window(eye_position(j, v));
         INFO("point " << v);
-        REQUIRE(glm::all(
-            glm::lessThan(glm::abs(p.vertices[0].window - w), glm::dvec3(window_tolerance))));
+        REQUIRE(glm::all(glm::lessThan(glm::abs(p.vertices[0].window - w), glm::dvec3(window_tolerance))));
         if (ill[v] || limited[v]) {
             ++(ill[v] ? r.skipped : r.limited);
             continue;
@@ -422,12 +415,10 @@ mesa_result check_job(const job& j, bool triangles = false) {
         for (int k = 0; k < 3; ++k) {
             w[k] = proj.window(eye_position(j, 3 * t + k));
             INFO("triangle " << t << ", vertex " << k);
-            REQUIRE(glm::all(glm::lessThan(glm::abs(p.vertices[k].window - w[k]),
-                                           glm::dvec3(window_tolerance))));
+            REQUIRE(glm::all(glm::lessThan(glm::abs(p.vertices[k].window - w[k]), glm::dvec3(window_tolerance))));
         }
         // Twice the signed window-space area (GL 2.1 eq. 2.6); CCW is front.
-        const double area2 =
-            (w[1].x - w[0].x) * (w[2].y - w[0].y) - (w[2].x - w[0].x) * (w[1].y - w[0].y);
+        const double area2 = (w[1].x - w[0].x) * (w[2].y - w[0].y) - (w[2].x - w[0].x) * (w[1].y - w[0].y);
         double longest2 = 0.0;
         for (int k = 0; k < 3; ++k) {
             const glm::dvec2 e = glm::dvec2(w[(k + 1) % 3]) - glm::dvec2(w[k]);
@@ -481,9 +472,8 @@ light positional(glm::vec3 p, glm::vec4 diffuse, glm::vec4 specular) {
 }
 
 void report(const std::string& what, const mesa_result& r) {
-    std::cout << what << ": " << r.compared << " vertex colors compared, " << r.skipped
-              << " ill-conditioned skipped, " << r.limited << " float32-limited skipped, "
-              << r.edge_on << " edge-on triangles skipped, worst "
+    std::cout << what << ": " << r.compared << " vertex colors compared, " << r.skipped << " ill-conditioned skipped, "
+              << r.limited << " float32-limited skipped, " << r.edge_on << " edge-on triangles skipped, worst "
               << "difference " << r.worst << " (" << r.where << ")\n";
 }
 
@@ -510,16 +500,14 @@ TEST_CASE("the reference matches Mesa on random scenes", "[mesa]") {
         std::mt19937_64 rng(seed);
         const job j = random_job(rng, o);
         const mesa_result r = check_job(j);
-        INFO("seed " << seed << ": " << j.scene.lights.size() << " lights, worst difference "
-                     << r.worst << " at " << r.where);
+        INFO("seed " << seed << ": " << j.scene.lights.size() << " lights, worst difference " << r.worst << " at "
+                     << r.where);
         CHECK(r.worst <= color_tolerance);
         all.merge(r);
         ++scenes;
         two_sided += j.scene.has_back() ? 1 : 0;
     }
-    report("Mesa, " + std::to_string(scenes) + " random scenes (" + std::to_string(two_sided) +
-               " two-sided)",
-           all);
+    report("Mesa, " + std::to_string(scenes) + " random scenes (" + std::to_string(two_sided) + " two-sided)", all);
     CHECK(all.compared > 10000);
 }
 
@@ -568,9 +556,8 @@ TEST_CASE("the reference matches Mesa on hand-made scenes, one feature each", "[
     }
     SECTION("a modelview with w = 2: positions are divided by it, normals scaled") {
         name = "a modelview with w = 2: positions are divided by it, normals scaled";
-        s.modelview =
-            glm::mat4(glm::vec4(1.6f, 0.0f, 0.6f, 0.0f), glm::vec4(0.0f, 2.0f, 0.0f, 0.0f),
-                      glm::vec4(-0.6f, 0.0f, 1.6f, 0.0f), glm::vec4(0.4f, -0.2f, -6.0f, 2.0f));
+        s.modelview = glm::mat4(glm::vec4(1.6f, 0.0f, 0.6f, 0.0f), glm::vec4(0.0f, 2.0f, 0.0f, 0.0f),
+                                glm::vec4(-0.6f, 0.0f, 1.6f, 0.0f), glm::vec4(0.4f, -0.2f, -6.0f, 2.0f));
         light a = positional({1.0f, 1.5f, 1.0f}, {0.8f, 0.7f, 0.6f, 1}, {1, 1, 1, 1});
         a.attenuation = {0.6f, 0.2f, 0.05f};
         s.lights = {a};
@@ -580,8 +567,7 @@ TEST_CASE("the reference matches Mesa on hand-made scenes, one feature each", "[
         s.modelview[3] = glm::vec4(0.3f, -0.2f, -4.0f, 1.0f);
         s.light_model.local_viewer = true;
         s.front.shininess = 40.0f;
-        s.lights = {positional({1.0f, 2.0f, 1.0f}, {0.6f, 0.6f, 0.6f, 1}, {1, 1, 1, 1}),
-                    light::gl_default(0)};
+        s.lights = {positional({1.0f, 2.0f, 1.0f}, {0.6f, 0.6f, 0.6f, 1}, {1, 1, 1, 1}), light::gl_default(0)};
         s.lights[1].position = {0.3f, 0.4f, 0.8f, 0.0f};
     }
     SECTION("two positional lights with attenuation: the distance, not the unit vector") {
@@ -604,17 +590,15 @@ TEST_CASE("the reference matches Mesa on hand-made scenes, one feature each", "[
     }
     SECTION("non-uniform modelview with GL_NORMALIZE: the inverse transpose") {
         name = "non-uniform modelview with GL_NORMALIZE: the inverse transpose";
-        s.modelview =
-            glm::mat4(glm::vec4(1.5f, 0.2f, 0.0f, 0.0f), glm::vec4(0.0f, 0.6f, 0.3f, 0.0f),
-                      glm::vec4(0.1f, 0.0f, 1.2f, 0.0f), glm::vec4(0.0f, 0.0f, -3.0f, 1.0f));
+        s.modelview = glm::mat4(glm::vec4(1.5f, 0.2f, 0.0f, 0.0f), glm::vec4(0.0f, 0.6f, 0.3f, 0.0f),
+                                glm::vec4(0.1f, 0.0f, 1.2f, 0.0f), glm::vec4(0.0f, 0.0f, -3.0f, 1.0f));
         s.normalize = true;
         s.lights = {positional({1.0f, 1.0f, 2.0f}, {0.8f, 0.8f, 0.8f, 1}, {1, 1, 1, 1})};
     }
     SECTION("uniform scale with GL_RESCALE_NORMAL, normals not normalized") {
         name = "uniform scale with GL_RESCALE_NORMAL, normals not normalized";
-        s.modelview =
-            glm::mat4(glm::vec4(0.0f, 0.5f, 0.0f, 0.0f), glm::vec4(-0.5f, 0.0f, 0.0f, 0.0f),
-                      glm::vec4(0.0f, 0.0f, 0.5f, 0.0f), glm::vec4(0.2f, 0.0f, -2.0f, 1.0f));
+        s.modelview = glm::mat4(glm::vec4(0.0f, 0.5f, 0.0f, 0.0f), glm::vec4(-0.5f, 0.0f, 0.0f, 0.0f),
+                                glm::vec4(0.0f, 0.0f, 0.5f, 0.0f), glm::vec4(0.2f, 0.0f, -2.0f, 1.0f));
         s.rescale_normal = true;
         s.lights = {positional({1.0f, -1.0f, 2.0f}, {0.8f, 0.8f, 0.8f, 1}, {1, 1, 1, 1})};
     }
@@ -625,16 +609,14 @@ TEST_CASE("the reference matches Mesa on hand-made scenes, one feature each", "[
         s.back.diffuse = {0.2f, 0.9f, 0.4f, 0.6f};
         s.back.specular = {0.3f, 0.3f, 0.9f, 1.0f};
         s.back.shininess = 7.0f;
-        s.lights = {positional({0.0f, 0.0f, 3.0f}, {0.8f, 0.8f, 0.8f, 1}, {1, 1, 1, 1}),
-                    light::gl_default(0)};
+        s.lights = {positional({0.0f, 0.0f, 3.0f}, {0.8f, 0.8f, 0.8f, 1}, {1, 1, 1, 1}), light::gl_default(0)};
         s.lights[1].position = {0.0f, 0.0f, -1.0f, 0.0f};
         triangles = true;
     }
     SECTION("color material, ambient and diffuse from the vertex color") {
         name = "color material, ambient and diffuse from the vertex color";
         j.mesh = random_mesh(base_seed + 101, 600, true);
-        s.color_material =
-            color_material{face::front_and_back, color_material_mode::ambient_and_diffuse};
+        s.color_material = color_material{face::front_and_back, color_material_mode::ambient_and_diffuse};
         s.lights = {positional({0.0f, 1.0f, 3.0f}, {0.8f, 0.8f, 0.8f, 1}, {1, 1, 1, 1})};
         s.lights[0].ambient = {0.3f, 0.3f, 0.3f, 1.0f};
     }

@@ -28,14 +28,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-
 // The 2×2×2 cube around the origin, faces counter-clockwise seen from outside.
 const char* const cube_vertices =
     "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n";
 
 std::string cube_obj(bool with_normals) {
-    const int faces[6][4] = {{1, 4, 3, 2}, {5, 6, 7, 8}, {1, 2, 6, 5},
-                             {4, 8, 7, 3}, {1, 5, 8, 4}, {2, 3, 7, 6}};
+    const int faces[6][4] = {{1, 4, 3, 2}, {5, 6, 7, 8}, {1, 2, 6, 5}, {4, 8, 7, 3}, {1, 5, 8, 4}, {2, 3, 7, 6}};
     std::string obj = cube_vertices;
     if (with_normals) obj += "vn 0 0 -1\nvn 0 0 1\nvn 0 -1 0\nvn 0 1 0\nvn -1 0 0\nvn 1 0 0\n";
     for (int f = 0; f < 6; ++f) {
@@ -56,13 +54,10 @@ bool near(const glm::vec4& a, const glm::vec4& b, float eps = 1e-5f) {
 }
 
 std::string str(const glm::vec3& v) {
-    return "(" + std::to_string(v.x) + ", " + std::to_string(v.y) + ", " + std::to_string(v.z) +
-           ")";
+    return "(" + std::to_string(v.x) + ", " + std::to_string(v.y) + ", " + std::to_string(v.z) + ")";
 }
 
-glm::vec3 corner(const triangle_mesh& m, std::size_t t, int k) {
-    return m.positions[m.indices[3 * t + k]];
-}
+glm::vec3 corner(const triangle_mesh& m, std::size_t t, int k) { return m.positions[m.indices[3 * t + k]]; }
 
 glm::vec3 face_normal(const triangle_mesh& m, std::size_t t) {
     return glm::cross(corner(m, t, 1) - corner(m, t, 0), corner(m, t, 2) - corner(m, t, 0));
@@ -105,7 +100,8 @@ template <class T>
 void append(std::vector<std::uint8_t>& buffer, const std::vector<T>& values) {
     const std::size_t at = buffer.size();
     buffer.resize(at + values.size() * sizeof(T));
-    if (!values.empty()) std::memcpy(buffer.data() + at, values.data(), values.size() * sizeof(T));  // data() may be null
+    if (!values.empty())
+        std::memcpy(buffer.data() + at, values.data(), values.size() * sizeof(T));  // data() may be null
 }
 
 // One mesh primitive: positions, optional normals and colors (vec4), 16-bit indices, used by the
@@ -131,21 +127,19 @@ struct gltf_asset {
         std::string views, accessors, attributes;
         std::size_t offset = 0;
         int index = 0;
-        const auto add = [&](std::size_t bytes, std::size_t count, int component,
-                             const std::string& type, const std::string& attribute) {
+        const auto add = [&](std::size_t bytes, std::size_t count, int component, const std::string& type,
+                             const std::string& attribute) {
             if (count == 0) return;
             if (index) views += ",", accessors += ",";
             views += R"({"buffer":0,"byteOffset":)" + std::to_string(offset) + R"(,"byteLength":)" +
                      std::to_string(bytes) + "}";
             accessors += R"({"bufferView":)" + std::to_string(index) + R"(,"componentType":)" +
-                         std::to_string(component) + R"(,"count":)" + std::to_string(count) +
-                         R"(,"type":")" + type + "\"";
-            if (attribute == "POSITION")
-                accessors += R"(,"min":[-100,-100,-100],"max":[100,100,100])";
+                         std::to_string(component) + R"(,"count":)" + std::to_string(count) + R"(,"type":")" + type +
+                         "\"";
+            if (attribute == "POSITION") accessors += R"(,"min":[-100,-100,-100],"max":[100,100,100])";
             accessors += "}";
             if (!attribute.empty())
-                attributes += (attributes.empty() ? "" : ",") + ("\"" + attribute + "\":") +
-                              std::to_string(index);
+                attributes += (attributes.empty() ? "" : ",") + ("\"" + attribute + "\":") + std::to_string(index);
             offset += bytes;
             ++index;
         };
@@ -155,13 +149,12 @@ struct gltf_asset {
         add(indices.size() * 2, indices.size(), 5123, "SCALAR", "");
         const std::vector<std::uint8_t> b = buffer();
         std::string buffer_json = R"({"byteLength":)" + std::to_string(b.size());
-        if (uri)
-            buffer_json += R"(,"uri":"data:application/octet-stream;base64,)" + base64(b) + "\"";
+        if (uri) buffer_json += R"(,"uri":"data:application/octet-stream;base64,)" + base64(b) + "\"";
         buffer_json += "}";
-        return R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":)" +
-               nodes_json + R"(,"meshes":[{"primitives":[{"attributes":{)" + attributes +
-               R"(},"indices":)" + std::to_string(index - 1) + R"(}]}],"buffers":[)" + buffer_json +
-               R"(],"bufferViews":[)" + views + R"(],"accessors":[)" + accessors + "]}";
+        return R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":)" + nodes_json +
+               R"(,"meshes":[{"primitives":[{"attributes":{)" + attributes + R"(},"indices":)" +
+               std::to_string(index - 1) + R"(}]}],"buffers":[)" + buffer_json + R"(],"bufferViews":[)" + views +
+               R"(],"accessors":[)" + accessors + "]}";
     }
 
     void write_gltf(const std::string& path) const { write_file(path, json(true)); }
@@ -309,12 +302,10 @@ TEST_CASE("load_mesh keeps the colors of an ASCII PLY", "[client]") {
                "0 0 0 0 0 1 255 0 0 255\n1 0 0 0 0 1 0 255 0 255\n"
                "1 1 0 0 0 1 0 0 255 255\n0 1 0 0 0 1 51 102 153 204\n"
                "4 0 1 2 3\n");
-    const glm::vec4 expected[4] = {
-        {1, 0, 0, 1}, {0, 1, 0, 1}, {0, 0, 1, 1}, {0.2f, 0.4f, 0.6f, 0.8f}};
+    const glm::vec4 expected[4] = {{1, 0, 0, 1}, {0, 1, 0, 1}, {0, 0, 1, 1}, {0.2f, 0.4f, 0.6f, 0.8f}};
     for (const bool through_assimp : {true, false}) {
         INFO((through_assimp ? "load_mesh" : "read_ply"));
-        const triangle_mesh m =
-            through_assimp ? load_mesh(dir.file("square.ply")) : read_ply(dir.file("square.ply"));
+        const triangle_mesh m = through_assimp ? load_mesh(dir.file("square.ply")) : read_ply(dir.file("square.ply"));
         REQUIRE(m.vertex_count() == 4);
         CHECK(m.triangle_count() == 2);
         REQUIRE(m.colors.size() == 4);
@@ -331,9 +322,8 @@ TEST_CASE("load_mesh keeps the colors of an ASCII PLY", "[client]") {
 TEST_CASE("load_mesh applies glTF node transforms and keeps colors", "[client]") {
     temp_dir dir("fflight_mesh_io");
     // Node 0 lifts both of its children by 5; the children place the square at x = ±10.
-    const gltf_asset a =
-        colored_square(R"([{"children":[1,2],"translation":[0,0,5]},)"
-                       R"({"mesh":0,"translation":[10,0,0]},{"mesh":0,"translation":[-10,0,0]}])");
+    const gltf_asset a = colored_square(R"([{"children":[1,2],"translation":[0,0,5]},)"
+                                        R"({"mesh":0,"translation":[10,0,0]},{"mesh":0,"translation":[-10,0,0]}])");
     a.write_gltf(dir.file("squares.gltf"));
     const triangle_mesh m = load_mesh(dir.file("squares.gltf"));
     REQUIRE(m.vertex_count() == 8);
@@ -356,8 +346,7 @@ TEST_CASE("load_mesh applies glTF node transforms and keeps colors", "[client]")
     CHECK(left == 4);
 }
 
-TEST_CASE("load_mesh reads a .glb and transforms its normals with the inverse transpose",
-          "[client]") {
+TEST_CASE("load_mesh reads a .glb and transforms its normals with the inverse transpose", "[client]") {
     temp_dir dir("fflight_mesh_io");
     gltf_asset a;
     // A wall in the plane x + y = 0, stretched to x/sx + y = 0 by the node's scale.
@@ -432,8 +421,7 @@ TEST_CASE("write_ply and read_ply round-trip a mesh and its colors", "[client]")
     const std::string path = dir.file("lit.ply");
     SECTION("explicit colors are clamped and rounded to 8 bits") {
         std::vector<float> rgba(4 * m.vertex_count());
-        for (std::size_t i = 0; i < rgba.size(); ++i)
-            rgba[i] = float(i % 1001) / 800.0f - 0.1f;  // from -0.1 to 1.15
+        for (std::size_t i = 0; i < rgba.size(); ++i) rgba[i] = float(i % 1001) / 800.0f - 0.1f;  // from -0.1 to 1.15
         write_ply(path, m, rgba.data());
         const triangle_mesh back = read_ply(path);
         REQUIRE(back.vertex_count() == m.vertex_count());

@@ -10,9 +10,9 @@
 #include <cstring>
 #include <iostream>
 #include <map>
-#include <set>
 #include <mutex>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "connection.hpp"
@@ -200,9 +200,12 @@ TEST_CASE("a full queue answers busy at once, and every request is answered", "[
             for (int k = 0; k < 3; ++k) c.send(request, io_timeout);
             for (int k = 0; k < 3; ++k) {
                 const response r = c.receive(io_timeout);
-                if (r.ok) ++ok;
-                else if (r.code == error_code::busy) ++busy;
-                else ++other;
+                if (r.ok)
+                    ++ok;
+                else if (r.code == error_code::busy)
+                    ++busy;
+                else
+                    ++other;
             }
         });
     }
@@ -337,8 +340,10 @@ TEST_CASE("malformed and vanishing clients are answered or closed as documented"
     }
     SECTION("an invalid job names its field, the next job on the connection runs") {
         connection c = s.connect();
-        c.send("{\"id\":5,\"lights\":[{},{},{},{\"spot_cutoff\":95}],\"mesh\":{\"positions\":[0,0,0],\"normals\":[0,0,1]}}\n",
-               io_timeout);
+        c.send(
+            "{\"id\":5,\"lights\":[{},{},{},{\"spot_cutoff\":95}],\"mesh\":{\"positions\":[0,0,0],\"normals\":[0,0,1]}}"
+            "\n",
+            io_timeout);
         const response r = c.receive(io_timeout);
         CHECK(r.id == "5");
         CHECK(r.code == error_code::invalid_argument);
@@ -383,8 +388,8 @@ TEST_CASE("SIGTERM: accepted jobs are answered, new ones get unavailable, exit s
     for (int k = 0; k < 4; ++k) {
         clients.push_back(s.connect());
         jobs.push_back(make_job(base_seed + 300 + static_cast<std::uint64_t>(k), 200000));
-        sent += static_cast<double>(
-            send_job(clients.back(), jobs.back(), k % 2 ? wire_encoding::binary : wire_encoding::json, std::to_string(k)));
+        sent += static_cast<double>(send_job(clients.back(), jobs.back(),
+                                             k % 2 ? wire_encoding::binary : wire_encoding::json, std::to_string(k)));
     }
     connection late = s.connect();
     const std::string health = encode_simple_request("0", op_kind::health);
@@ -467,9 +472,12 @@ TEST_CASE("health, info, stats, and the metrics endpoint", "[server]") {
         char buf[4096];
         for (;;) {
             const ssize_t n = ::recv(m.native_handle(), buf, sizeof buf, 0);
-            if (n > 0) text.append(buf, static_cast<std::size_t>(n));
-            else if (n == 0) break;
-            else std::this_thread::sleep_for(5ms);
+            if (n > 0)
+                text.append(buf, static_cast<std::size_t>(n));
+            else if (n == 0)
+                break;
+            else
+                std::this_thread::sleep_for(5ms);
         }
         return text;
     };
@@ -512,10 +520,13 @@ TEST_CASE("--token-file: requests without the token are refused before any work"
 
     for (wire_encoding enc : {wire_encoding::json, wire_encoding::binary}) {
         INFO((enc == wire_encoding::json ? "json" : "binary"));
-        for (const std::string& given : {std::string(), std::string("wrong"), secret + "x", secret.substr(0, 28) + "g"}) {
+        for (const std::string& given :
+             {std::string(), std::string("wrong"), secret + "x", secret.substr(0, 28) + "g"}) {
             INFO("token '" << given << "'");
-            if (enc == wire_encoding::json) c.send(encode_json_request("1", j, given), io_timeout);
-            else c.send(encode_binary_request("1", j, given), io_timeout);
+            if (enc == wire_encoding::json)
+                c.send(encode_json_request("1", j, given), io_timeout);
+            else
+                c.send(encode_binary_request("1", j, given), io_timeout);
             const response r = c.receive(io_timeout);
             CHECK_FALSE(r.ok);
             CHECK(r.code == error_code::unauthorized);
@@ -523,8 +534,10 @@ TEST_CASE("--token-file: requests without the token are refused before any work"
             CHECK(r.id == "1");
         }
         // The same connection, with the token: lit correctly.
-        if (enc == wire_encoding::json) c.send(encode_json_request("2", j, secret), io_timeout);
-        else c.send(encode_binary_request("2", j, secret), io_timeout);
+        if (enc == wire_encoding::json)
+            c.send(encode_json_request("2", j, secret), io_timeout);
+        else
+            c.send(encode_binary_request("2", j, secret), io_timeout);
         const response r = c.receive(io_timeout);
         CHECK(r.id == "2");
         CHECK(check(j, r).within(color_tolerance));

@@ -153,8 +153,7 @@ class child_process {
   private:
     static bool wait_for(int fd, short events, clock_type::time_point deadline) {
         for (;;) {
-            const auto left =
-                std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock_type::now());
+            const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock_type::now());
             if (left.count() <= 0) return false;
             pollfd p{fd, events, 0};
             const int r = ::poll(&p, 1, static_cast<int>(left.count()));
@@ -221,8 +220,8 @@ job test_job() {
 
 // Compares one output of a response with the reference's.
 // `skip`: vertices float32 cannot be expected to match (ill-conditioned).
-void check_output(const nlohmann::json& got, const host_buffer& expected, std::size_t vertices,
-                  bool exact, const std::vector<std::uint8_t>& skip, const char* name) {
+void check_output(const nlohmann::json& got, const host_buffer& expected, std::size_t vertices, bool exact,
+                  const std::vector<std::uint8_t>& skip, const char* name) {
     INFO("output " << name);
     REQUIRE(got.is_array());
     REQUIRE(got.size() == 4 * vertices);
@@ -287,8 +286,7 @@ void run_session(const std::string& device) {
         responses[id] = r;
         lines[id] = *line;
     }
-    const std::vector<std::string> ids = {"1",    "\"bad\\né\"", "\"valid-1\"", "7",
-                                          "null", "\"info\"",    "-2.5"};
+    const std::vector<std::string> ids = {"1", "\"bad\\né\"", "\"valid-1\"", "7", "null", "\"info\"", "-2.5"};
     for (const std::string& id : ids) {
         INFO("id " << id);
         CHECK(responses.count(id) == 1);
@@ -335,8 +333,7 @@ void run_session(const std::string& device) {
         // The reference's colors for the job as the server read it.
         std::string id = "null";
         const request decoded = decode_json_request(valid, false, {}, id);
-        lit_colors expected =
-            lit_colors::allocate(decoded.job->scene, decoded.job->mesh.vertex_count);
+        lit_colors expected = lit_colors::allocate(decoded.job->scene, decoded.job->mesh.vertex_count);
         std::vector<std::uint8_t> skip;
         reference_light(*decoded.job, expected, &skip);
         const bool exact = device == "reference";
@@ -345,10 +342,8 @@ void run_session(const std::string& device) {
         CHECK(std::count(skip.begin(), skip.end(), 1) <= 2);
         check_output(v["front"], expected.front, n, exact, skip, "front");
         check_output(v["back"], expected.back, n, exact, skip, "back");
-        check_output(v["front_secondary"], expected.front_secondary, n, exact, skip,
-                     "front_secondary");
-        check_output(v["back_secondary"], expected.back_secondary, n, exact, skip,
-                     "back_secondary");
+        check_output(v["front_secondary"], expected.front_secondary, n, exact, skip, "front_secondary");
+        check_output(v["back_secondary"], expected.back_secondary, n, exact, skip, "back_secondary");
 
         // And through the codec's own reader, too.
         const response d = decode_json_response(lines["\"valid-1\""]);
@@ -399,17 +394,12 @@ void run_session(const std::string& device) {
 
 }  // namespace
 
-TEST_CASE("fflightd --stdio --device reference answers pipelined requests", "[server]") {
-    run_session("reference");
-}
+TEST_CASE("fflightd --stdio --device reference answers pipelined requests", "[server]") { run_session("reference"); }
 
-TEST_CASE("fflightd --stdio --device opencl answers pipelined requests", "[server]") {
-    run_session("opencl");
-}
+TEST_CASE("fflightd --stdio --device opencl answers pipelined requests", "[server]") { run_session("opencl"); }
 
 TEST_CASE("fflightd --stdio refuses an over-long line and stays usable", "[server]") {
-    child_process server(
-        {fflightd_path(), "--stdio", "--device", "reference", "--max-message-bytes", "200"});
+    child_process server({fflightd_path(), "--stdio", "--device", "reference", "--max-message-bytes", "200"});
     std::string big = R"({"id":1,"mesh":{"positions":[)";
     for (int i = 0; i < 60; ++i) big += "0.125,";
     big += R"(0],"normals":[]}})";

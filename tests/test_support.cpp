@@ -3,9 +3,9 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
-#include <random>
 #include <map>
 #include <mutex>
+#include <random>
 #include <sstream>
 
 #include "fflight/reference.hpp"
@@ -81,8 +81,8 @@ std::string str(const glm::vec4& v) {
 }
 
 temp_dir::temp_dir(const std::string& prefix) {
-    const auto seed = std::random_device{}() ^
-                      static_cast<unsigned>(std::chrono::steady_clock::now().time_since_epoch().count());
+    const auto seed =
+        std::random_device{}() ^ static_cast<unsigned>(std::chrono::steady_clock::now().time_since_epoch().count());
     path = std::filesystem::temp_directory_path() / (prefix + "_" + std::to_string(seed));
     std::filesystem::create_directories(path);
 }

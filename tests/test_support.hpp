@@ -3,10 +3,10 @@
 // second), and printing seeds.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <string>
-#include <cstdint>
 #include <vector>
 
 #include <catch2/catch.hpp>

@@ -19,8 +19,7 @@ namespace {
 // One vertex, valid, followed by `fields` (each ",\"key\":value").
 std::string job_json(const std::string& fields = "", const std::string& mesh = "",
                      const std::string& head = R"({"id":1,"op":"light",)") {
-    const std::string m =
-        mesh.empty() ? R"("mesh":{"positions":[0,0,0],"normals":[0,0,1]})" : R"("mesh":)" + mesh;
+    const std::string m = mesh.empty() ? R"("mesh":{"positions":[0,0,0],"normals":[0,0,1]})" : R"("mesh":)" + mesh;
     return head + m + fields + "}";
 }
 
@@ -68,8 +67,7 @@ std::optional<error> decode_error(const std::string& text, const decode_limits& 
         CHECK_THAT(std::string(e_->what()), Contains(std::string(contains_))); \
     } while (0)
 
-#define CHECK_INVALID(text, field_, contains_) \
-    CHECK_REFUSED(text, error_code::invalid_argument, field_, contains_)
+#define CHECK_INVALID(text, field_, contains_) CHECK_REFUSED(text, error_code::invalid_argument, field_, contains_)
 
 #define CHECK_ACCEPTED(text)           \
     do {                               \
@@ -81,8 +79,8 @@ std::optional<error> decode_error(const std::string& text, const decode_limits& 
 TEST_CASE("shininess and spot exponent must lie in [0,128]", "[protocol]") {
     CHECK_INVALID(job_json(R"(,"material":{"front":{"shininess":-1}})"), "material.front.shininess",
                   "-1 is outside [0,128]");
-    CHECK_INVALID(job_json(R"(,"material":{"front":{"shininess":128.5}})"),
-                  "material.front.shininess", "128.5 is outside [0,128]");
+    CHECK_INVALID(job_json(R"(,"material":{"front":{"shininess":128.5}})"), "material.front.shininess",
+                  "128.5 is outside [0,128]");
     CHECK_INVALID(job_json(R"(,"material":{"back":{"shininess":200}})"), "material.back.shininess",
                   "200 is outside [0,128]");
     CHECK_INVALID(job_json(lights_json(3, R"({"spot_exponent":-0.25})")), "lights[2].spot_exponent",
@@ -91,8 +89,7 @@ TEST_CASE("shininess and spot exponent must lie in [0,128]", "[protocol]") {
                   "129 is outside [0,128]");
 
     SECTION("the bounds themselves are valid") {
-        CHECK_ACCEPTED(
-            job_json(R"(,"material":{"front":{"shininess":0},"back":{"shininess":128}})"));
+        CHECK_ACCEPTED(job_json(R"(,"material":{"front":{"shininess":0},"back":{"shininess":128}})"));
         CHECK_ACCEPTED(job_json(lights_json(2, R"({"spot_exponent":0})")));
         CHECK_ACCEPTED(job_json(lights_json(2, R"({"spot_exponent":128,"spot_cutoff":45})")));
         const request r = decode(job_json(R"(,"material":{"front":{"shininess":128}})"));
@@ -101,29 +98,27 @@ TEST_CASE("shininess and spot exponent must lie in [0,128]", "[protocol]") {
 }
 
 TEST_CASE("numbers beyond float32's finite range are refused where they stand", "[protocol]") {
-    CHECK_INVALID(job_json(R"(,"material":{"front":{"shininess":1e39}})"),
-                  "material.front.shininess", "beyond float32's finite range");
+    CHECK_INVALID(job_json(R"(,"material":{"front":{"shininess":1e39}})"), "material.front.shininess",
+                  "beyond float32's finite range");
     CHECK_INVALID(job_json(lights_json(2, R"({"spot_exponent":-1e39})")), "lights[1].spot_exponent",
                   "beyond float32's finite range");
     CHECK_INVALID(job_json(R"(,"light_model":{"ambient":[0,1e39,0,1]})"), "light_model.ambient[1]",
                   "1e+39 is beyond float32's finite range");
-    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1e39,0,0, 0,0,1,0, 0,0,0,1])"),
-                  "modelview[5]", "beyond float32's finite range");
-    CHECK_INVALID(job_json("", R"({"positions":[0,0,0, 1,-1e39,0],"normals":[0,0,1, 0,0,1]})"),
-                  "mesh.positions[4]", "beyond float32's finite range");
-    CHECK_INVALID(job_json("", R"({"positions":[0,0,0],"normals":[0,0,3.5e38]})"),
-                  "mesh.normals[2]", "beyond float32's finite range");
-    CHECK_INVALID(colored_json("", "{}", "[1,0,0,1e300]"), "mesh.colors[3]",
+    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1e39,0,0, 0,0,1,0, 0,0,0,1])"), "modelview[5]",
                   "beyond float32's finite range");
+    CHECK_INVALID(job_json("", R"({"positions":[0,0,0, 1,-1e39,0],"normals":[0,0,1, 0,0,1]})"), "mesh.positions[4]",
+                  "beyond float32's finite range");
+    CHECK_INVALID(job_json("", R"({"positions":[0,0,0],"normals":[0,0,3.5e38]})"), "mesh.normals[2]",
+                  "beyond float32's finite range");
+    CHECK_INVALID(colored_json("", "{}", "[1,0,0,1e300]"), "mesh.colors[3]", "beyond float32's finite range");
     SECTION("the largest float32 itself is finite") {
-        CHECK_ACCEPTED(
-            job_json("", R"({"positions":[3.4028234e38,0,-3.4028234e38],"normals":[0,0,1]})"));
+        CHECK_ACCEPTED(job_json("", R"({"positions":[3.4028234e38,0,-3.4028234e38],"normals":[0,0,1]})"));
     }
     SECTION("beyond double's range the text is not JSON we read") {
-        CHECK_REFUSED(job_json(R"(,"material":{"front":{"shininess":1e400}})"),
-                      error_code::parse_error, "", "invalid JSON");
-        CHECK_REFUSED(job_json(R"(,"material":{"front":{"shininess":NaN}})"),
-                      error_code::parse_error, "", "invalid JSON");
+        CHECK_REFUSED(job_json(R"(,"material":{"front":{"shininess":1e400}})"), error_code::parse_error, "",
+                      "invalid JSON");
+        CHECK_REFUSED(job_json(R"(,"material":{"front":{"shininess":NaN}})"), error_code::parse_error, "",
+                      "invalid JSON");
     }
 }
 
@@ -131,12 +126,9 @@ TEST_CASE("spot cutoff must lie in [0,90] or be exactly 180", "[protocol]") {
     CHECK_INVALID(job_json(lights_json(4, R"({"spot_cutoff":95})")), "lights[3].spot_cutoff",
                   "95 is outside [0,90] and is not 180");
     CHECK_INVALID(job_json(lights_json(1, R"({"spot_cutoff":-1})")), "lights[0].spot_cutoff", "-1");
-    CHECK_INVALID(job_json(lights_json(1, R"({"spot_cutoff":90.5})")), "lights[0].spot_cutoff",
-                  "90.5");
-    CHECK_INVALID(job_json(lights_json(1, R"({"spot_cutoff":179.9})")), "lights[0].spot_cutoff",
-                  "179.9");
-    CHECK_INVALID(job_json(lights_json(1, R"({"spot_cutoff":181})")), "lights[0].spot_cutoff",
-                  "181");
+    CHECK_INVALID(job_json(lights_json(1, R"({"spot_cutoff":90.5})")), "lights[0].spot_cutoff", "90.5");
+    CHECK_INVALID(job_json(lights_json(1, R"({"spot_cutoff":179.9})")), "lights[0].spot_cutoff", "179.9");
+    CHECK_INVALID(job_json(lights_json(1, R"({"spot_cutoff":181})")), "lights[0].spot_cutoff", "181");
     CHECK_INVALID(job_json(lights_json(1, R"({"spot_cutoff":1e39})")), "lights[0].spot_cutoff",
                   "beyond float32's finite range");
 
@@ -150,16 +142,13 @@ TEST_CASE("spot cutoff must lie in [0,90] or be exactly 180", "[protocol]") {
 }
 
 TEST_CASE("attenuation coefficients are each >= 0 and not all 0", "[protocol]") {
-    CHECK_INVALID(job_json(lights_json(1, R"({"attenuation":[1,-0.5,0]})")),
-                  "lights[0].attenuation", "-0.5, below 0");
-    CHECK_INVALID(job_json(lights_json(2, R"({"attenuation":[-1,0,0]})")), "lights[1].attenuation",
-                  "below 0");
-    CHECK_INVALID(job_json(lights_json(2, R"({"attenuation":[0,0,-1e-30]})")),
-                  "lights[1].attenuation", "below 0");
+    CHECK_INVALID(job_json(lights_json(1, R"({"attenuation":[1,-0.5,0]})")), "lights[0].attenuation", "-0.5, below 0");
+    CHECK_INVALID(job_json(lights_json(2, R"({"attenuation":[-1,0,0]})")), "lights[1].attenuation", "below 0");
+    CHECK_INVALID(job_json(lights_json(2, R"({"attenuation":[0,0,-1e-30]})")), "lights[1].attenuation", "below 0");
     CHECK_INVALID(job_json(lights_json(3, R"({"attenuation":[0,0,0]})")), "lights[2].attenuation",
                   "all three coefficients are 0");
-    CHECK_INVALID(job_json(lights_json(1, R"({"attenuation":[-0.0,0,0]})")),
-                  "lights[0].attenuation", "all three coefficients are 0");
+    CHECK_INVALID(job_json(lights_json(1, R"({"attenuation":[-0.0,0,0]})")), "lights[0].attenuation",
+                  "all three coefficients are 0");
     SECTION("any one nonzero coefficient is enough") {
         CHECK_ACCEPTED(job_json(lights_json(1, R"({"attenuation":[0,0,0.5]})")));
         CHECK_ACCEPTED(job_json(lights_json(1, R"({"attenuation":[0,2,0]})")));
@@ -167,23 +156,16 @@ TEST_CASE("attenuation coefficients are each >= 0 and not all 0", "[protocol]") 
 }
 
 TEST_CASE("the modelview must be affine and invertible", "[protocol]") {
-    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,0,0, 0,0,0,1])"), "modelview",
-                  "not invertible");
+    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,0,0, 0,0,0,1])"), "modelview", "not invertible");
     // Rank 2 with no zero column: the third column is the sum of the others.
-    CHECK_INVALID(job_json(R"(,"modelview":[1,2,3,0, 4,5,6,0, 5,7,9,0, 1,1,1,1])"), "modelview",
-                  "not invertible");
+    CHECK_INVALID(job_json(R"(,"modelview":[1,2,3,0, 4,5,6,0, 5,7,9,0, 1,1,1,1])"), "modelview", "not invertible");
     // Invertible in principle, but its inverse overflows float32.
-    CHECK_INVALID(job_json(R"(,"modelview":[1e-39,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1])"), "modelview",
-                  "not invertible");
-    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0.5, 0,1,0,0, 0,0,1,0, 0,0,0,1])"), "modelview",
-                  "projective");
-    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,1,-1, 0,0,0,1])"), "modelview",
-                  "projective");
-    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,0])"), "modelview",
-                  "projective");
+    CHECK_INVALID(job_json(R"(,"modelview":[1e-39,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1])"), "modelview", "not invertible");
+    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0.5, 0,1,0,0, 0,0,1,0, 0,0,0,1])"), "modelview", "projective");
+    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,1,-1, 0,0,0,1])"), "modelview", "projective");
+    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,0])"), "modelview", "projective");
     SECTION("an affine modelview with w != 1 and a translation is valid") {
-        const request r =
-            decode(job_json(R"(,"modelview":[2,0,0,0, 0,0.5,0,0, 0,0,-1,0, 3,4,5,2])"));
+        const request r = decode(job_json(R"(,"modelview":[2,0,0,0, 0,0.5,0,0, 0,0,-1,0, 3,4,5,2])"));
         CHECK(r.job->scene.modelview[3][0] == 3.0f);
         CHECK(r.job->scene.modelview[3][3] == 2.0f);
         CHECK(r.job->scene.modelview[1][1] == 0.5f);
@@ -193,33 +175,27 @@ TEST_CASE("the modelview must be affine and invertible", "[protocol]") {
 TEST_CASE("arrays have their lengths", "[protocol]") {
     CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0])"), "modelview",
                   "expected 16 numbers (column-major, as glLoadMatrixf), got 15");
-    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1,0])"), "modelview",
-                  "got 17");
-    CHECK_INVALID(job_json(R"(,"material":{"front":{"diffuse":[1,0,0]}})"),
-                  "material.front.diffuse", "expected 4 numbers, got 3");
-    CHECK_INVALID(job_json(R"(,"material":{"back":{"emission":[1,0,0,1,1]}})"),
-                  "material.back.emission", "expected 4 numbers, got 5");
+    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1,0])"), "modelview", "got 17");
+    CHECK_INVALID(job_json(R"(,"material":{"front":{"diffuse":[1,0,0]}})"), "material.front.diffuse",
+                  "expected 4 numbers, got 3");
+    CHECK_INVALID(job_json(R"(,"material":{"back":{"emission":[1,0,0,1,1]}})"), "material.back.emission",
+                  "expected 4 numbers, got 5");
     CHECK_INVALID(job_json(lights_json(2, R"({"position":[0,0,1]})")), "lights[1].position",
                   "expected 4 numbers, got 3");
-    CHECK_INVALID(job_json(lights_json(1, R"({"spot_direction":[0,0,-1,0]})")),
-                  "lights[0].spot_direction", "expected 3 numbers, got 4");
+    CHECK_INVALID(job_json(lights_json(1, R"({"spot_direction":[0,0,-1,0]})")), "lights[0].spot_direction",
+                  "expected 3 numbers, got 4");
     CHECK_INVALID(job_json(lights_json(1, R"({"attenuation":[1,0]})")), "lights[0].attenuation",
                   "expected 3 numbers, got 2");
-    CHECK_INVALID(job_json(R"(,"light_model":{"ambient":[]})"), "light_model.ambient",
-                  "expected 4 numbers, got 0");
+    CHECK_INVALID(job_json(R"(,"light_model":{"ambient":[]})"), "light_model.ambient", "expected 4 numbers, got 0");
     CHECK_INVALID(job_json("", R"({"positions":[0,0,0,1],"normals":[0,0,1,0]})"), "mesh.positions",
                   "4 numbers is not 3 per vertex");
-    CHECK_INVALID(job_json("", R"({"positions":[0,0,0, 1,1,1],"normals":[0,0,1]})"), "mesh.normals",
-                  "expected 6");
-    CHECK_INVALID(job_json("", R"({"positions":[0,0,0],"normals":[0,0,1, 0,0,1]})"), "mesh.normals",
-                  "expected 3");
-    CHECK_INVALID(job_json(R"(,"color_material":{})",
-                           R"({"positions":[0,0,0],"normals":[0,0,1],"colors":[1,0,0]})"),
+    CHECK_INVALID(job_json("", R"({"positions":[0,0,0, 1,1,1],"normals":[0,0,1]})"), "mesh.normals", "expected 6");
+    CHECK_INVALID(job_json("", R"({"positions":[0,0,0],"normals":[0,0,1, 0,0,1]})"), "mesh.normals", "expected 3");
+    CHECK_INVALID(job_json(R"(,"color_material":{})", R"({"positions":[0,0,0],"normals":[0,0,1],"colors":[1,0,0]})"),
                   "mesh.colors", "expected 4 (RGBA)");
-    CHECK_INVALID(
-        job_json(R"(,"color_material":{})",
-                 R"({"positions":[0,0,0, 1,1,1],"normals":[0,0,1, 0,0,1],"colors":[1,0,0,1]})"),
-        "mesh.colors", "expected 8 (RGBA)");
+    CHECK_INVALID(job_json(R"(,"color_material":{})",
+                           R"({"positions":[0,0,0, 1,1,1],"normals":[0,0,1, 0,0,1],"colors":[1,0,0,1]})"),
+                  "mesh.colors", "expected 8 (RGBA)");
 }
 
 TEST_CASE("the mesh's arrays are required, and colors go with color_material", "[protocol]") {
@@ -227,8 +203,8 @@ TEST_CASE("the mesh's arrays are required, and colors go with color_material", "
     CHECK_INVALID(R"({"id":1})", "mesh", "required");
     CHECK_INVALID(job_json("", R"({"normals":[0,0,1]})"), "mesh.positions", "required");
     CHECK_INVALID(job_json("", R"({"positions":[0,0,0]})"), "mesh.normals", "required");
-    CHECK_INVALID(job_json("", R"({"positions":[0,0,0],"normals":[0,0,1],"colors":[1,0,0,1]})"),
-                  "mesh.colors", "without color_material");
+    CHECK_INVALID(job_json("", R"({"positions":[0,0,0],"normals":[0,0,1],"colors":[1,0,0,1]})"), "mesh.colors",
+                  "without color_material");
     CHECK_INVALID(job_json(R"(,"color_material":{"mode":"diffuse"})"), "mesh.colors",
                   "required when color_material is present");
     SECTION("with both it is valid") {
@@ -244,50 +220,39 @@ TEST_CASE("the mesh's arrays are required, and colors go with color_material", "
 TEST_CASE("unknown fields are refused at every level, with their paths", "[protocol]") {
     CHECK_INVALID(job_json(R"(,"modelveiw":[])"), "modelveiw", "unknown field");
     CHECK_INVALID(job_json(R"(,"material":{"side":{}})"), "material.side", "unknown field");
-    CHECK_INVALID(job_json(R"(,"material":{"front":{"shine":3}})"), "material.front.shine",
-                  "unknown field");
-    CHECK_INVALID(job_json(R"(,"material":{"back":{"Diffuse":[1,1,1,1]}})"),
-                  "material.back.Diffuse", "unknown field");
-    CHECK_INVALID(job_json(lights_json(1, R"({"cutoff":45})")), "lights[0].cutoff",
-                  "unknown field");
-    CHECK_INVALID(job_json(lights_json(3, R"({"enabled":true})")), "lights[2].enabled",
-                  "unknown field");
-    CHECK_INVALID(job_json(R"(,"light_model":{"twoside":true})"), "light_model.twoside",
-                  "unknown field");
-    CHECK_INVALID(colored_json("", R"({"faces":"front"})"), "color_material.faces",
-                  "unknown field");
+    CHECK_INVALID(job_json(R"(,"material":{"front":{"shine":3}})"), "material.front.shine", "unknown field");
+    CHECK_INVALID(job_json(R"(,"material":{"back":{"Diffuse":[1,1,1,1]}})"), "material.back.Diffuse", "unknown field");
+    CHECK_INVALID(job_json(lights_json(1, R"({"cutoff":45})")), "lights[0].cutoff", "unknown field");
+    CHECK_INVALID(job_json(lights_json(3, R"({"enabled":true})")), "lights[2].enabled", "unknown field");
+    CHECK_INVALID(job_json(R"(,"light_model":{"twoside":true})"), "light_model.twoside", "unknown field");
+    CHECK_INVALID(colored_json("", R"({"faces":"front"})"), "color_material.faces", "unknown field");
     CHECK_INVALID(job_json(R"(,"output":{"clamped":false})"), "output.clamped", "unknown field");
-    CHECK_INVALID(job_json("", R"({"positions":[0,0,0],"normals":[0,0,1],"texcoords":[0,0]})"),
-                  "mesh.texcoords", "unknown field");
+    CHECK_INVALID(job_json("", R"({"positions":[0,0,0],"normals":[0,0,1],"texcoords":[0,0]})"), "mesh.texcoords",
+                  "unknown field");
 }
 
 TEST_CASE("values of the wrong type are refused with their paths", "[protocol]") {
-    CHECK_INVALID(job_json(R"(,"material":{"front":{"shininess":"12"}})"),
-                  "material.front.shininess", "expected a number, got a string");
-    CHECK_INVALID(job_json(R"(,"normalize":1)"), "normalize",
-                  "expected true or false, got a number");
-    CHECK_INVALID(job_json(R"(,"rescale_normal":"yes")"), "rescale_normal",
-                  "expected true or false, got a string");
+    CHECK_INVALID(job_json(R"(,"material":{"front":{"shininess":"12"}})"), "material.front.shininess",
+                  "expected a number, got a string");
+    CHECK_INVALID(job_json(R"(,"normalize":1)"), "normalize", "expected true or false, got a number");
+    CHECK_INVALID(job_json(R"(,"rescale_normal":"yes")"), "rescale_normal", "expected true or false, got a string");
     CHECK_INVALID(job_json(R"(,"lights":{})"), "lights", "expected an array, got an object");
     CHECK_INVALID(job_json(R"(,"lights":[[]])"), "lights[0]", "expected an object, got an array");
     CHECK_INVALID(job_json(R"(,"material":[])"), "material", "expected an object, got an array");
-    CHECK_INVALID(job_json(R"(,"material":{"front":null})"), "material.front",
-                  "expected an object, got null");
-    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,true])"),
-                  "modelview[15]", "expected a number, got true or false");
+    CHECK_INVALID(job_json(R"(,"material":{"front":null})"), "material.front", "expected an object, got null");
+    CHECK_INVALID(job_json(R"(,"modelview":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,true])"), "modelview[15]",
+                  "expected a number, got true or false");
     CHECK_INVALID(job_json(R"(,"light_model":{"ambient":[0,0,"0",1]})"), "light_model.ambient[2]",
                   "expected a number, got a string");
     CHECK_INVALID(job_json(R"(,"light_model":{"local_viewer":null})"), "light_model.local_viewer",
                   "expected true or false, got null");
-    CHECK_INVALID(job_json(lights_json(2, R"({"spot_direction":[0,0,[1]]})")),
-                  "lights[1].spot_direction[2]", "expected a number, got an array");
+    CHECK_INVALID(job_json(lights_json(2, R"({"spot_direction":[0,0,[1]]})")), "lights[1].spot_direction[2]",
+                  "expected a number, got an array");
     CHECK_INVALID(job_json(R"(,"output":{"clamp":0})"), "output.clamp", "expected true or false");
-    CHECK_INVALID(job_json(R"(,"output":{"format":1})"), "output.format",
-                  "expected a string, got a number");
+    CHECK_INVALID(job_json(R"(,"output":{"format":1})"), "output.format", "expected a string, got a number");
     CHECK_INVALID(job_json(R"(,"color_material":[])"), "color_material", "expected an object");
     CHECK_INVALID(job_json("", R"([0,0,0])"), "mesh", "expected an object, got an array");
-    CHECK_INVALID(job_json("", R"({"positions":{},"normals":[0,0,1]})"), "mesh.positions",
-                  "expected an array");
+    CHECK_INVALID(job_json("", R"({"positions":{},"normals":[0,0,1]})"), "mesh.positions", "expected an array");
     CHECK_INVALID(job_json("", R"({"positions":[0,"0",0],"normals":[0,0,1]})"), "mesh.positions[1]",
                   "expected a number, got a string");
     CHECK_INVALID(job_json("", R"({"positions":[0,0,0],"normals":[0,0,null]})"), "mesh.normals[2]",
@@ -296,11 +261,10 @@ TEST_CASE("values of the wrong type are refused with their paths", "[protocol]")
 }
 
 TEST_CASE("enumerations take only their documented names", "[protocol]") {
-    CHECK_INVALID(job_json(R"(,"light_model":{"color_control":"separate"})"),
-                  "light_model.color_control",
+    CHECK_INVALID(job_json(R"(,"light_model":{"color_control":"separate"})"), "light_model.color_control",
                   R"("separate" is not one of "single_color", "separate_specular_color")");
-    CHECK_INVALID(job_json(R"(,"light_model":{"color_control":"SINGLE_COLOR"})"),
-                  "light_model.color_control", "is not one of");
+    CHECK_INVALID(job_json(R"(,"light_model":{"color_control":"SINGLE_COLOR"})"), "light_model.color_control",
+                  "is not one of");
     CHECK_INVALID(colored_json("", R"({"face":"both"})"), "color_material.face",
                   R"("both" is not one of "front", "back", "front_and_back")");
     CHECK_INVALID(colored_json("", R"({"mode":"diffuse_and_ambient"})"), "color_material.mode",
@@ -312,14 +276,11 @@ TEST_CASE("enumerations take only their documented names", "[protocol]") {
 
     SECTION("every documented name is accepted") {
         for (const char* cc : {"single_color", "separate_specular_color"}) {
-            CHECK_ACCEPTED(
-                job_json(std::string(R"(,"light_model":{"color_control":")") + cc + "\"}"));
+            CHECK_ACCEPTED(job_json(std::string(R"(,"light_model":{"color_control":")") + cc + "\"}"));
         }
         for (const char* f : {"front", "back", "front_and_back"}) {
-            for (const char* m :
-                 {"emission", "ambient", "diffuse", "specular", "ambient_and_diffuse"}) {
-                const std::string cm =
-                    std::string(R"({"face":")") + f + R"(","mode":")" + m + "\"}";
+            for (const char* m : {"emission", "ambient", "diffuse", "specular", "ambient_and_diffuse"}) {
+                const std::string cm = std::string(R"({"face":")") + f + R"(","mode":")" + m + "\"}";
                 CHECK_ACCEPTED(colored_json("", cm));
             }
         }
@@ -331,22 +292,19 @@ TEST_CASE("enumerations take only their documented names", "[protocol]") {
 TEST_CASE("unorm8 output needs clamping", "[protocol]") {
     CHECK_INVALID(job_json(R"(,"output":{"format":"unorm8","clamp":false})"), "output.format",
                   "unorm8 colors need clamped output");
-    CHECK_INVALID(job_json(R"(,"output":{"clamp":false,"format":"unorm8"})"), "output.format",
-                  "clamp");
+    CHECK_INVALID(job_json(R"(,"output":{"clamp":false,"format":"unorm8"})"), "output.format", "clamp");
     CHECK_ACCEPTED(job_json(R"(,"output":{"format":"float32","clamp":false})"));
 }
 
 TEST_CASE("health, info and stats take no job fields", "[protocol]") {
-    CHECK_INVALID(R"({"id":1,"op":"health","lights":[]})", "lights",
-                  R"(op "health" takes no job fields)");
+    CHECK_INVALID(R"({"id":1,"op":"health","lights":[]})", "lights", R"(op "health" takes no job fields)");
     CHECK_INVALID(R"({"id":1,"op":"info","mesh":{"positions":[],"normals":[]}})", "mesh",
                   R"(op "info" takes no job fields)");
-    CHECK_INVALID(R"({"op":"stats","id":1,"normalize":true})", "normalize",
-                  R"(op "stats" takes no job fields)");
+    CHECK_INVALID(R"({"op":"stats","id":1,"normalize":true})", "normalize", R"(op "stats" takes no job fields)");
     SECTION("with none they are accepted, with no job") {
-        for (const auto& [text, op] : {std::pair{R"({"id":1,"op":"health"})", op_kind::health},
-                                       std::pair{R"({"op":"info","id":"x"})", op_kind::info},
-                                       std::pair{R"({"op":"stats"})", op_kind::stats}}) {
+        for (const auto& [text, op] :
+             {std::pair{R"({"id":1,"op":"health"})", op_kind::health},
+              std::pair{R"({"op":"info","id":"x"})", op_kind::info}, std::pair{R"({"op":"stats"})", op_kind::stats}}) {
             INFO(text);
             const request r = decode(text);
             CHECK(r.op == op);
@@ -360,8 +318,7 @@ TEST_CASE("too many lights or vertices is too_large", "[protocol]") {
     limits.max_lights = 2;
     limits.max_vertices = 2;
     const std::string two_vertices = R"({"positions":[0,0,0, 1,1,1],"normals":[0,0,1, 0,0,1]})";
-    const std::string three_vertices =
-        R"({"positions":[0,0,0, 1,1,1, 2,2,2],"normals":[0,0,1, 0,0,1, 0,0,1]})";
+    const std::string three_vertices = R"({"positions":[0,0,0, 1,1,1, 2,2,2],"normals":[0,0,1, 0,0,1, 0,0,1]})";
 
     auto e = decode_error(job_json(R"(,"lights":[{},{},{}])"), limits);
     REQUIRE(e);
@@ -393,18 +350,16 @@ TEST_CASE("what is not a JSON object request is refused", "[protocol]") {
 }
 
 TEST_CASE("the id is a string or a number", "[protocol]") {
-    CHECK_INVALID(R"({"id":[1],"op":"health"})", "id",
-                  "expected a string or a number, got an array");
+    CHECK_INVALID(R"({"id":[1],"op":"health"})", "id", "expected a string or a number, got an array");
     CHECK_INVALID(R"({"id":{"n":1},"op":"health"})", "id", "got an object");
     CHECK_INVALID(R"({"id":true,"op":"health"})", "id", "got true or false");
     CHECK_INVALID(R"({"id":null,"op":"health"})", "id", "got null");
 
     SECTION("the id is known to an error that comes after it") {
         std::string id = "null";
-        CHECK_THROWS_AS(decode_json_request(
-                            job_json(lights_json(4, R"({"spot_cutoff":95})"), "", R"({"id":"q7",)"),
-                            false, {}, id),
-                        error);
+        CHECK_THROWS_AS(
+            decode_json_request(job_json(lights_json(4, R"({"spot_cutoff":95})"), "", R"({"id":"q7",)"), false, {}, id),
+            error);
         CHECK(id == "\"q7\"");
         id = "null";
         CHECK_THROWS_AS(decode_json_request(R"({"op":"lite","id":-12.5})", false, {}, id), error);
@@ -430,15 +385,14 @@ TEST_CASE("valid edge cases are accepted", "[protocol]") {
         CHECK(r.job->mesh.vertex_count == 0);
     }
     SECTION("0 vertices with color material and (no) colors") {
-        const request r = decode(job_json(R"(,"color_material":{"mode":"emission"})",
-                                          R"({"positions":[],"normals":[],"colors":[]})"));
+        const request r = decode(
+            job_json(R"(,"color_material":{"mode":"emission"})", R"({"positions":[],"normals":[],"colors":[]})"));
         CHECK(r.job->mesh.vertex_count == 0);
         CHECK(r.job->scene.color_material.has_value());
     }
     SECTION("fields in any order, mesh last") {
-        const request r =
-            decode(R"({"lights":[{"spot_cutoff":90}],"op":"light","normalize":true,"id":"z",)"
-                   R"("mesh":{"normals":[0,1,0],"positions":[4,5,6]}})");
+        const request r = decode(R"({"lights":[{"spot_cutoff":90}],"op":"light","normalize":true,"id":"z",)"
+                                 R"("mesh":{"normals":[0,1,0],"positions":[4,5,6]}})");
         CHECK(r.id == "\"z\"");
         CHECK(r.job->scene.normalize);
         CHECK(r.job->mesh.position_data()[0] == 4.0f);
@@ -447,8 +401,7 @@ TEST_CASE("valid edge cases are accepted", "[protocol]") {
 }
 
 TEST_CASE("light i takes GL's defaults for light i", "[protocol]") {
-    const request r =
-        decode(job_json(R"(,"lights":[{},{},{"diffuse":[0,0.5,0,1]},{"specular":[1,0,0,1]}])"));
+    const request r = decode(job_json(R"(,"lights":[{},{},{"diffuse":[0,0.5,0,1]},{"specular":[1,0,0,1]}])"));
     const auto& l = r.job->scene.lights;
     REQUIRE(l.size() == 4);
     CHECK(l[0].diffuse == glm::vec4(1.0f));
@@ -471,8 +424,7 @@ TEST_CASE("light i takes GL's defaults for light i", "[protocol]") {
     CHECK(l[3].specular == glm::vec4(1, 0, 0, 1));
 }
 
-TEST_CASE("each material property defaults separately; back defaults to GL, not to front",
-          "[protocol]") {
+TEST_CASE("each material property defaults separately; back defaults to GL, not to front", "[protocol]") {
     const request r = decode(job_json(
         R"(,"material":{"front":{"diffuse":[1,0,0,1],"shininess":7,"specular":[1,1,1,1]},"back":{"ambient":[0,0,1,1]}})"));
     const scene& s = r.job->scene;
@@ -684,9 +636,8 @@ TEST_CASE("validate_finite names the first non-finite element", "[protocol]") {
     std::vector<float> v(12, 0.5f);
     CHECK_NOTHROW(validate_finite(v, "mesh.normals"));
     CHECK_NOTHROW(validate_finite({}, "mesh.normals"));
-    for (float bad :
-         {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
-          -std::numeric_limits<float>::infinity()}) {
+    for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                      -std::numeric_limits<float>::infinity()}) {
         INFO("value " << bad);
         v[7] = bad;
         try {
@@ -695,8 +646,7 @@ TEST_CASE("validate_finite names the first non-finite element", "[protocol]") {
         } catch (const error& e) {
             CHECK(e.code() == error_code::invalid_argument);
             CHECK(e.field() == "mesh.normals[7]");
-            CHECK_THAT(std::string(e.what()),
-                       Contains(format_number(bad) + " is not a finite number"));
+            CHECK_THAT(std::string(e.what()), Contains(format_number(bad) + " is not a finite number"));
         }
         v[10] = bad;  // a later one too: the first is named
         try {

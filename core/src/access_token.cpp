@@ -14,8 +14,8 @@ access_token::access_token(std::string value) : value_(std::move(value)) {
     for (std::size_t i = 0; i < value_.size(); ++i) {
         const unsigned char c = static_cast<unsigned char>(value_[i]);
         if (c < 0x21 || c > 0x7e) {
-            throw std::invalid_argument("a token is printable ASCII without spaces; character " + std::to_string(i + 1) +
-                                        " is not");
+            throw std::invalid_argument("a token is printable ASCII without spaces; character " +
+                                        std::to_string(i + 1) + " is not");
         }
     }
 }
@@ -27,7 +27,8 @@ access_token access_token::from_file(const std::string& path) {
     const std::size_t cap = max_length + 3;  // room to see a line too long, and a CRLF
     char c;
     while (text.size() < cap && in.get(c)) text.push_back(c);
-    if (text.size() == cap) throw std::runtime_error("token file " + path + ": longer than " + std::to_string(max_length) + " characters");
+    if (text.size() == cap)
+        throw std::runtime_error("token file " + path + ": longer than " + std::to_string(max_length) + " characters");
     if (!text.empty() && text.back() == '\n') text.pop_back();
     if (!text.empty() && text.back() == '\r') text.pop_back();
     if (text.empty()) throw std::runtime_error("token file " + path + ": empty");

@@ -34,17 +34,17 @@ header parse_header(std::span<const unsigned char, header_bytes> b) {
     }
     const std::uint16_t v = get16(b.data() + 4);
     if (v != version) {
-        throw error(error_code::parse_error, "", "binary frame version " + std::to_string(v) +
-                                                    " is not supported (this server speaks version " +
-                                                    std::to_string(version) + ")");
+        throw error(error_code::parse_error, "",
+                    "binary frame version " + std::to_string(v) + " is not supported (this server speaks version " +
+                        std::to_string(version) + ")");
     }
     header h;
     h.section_count = get16(b.data() + 6);
     h.envelope_bytes = get32(b.data() + 8);
     if (h.section_count > max_sections) {
-        throw error(error_code::parse_error, "", "a binary frame has at most " + std::to_string(max_sections) +
-                                                    " sections, this one declares " +
-                                                    std::to_string(h.section_count));
+        throw error(error_code::parse_error, "",
+                    "a binary frame has at most " + std::to_string(max_sections) + " sections, this one declares " +
+                        std::to_string(h.section_count));
     }
     if (get32(b.data() + 12) != 0) throw error(error_code::parse_error, "", "binary frame flags must be 0");
     return h;
@@ -78,13 +78,20 @@ std::string encode_head(const std::vector<section>& sections, std::string_view e
 
 std::string_view to_string(section_kind k) {
     switch (k) {
-        case section_kind::positions: return "positions";
-        case section_kind::normals: return "normals";
-        case section_kind::colors: return "colors";
-        case section_kind::front: return "front";
-        case section_kind::back: return "back";
-        case section_kind::front_secondary: return "front_secondary";
-        case section_kind::back_secondary: return "back_secondary";
+        case section_kind::positions:
+            return "positions";
+        case section_kind::normals:
+            return "normals";
+        case section_kind::colors:
+            return "colors";
+        case section_kind::front:
+            return "front";
+        case section_kind::back:
+            return "back";
+        case section_kind::front_secondary:
+            return "front_secondary";
+        case section_kind::back_secondary:
+            return "back_secondary";
     }
     return "unknown";
 }

@@ -10,7 +10,8 @@ std::string color_difference::describe() const {
            "rgba"[channel] + ": expected " + std::to_string(expected) + ", got " + std::to_string(actual);
 }
 
-color_difference compare(const lit_colors& expected, const lit_colors& actual, const std::vector<std::uint8_t>* ill_conditioned) {
+color_difference compare(const lit_colors& expected, const lit_colors& actual,
+                         const std::vector<std::uint8_t>* ill_conditioned) {
     color_difference d;
     if (expected.vertex_count != actual.vertex_count || expected.format != actual.format) {
         d.mismatch = "different vertex counts or formats (" + std::to_string(expected.vertex_count) + " and " +
@@ -43,10 +44,14 @@ color_difference compare(const lit_colors& expected, const lit_colors& actual, c
             } else {
                 ev = e->as<float>()[i];
                 av = a->as<float>()[i];
-                if (std::isnan(ev) || std::isnan(av)) diff = INFINITY;
-                else if (ev == av) diff = 0.0f;  // equal infinities too
-                else if (std::isinf(ev) || std::isinf(av)) diff = INFINITY;
-                else diff = std::fabs(av - ev) / std::max(1.0f, std::fabs(ev));
+                if (std::isnan(ev) || std::isnan(av))
+                    diff = INFINITY;
+                else if (ev == av)
+                    diff = 0.0f;  // equal infinities too
+                else if (std::isinf(ev) || std::isinf(av))
+                    diff = INFINITY;
+                else
+                    diff = std::fabs(av - ev) / std::max(1.0f, std::fabs(ev));
             }
             if (diff > d.worst) {
                 d.worst = diff;

@@ -2,6 +2,7 @@
 // a cap on what is kept idle so a burst of big jobs does not pin memory.
 #include "fflight/host_buffer.hpp"
 
+#include <sys/mman.h>
 #include <algorithm>
 #include <array>
 #include <bit>
@@ -9,7 +10,6 @@
 #include <cstring>
 #include <mutex>
 #include <new>
-#include <sys/mman.h>
 #include <utility>
 #include <vector>
 

@@ -9,8 +9,8 @@
 #include <cstring>
 #include <limits>
 
-#include <nlohmann/json.hpp>
 #include <simdjson.h>
+#include <nlohmann/json.hpp>
 
 #include "fflight/json_bulk.hpp"
 #include "fflight/validate.hpp"
@@ -19,23 +19,34 @@ namespace fflight {
 
 std::string_view to_string(error_code code) {
     switch (code) {
-        case error_code::parse_error: return "parse_error";
-        case error_code::invalid_argument: return "invalid_argument";
-        case error_code::too_large: return "too_large";
-        case error_code::busy: return "busy";
-        case error_code::unavailable: return "unavailable";
-        case error_code::internal: return "internal";
-        case error_code::unauthorized: return "unauthorized";
+        case error_code::parse_error:
+            return "parse_error";
+        case error_code::invalid_argument:
+            return "invalid_argument";
+        case error_code::too_large:
+            return "too_large";
+        case error_code::busy:
+            return "busy";
+        case error_code::unavailable:
+            return "unavailable";
+        case error_code::internal:
+            return "internal";
+        case error_code::unauthorized:
+            return "unauthorized";
     }
     return "internal";
 }
 
 std::string_view to_string(op_kind op) {
     switch (op) {
-        case op_kind::light: return "light";
-        case op_kind::health: return "health";
-        case op_kind::info: return "info";
-        case op_kind::stats: return "stats";
+        case op_kind::light:
+            return "light";
+        case op_kind::health:
+            return "health";
+        case op_kind::info:
+            return "info";
+        case op_kind::stats:
+            return "stats";
     }
     return "light";
 }
@@ -53,14 +64,20 @@ using simdjson::dom::object;
 
 const char* type_name(element_type t) {
     switch (t) {
-        case element_type::ARRAY: return "an array";
-        case element_type::OBJECT: return "an object";
+        case element_type::ARRAY:
+            return "an array";
+        case element_type::OBJECT:
+            return "an object";
         case element_type::INT64:
         case element_type::UINT64:
-        case element_type::DOUBLE: return "a number";
-        case element_type::STRING: return "a string";
-        case element_type::BOOL: return "true or false";
-        case element_type::NULL_VALUE: return "null";
+        case element_type::DOUBLE:
+            return "a number";
+        case element_type::STRING:
+            return "a string";
+        case element_type::BOOL:
+            return "true or false";
+        case element_type::NULL_VALUE:
+            return "null";
     }
     return "something else";
 }
@@ -69,7 +86,7 @@ const char* type_name(element_type t) {
 // names it: reading a valid job builds no strings. A child points at its
 // parent, so it lives within the parent's scope (a call's arguments).
 class field_path {
-public:
+  public:
     field_path(const char* name) : key_(name) {}
     field_path(std::string_view name) : key_(name) {}
     field_path(const std::string& name) : key_(name) {}
@@ -81,7 +98,7 @@ public:
         return s.empty() ? std::string(key_) : s + "." + std::string(key_);
     }
 
-private:
+  private:
     static constexpr std::size_t no_index = static_cast<std::size_t>(-1);
     field_path(const field_path* parent, std::string_view key, std::size_t index)
         : parent_(parent), key_(key), index_(index) {}
@@ -188,27 +205,42 @@ Enum read_enum(element e, const field_path& path, const std::pair<std::string_vi
 void read_material(element e, const field_path& path, material& m) {
     for (auto [key, v] : read_object(e, path)) {
         const field_path p = path.member(key);
-        if (key == "emission") m.emission = read_vec<4>(v, p);
-        else if (key == "ambient") m.ambient = read_vec<4>(v, p);
-        else if (key == "diffuse") m.diffuse = read_vec<4>(v, p);
-        else if (key == "specular") m.specular = read_vec<4>(v, p);
-        else if (key == "shininess") m.shininess = read_number(v, p);
-        else unknown_field(p);
+        if (key == "emission")
+            m.emission = read_vec<4>(v, p);
+        else if (key == "ambient")
+            m.ambient = read_vec<4>(v, p);
+        else if (key == "diffuse")
+            m.diffuse = read_vec<4>(v, p);
+        else if (key == "specular")
+            m.specular = read_vec<4>(v, p);
+        else if (key == "shininess")
+            m.shininess = read_number(v, p);
+        else
+            unknown_field(p);
     }
 }
 
 void read_light(element e, const field_path& path, light& l) {
     for (auto [key, v] : read_object(e, path)) {
         const field_path p = path.member(key);
-        if (key == "ambient") l.ambient = read_vec<4>(v, p);
-        else if (key == "diffuse") l.diffuse = read_vec<4>(v, p);
-        else if (key == "specular") l.specular = read_vec<4>(v, p);
-        else if (key == "position") l.position = read_vec<4>(v, p);
-        else if (key == "spot_direction") l.spot_direction = read_vec<3>(v, p);
-        else if (key == "spot_exponent") l.spot_exponent = read_number(v, p);
-        else if (key == "spot_cutoff") l.spot_cutoff = read_number(v, p);
-        else if (key == "attenuation") l.attenuation = read_vec<3>(v, p);
-        else unknown_field(p);
+        if (key == "ambient")
+            l.ambient = read_vec<4>(v, p);
+        else if (key == "diffuse")
+            l.diffuse = read_vec<4>(v, p);
+        else if (key == "specular")
+            l.specular = read_vec<4>(v, p);
+        else if (key == "position")
+            l.position = read_vec<4>(v, p);
+        else if (key == "spot_direction")
+            l.spot_direction = read_vec<3>(v, p);
+        else if (key == "spot_exponent")
+            l.spot_exponent = read_number(v, p);
+        else if (key == "spot_cutoff")
+            l.spot_cutoff = read_number(v, p);
+        else if (key == "attenuation")
+            l.attenuation = read_vec<3>(v, p);
+        else
+            unknown_field(p);
     }
 }
 
@@ -229,8 +261,7 @@ void read_lights(element e, const decode_limits& limits, std::vector<light>& lig
 }
 
 constexpr std::pair<std::string_view, color_control> color_control_names[] = {
-    {"single_color", color_control::single_color},
-    {"separate_specular_color", color_control::separate_specular_color}};
+    {"single_color", color_control::single_color}, {"separate_specular_color", color_control::separate_specular_color}};
 constexpr std::pair<std::string_view, face> face_names[] = {
     {"front", face::front}, {"back", face::back}, {"front_and_back", face::front_and_back}};
 constexpr std::pair<std::string_view, color_material_mode> mode_names[] = {
@@ -270,36 +301,50 @@ bool read_scene_field(std::string_view key, element v, scene& s, const decode_li
         s.rescale_normal = read_bool(v, p);
     } else if (key == "material") {
         for (auto [k, m] : read_object(v, p)) {
-            if (k == "front") read_material(m, "material.front", s.front);
-            else if (k == "back") read_material(m, "material.back", s.back);
-            else unknown_field(p.member(k));
+            if (k == "front")
+                read_material(m, "material.front", s.front);
+            else if (k == "back")
+                read_material(m, "material.back", s.back);
+            else
+                unknown_field(p.member(k));
         }
     } else if (key == "lights") {
         read_lights(v, limits, s.lights);
     } else if (key == "light_model") {
         for (auto [k, x] : read_object(v, p)) {
             const field_path q = p.member(k);
-            if (k == "ambient") s.light_model.ambient = read_vec<4>(x, q);
-            else if (k == "local_viewer") s.light_model.local_viewer = read_bool(x, q);
-            else if (k == "two_side") s.light_model.two_side = read_bool(x, q);
-            else if (k == "color_control") s.light_model.color_control = read_enum(x, q, color_control_names);
-            else unknown_field(q);
+            if (k == "ambient")
+                s.light_model.ambient = read_vec<4>(x, q);
+            else if (k == "local_viewer")
+                s.light_model.local_viewer = read_bool(x, q);
+            else if (k == "two_side")
+                s.light_model.two_side = read_bool(x, q);
+            else if (k == "color_control")
+                s.light_model.color_control = read_enum(x, q, color_control_names);
+            else
+                unknown_field(q);
         }
     } else if (key == "color_material") {
         color_material cm;
         for (auto [k, x] : read_object(v, p)) {
             const field_path q = p.member(k);
-            if (k == "face") cm.face = read_enum(x, q, face_names);
-            else if (k == "mode") cm.mode = read_enum(x, q, mode_names);
-            else unknown_field(q);
+            if (k == "face")
+                cm.face = read_enum(x, q, face_names);
+            else if (k == "mode")
+                cm.mode = read_enum(x, q, mode_names);
+            else
+                unknown_field(q);
         }
         s.color_material = cm;
     } else if (key == "output") {
         for (auto [k, x] : read_object(v, p)) {
             const field_path q = p.member(k);
-            if (k == "clamp") s.output.clamp = read_bool(x, q);
-            else if (k == "format") s.output.format = read_enum(x, q, format_names);
-            else unknown_field(q);
+            if (k == "clamp")
+                s.output.clamp = read_bool(x, q);
+            else if (k == "format")
+                s.output.format = read_enum(x, q, format_names);
+            else
+                unknown_field(q);
         }
     } else {
         return false;
@@ -311,10 +356,14 @@ mesh read_mesh(element e, const decode_limits& limits) {
     element positions, normals, colors;
     bool has_positions = false, has_normals = false, has_colors = false;
     for (auto [key, v] : read_object(e, "mesh")) {
-        if (key == "positions") positions = v, has_positions = true;
-        else if (key == "normals") normals = v, has_normals = true;
-        else if (key == "colors") colors = v, has_colors = true;
-        else unknown_field(field_path("mesh").member(key));
+        if (key == "positions")
+            positions = v, has_positions = true;
+        else if (key == "normals")
+            normals = v, has_normals = true;
+        else if (key == "colors")
+            colors = v, has_colors = true;
+        else
+            unknown_field(field_path("mesh").member(key));
     }
     if (!has_positions) fail("mesh.positions", "required (3 numbers per vertex)");
     if (!has_normals) fail("mesh.normals", "required (3 numbers per vertex)");
@@ -385,8 +434,10 @@ std::string id_text(element e) {
         case element_type::STRING:
         case element_type::INT64:
         case element_type::UINT64:
-        case element_type::DOUBLE: return simdjson::minify(e);
-        default: wrong_type("id", "a string or a number", e);
+        case element_type::DOUBLE:
+            return simdjson::minify(e);
+        default:
+            wrong_type("id", "a string or a number", e);
     }
 }
 
@@ -420,7 +471,8 @@ request decode_request(element root, const decode_limits& limits, std::string& i
     for (auto [key, v] : o) {
         if (key == "id" || key == "op" || key == "token") continue;
         if (key == "mesh") {
-            if (binary_mesh) fail("mesh", "in a binary frame the vertex arrays travel as sections, not in the envelope");
+            if (binary_mesh)
+                fail("mesh", "in a binary frame the vertex arrays travel as sections, not in the envelope");
             if (r.op == op_kind::light) j->mesh = read_mesh(v, limits);
             has_mesh = true;
         } else if (!read_scene_field(key, v, j->scene, limits)) {
@@ -522,8 +574,10 @@ void append_colors(std::string& out, std::string_view name, const host_buffer& b
     out += ",\"";
     out += name;
     out += "\":";
-    if (c.format == color_format::unorm8) append_json_bytes(out, b.as<unsigned char>(), 4 * c.vertex_count);
-    else append_json_floats(out, b.as<float>(), 4 * c.vertex_count);
+    if (c.format == color_format::unorm8)
+        append_json_bytes(out, b.as<unsigned char>(), 4 * c.vertex_count);
+    else
+        append_json_floats(out, b.as<float>(), 4 * c.vertex_count);
 }
 
 nlohmann::json stats_json(const response& r) {
@@ -658,12 +712,18 @@ job_stats read_stats(element e, std::size_t& vertices) {
     for (auto [key, v] : read_object(e, "stats")) {
         std::uint64_t u = 0;
         std::string_view str;
-        if (key == "device" && !v.get_string().get(str)) s.device = std::string(str);
-        else if (v.get_uint64().get(u)) continue;
-        else if (key == "queue_us") s.queue_us = u;
-        else if (key == "compute_us") s.compute_us = u;
-        else if (key == "batch_size") s.batch_size = u;
-        else if (key == "vertices") vertices = u;
+        if (key == "device" && !v.get_string().get(str))
+            s.device = std::string(str);
+        else if (v.get_uint64().get(u))
+            continue;
+        else if (key == "queue_us")
+            s.queue_us = u;
+        else if (key == "compute_us")
+            s.compute_us = u;
+        else if (key == "batch_size")
+            s.batch_size = u;
+        else if (key == "vertices")
+            vertices = u;
     }
     return s;
 }
@@ -699,9 +759,9 @@ response read_response(element root, lit_colors* binary_colors) {
             element x;
             std::string_view code;
             if (!e["code"].get(x) && !x.get_string().get(code)) {
-                for (error_code c : {error_code::parse_error, error_code::invalid_argument, error_code::too_large,
-                                     error_code::busy, error_code::unavailable, error_code::internal,
-                                     error_code::unauthorized}) {
+                for (error_code c :
+                     {error_code::parse_error, error_code::invalid_argument, error_code::too_large, error_code::busy,
+                      error_code::unavailable, error_code::internal, error_code::unauthorized}) {
                     if (to_string(c) == code) r.code = c;
                 }
             }
@@ -800,8 +860,8 @@ request decode_json_request(std::string_view text, bool padded, const decode_lim
             object o;
             element op;
             std::string_view op_name = "light";
-            if (parse_envelope(split->envelope, root, o) &&
-                (o["op"].get(op) || !op.get_string().get(op_name)) && op_name == "light") {
+            if (parse_envelope(split->envelope, root, o) && (o["op"].get(op) || !op.get_string().get(op_name)) &&
+                op_name == "light") {
                 return decode_request(root, limits, id, &split->vertices);
             }
         }
@@ -816,11 +876,13 @@ binary_layout check_binary_request(const std::vector<binary::section>& sections,
     for (const binary::section& s : sections) {
         const auto k = static_cast<std::uint32_t>(s.kind);
         if (k < 1 || k > 3) {
-            fail("sections", "section kind " + std::to_string(k) + " is not one of a request's (1 positions, 2 normals, 3 colors)");
+            fail("sections",
+                 "section kind " + std::to_string(k) + " is not one of a request's (1 positions, 2 normals, 3 colors)");
         }
         const std::string name(binary::to_string(s.kind));
         if (seen[k]) fail("mesh." + name, "given twice");
-        if (s.format != binary::section_format::float32) fail("mesh." + name, "a request's arrays are float32 (format 1)");
+        if (s.format != binary::section_format::float32)
+            fail("mesh." + name, "a request's arrays are float32 (format 1)");
         seen[k] = true;
         bytes[k] = s.bytes;
     }
@@ -829,9 +891,9 @@ binary_layout check_binary_request(const std::vector<binary::section>& sections,
     if (bytes[1] % 12 != 0) fail("mesh.positions", std::to_string(bytes[1]) + " bytes is not 12 per vertex");
     layout.vertices = bytes[1] / 12;
     if (layout.vertices > limits.max_vertices) {
-        throw error(error_code::too_large, "mesh.positions",
-                    std::to_string(layout.vertices) + " vertices is over the limit of " +
-                        std::to_string(limits.max_vertices));
+        throw error(
+            error_code::too_large, "mesh.positions",
+            std::to_string(layout.vertices) + " vertices is over the limit of " + std::to_string(limits.max_vertices));
     }
     if (bytes[2] != bytes[1]) {
         fail("mesh.normals", std::to_string(bytes[2]) + " bytes, but positions has " + std::to_string(bytes[1]));
@@ -894,21 +956,23 @@ json_text encode_json_response_pooled(const response& r) {
     // pool twice the size it needs.
     const std::size_t per_value = c.format == color_format::unorm8 ? 4 : 16;
     std::size_t arrays_present = 0;
-    for (const host_buffer* b : {&c.front, &c.back, &c.front_secondary, &c.back_secondary}) arrays_present += !b->empty();
+    for (const host_buffer* b : {&c.front, &c.back, &c.front_secondary, &c.back_secondary})
+        arrays_present += !b->empty();
     t.buffer = host_buffer(256 + r.id.size() + stats.size() + arrays_present * (32 + n * per_value));
     char* const base = t.buffer.as<char>();
     char* p = write_text(base, "{\"id\":");
     p = write_text(p, r.id);
     p = write_text(p, ",\"ok\":true");
     if (c.format == color_format::unorm8) p = write_text(p, ",\"format\":\"unorm8\"");
-    const std::pair<std::string_view, const host_buffer*> arrays[] = {
-        {",\"front\":", &c.front}, {",\"back\":", &c.back},
-        {",\"front_secondary\":", &c.front_secondary}, {",\"back_secondary\":", &c.back_secondary}};
+    const std::pair<std::string_view, const host_buffer*> arrays[] = {{",\"front\":", &c.front},
+                                                                      {",\"back\":", &c.back},
+                                                                      {",\"front_secondary\":", &c.front_secondary},
+                                                                      {",\"back_secondary\":", &c.back_secondary}};
     for (const auto& [name, b] : arrays) {
         if (b->empty()) continue;
         p = write_text(p, name);
         p = c.format == color_format::unorm8 ? write_json_bytes(p, b->as<unsigned char>(), n)
-                                              : write_json_floats(p, b->as<float>(), n);
+                                             : write_json_floats(p, b->as<float>(), n);
     }
     p = write_text(p, ",\"stats\":");
     p = write_text(p, stats);
@@ -928,8 +992,8 @@ binary_message encode_binary_response(const response& r) {
     std::vector<binary::section> table;
     if (r.ok && r.op == op_kind::light && r.colors) {
         const lit_colors& c = *r.colors;
-        const auto format = c.format == color_format::float32 ? binary::section_format::float32
-                                                              : binary::section_format::unorm8;
+        const auto format =
+            c.format == color_format::float32 ? binary::section_format::float32 : binary::section_format::unorm8;
         const std::size_t bytes = c.vertex_count * lit_colors::bytes_per_vertex(c.format);
         const std::pair<binary::section_kind, const host_buffer*> parts[] = {
             {binary::section_kind::front, &c.front},
@@ -951,7 +1015,8 @@ scene decode_scene(std::string_view json) {
     object o;
     if (root.get_object().get(o)) fail("", "a scene file is a JSON object");
     scene s;
-    const decode_limits limits{std::numeric_limits<std::size_t>::max(), std::numeric_limits<std::size_t>::max(), nullptr};
+    const decode_limits limits{std::numeric_limits<std::size_t>::max(), std::numeric_limits<std::size_t>::max(),
+                               nullptr};
     for (auto [key, v] : o) {
         if (key == "id") continue;
         if (key == "op") {

@@ -46,7 +46,8 @@ const char* skip_value(const char* p, const char* end) {
                 if (!p) return nullptr;
                 continue;
             }
-            if (c == '{' || c == '[') ++depth;
+            if (c == '{' || c == '[')
+                ++depth;
             else if (c == '}' || c == ']') {
                 if (--depth == 0) return p + 1;
             }
@@ -118,8 +119,7 @@ std::uint64_t load8(const char* p, const char* end) {
 // byte's top bit is set by +0x46 above '9' and by -0x30 below '0' (carries and
 // borrows only run upwards from a byte that is not a digit, after the first).
 int leading_digits(std::uint64_t w) {
-    const std::uint64_t not_digit =
-        ((w + 0x4646464646464646) | (w - 0x3030303030303030)) & 0x8080808080808080;
+    const std::uint64_t not_digit = ((w + 0x4646464646464646) | (w - 0x3030303030303030)) & 0x8080808080808080;
     return not_digit ? __builtin_ctzll(not_digit) / 8 : 8;
 }
 
@@ -194,7 +194,7 @@ bool parse_any_number(const char*& p, const char* end, double& value) {
     if (n == 0) return false;
     if (*q == '0' && n > 1) return false;  // "01"
     std::uint64_t mantissa = 0;
-    int digits = 0;  // digits read into mantissa, bar a lone leading "0": at most 19 fit
+    int digits = 0;    // digits read into mantissa, bar a lone leading "0": at most 19 fit
     int exponent = 0;  // of the last digit read into mantissa
     bool integer = true;
     bool exact_mantissa = true;
@@ -305,7 +305,7 @@ namespace {
 
 // Where one of the named arrays is in the text.
 struct array_text {
-    const char* open = nullptr;  // its '[', nullptr when absent
+    const char* open = nullptr;   // its '[', nullptr when absent
     const char* close = nullptr;  // its ']'
     std::size_t count = 0;
 };

@@ -74,11 +74,16 @@ void put_material(glm::vec4* at, const material& m) {
 
 int color_material_code(color_material_mode m) {
     switch (m) {
-        case color_material_mode::emission: return FFL_CM_EMISSION;
-        case color_material_mode::ambient: return FFL_CM_AMBIENT;
-        case color_material_mode::diffuse: return FFL_CM_DIFFUSE;
-        case color_material_mode::specular: return FFL_CM_SPECULAR;
-        case color_material_mode::ambient_and_diffuse: return FFL_CM_AMBIENT_AND_DIFFUSE;
+        case color_material_mode::emission:
+            return FFL_CM_EMISSION;
+        case color_material_mode::ambient:
+            return FFL_CM_AMBIENT;
+        case color_material_mode::diffuse:
+            return FFL_CM_DIFFUSE;
+        case color_material_mode::specular:
+            return FFL_CM_SPECULAR;
+        case color_material_mode::ambient_and_diffuse:
+            return FFL_CM_AMBIENT_AND_DIFFUSE;
     }
     return FFL_CM_EMISSION;
 }

@@ -7,7 +7,8 @@ namespace fflight::cl {
 const char* error_name(cl_int status) {
     switch (status) {
 #define FFL_CASE(x) \
-    case x: return #x;
+    case x:         \
+        return #x;
         FFL_CASE(CL_SUCCESS)
         FFL_CASE(CL_DEVICE_NOT_FOUND)
         FFL_CASE(CL_DEVICE_NOT_AVAILABLE)
@@ -50,8 +51,10 @@ const char* error_name(cl_int status) {
         FFL_CASE(CL_INVALID_DEVICE_PARTITION_COUNT)
         FFL_CASE(CL_DEVICE_PARTITION_FAILED)
 #undef FFL_CASE
-        case -1001: return "CL_PLATFORM_NOT_FOUND_KHR (no OpenCL platform is installed)";
-        default: return "unknown OpenCL error";
+        case -1001:
+            return "CL_PLATFORM_NOT_FOUND_KHR (no OpenCL platform is installed)";
+        default:
+            return "unknown OpenCL error";
     }
 }
 

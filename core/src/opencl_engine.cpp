@@ -3,12 +3,12 @@
 
 #include <algorithm>
 #include <cctype>
-#include <cstdlib>
+#include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <future>
 #include <stdexcept>
-#include <chrono>
 #include <thread>
 
 #include "layout.h"
@@ -73,7 +73,8 @@ std::pair<std::string, unsigned> parse_device_spec(const std::string& spec) {
     std::string rest = spec.substr(colon + 6);
     unsigned units = 1;
     if (!rest.empty()) {
-        if (rest[0] != '=' || rest.size() < 2) throw std::runtime_error("devices: expected ':split' or ':split=K' in '" + spec + "'");
+        if (rest[0] != '=' || rest.size() < 2)
+            throw std::runtime_error("devices: expected ':split' or ':split=K' in '" + spec + "'");
         units = static_cast<unsigned>(std::stoul(rest.substr(1)));
         if (units == 0) throw std::runtime_error("devices: ':split=0' is not a size");
     }
@@ -101,7 +102,8 @@ std::vector<cl_device_id> select_devices(cl_platform_id platform, const std::str
         std::size_t pos = 0;
         while (pos < selection.size()) {
             const auto comma = selection.find(',', pos);
-            const std::string item = selection.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+            const std::string item =
+                selection.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
             if (!item.empty()) {
                 const unsigned long index = std::stoul(item);
                 if (index >= all.size()) {
@@ -312,10 +314,9 @@ cl::handle<cl_program> opencl_engine::build_program(program_key key) const {
     // no ABI is crossed. PoCL refuses -Wno-psabi, so all warnings go, but not
     // for kernels read from FFLIGHT_KERNEL_DIR (kernel development).
     const bool quiet = kernel_dir().empty();
-    const std::string options = std::string(quiet ? "-w " : "") +
-                                "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
-                                " -DFFL_FEATURES=" + std::to_string(key.features) +
-                                " -DFFL_UNORM8=" + std::to_string(key.unorm8 ? 1 : 0);
+    const std::string options =
+        std::string(quiet ? "-w " : "") + "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
+        " -DFFL_FEATURES=" + std::to_string(key.features) + " -DFFL_UNORM8=" + std::to_string(key.unorm8 ? 1 : 0);
     status = clBuildProgram(program.get(), static_cast<cl_uint>(device_ids_.size()), device_ids_.data(),
                             options.c_str(), nullptr, nullptr);
     if (status != CL_SUCCESS) {
@@ -622,7 +623,8 @@ double opencl_engine::benchmark_kernel(std::size_t device, job& j, lit_colors& o
     auto make_buffers = [&](cl::handle<cl_mem>* mem) {
         for (int a = 0; a < 10; ++a) {
             const cl_mem_flags flags = copy ? CL_MEM_READ_WRITE : (CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR);
-            mem[a].reset(clCreateBuffer(context_.get(), flags, arrays[a].bytes, copy ? nullptr : arrays[a].host, &status));
+            mem[a].reset(
+                clCreateBuffer(context_.get(), flags, arrays[a].bytes, copy ? nullptr : arrays[a].host, &status));
             cl::check(status, "clCreateBuffer");
             cl_mem m = mem[a].get();
             cl::check(clSetKernelArg(kernel, static_cast<cl_uint>(a), sizeof(cl_mem), &m), "clSetKernelArg");
@@ -637,8 +639,8 @@ double opencl_engine::benchmark_kernel(std::size_t device, job& j, lit_colors& o
         if (copy) {
             for (int a = 0; a < 10; ++a) {
                 if (arrays[a].output) continue;
-                cl::check(clEnqueueWriteBuffer(d.queue.get(), mem[a].get(), CL_FALSE, 0, arrays[a].bytes, arrays[a].host,
-                                               0, nullptr, nullptr),
+                cl::check(clEnqueueWriteBuffer(d.queue.get(), mem[a].get(), CL_FALSE, 0, arrays[a].bytes,
+                                               arrays[a].host, 0, nullptr, nullptr),
                           "clEnqueueWriteBuffer");
             }
         }

@@ -24,9 +24,12 @@ struct draw {
     }
     float exponent() {
         switch (pick(4)) {
-            case 0: return 0.0f;
-            case 1: return 128.0f;
-            default: return uniform(0.5f, 64.0f);
+            case 0:
+                return 0.0f;
+            case 1:
+                return 128.0f;
+            default:
+                return uniform(0.5f, 64.0f);
         }
     }
 };
@@ -79,8 +82,8 @@ light random_light(draw& d, std::size_t index, bool mesa_safe) {
         l.spot_exponent = d.exponent();
     }
     if (positional && d.chance(0.6)) {
-        l.attenuation = glm::vec3(d.chance(0.8) ? d.uniform(0.2f, 2.0f) : 0.0f, d.uniform(0.0f, 0.5f),
-                                  d.uniform(0.0f, 0.2f));
+        l.attenuation =
+            glm::vec3(d.chance(0.8) ? d.uniform(0.2f, 2.0f) : 0.0f, d.uniform(0.0f, 0.5f), d.uniform(0.0f, 0.2f));
         if (l.attenuation[0] == 0.0f) l.attenuation[2] += 0.05f;  // never all zero
         if (mesa_safe && l.attenuation[0] == 0.0f) l.attenuation[0] = 0.1f;
     }
@@ -99,7 +102,8 @@ job random_job(std::mt19937_64& rng, const random_scene_options& options) {
     s.front = random_material(d);
     s.back = random_material(d);
     const std::size_t lights =
-        options.min_lights + static_cast<std::size_t>(d.pick(static_cast<int>(options.max_lights - options.min_lights + 1)));
+        options.min_lights +
+        static_cast<std::size_t>(d.pick(static_cast<int>(options.max_lights - options.min_lights + 1)));
     for (std::size_t i = 0; i < lights; ++i) s.lights.push_back(random_light(d, i, options.mesa_safe));
     s.light_model.ambient = d.color(0.0f, 0.4f);
     s.light_model.local_viewer = d.chance(0.5);
@@ -115,7 +119,8 @@ job random_job(std::mt19937_64& rng, const random_scene_options& options) {
         // Mesa computes 0^0 wrongly for attenuated and spot lights.
         bool attenuated_or_spot = false;
         for (const light& l : s.lights) {
-            attenuated_or_spot |= l.position.w != 0.0f && (l.attenuation != glm::vec3(1, 0, 0) || l.spot_cutoff != 180.0f);
+            attenuated_or_spot |=
+                l.position.w != 0.0f && (l.attenuation != glm::vec3(1, 0, 0) || l.spot_cutoff != 180.0f);
         }
         if (attenuated_or_spot) {
             if (s.front.shininess == 0.0f) s.front.shininess = d.uniform(1.0f, 64.0f);

@@ -41,10 +41,18 @@ material_d effective_material(const scene& s, face f, const glm::vec4& vertex_co
     if (!s.color_material || !s.color_material->applies_to(f)) return d;
     const dvec4 c(vertex_color);
     switch (s.color_material->mode) {
-        case color_material_mode::emission: d.emission = c; break;
-        case color_material_mode::ambient: d.ambient = c; break;
-        case color_material_mode::diffuse: d.diffuse = c; break;
-        case color_material_mode::specular: d.specular = c; break;
+        case color_material_mode::emission:
+            d.emission = c;
+            break;
+        case color_material_mode::ambient:
+            d.ambient = c;
+            break;
+        case color_material_mode::diffuse:
+            d.diffuse = c;
+            break;
+        case color_material_mode::specular:
+            d.specular = c;
+            break;
         case color_material_mode::ambient_and_diffuse:
             d.ambient = c;
             d.diffuse = c;
@@ -77,7 +85,7 @@ face_color light_face(const scene& s, const material_d& m, const dvec3& V, const
         if (P.w != 0.0) {
             const dvec3 to_light = dvec3(P) / P.w - V;
             const double d = std::sqrt(glm::dot(to_light, to_light));  // unnormalized distance
-            VP = d > 0.0 ? to_light / d : dvec3(0.0);                   // at the light: VP = 0
+            VP = d > 0.0 ? to_light / d : dvec3(0.0);                  // at the light: VP = 0
             const dvec3 k(l.attenuation);
             const double denominator = k[0] + k[1] * d + k[2] * d * d;
             att = denominator > 0.0 ? 1.0 / denominator : std::numeric_limits<double>::infinity();

@@ -11,7 +11,9 @@ request_handler::request_handler(fflight::dispatcher& d, decode_limits limits, s
 health_status request_handler::health() const {
     const service_state s = state();
     return {true, s == service_state::ready,
-            s == service_state::ready ? "ready" : s == service_state::starting ? "starting" : "draining"};
+            s == service_state::ready      ? "ready"
+            : s == service_state::starting ? "starting"
+                                           : "draining"};
 }
 
 void request_handler::handle_json(std::string_view text, bool padded, reply done, bool received_while_ready) {
@@ -51,10 +53,18 @@ void request_handler::handle(request&& r, reply done) {
     out.id = r.id;
     out.op = r.op;
     switch (r.op) {
-        case op_kind::health: out.body = health(); break;
-        case op_kind::info: out.body = info_; break;
-        case op_kind::stats: out.body = stats_source_ ? stats_source_() : stats_snapshot{}; break;
-        case op_kind::light: run_light(std::move(r), std::move(done)); return;
+        case op_kind::health:
+            out.body = health();
+            break;
+        case op_kind::info:
+            out.body = info_;
+            break;
+        case op_kind::stats:
+            out.body = stats_source_ ? stats_source_() : stats_snapshot{};
+            break;
+        case op_kind::light:
+            run_light(std::move(r), std::move(done));
+            return;
     }
     done(std::move(out));
 }
@@ -104,7 +114,8 @@ void request_handler::run_light(request&& r, reply done) {
                   "the job queue is full (" + std::to_string(dispatcher_.queued_jobs()) + " jobs, " +
                       std::to_string(dispatcher_.pending_vertices()) + " vertices pending): retry later")));
     } else if (admitted == fflight::dispatcher::admission::stopped) {
-        (*reply_ptr)(response::failure(id, op_kind::light, error(error_code::unavailable, "", "the server is shutting down")));
+        (*reply_ptr)(
+            response::failure(id, op_kind::light, error(error_code::unavailable, "", "the server is shutting down")));
     }
 }
 

@@ -3,9 +3,9 @@
 
 #include <bit>
 #include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <cmath>
 #include <string_view>
 
 #include "fflight/error.hpp"
@@ -45,8 +45,8 @@ template <int N>
 void check_finite(const glm::vec<N, float>& v, std::string_view path, std::string_view field = {}) {
     for (int i = 0; i < N; ++i) {
         if (!std::isfinite(v[i])) {
-            fail(join(path, field), "component " + std::to_string(i) + " is " + format_number(v[i]) +
-                                        ", not a finite number");
+            fail(join(path, field),
+                 "component " + std::to_string(i) + " is " + format_number(v[i]) + ", not a finite number");
         }
     }
 }
@@ -78,8 +78,8 @@ void validate_light(const light& l, std::string_view path) {
     check_finite(l.attenuation, path, "attenuation");
     for (int i = 0; i < 3; ++i) {
         if (l.attenuation[i] < 0.0f) {
-            fail(join(path, "attenuation"), "coefficient " + std::to_string(i) + " is " +
-                                                format_number(l.attenuation[i]) + ", below 0");
+            fail(join(path, "attenuation"),
+                 "coefficient " + std::to_string(i) + " is " + format_number(l.attenuation[i]) + ", below 0");
         }
     }
     if (l.attenuation == glm::vec3(0.0f)) {
@@ -91,8 +91,8 @@ void validate_modelview(const glm::mat4& m) {
     for (int c = 0; c < 4; ++c) {
         for (int r = 0; r < 4; ++r) {
             if (!std::isfinite(m[c][r])) {
-                fail("modelview", "element " + std::to_string(c * 4 + r) + " is " +
-                                      format_number(m[c][r]) + ", not a finite number");
+                fail("modelview", "element " + std::to_string(c * 4 + r) + " is " + format_number(m[c][r]) +
+                                      ", not a finite number");
             }
         }
     }
@@ -131,8 +131,7 @@ void validate_finite(std::span<const float> values, const std::string& field) {
     if ((any & 0x80000000u) == 0) return;
     for (std::size_t k = 0; k < values.size(); ++k) {
         if (!std::isfinite(values[k])) {
-            fail(field + "[" + std::to_string(k) + "]",
-                 format_number(values[k]) + " is not a finite number");
+            fail(field + "[" + std::to_string(k) + "]", format_number(values[k]) + " is not a finite number");
         }
     }
 }

@@ -31,7 +31,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             continue;
         }
         const std::span<const unsigned char> rest = input.subspan(at);
-        if (rest.size() >= binary::magic.size() && std::memcmp(rest.data(), binary::magic.data(), binary::magic.size()) == 0) {
+        if (rest.size() >= binary::magic.size() &&
+            std::memcmp(rest.data(), binary::magic.data(), binary::magic.size()) == 0) {
             std::size_t consumed = 0, consumed_with_token = 0;
             bool fatal = false, fatal_with_token = false;
             const auto o = read_binary_frame(rest, consumed, fatal);

@@ -139,7 +139,8 @@ void check_refusal(const outcome& o, const decode_limits& limits) {
                     e.code() == error_code::too_large ||
                     (e.code() == error_code::unauthorized && requires_token(limits)),
                 "a request's decoding may refuse it only as parse_error, invalid_argument, too_large or (a token "
-                "required) unauthorized: " + describe(e));
+                "required) unauthorized: " +
+                    describe(e));
     FUZZ_ASSERT(e.code() != error_code::unauthorized || e.field() == "token",
                 "unauthorized names the field token: " + describe(e));
     FUZZ_ASSERT(std::strlen(e.what()) > 0, "an error without a message: " + describe(e));
@@ -222,8 +223,7 @@ void check_acceptance(const outcome& o, const decode_limits& limits) {
     if (r.op != op_kind::light) {
         FUZZ_ASSERT(r.job == nullptr, "a " + std::string(to_string(r.op)) + " request carries a job");
         const std::string id = r.id == "null" ? "0" : r.id;  // as check_light_job
-        const std::string text =
-            encode_simple_request(id, r.op, requires_token(limits) ? token : std::string_view());
+        const std::string text = encode_simple_request(id, r.op, requires_token(limits) ? token : std::string_view());
         const outcome again = decode_json_line(std::string_view(text).substr(0, text.size() - 1), true, limits);
         FUZZ_ASSERT(again.accepted, "a simple request's encoding is refused");
         FUZZ_ASSERT(again.accepted->id == id && again.accepted->op == r.op && !again.accepted->job,
@@ -295,9 +295,9 @@ std::optional<outcome> read_binary_frame(std::span<const unsigned char> stream, 
     std::optional<error> refusal;
     binary_layout layout;
     if (total > max_bytes) {
-        refusal = error(error_code::too_large, "",
-                        "the frame declares " + std::to_string(total) + " bytes, over the limit of " +
-                            std::to_string(max_bytes));
+        refusal = error(
+            error_code::too_large, "",
+            "the frame declares " + std::to_string(total) + " bytes, over the limit of " + std::to_string(max_bytes));
     } else {
         try {
             layout = check_binary_request(sections, limits);

@@ -24,8 +24,8 @@ namespace fflight::fuzz {
 [[noreturn]] void assertion_failed(const char* condition, const std::string& detail, const char* file, int line);
 
 // Checks an invariant; on failure prints `detail` and aborts.
-#define FUZZ_ASSERT(condition, detail)                                                    \
-    do {                                                                                  \
+#define FUZZ_ASSERT(condition, detail)                                                                 \
+    do {                                                                                               \
         if (!(condition)) ::fflight::fuzz::assertion_failed(#condition, (detail), __FILE__, __LINE__); \
     } while (0)
 

@@ -71,7 +71,7 @@ const float specials[] = {0.0f,
 constexpr std::size_t special_count = sizeof specials / sizeof specials[0];
 
 class reader {
-public:
+  public:
     reader(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
     bool empty() const { return at_ >= size_; }
     std::uint8_t byte() { return at_ < size_ ? data_[at_++] : 0; }
@@ -83,7 +83,7 @@ public:
         return std::bit_cast<float>(bits);
     }
 
-private:
+  private:
     const std::uint8_t* data_;
     std::size_t size_;
     std::size_t at_ = 0;
@@ -130,25 +130,38 @@ struct draft {
 float& material_field(material& m, std::uint8_t b) {
     const int component = (b >> 4) & 3;
     switch (((b >> 1) & 7) % 5) {
-        case 0: return m.emission[component];
-        case 1: return m.ambient[component];
-        case 2: return m.diffuse[component];
-        case 3: return m.specular[component];
-        default: return m.shininess;
+        case 0:
+            return m.emission[component];
+        case 1:
+            return m.ambient[component];
+        case 2:
+            return m.diffuse[component];
+        case 3:
+            return m.specular[component];
+        default:
+            return m.shininess;
     }
 }
 
 float& light_field(light& l, std::uint8_t field, std::uint8_t component) {
     const int c4 = component & 3, c3 = component % 3;
     switch (field % 8) {
-        case 0: return l.ambient[c4];
-        case 1: return l.diffuse[c4];
-        case 2: return l.specular[c4];
-        case 3: return l.position[c4];
-        case 4: return l.spot_direction[c3];
-        case 5: return l.spot_exponent;
-        case 6: return l.spot_cutoff;
-        default: return l.attenuation[c3];
+        case 0:
+            return l.ambient[c4];
+        case 1:
+            return l.diffuse[c4];
+        case 2:
+            return l.specular[c4];
+        case 3:
+            return l.position[c4];
+        case 4:
+            return l.spot_direction[c3];
+        case 5:
+            return l.spot_exponent;
+        case 6:
+            return l.spot_cutoff;
+        default:
+            return l.attenuation[c3];
     }
 }
 
@@ -179,9 +192,15 @@ void apply(draft& d, reader& in) {
         case 5: {
             const std::uint8_t b = in.byte();
             switch (b % 4) {
-                case 0: d.s.light_model.ambient[(b >> 2) & 3] = in.number(); break;
-                case 1: d.s.light_model.local_viewer = !d.s.light_model.local_viewer; break;
-                case 2: d.s.light_model.two_side = !d.s.light_model.two_side; break;
+                case 0:
+                    d.s.light_model.ambient[(b >> 2) & 3] = in.number();
+                    break;
+                case 1:
+                    d.s.light_model.local_viewer = !d.s.light_model.local_viewer;
+                    break;
+                case 2:
+                    d.s.light_model.two_side = !d.s.light_model.two_side;
+                    break;
                 default:
                     d.s.light_model.color_control = d.s.light_model.color_control == color_control::single_color
                                                         ? color_control::separate_specular_color
@@ -194,7 +213,8 @@ void apply(draft& d, reader& in) {
             if (b % 16 == 0) {
                 d.s.color_material.reset();
             } else {
-                d.s.color_material = color_material{static_cast<face>(b % 3), static_cast<color_material_mode>((b / 3) % 5)};
+                d.s.color_material =
+                    color_material{static_cast<face>(b % 3), static_cast<color_material_mode>((b / 3) % 5)};
             }
             break;
         }
@@ -213,8 +233,12 @@ void apply(draft& d, reader& in) {
             if (b & 2) d.s.rescale_normal = !d.s.rescale_normal;
             break;
         }
-        case 9: d.resize(in.byte() % (max_vertices + 1)); break;
-        case 10: d.has_colors = !d.has_colors; break;
+        case 9:
+            d.resize(in.byte() % (max_vertices + 1));
+            break;
+        case 10:
+            d.has_colors = !d.has_colors;
+            break;
         default: {
             const std::uint8_t which = in.byte(), index = in.byte();
             const float v = in.number();
@@ -290,21 +314,25 @@ std::string channel(const char* output, std::size_t i) { return std::string(outp
 void check_colors(const job& j, const lit_colors& c) {
     const scene& s = j.scene;
     const std::size_t n = 4 * j.mesh.vertex_count;
-    const std::pair<const char*, const host_buffer*> outputs[] = {
-        {"front", &c.front}, {"back", &c.back}, {"front_secondary", &c.front_secondary}, {"back_secondary", &c.back_secondary}};
+    const std::pair<const char*, const host_buffer*> outputs[] = {{"front", &c.front},
+                                                                  {"back", &c.back},
+                                                                  {"front_secondary", &c.front_secondary},
+                                                                  {"back_secondary", &c.back_secondary}};
     for (const auto& [name, b] : outputs) {
-        const bool wanted = std::string_view(name) == "front" ||
-                            (std::string_view(name) == "back" && s.has_back()) ||
+        const bool wanted = std::string_view(name) == "front" || (std::string_view(name) == "back" && s.has_back()) ||
                             (std::string_view(name) == "front_secondary" && s.has_secondary()) ||
                             (std::string_view(name) == "back_secondary" && s.has_back() && s.has_secondary());
-        FUZZ_ASSERT(wanted == !b->empty(), std::string("output ") + name + " present where it should not be, or missing");
+        FUZZ_ASSERT(wanted == !b->empty(),
+                    std::string("output ") + name + " present where it should not be, or missing");
         if (b->empty() || c.format == color_format::unorm8) continue;
         const bool secondary = std::string_view(name).find("secondary") != std::string_view::npos;
         for (std::size_t i = 0; i < n; ++i) {
             const float v = b->as<float>()[i];
             FUZZ_ASSERT(!std::isnan(v), channel(name, i) + " is NaN");
-            if (s.output.clamp) FUZZ_ASSERT(v >= 0.0f && v <= 1.0f, channel(name, i) + " is outside [0,1] when clamped");
-            if (secondary && i % 4 == 3) FUZZ_ASSERT(v == 0.0f, channel(name, i) + ": a secondary color's alpha is not 0");
+            if (s.output.clamp)
+                FUZZ_ASSERT(v >= 0.0f && v <= 1.0f, channel(name, i) + " is outside [0,1] when clamped");
+            if (secondary && i % 4 == 3)
+                FUZZ_ASSERT(v == 0.0f, channel(name, i) + ": a secondary color's alpha is not 0");
         }
     }
 }
@@ -331,8 +359,10 @@ void check_light_response(const job& j, lit_colors&& colors) {
     const lit_colors& a = *r.colors;
     const lit_colors& b = *back.colors;
     FUZZ_ASSERT(a.format == b.format && a.vertex_count == b.vertex_count, "format or vertex count changed");
-    const std::pair<const host_buffer*, const host_buffer*> pairs[] = {
-        {&a.front, &b.front}, {&a.back, &b.back}, {&a.front_secondary, &b.front_secondary}, {&a.back_secondary, &b.back_secondary}};
+    const std::pair<const host_buffer*, const host_buffer*> pairs[] = {{&a.front, &b.front},
+                                                                       {&a.back, &b.back},
+                                                                       {&a.front_secondary, &b.front_secondary},
+                                                                       {&a.back_secondary, &b.back_secondary}};
     const std::size_t n = 4 * a.vertex_count;
     for (const auto& [x, y] : pairs) {
         FUZZ_ASSERT(x->empty() == y->empty(), "an output appeared or vanished");

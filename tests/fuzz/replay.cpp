@@ -74,7 +74,8 @@ TEST_CASE(FFLIGHT_FUZZ_TARGET ": deterministic mutations of the corpus pass", "[
     const std::uint32_t seed = 20240601;
     INFO("seed " << seed);
     std::mt19937 rng(seed);
-    const std::uint8_t interesting[] = {0, 1, 0x7f, 0x80, 0xff, '"', '\\', '{', '}', '[', ']', ',', ':', '\n', '-', 'e'};
+    const std::uint8_t interesting[] = {0,   1,   0x7f, 0x80, 0xff, '"',  '\\', '{',
+                                        '}', '[', ']',  ',',  ':',  '\n', '-',  'e'};
     int runs = 0;
     for (const auto& p : corpus) {
         const std::vector<std::uint8_t> original = read_file(p);
@@ -84,11 +85,21 @@ TEST_CASE(FFLIGHT_FUZZ_TARGET ": deterministic mutations of the corpus pass", "[
             for (int e = 0; e < edits && !b.empty(); ++e) {
                 const std::size_t at = rng() % b.size();
                 switch (rng() % 5) {
-                    case 0: b[at] = static_cast<std::uint8_t>(rng()); break;
-                    case 1: b[at] = interesting[rng() % sizeof interesting]; break;
-                    case 2: b.resize(at); break;
-                    case 3: b.insert(b.begin() + static_cast<std::ptrdiff_t>(at), interesting[rng() % sizeof interesting]); break;
-                    default: b.erase(b.begin() + static_cast<std::ptrdiff_t>(at)); break;
+                    case 0:
+                        b[at] = static_cast<std::uint8_t>(rng());
+                        break;
+                    case 1:
+                        b[at] = interesting[rng() % sizeof interesting];
+                        break;
+                    case 2:
+                        b.resize(at);
+                        break;
+                    case 3:
+                        b.insert(b.begin() + static_cast<std::ptrdiff_t>(at), interesting[rng() % sizeof interesting]);
+                        break;
+                    default:
+                        b.erase(b.begin() + static_cast<std::ptrdiff_t>(at));
+                        break;
                 }
             }
             INFO("mutation " << m << " of " << p.string());

@@ -10,7 +10,7 @@
 namespace fflight {
 
 class access_token {
-public:
+  public:
     static constexpr std::size_t min_length = 16;
     static constexpr std::size_t max_length = 1024;
 
@@ -29,7 +29,7 @@ public:
     // much of `given` matches it.
     bool matches(std::string_view given) const;
 
-private:
+  private:
     std::string value_;
 };
 

@@ -20,7 +20,7 @@ struct color_difference {
     std::size_t vertex = 0;
     int channel = 0;
     float expected = 0.0f, actual = 0.0f;
-    std::string mismatch;  // set when the two do not even have the same outputs
+    std::string mismatch;     // set when the two do not even have the same outputs
     std::size_t skipped = 0;  // ill-conditioned vertices left out
 
     bool within(float tolerance) const { return mismatch.empty() && worst <= tolerance; }

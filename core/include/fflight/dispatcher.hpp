@@ -22,11 +22,11 @@
 namespace fflight {
 
 struct dispatch_limits {
-    std::size_t max_queued_jobs = 1024;             // queued (not yet running) jobs
-    std::size_t max_pending_vertices = 1u << 26;    // queued + running vertices (memory bound)
-    std::size_t max_batch_jobs = 64;                // jobs in one launch
-    std::size_t max_batch_vertices = 1u << 18;      // vertices in one launch of small jobs
-    std::size_t large_job_vertices = 1u << 16;      // from here on a job runs alone
+    std::size_t max_queued_jobs = 1024;              // queued (not yet running) jobs
+    std::size_t max_pending_vertices = 1u << 26;     // queued + running vertices (memory bound)
+    std::size_t max_batch_jobs = 64;                 // jobs in one launch
+    std::size_t max_batch_vertices = 1u << 18;       // vertices in one launch of small jobs
+    std::size_t large_job_vertices = 1u << 16;       // from here on a job runs alone
     std::chrono::microseconds max_queue_delay{100};  // how long a small batch waits to fill
 };
 
@@ -47,7 +47,7 @@ struct job_outcome {
 using job_completion = std::function<void(job_outcome&&)>;
 
 class dispatcher {
-public:
+  public:
     enum class admission { accepted, busy, stopped };
 
     dispatcher(std::unique_ptr<compute_backend> backend, dispatch_limits limits = {});
@@ -69,7 +69,7 @@ public:
     compute_backend& backend() { return *backend_; }
     const dispatch_limits& limits() const { return limits_; }
 
-private:
+  private:
     struct entry {
         std::unique_ptr<job> j;
         job_completion done;

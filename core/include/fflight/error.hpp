@@ -23,14 +23,14 @@ std::string_view to_string(error_code code);
 
 // An error with its code and the path of the field concerned ("" if none).
 class error : public std::runtime_error {
-public:
+  public:
     error(error_code code, std::string field, const std::string& message)
         : std::runtime_error(message), code_(code), field_(std::move(field)) {}
 
     error_code code() const { return code_; }
     const std::string& field() const { return field_; }
 
-private:
+  private:
     error_code code_;
     std::string field_;
 };

@@ -15,7 +15,7 @@ namespace fflight {
 void* allocate_pages(std::size_t bytes, std::size_t alignment) noexcept;
 
 class host_buffer {
-public:
+  public:
     static constexpr std::size_t alignment = 4096;
 
     host_buffer() = default;
@@ -50,7 +50,7 @@ public:
     // fflightd sets --buffer-pool-bytes).
     static void set_pool_limit(std::size_t bytes);
 
-private:
+  private:
     void release() noexcept;
 
     std::byte* data_ = nullptr;

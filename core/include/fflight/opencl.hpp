@@ -17,24 +17,24 @@ namespace fflight::cl {
 const char* error_name(cl_int status);
 
 class opencl_error : public std::runtime_error {
-public:
+  public:
     opencl_error(cl_int status, const std::string& call)
         : std::runtime_error(call + " failed: " + error_name(status) + " (" + std::to_string(status) + ")"),
           status_(status) {}
     cl_int status() const { return status_; }
 
-private:
+  private:
     cl_int status_;
 };
 
 // A program that did not compile, with the compiler's log.
 class build_error : public opencl_error {
-public:
+  public:
     build_error(cl_int status, const std::string& options, std::string log)
         : opencl_error(status, "clBuildProgram(" + options + ")"), log_(std::move(log)) {}
     const std::string& log() const { return log_; }
 
-private:
+  private:
     std::string log_;
 };
 

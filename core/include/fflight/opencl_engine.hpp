@@ -44,7 +44,7 @@ struct opencl_options {
 unsigned default_vector_width(unsigned preferred_float_width);
 
 class opencl_engine final : public compute_backend {
-public:
+  public:
     // Throws cl::opencl_error (or std::runtime_error) when no usable device
     // exists; builds the generic kernel variants before returning.
     explicit opencl_engine(const opencl_options& options = opencl_options::from_environment());
@@ -72,7 +72,7 @@ public:
     // pointers would.
     double benchmark_kernel(std::size_t device, job& j, lit_colors& out, int launches, bool copy);
 
-private:
+  private:
     struct device_state;
     struct program_key {
         unsigned features;

@@ -30,8 +30,8 @@ struct vertex_colors {
 // Lights one vertex: object-space position and normal, and the vertex color
 // (used only by color material). Clamped or not as s.output says; the
 // unorm8 format does not apply here.
-vertex_colors reference_light_vertex(const scene& s, const glm::vec3& position,
-                                     const glm::vec3& normal, const glm::vec4& color);
+vertex_colors reference_light_vertex(const scene& s, const glm::vec3& position, const glm::vec3& normal,
+                                     const glm::vec4& color);
 
 // Lights every vertex of `j` into `out`, which must be allocated for it
 // (lit_colors::allocate(j.scene, j.mesh.vertex_count)).

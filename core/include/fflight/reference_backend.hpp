@@ -8,7 +8,7 @@
 namespace fflight {
 
 class reference_backend final : public compute_backend {
-public:
+  public:
     explicit reference_backend(std::size_t threads);
 
     std::size_t device_count() const override { return devices_.size(); }
@@ -16,7 +16,7 @@ public:
     unsigned batch_key(const job&) const override { return 0; }
     void run(std::size_t device, std::span<job* const> jobs, std::span<lit_colors* const> outputs) override;
 
-private:
+  private:
     std::vector<device_description> devices_;
 };
 

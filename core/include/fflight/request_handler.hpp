@@ -17,7 +17,7 @@ namespace fflight {
 enum class service_state { starting, ready, draining };
 
 class request_handler {
-public:
+  public:
     // Called exactly once per request: at once, or on a worker thread when
     // its job completes.
     using reply = std::function<void(response&&)>;
@@ -31,7 +31,9 @@ public:
     void handle(request&& r, reply done);
 
     // An error response for a request that could not be read at all.
-    static response failure(std::string id, const error& e) { return response::failure(std::move(id), op_kind::light, e); }
+    static response failure(std::string id, const error& e) {
+        return response::failure(std::move(id), op_kind::light, e);
+    }
 
     void set_state(service_state s) { state_.store(s); }
     service_state state() const { return state_.load(); }
@@ -42,7 +44,7 @@ public:
     const server_info& info() const { return info_; }
     fflight::dispatcher& jobs() { return dispatcher_; }
 
-private:
+  private:
     void run_light(request&& r, reply done);
 
     fflight::dispatcher& dispatcher_;

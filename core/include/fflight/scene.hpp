@@ -21,14 +21,14 @@ struct material {
 };
 
 struct light {
-    glm::vec4 ambient{0.0f, 0.0f, 0.0f, 1.0f};   // a_cli
-    glm::vec4 diffuse{0.0f, 0.0f, 0.0f, 1.0f};   // d_cli (light 0: white)
-    glm::vec4 specular{0.0f, 0.0f, 0.0f, 1.0f};  // s_cli (light 0: white)
-    glm::vec4 position{0.0f, 0.0f, 1.0f, 0.0f};  // P_pli, eye coordinates; w = 0: directional
+    glm::vec4 ambient{0.0f, 0.0f, 0.0f, 1.0f};    // a_cli
+    glm::vec4 diffuse{0.0f, 0.0f, 0.0f, 1.0f};    // d_cli (light 0: white)
+    glm::vec4 specular{0.0f, 0.0f, 0.0f, 1.0f};   // s_cli (light 0: white)
+    glm::vec4 position{0.0f, 0.0f, 1.0f, 0.0f};   // P_pli, eye coordinates; w = 0: directional
     glm::vec3 spot_direction{0.0f, 0.0f, -1.0f};  // s_dli
-    float spot_exponent = 0.0f;                  // s_rli, in [0,128]
-    float spot_cutoff = 180.0f;                  // c_rli, in [0,90] or 180
-    glm::vec3 attenuation{1.0f, 0.0f, 0.0f};     // k_0i, k_1i, k_2i
+    float spot_exponent = 0.0f;                   // s_rli, in [0,128]
+    float spot_cutoff = 180.0f;                   // c_rli, in [0,90] or 180
+    glm::vec3 attenuation{1.0f, 0.0f, 0.0f};      // k_0i, k_1i, k_2i
 
     // GL's default for light `index`: light 0 has white diffuse and specular.
     static light gl_default(std::size_t index);
@@ -38,8 +38,8 @@ enum class color_control { single_color, separate_specular_color };
 
 struct light_model {
     glm::vec4 ambient{0.2f, 0.2f, 0.2f, 1.0f};  // a_cs
-    bool local_viewer = false;                 // v_bs
-    bool two_side = false;                     // t_bs
+    bool local_viewer = false;                  // v_bs
+    bool two_side = false;                      // t_bs
     fflight::color_control color_control = color_control::single_color;
 };
 
@@ -56,7 +56,7 @@ struct color_material {
 enum class color_format { float32, unorm8 };
 
 struct output_options {
-    bool clamp = true;                          // GL's clamp to [0,1]
+    bool clamp = true;                            // GL's clamp to [0,1]
     color_format format = color_format::float32;  // unorm8 requires clamp
 };
 
@@ -74,9 +74,7 @@ struct scene {
 
     // Which outputs a job of this scene returns.
     bool has_back() const { return light_model.two_side; }
-    bool has_secondary() const {
-        return light_model.color_control == color_control::separate_specular_color;
-    }
+    bool has_secondary() const { return light_model.color_control == color_control::separate_specular_color; }
 };
 
 // Vertex data in structure-of-arrays form: packed xyz positions and normals,
@@ -125,9 +123,7 @@ struct lit_colors {
     // One output's buffer: padded, and never empty, even for 0 vertices, since
     // an empty buffer means the output is absent.
     static host_buffer output_buffer(color_format f, std::size_t vertices);
-    static std::size_t bytes_per_vertex(color_format f) {
-        return f == color_format::float32 ? 4 * sizeof(float) : 4;
-    }
+    static std::size_t bytes_per_vertex(color_format f) { return f == color_format::float32 ? 4 * sizeof(float) : 4; }
 };
 
 }  // namespace fflight
