@@ -4,6 +4,7 @@
 #include <cstdlib>
 
 #include "fflight/access_token.hpp"
+#include "fflight/units.hpp"
 
 namespace fflight::client {
 
@@ -76,19 +77,11 @@ double command_line::number(const std::string& name) const {
 }
 
 std::uint64_t command_line::count(const std::string& name) const {
-    const std::string v = get(name);
-    char* end = nullptr;
-    const unsigned long long n = std::strtoull(v.c_str(), &end, 10);
-    std::uint64_t scale = 1;
-    const std::string rest(end);
-    if (rest == "k")
-        scale = 1000;
-    else if (rest == "M")
-        scale = 1000000;
-    else if (!rest.empty() || v.empty() || v[0] == '-') {
-        throw usage_error(command_ + ": " + name + ": '" + v + "' is not a whole number (k and M suffixes allowed)");
+    try {
+        return parse_size(get(name), name);  // k, M, G as fflightd reads them (fflight/units.hpp)
+    } catch (const std::invalid_argument& e) {
+        throw usage_error(command_ + ": " + e.what());
     }
-    return n * scale;
 }
 
 std::string command_line::help() const {

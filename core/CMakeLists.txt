@@ -18,9 +18,11 @@ add_library(fflight_core STATIC
     src/reference_backend.cpp
     src/request_handler.cpp
     src/scene.cpp
+    src/units.cpp
     src/validate.cpp
     $<TARGET_OBJECTS:fflight_kernels>)
 target_include_directories(fflight_core PUBLIC include)
+# FFLIGHT_VERSION: the project VERSION, read through fflight/version.hpp.
 target_compile_definitions(fflight_core PUBLIC CL_TARGET_OPENCL_VERSION=300 FFLIGHT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(fflight_core
     PUBLIC glm::glm OpenCL::OpenCL Threads::Threads
