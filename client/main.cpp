@@ -7,6 +7,7 @@
 
 #include "command_line.hpp"
 #include "commands.hpp"
+#include "fflight/version.hpp"
 
 namespace {
 
@@ -17,7 +18,18 @@ const char* usage =
     "  light   light a mesh file (OBJ, PLY, glTF) or the demo mesh; write PLY and PNG\n"
     "  verify  check a server against the local CPU reference on random scenes\n"
     "  bench   load-test one server or several (closed loop or constant rate)\n"
-    "  health  exit 0 when the server is ready\n";
+    "  health  exit 0 when the server is ready\n"
+    "\n"
+    "  --version  print the version and exit\n"
+    "\n"
+    "Counts (--vertices, --jobs, --requests, ...) take the suffixes k, M and G: 2^10, 2^20, 2^30,\n"
+    "as fflightd reads its sizes (--vertices 64k is 65536).\n"
+    "\n"
+    "Exit status: 0 on success (light wrote its files, verify found every answer right, bench\n"
+    "measured jobs without errors, health found the server ready); 1 when the command failed (an\n"
+    "error answer, a wrong color, a bench error, a server not ready, a file that cannot be read or\n"
+    "written); 2 for a usage error (unknown command or option, a value refused), and for health\n"
+    "when the server cannot be reached.\n";
 
 }  // namespace
 
@@ -28,6 +40,10 @@ int main(int argc, char** argv) {
         return argc < 2 ? 2 : 0;
     }
     const std::string command = argv[1];
+    if (command == "--version") {
+        std::cout << "fflight " << fflight::build_version << "\n";
+        return 0;
+    }
     try {
         if (command == "light") return light_command(argc, argv);
         if (command == "verify") return verify_command(argc, argv);

@@ -13,6 +13,7 @@
 #include "config.hpp"
 #include "fflight/host_buffer.hpp"
 #include "fflight/request_handler.hpp"
+#include "fflight/version.hpp"
 #include "log.hpp"
 #include "server.hpp"
 #include "stdio_session.hpp"
@@ -22,9 +23,11 @@ using namespace fflight::server;
 
 namespace {
 
+std::uint64_t milliseconds(config::duration d) { return static_cast<std::uint64_t>(d.count()); }
+
 server_info make_info(const config& c, const compute_backend& backend) {
     server_info info;
-    info.version = FFLIGHT_VERSION;
+    info.version = std::string(build_version);
     info.device = c.device;
     for (std::size_t d = 0; d < backend.device_count(); ++d) info.devices.push_back(backend.device(d));
     info.limits = {
@@ -41,10 +44,14 @@ server_info make_info(const config& c, const compute_backend& backend) {
         {"max_batch_vertices", c.dispatch.max_batch_vertices},
         {"large_job_vertices", c.dispatch.large_job_vertices},
         {"max_queue_delay_us", static_cast<std::uint64_t>(c.dispatch.max_queue_delay.count())},
-        {"read_timeout_s", static_cast<std::uint64_t>(c.read_timeout.count())},
-        {"idle_timeout_s", static_cast<std::uint64_t>(c.idle_timeout.count())},
-        {"write_timeout_s", static_cast<std::uint64_t>(c.write_timeout.count())},
-        {"grace_period_s", static_cast<std::uint64_t>(c.grace_period.count())},
+        {"read_timeout_ms", milliseconds(c.read_timeout)},
+        {"idle_timeout_ms", milliseconds(c.idle_timeout)},
+        {"write_timeout_ms", milliseconds(c.write_timeout)},
+        {"grace_period_ms", milliseconds(c.grace_period)},
+        {"receive_buffer_bytes", c.receive_buffer_bytes},
+        {"max_id_envelope_bytes", c.max_id_envelope_bytes},
+        {"offload_bytes", c.offload_bytes},
+        {"offload_vertices", c.offload_vertices},
     };
     return info;
 }
@@ -70,11 +77,10 @@ void report_access(const config& c) {
 }
 
 // Every connection is a file descriptor. Raises the soft limit to the hard
-// one, and keeps --max-connections below it (less a reserve for OpenCL, the
-// listeners, metrics and refusals in progress), so that past the limit a
+// one, and keeps --max-connections below it (less --descriptor-reserve), so that past the limit a
 // client gets the documented `busy` rather than an accept() that fails.
 void fit_descriptor_limit(config& c) {
-    constexpr rlim_t reserve = 64;
+    const auto reserve = static_cast<rlim_t>(c.descriptor_reserve);
     rlimit r{};
     if (::getrlimit(RLIMIT_NOFILE, &r) != 0) return;
     if (r.rlim_cur < r.rlim_max) {
@@ -95,8 +101,13 @@ void fit_descriptor_limit(config& c) {
 
 int main(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) {
-        if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
+        const std::string arg = argv[i];
+        if (arg == "--help" || arg == "-h") {
             std::cout << config::help();
+            return 0;
+        }
+        if (arg == "--version") {
+            std::cout << "fflightd " << build_version << "\n";
             return 0;
         }
     }

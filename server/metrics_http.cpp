@@ -1,4 +1,10 @@
+// The HTTP endpoint: one coroutine per connection, a router for /metrics,
+// /healthz and /readyz, and the limits of --metrics-timeout and
+// --metrics-max-request-bytes.
 #include "metrics_http.hpp"
+
+#include <algorithm>
+#include <cstdint>
 
 #include <boost/asio/as_tuple.hpp>
 #include <boost/asio/co_spawn.hpp>
@@ -18,9 +24,6 @@ using tcp = asio::ip::tcp;
 constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
 
 namespace {
-
-constexpr auto http_timeout = std::chrono::seconds(10);
-constexpr std::size_t max_request_bytes = 8192;
 
 http::response<http::string_body> route(const http::request<http::string_body>& req, server_context& ctx) {
     http::response<http::string_body> res;
@@ -56,12 +59,13 @@ http::response<http::string_body> route(const http::request<http::string_body>& 
 
 asio::awaitable<void> http_session(tcp::socket socket, server_context& ctx) {
     beast::tcp_stream stream(std::move(socket));
+    const std::size_t max_request_bytes = ctx.cfg.metrics_max_request_bytes;
     beast::flat_buffer buffer(max_request_bytes);
     for (;;) {
-        stream.expires_after(http_timeout);
+        stream.expires_after(ctx.cfg.metrics_timeout);
         http::request_parser<http::string_body> parser;
         parser.body_limit(max_request_bytes);
-        parser.header_limit(max_request_bytes);
+        parser.header_limit(static_cast<std::uint32_t>(std::min<std::size_t>(max_request_bytes, UINT32_MAX)));
         auto [ec, n] = co_await http::async_read(stream, buffer, parser, use_tuple);
         if (ec) break;
         auto res = route(parser.get(), ctx);

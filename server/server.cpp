@@ -34,12 +34,6 @@ constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
 
 namespace {
 
-constexpr auto drain_poll = std::chrono::milliseconds(20);
-// At the drain's end, how long a connection may take to answer what its
-// client had sent by then (session::finish).
-constexpr auto finish_timeout = std::chrono::seconds(5);
-constexpr auto refuse_timeout = std::chrono::seconds(2);
-
 tcp::endpoint resolve(asio::io_context& ioc, const endpoint& e) {
     boost::system::error_code ec;
     const auto address = asio::ip::make_address(e.host, ec);
@@ -72,7 +66,7 @@ class tcp_server {
     tcp_server(request_handler& handler, const config& c)
         : cfg_(c),
           ioc_(static_cast<int>(threads())),
-          codec_pool_(2),
+          codec_pool_(c.codec_threads),
           receiving_(c.max_receive_bytes),
           ctx_{handler, c, metrics_, codec_pool_, receiving_},
           acceptor_(ioc_),
@@ -161,7 +155,7 @@ class tcp_server {
             "null",
             error(error_code::busy, "",
                   "too many connections (the limit is " + std::to_string(cfg_.max_connections) + "): retry later")));
-        asio::steady_timer timer(socket.get_executor(), refuse_timeout);
+        asio::steady_timer timer(socket.get_executor(), cfg_.refuse_timeout);
         using namespace asio::experimental::awaitable_operators;
         co_await (asio::async_write(socket, asio::buffer(line), use_tuple) || timer.async_wait(use_tuple));
         boost::system::error_code ec;
@@ -176,7 +170,7 @@ class tcp_server {
                 if (!acceptor_.is_open() || ec == asio::error::operation_aborted) break;
                 // Out of file descriptors and the like: pause rather than spin.
                 log_warn("accept failed: " + ec.message());
-                asio::steady_timer pause(ioc_, std::chrono::milliseconds(100));
+                asio::steady_timer pause(ioc_, cfg_.accept_retry_delay);
                 co_await pause.async_wait(use_tuple);
                 continue;
             }
@@ -214,14 +208,14 @@ class tcp_server {
                 log_warn("grace period over with " + std::to_string(pending) + " request(s) unanswered");
                 break;
             }
-            timer.expires_after(drain_poll);
+            timer.expires_after(cfg_.drain_poll);
             co_await timer.async_wait(use_tuple);
         }
         // Requests read since the count above, or waiting in a connection
         // (answered `unavailable`), are answered before their connection
-        // closes: finish, not close; for a few seconds at most, none once the
-        // grace period is over.
-        const auto give_up = std::min(deadline, std::chrono::steady_clock::now() + finish_timeout);
+        // closes: finish, not close; for --finish-timeout at most, none once
+        // the grace period is over.
+        const auto give_up = std::min(deadline, std::chrono::steady_clock::now() + cfg_.finish_timeout);
         for (const auto& s : live_sessions()) s->finish(give_up);
         metrics_acceptor_.close(ec);
         signals_.cancel(ec);
