@@ -1,19 +1,24 @@
+// The metrics' updates, their Prometheus text (text format 0.0.4) and the
+// `stats` snapshot.
 #include "metrics.hpp"
 
-#include "fflight/request_handler.hpp"
-
+#include <charconv>
 #include <cmath>
-#include <cstdio>
+
+#include "fflight/request_handler.hpp"
+#include "fflight/version.hpp"
 
 namespace fflight::server {
 
 namespace {
 
+// The shortest text that reads back as `v` (0.00005, not 5.0000000000000002e-05).
 std::string number(double v) {
-    char buf[64];
     if (std::isinf(v)) return v > 0 ? "+Inf" : "-Inf";
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
+    if (std::isnan(v)) return "NaN";
+    char buf[32];
+    const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, ec == std::errc{} ? end : buf);
 }
 
 std::vector<double> time_buckets() {
@@ -109,8 +114,13 @@ std::string metrics::prometheus_text() const {
             refused_connections_.load());
     gauge("fflight_open_connections", "Connections open now.", static_cast<double>(open_connections_.load()));
     if (gauges_) {
-        for (const auto& [name, value] : gauges_()) gauge("fflight_" + name, name + " (gauge).", value);
+        for (const auto& g : gauges_()) gauge("fflight_" + g.name, g.help, g.value);
     }
+    out +=
+        "# HELP fflight_build_info The version of fflightd, as its label (always 1).\n"
+        "# TYPE fflight_build_info gauge\n"
+        "fflight_build_info{version=\"" +
+        std::string(build_version) + "\"} 1\n";
     queue_seconds_.render(out, "fflight_queue_seconds", "Time jobs waited for a device.");
     compute_seconds_.render(out, "fflight_compute_seconds", "Time of the launches jobs ran in.");
     request_seconds_.render(out, "fflight_request_seconds", "Time from a request's arrival to its response.");
@@ -139,19 +149,20 @@ stats_snapshot metrics::snapshot() const {
          compute_seconds_.count() ? compute_seconds_.sum() / static_cast<double>(compute_seconds_.count()) * 1e6 : 0.0},
         {"mean_batch_size", batch_size_.count() ? batch_size_.sum() / static_cast<double>(batch_size_.count()) : 0.0}};
     if (gauges_) {
-        for (const auto& g : gauges_()) s.values.push_back(g);
+        for (const auto& g : gauges_()) s.values.emplace_back(g.name, g.value);
     }
     return s;
 }
 
-void attach_metrics(metrics& m, request_handler& handler,
-                    std::function<std::vector<std::pair<std::string, double>>()> extra) {
+void attach_metrics(metrics& m, request_handler& handler, gauge_source extra) {
     m.set_gauge_source([&handler, extra = std::move(extra)] {
         auto& d = handler.jobs();
-        std::vector<std::pair<std::string, double>> g = {
-            {"queue_depth", static_cast<double>(d.queued_jobs())},
-            {"pending_vertices", static_cast<double>(d.pending_vertices())},
-            {"ready", handler.health().ready ? 1.0 : 0.0}};
+        std::vector<gauge_reading> g = {
+            {"queue_depth", "Jobs waiting for a device (--max-queue).", static_cast<double>(d.queued_jobs())},
+            {"pending_vertices", "Vertices of the jobs queued or running (--max-pending-vertices).",
+             static_cast<double>(d.pending_vertices())},
+            {"ready", "1 while the server takes jobs, 0 while it starts or drains.",
+             handler.health().ready ? 1.0 : 0.0}};
         if (extra) {
             for (auto& e : extra()) g.push_back(std::move(e));
         }

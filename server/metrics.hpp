@@ -36,6 +36,14 @@ class histogram {
     std::atomic<std::uint64_t> sum_micro_{0};  // sum in millionths, to stay integral
 };
 
+// A gauge read at render time, with its help for /metrics.
+struct gauge_reading {
+    std::string name;  // without the fflight_ prefix: "queue_depth"
+    std::string help;
+    double value = 0;
+};
+using gauge_source = std::function<std::vector<gauge_reading>()>;
+
 class metrics {
   public:
     metrics();
@@ -50,9 +58,7 @@ class metrics {
     void connection_refused() { refused_connections_.fetch_add(1, std::memory_order_relaxed); }
 
     // Gauges read at render time (queue depth, readiness, ...).
-    void set_gauge_source(std::function<std::vector<std::pair<std::string, double>>()> source) {
-        gauges_ = std::move(source);
-    }
+    void set_gauge_source(gauge_source source) { gauges_ = std::move(source); }
 
     std::string prometheus_text() const;
     stats_snapshot snapshot() const;
@@ -66,13 +72,12 @@ class metrics {
     std::atomic<std::int64_t> open_connections_{0};
     std::atomic<std::uint64_t> total_connections_{0}, refused_connections_{0};
     histogram queue_seconds_, compute_seconds_, request_seconds_, batch_size_;
-    std::function<std::vector<std::pair<std::string, double>>()> gauges_;
+    gauge_source gauges_;
 };
 
 // Makes `m` the handler's `stats` source, with the gauges every transport
 // has (queue depth, pending vertices, readiness) and the transport's own
 // `extra` ones. `m` must outlive its use by the handler.
-void attach_metrics(metrics& m, request_handler& handler,
-                    std::function<std::vector<std::pair<std::string, double>>()> extra = {});
+void attach_metrics(metrics& m, request_handler& handler, gauge_source extra = {});
 
 }  // namespace fflight::server

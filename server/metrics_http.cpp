@@ -50,7 +50,10 @@ http::response<http::string_body> route(const http::request<http::string_body>& 
         res.result(http::status::not_found);
         res.body() = "not found: /metrics, /healthz, /readyz\n";
     }
-    if (!res.has_content_length()) res.set(http::field::content_type, "text/plain; charset=utf-8");
+    // Prometheus reads the text format's version from the Content-Type: only
+    // the answers that set none get the plain one.
+    if (res.find(http::field::content_type) == res.end())
+        res.set(http::field::content_type, "text/plain; charset=utf-8");
     res.keep_alive(req.keep_alive());
     res.prepare_payload();
     if (req.method() == http::verb::head) res.body().clear();

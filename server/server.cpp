@@ -74,9 +74,12 @@ class tcp_server {
           listening_(asio::make_strand(ioc_)),
           signals_(ioc_, SIGINT, SIGTERM) {
         attach_metrics(metrics_, handler, [this] {
-            return std::vector<std::pair<std::string, double>>{
-                {"receiving_bytes", static_cast<double>(ctx_.receiving.used())},
-                {"requests_in_flight", static_cast<double>(in_flight())}};
+            return std::vector<gauge_reading>{
+                {"receiving_bytes",
+                 "Bytes of requests being received or waiting for a device, all connections (--max-receive-bytes).",
+                 static_cast<double>(ctx_.receiving.used())},
+                {"requests_in_flight", "Requests read and not yet answered, all connections.",
+                 static_cast<double>(in_flight())}};
         });
     }
 
