@@ -9,14 +9,32 @@ add_library(fflight_test_support STATIC test_support.cpp)
 target_link_libraries(fflight_test_support PUBLIC fflight_core Catch2::Catch2 PRIVATE fflight_warnings)
 target_include_directories(fflight_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
-# fflight_test(NAME sources... [LIBS libs...])
+# fflight_test(NAME sources... [LIBS libs...] [ENV VAR=VALUE...]): every test
+# gets FFLIGHTD and FFLIGHT_TEST_SOURCE_DIR, and ENV besides; its LABELS are
+# the Catch2 tags its test_*.cpp sources use ("[server][limits]": server,
+# limits), so `ctest -L server` runs the tests that carry the tag.
 function(fflight_test name)
-  cmake_parse_arguments(T "" "" "LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "" "LIBS;ENV" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS} $<TARGET_OBJECTS:fflight_test_main>)
   target_link_libraries(${name} PRIVATE fflight_test_support Catch2::Catch2 fflight_warnings ${T_LIBS})
   add_test(NAME ${name} COMMAND ${name} --use-colour no)
-  set_tests_properties(${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
-    "FFLIGHTD=$<TARGET_FILE:fflightd>;FFLIGHT_TEST_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}")
+  set(labels)
+  foreach(source ${T_UNPARSED_ARGUMENTS})
+    if(source MATCHES "^test_.*[.]cpp$")
+      set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${source})
+      file(STRINGS ${source} tag_lines REGEX "\"(\\[[a-z_]+\\])+\"")
+      foreach(line IN LISTS tag_lines)
+        string(REGEX MATCHALL "\"(\\[[a-z_]+\\])+\"" literals "${line}")
+        foreach(literal IN LISTS literals)
+          string(REGEX MATCHALL "[a-z_]+" tags "${literal}")
+          list(APPEND labels ${tags})
+        endforeach()
+      endforeach()
+    endif()
+  endforeach()
+  list(REMOVE_DUPLICATES labels)
+  set(environment "FFLIGHTD=$<TARGET_FILE:fflightd>" "FFLIGHT_TEST_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}" ${T_ENV})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 600 LABELS "${labels}" ENVIRONMENT "${environment}")
 endfunction()
 
 fflight_test(test_reference test_reference.cpp)
@@ -38,9 +56,11 @@ add_dependencies(test_server fflightd)
 fflight_test(test_hostile test_hostile.cpp server_process.cpp LIBS fflight_client_lib)
 add_dependencies(test_hostile fflightd)
 fflight_test(test_mesh_io test_mesh_io.cpp LIBS fflight_client_lib)
-fflight_test(test_client test_client.cpp server_process.cpp LIBS fflight_client_lib)
+fflight_test(test_client test_client.cpp server_process.cpp LIBS fflight_client_lib ENV "FFLIGHT=$<TARGET_FILE:fflight>")
 add_dependencies(test_client fflightd fflight)
-set_tests_properties(test_client PROPERTIES ENVIRONMENT "FFLIGHTD=$<TARGET_FILE:fflightd>;FFLIGHT=$<TARGET_FILE:fflight>")
+# The options tables of both programs and the dispatcher, without a server.
+fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_lib)
+fflight_test(test_dispatcher test_dispatcher.cpp)
 
 # Bugs found by fuzzing and the sanitizers, as tests (and the fuzz targets:
 # corpus replays here, libFuzzer binaries with FFLIGHT_FUZZ).
