@@ -84,6 +84,14 @@ std::uint64_t command_line::count(const std::string& name) const {
     }
 }
 
+std::chrono::microseconds command_line::duration(const std::string& name) const {
+    try {
+        return parse_duration(get(name), name);
+    } catch (const std::invalid_argument& e) {
+        throw usage_error(command_ + ": " + e.what());
+    }
+}
+
 std::string command_line::help() const {
     std::string h = "usage: fflight " + command_ + " " + synopsis_ + "\n\noptions:\n";
     for (const auto& o : options_) {

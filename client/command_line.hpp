@@ -3,6 +3,7 @@
 // and --help prints the declarations.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <stdexcept>
@@ -34,6 +35,8 @@ class command_line {
     std::string get(const std::string& name) const;  // the value or the default
     double number(const std::string& name) const;
     std::uint64_t count(const std::string& name) const;
+    // A duration as fflightd reads one ("1.5", "500ms", "30s"; fflight/units.hpp).
+    std::chrono::microseconds duration(const std::string& name) const;
     const std::vector<std::string>& positional() const { return positional_; }
     std::string help() const;
 

@@ -61,6 +61,8 @@ add_dependencies(test_client fflightd fflight)
 # The options tables of both programs and the dispatcher, without a server.
 fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_lib)
 fflight_test(test_dispatcher test_dispatcher.cpp)
+# The server's metrics text and stats snapshot, without a server.
+fflight_test(test_metrics test_metrics.cpp LIBS fflight_server_lib)
 
 # Bugs found by fuzzing and the sanitizers, as tests (and the fuzz targets:
 # corpus replays here, libFuzzer binaries with FFLIGHT_FUZZ).
