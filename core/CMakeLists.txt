@@ -4,12 +4,19 @@ add_library(fflight_core STATIC
     src/access_token.cpp
     src/benchmark_scene.cpp
     src/binary_frame.cpp
+    src/codec_json_read.cpp
+    src/codec_json_write.cpp
+    src/codec_names.cpp
+    src/codec_request_decode.cpp
+    src/codec_request_encode.cpp
+    src/codec_response_decode.cpp
+    src/codec_response_encode.cpp
+    src/codec_scene_read.cpp
     src/compare.cpp
     src/random_scene.cpp
     src/dispatcher.cpp
     src/geometry.cpp
     src/host_buffer.cpp
-    src/job_codec.cpp
     src/json_bulk.cpp
     src/kernel_records.cpp
     src/opencl.cpp

@@ -1,4 +1,4 @@
-// The fast path for a big JSON request's vertex arrays (job_codec.cpp's
+// The fast path for a big JSON request's vertex arrays (the codec's
 // decode_json_request), and a big response's colors: its mesh is read here, straight into the mesh's
 // buffers, and the rest of the request (the small members) is left to
 // simdjson's DOM as a text of its own. simdjson spends most of a big job's

@@ -1,0 +1,189 @@
+// The client's decoder: JSON responses (a big answer's float32 colors read
+// by json_bulk) and binary frames' envelopes into typed responses.
+#include <cstdint>
+#include <string>
+
+#include "codec_json_read.hpp"
+#include "fflight/job_codec.hpp"
+#include "fflight/json_bulk.hpp"
+
+namespace fflight {
+namespace codec {
+namespace {
+
+job_stats read_stats(element e, std::size_t& vertices) {
+    job_stats s;
+    for (auto [key, v] : read_object(e, "stats")) {
+        std::uint64_t u = 0;
+        std::string_view str;
+        if (key == "device" && !v.get_string().get(str))
+            s.device = std::string(str);
+        else if (v.get_uint64().get(u))
+            continue;
+        else if (key == "queue_us")
+            s.queue_us = u;
+        else if (key == "compute_us")
+            s.compute_us = u;
+        else if (key == "batch_size")
+            s.batch_size = u;
+        else if (key == "vertices")
+            vertices = u;
+    }
+    return s;
+}
+
+host_buffer read_color_array(element e, const std::string& path, color_format format, std::size_t& vertices) {
+    const array a = read_array(e, path);
+    const std::size_t n = count(a);
+    if (n % 4 != 0) fail(path, std::to_string(n) + " numbers is not 4 per vertex");
+    vertices = n / 4;
+    host_buffer b = lit_colors::output_buffer(format, vertices);
+    if (format == color_format::float32) {
+        read_floats(a, path.c_str(), b.as<float>());
+    } else {
+        std::size_t i = 0;
+        for (element v : a) {
+            std::uint64_t u;
+            if (v.get_uint64().get(u) || u > 255) fail(field_path(path).at(i).str(), "expected an integer in [0,255]");
+            b.as<unsigned char>()[i++] = static_cast<unsigned char>(u);
+        }
+    }
+    return b;
+}
+
+void read_error(element v, response& r) {
+    const object e = read_object(v, "error");
+    element x;
+    std::string_view code;
+    if (!e["code"].get(x) && !x.get_string().get(code)) {
+        for (error_code c :
+             {error_code::parse_error, error_code::invalid_argument, error_code::too_large, error_code::busy,
+              error_code::unavailable, error_code::internal, error_code::unauthorized}) {
+            if (to_string(c) == code) r.code = c;
+        }
+    }
+    std::string_view s;
+    if (!e["field"].get(x) && !x.get_string().get(s)) r.field = std::string(s);
+    if (!e["message"].get(x) && !x.get_string().get(s)) r.message = std::string(s);
+}
+
+health_status read_health(object o, element live) {
+    health_status h;
+    element v;
+    h.live = read_bool(live, "live");
+    if (!o["ready"].get(v)) h.ready = read_bool(v, "ready");
+    if (!o["state"].get(v)) h.state = std::string(read_string(v, "state"));
+    return h;
+}
+
+device_description read_device(element d) {
+    device_description dd;
+    element x;
+    std::string_view s;
+    std::uint64_t u;
+    if (!d["name"].get(x) && !x.get_string().get(s)) dd.name = std::string(s);
+    if (!d["path"].get(x) && !x.get_string().get(s)) dd.path = std::string(s);
+    if (!d["compute_units"].get(x) && !x.get_uint64().get(u)) dd.compute_units = static_cast<unsigned>(u);
+    if (!d["vector_width"].get(x) && !x.get_uint64().get(u)) dd.vector_width = static_cast<unsigned>(u);
+    return dd;
+}
+
+server_info read_info(object o, element version) {
+    server_info info;
+    element v;
+    info.version = std::string(read_string(version, "version"));
+    if (!o["device"].get(v)) info.device = std::string(read_string(v, "device"));
+    if (!o["devices"].get(v)) {
+        for (element d : read_array(v, "devices")) info.devices.push_back(read_device(d));
+    }
+    if (!o["limits"].get(v)) {
+        for (auto [key, x] : read_object(v, "limits")) {
+            std::uint64_t u;
+            if (!x.get_uint64().get(u)) info.limits.emplace_back(std::string(key), u);
+        }
+    }
+    return info;
+}
+
+stats_snapshot read_counters(element counters) {
+    stats_snapshot s;
+    for (auto [key, x] : read_object(counters, "counters")) {
+        double d;
+        if (!x.get_double().get(d)) s.values.emplace_back(std::string(key), d);
+    }
+    return s;
+}
+
+// A light answer's stats and colors (`binary_colors` when they came apart).
+void read_light(object o, lit_colors* binary_colors, response& r) {
+    element v;
+    r.op = op_kind::light;
+    color_format format = color_format::float32;
+    if (!o["format"].get(v) && read_string(v, "format") == "unorm8") format = color_format::unorm8;
+    if (!o["stats"].get(v)) r.stats = read_stats(v, r.vertices);
+    if (binary_colors) {
+        r.colors = std::move(*binary_colors);
+        return;
+    }
+    lit_colors c;
+    c.format = format;
+    std::size_t n = 0;
+    c.front = read_color_array(o["front"].value(), "front", format, n);
+    c.vertex_count = n;
+    if (!o["back"].get(v)) c.back = read_color_array(v, "back", format, n);
+    if (!o["front_secondary"].get(v)) c.front_secondary = read_color_array(v, "front_secondary", format, n);
+    if (!o["back_secondary"].get(v)) c.back_secondary = read_color_array(v, "back_secondary", format, n);
+    r.colors = std::move(c);
+}
+
+// The op of an answer is told by its members: "live" (health), "version"
+// (info), "counters" (stats), else a light job's.
+response read_response(element root, lit_colors* binary_colors) {
+    response r;
+    const object o = read_object(root, "");
+    element v;
+    if (!o["id"].get(v)) r.id = simdjson::minify(v);
+    if (!o["ok"].get(v)) r.ok = read_bool(v, "ok");
+    if (!r.ok) {
+        if (!o["error"].get(v)) read_error(v, r);
+    } else if (!o["live"].get(v)) {
+        r.op = op_kind::health;
+        r.body = read_health(o, v);
+    } else if (!o["version"].get(v)) {
+        r.op = op_kind::info;
+        r.body = read_info(o, v);
+    } else if (!o["counters"].get(v)) {
+        r.op = op_kind::stats;
+        r.body = read_counters(v);
+    } else {
+        read_light(o, binary_colors, r);
+    }
+    return r;
+}
+
+}  // namespace
+}  // namespace codec
+
+using namespace codec;
+
+response decode_json_response(std::string_view text) {
+    // A big answer's float32 colors read by json_bulk, as a big job's mesh is
+    // (an answer with a "format" is left whole: unorm8 are integers).
+    if (text.size() >= bulk_bytes) {
+        if (auto split = json_bulk::split_colors(text)) {
+            element root;
+            object o;
+            element format;
+            if (parse_envelope(split->envelope, root, o) && o["format"].get(format)) {
+                return read_response(root, &split->colors);
+            }
+        }
+    }
+    return read_response(parse(text, false), nullptr);
+}
+
+response decode_binary_response(std::string_view envelope_text, lit_colors colors) {
+    return read_response(parse(envelope_text, false), &colors);
+}
+
+}  // namespace fflight
