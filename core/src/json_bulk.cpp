@@ -1,3 +1,5 @@
+// The fast path of json_bulk.hpp: a big text's number arrays found by their
+// brackets and read, 8 digits at a time, straight into their buffers.
 #include "fflight/json_bulk.hpp"
 
 #include <algorithm>
@@ -183,6 +185,97 @@ constexpr std::uint64_t exact_integers = std::uint64_t{1} << 53;
     return true;
 }
 
+// The digits of a number read so far.
+struct decimal {
+    std::uint64_t mantissa = 0;
+    int digits = 0;     // digits read into mantissa, bar a lone leading "0": at most 19 fit
+    int exponent = 0;   // of the last digit read into mantissa
+    bool exact = true;  // false once a digit did not fit in mantissa (the rest are skipped)
+};
+
+// The integer part, 8 digits at a time: w the word at q, its n leading
+// digits (1 to 8) known; q past the last digit.
+[[gnu::always_inline]] inline void read_integer_part(const char*& q, const char* end, std::uint64_t w, int n,
+                                                     decimal& d) {
+    for (;;) {
+        d.mantissa = d.mantissa * powers_of_10.v[n] + digits_value(w, n);
+        d.digits += n;
+        q += n;
+        if (n < 8) break;
+        w = load8(q, end);
+        n = leading_digits(w);
+        if (n == 0) break;
+        if (d.digits + n > 19) {
+            d.exact = false;
+            break;
+        }
+    }
+    if (!d.exact) {
+        while (q < end && is_digit(*q)) ++q;
+    }
+    if (d.digits == 1 && d.mantissa == 0) d.digits = 0;
+}
+
+// The fraction's digits, as the integer part's (w and n at the first).
+[[gnu::always_inline]] inline void read_fraction(const char*& q, const char* end, std::uint64_t w, int n, decimal& d) {
+    for (;;) {
+        if (!d.exact || d.digits + n > 19) {
+            d.exact = false;
+            break;
+        }
+        d.mantissa = d.mantissa * powers_of_10.v[n] + digits_value(w, n);
+        d.digits += n;
+        d.exponent -= n;
+        q += n;
+        if (n < 8) break;
+        w = load8(q, end);
+        n = leading_digits(w);
+        if (n == 0) break;
+    }
+    if (!d.exact) {
+        while (q < end && is_digit(*q)) ++q;
+    }
+}
+
+// The exponent's sign and digits, q past its 'e' or 'E'; false without a digit.
+[[gnu::always_inline]] inline bool read_exponent(const char*& q, const char* end, decimal& d) {
+    bool negative_exponent = false;
+    if (q < end && (*q == '+' || *q == '-')) negative_exponent = *q++ == '-';
+    if (q >= end || !is_digit(*q)) return false;
+    int e = 0;
+    while (q < end && is_digit(*q)) {
+        if (e < 100000) e = e * 10 + (*q - '0');
+        ++q;
+    }
+    d.exponent += negative_exponent ? -e : e;
+    return true;
+}
+
+// The double of the number [start, q) read into d.
+bool value_of(const char* start, const char* q, bool negative, bool integer, const decimal& d, double& value) {
+    if (integer) {
+        // simdjson reads an integer literal as int64 (uint64 past it), then
+        // as a double: exact up to 2^53; "-0" is the integer 0.
+        if (!d.exact || d.mantissa > exact_integers) return false;
+        const double x = static_cast<double>(d.mantissa);
+        value = negative && d.mantissa != 0 ? -x : x;
+        return true;
+    }
+    if (d.exact && d.mantissa <= exact_integers && d.exponent >= -22 && d.exponent <= 22) {
+        // Both exact: one division or product, rounded once (Clinger).
+        const double m = static_cast<double>(d.mantissa);
+        const double x = d.exponent < 0 ? m / exact_powers_of_10[-d.exponent] : m * exact_powers_of_10[d.exponent];
+        value = negative ? -x : x;
+        return true;
+    }
+    // The rest: correctly rounded too; out of range is left to simdjson.
+    double x;
+    const auto [ptr, ec] = std::from_chars(start, q, x);
+    if (ec != std::errc() || ptr != q) return false;
+    value = x;
+    return true;
+}
+
 // Any JSON number, 8 digits at a time.
 bool parse_any_number(const char*& p, const char* end, double& value) {
     const char* const start = p;
@@ -193,87 +286,24 @@ bool parse_any_number(const char*& p, const char* end, double& value) {
     int n = leading_digits(w);
     if (n == 0) return false;
     if (*q == '0' && n > 1) return false;  // "01"
-    std::uint64_t mantissa = 0;
-    int digits = 0;    // digits read into mantissa, bar a lone leading "0": at most 19 fit
-    int exponent = 0;  // of the last digit read into mantissa
+    decimal d;
     bool integer = true;
-    bool exact_mantissa = true;
-    for (;;) {  // the integer part, 8 digits at a time
-        mantissa = mantissa * powers_of_10.v[n] + digits_value(w, n);
-        digits += n;
-        q += n;
-        if (n < 8) break;
-        w = load8(q, end);
-        n = leading_digits(w);
-        if (n == 0) break;
-        if (digits + n > 19) {
-            exact_mantissa = false;
-            break;
-        }
-    }
-    if (!exact_mantissa) {
-        while (q < end && is_digit(*q)) ++q;
-    }
-    if (digits == 1 && mantissa == 0) digits = 0;
+    read_integer_part(q, end, w, n, d);
     if (q < end && *q == '.') {
         integer = false;
         ++q;
         w = load8(q, end);
         n = leading_digits(w);
         if (n == 0) return false;
-        for (;;) {
-            if (!exact_mantissa || digits + n > 19) {
-                exact_mantissa = false;
-                break;
-            }
-            mantissa = mantissa * powers_of_10.v[n] + digits_value(w, n);
-            digits += n;
-            exponent -= n;
-            q += n;
-            if (n < 8) break;
-            w = load8(q, end);
-            n = leading_digits(w);
-            if (n == 0) break;
-        }
-        if (!exact_mantissa) {
-            while (q < end && is_digit(*q)) ++q;
-        }
+        read_fraction(q, end, w, n, d);
     }
     if (q < end && (*q == 'e' || *q == 'E')) {
         integer = false;
         ++q;
-        bool negative_exponent = false;
-        if (q < end && (*q == '+' || *q == '-')) negative_exponent = *q++ == '-';
-        if (q >= end || !is_digit(*q)) return false;
-        int e = 0;
-        while (q < end && is_digit(*q)) {
-            if (e < 100000) e = e * 10 + (*q - '0');
-            ++q;
-        }
-        exponent += negative_exponent ? -e : e;
+        if (!read_exponent(q, end, d)) return false;
     }
     p = q;
-    if (integer) {
-        // simdjson reads an integer literal as int64 (uint64 past it), then
-        // as a double: exact up to 2^53; "-0" is the integer 0.
-        if (!exact_mantissa || mantissa > exact_integers) return false;
-        const double d = static_cast<double>(mantissa);
-        value = negative && mantissa != 0 ? -d : d;
-        return true;
-    }
-    if (exact_mantissa && mantissa <= exact_integers && exponent >= -22 && exponent <= 22) {
-        // Both exact: one division or product, rounded once (Clinger).
-        const double m = static_cast<double>(mantissa);
-        const double d = exponent < 0 ? m / exact_powers_of_10[-exponent] : m * exact_powers_of_10[exponent];
-        value = negative ? -d : d;
-        return true;
-    }
-    // The rest: correctly rounded too; out of range is left to simdjson.
-    double d;
-    const auto [ptr, ec] = std::from_chars(start, q, d);
-    if (ec != std::errc() || ptr != q) return false;
-    value = d;
-    return true;
+    return value_of(start, q, negative, integer, d, value);
 }
 
 // Reads the array of numbers [p, close] into dst (count floats).
