@@ -1003,6 +1003,23 @@ TEST_CASE("health, info and stats responses round-trip through JSON", "[protocol
     }
 }
 
+TEST_CASE("stats counters are written as integers, a gauge's fraction as it is", "[protocol]") {
+    response r;
+    r.id = "4";
+    r.op = op_kind::stats;
+    r.body = stats_snapshot{{{"jobs", 4.0}, {"vertices", 1e12}, {"ready", 0.0}, {"mean_batch_size", 2.5}}};
+    const std::string line = encode_json_response(r);
+    CHECK(line.find("\"jobs\":4,") != std::string::npos);
+    CHECK(line.find("4.0") == std::string::npos);
+    const nlohmann::json counters = nlohmann::json::parse(line).at("counters");
+    CHECK(counters.at("jobs").is_number_integer());
+    CHECK(counters.at("vertices").is_number_integer());
+    CHECK(counters.at("vertices").get<std::int64_t>() == 1000000000000);
+    CHECK(counters.at("ready").is_number_integer());
+    CHECK(counters.at("mean_batch_size").is_number_float());
+    CHECK(counters.at("mean_batch_size").get<double>() == 2.5);
+}
+
 // ---- binary frames -------------------------------------------------------------
 
 TEST_CASE("a binary request round-trips bit-exactly", "[protocol]") {

@@ -1,5 +1,7 @@
 // The server's encoder: typed responses into JSON lines (a big answer's
 // colors written straight into pooled memory) and binary frames.
+#include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <string>
 
@@ -30,6 +32,13 @@ nlohmann::json stats_json(const response& r) {
             {"batch_size", r.stats.batch_size}};
 }
 
+// A counter (a whole number) as an integer, "jobs":4 rather than 4.0; a
+// gauge's fraction as it is.
+nlohmann::json counter_json(double value) {
+    if (value == std::trunc(value) && std::abs(value) < 0x1p63) return static_cast<std::int64_t>(value);
+    return value;
+}
+
 nlohmann::json body_json(const response& r) {
     nlohmann::json j = nlohmann::json::object();
     if (const auto* h = std::get_if<health_status>(&r.body)) {
@@ -55,7 +64,7 @@ nlohmann::json body_json(const response& r) {
         j["color_formats"] = {"float32", "unorm8"};
     } else if (const auto* s = std::get_if<stats_snapshot>(&r.body)) {
         nlohmann::json values = nlohmann::json::object();
-        for (const auto& [name, value] : s->values) values[name] = value;
+        for (const auto& [name, value] : s->values) values[name] = counter_json(value);
         j["counters"] = values;
     }
     return j;
