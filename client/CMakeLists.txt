@@ -5,6 +5,7 @@ find_package(PNG REQUIRED)
 
 add_library(fflight_client_lib STATIC
     bench_cmd.cpp
+    bench_report.cpp
     command_line.cpp
     connection.cpp
     default_scene.cpp
@@ -13,10 +14,13 @@ add_library(fflight_client_lib STATIC
     histogram.cpp
     job_builder.cpp
     light_cmd.cpp
+    load_generator.cpp
     mesh_io.cpp
     picture.cpp
     ply.cpp
     progress.cpp
+    reply_reader.cpp
+    request_template.cpp
     verify_cmd.cpp)
 target_include_directories(fflight_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fflight_client_lib

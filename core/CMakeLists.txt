@@ -24,6 +24,7 @@ add_library(fflight_core STATIC
     src/reference.cpp
     src/reference_backend.cpp
     src/request_handler.cpp
+    src/response_skimmer.cpp
     src/scene.cpp
     src/validate.cpp
     $<TARGET_OBJECTS:fflight_kernels>)

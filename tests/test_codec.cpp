@@ -23,6 +23,7 @@
 #include "fflight/job_codec.hpp"
 #include "fflight/json_bulk.hpp"
 #include "fflight/reference.hpp"
+#include "fflight/response_skimmer.hpp"
 #include "test_support.hpp"
 
 using namespace fflight;
@@ -1018,6 +1019,89 @@ TEST_CASE("stats counters are written as integers, a gauge's fraction as it is",
     CHECK(counters.at("ready").is_number_integer());
     CHECK(counters.at("mean_batch_size").is_number_float());
     CHECK(counters.at("mean_batch_size").get<double>() == 2.5);
+}
+
+namespace {
+
+// The line fed to a skimmer in pieces of `piece` bytes (0: random sizes, seeded).
+response skim(std::string_view line, std::size_t piece, std::uint32_t seed = 1) {
+    response_skimmer s;
+    std::mt19937 rng(seed);
+    for (std::size_t at = 0; at < line.size();) {
+        const std::size_t n = piece ? piece : std::uniform_int_distribution<std::size_t>(1, 200)(rng);
+        s.feed(line.substr(at, n));
+        at += n;
+    }
+    return s.finish();
+}
+
+}  // namespace
+
+TEST_CASE("response_skimmer reads an answer fed in pieces as decode_json_response does, but for its colors",
+          "[protocol]") {
+    scene two_sided = busy_scene();
+    scene bytes = busy_scene();
+    bytes.output.format = color_format::unorm8;
+    response error_answer =
+        response::failure("\"e\"", op_kind::light, error(error_code::too_large, "mesh.positions", "over [the] limit"));
+    response health;
+    health.op = op_kind::health;
+    health.body = health_status{true, true, "ready"};
+    response stats;
+    stats.op = op_kind::stats;
+    stats.body = stats_snapshot{{{"jobs", 3.0}, {"mean_batch_size", 1.5}}};
+    response answers[5];
+    answers[0] = light_response(two_sided, 3000);
+    answers[1] = light_response(bytes, 700);
+    answers[2] = std::move(error_answer);
+    answers[3] = std::move(health);
+    answers[4] = std::move(stats);
+    for (const response& r : answers) {
+        std::string line = encode_json_response(r);
+        line.pop_back();  // '\n'
+        const response full = decode_json_response(line);
+        for (std::size_t piece : {std::size_t{0}, std::size_t{1}, std::size_t{7}, line.size()}) {
+            INFO("op " << to_string(r.op) << ", ok " << r.ok << ", pieces of " << piece);
+            const response d = skim(line, piece);
+            CHECK(d.id == full.id);
+            CHECK(d.ok == full.ok);
+            CHECK(d.op == full.op);
+            CHECK(d.code == full.code);
+            CHECK(d.field == full.field);
+            CHECK(d.message == full.message);
+            CHECK(d.vertices == full.vertices);
+            CHECK(d.stats.queue_us == full.stats.queue_us);
+            CHECK(d.stats.compute_us == full.stats.compute_us);
+            CHECK(d.stats.batch_size == full.stats.batch_size);
+            CHECK(d.stats.device == full.stats.device);
+            CHECK(d.body.index() == full.body.index());
+            if (full.colors) {
+                REQUIRE(d.colors);
+                CHECK(d.colors->vertex_count == 0);
+                CHECK(d.colors->front.empty());
+            }
+        }
+    }
+    SECTION("the colors are not kept") {
+        std::string line = encode_json_response(light_response(two_sided, 3000));
+        response_skimmer s;
+        s.feed(line.substr(0, line.size() - 1));
+        CHECK(s.kept() < 400);
+        CHECK(line.size() > 100000);
+        CHECK(s.finish().ok);
+    }
+    SECTION("a line that is not JSON is a parse error, and the next one reads as itself") {
+        response_skimmer s;
+        s.feed("{\"id\":1,\"ok\":tru");
+        const auto e = error_of([&] { s.finish(); });
+        REQUIRE(e);
+        CHECK(e->code() == error_code::parse_error);
+        s.feed("{\"id\":2,\"ok\":true,\"live\":true,\"ready\":false,\"state\":\"draining\"}");
+        const response d = s.finish();
+        CHECK(d.id == "2");
+        CHECK(d.op == op_kind::health);
+        CHECK(std::get<health_status>(d.body).state == "draining");
+    }
 }
 
 // ---- binary frames -------------------------------------------------------------

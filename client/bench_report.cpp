@@ -1,0 +1,98 @@
+// bench_report: the numbers of a run, printed.
+#include "bench_report.hpp"
+
+#include <cstdio>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+namespace fflight::client {
+
+namespace {
+
+double ms(std::uint64_t ns) { return static_cast<double>(ns) / 1e6; }
+
+}  // namespace
+
+void bench_report::print_json() const {
+    const double jobs_per_s = static_cast<double>(t.jobs) / seconds;
+    const double n_ok = std::max<double>(1.0, static_cast<double>(t.jobs));
+    const histogram& h = t.corrected;
+    const histogram& u = t.uncorrected;
+    nlohmann::json errs = nlohmann::json::object();
+    for (const auto& [code, n] : t.errors) errs[code] = n;
+    auto latency = [](const histogram& x) {
+        return nlohmann::json{
+            {"min", ms(x.min())},          {"p50", ms(x.percentile(50))},    {"p90", ms(x.percentile(90))},
+            {"p99", ms(x.percentile(99))}, {"p999", ms(x.percentile(99.9))}, {"max", ms(x.max())},
+            {"mean", x.mean() / 1e6}};
+    };
+    nlohmann::json servers = nlohmann::json::array();
+    for (const auto& a : settings.servers) servers.push_back(a.to_string());
+    const nlohmann::json report = {{"servers", servers},
+                                   {"mode", settings.open_loop ? "open" : "closed"},
+                                   {"rate", settings.rate},
+                                   {"connections", settings.connections},
+                                   {"encoding", encoding},
+                                   {"format", format},
+                                   {"vertices", vertices},
+                                   {"lights", lights},
+                                   {"seconds", seconds},
+                                   {"jobs", t.jobs},
+                                   {"jobs_per_s", jobs_per_s},
+                                   {"vertices_per_s", jobs_per_s * static_cast<double>(vertices)},
+                                   {"vertex_lights_per_s", jobs_per_s * static_cast<double>(vertices * lights)},
+                                   {"mb_per_s_out", static_cast<double>(t.bytes_out) / seconds / 1e6},
+                                   {"mb_per_s_in", static_cast<double>(t.bytes_in) / seconds / 1e6},
+                                   {"latency_ms", latency(h)},
+                                   {"latency_uncorrected_ms", latency(u)},
+                                   {"errors", errs},
+                                   {"reconnects", t.reconnects},
+                                   {"server_mean_queue_us", t.queue_us / n_ok},
+                                   {"server_mean_compute_us", t.compute_us / n_ok},
+                                   {"server_mean_batch", t.batch / n_ok},
+                                   {"client_cpu_cores", cpu_cores}};
+    std::cout << report.dump(2) << "\n";
+}
+
+void bench_report::print_text() const {
+    const double jobs_per_s = static_cast<double>(t.jobs) / seconds;
+    const double n_ok = std::max<double>(1.0, static_cast<double>(t.jobs));
+    const std::uint64_t errors = t.error_count();
+    const histogram& h = t.corrected;
+    const histogram& u = t.uncorrected;
+    std::string servers;
+    for (const auto& a : settings.servers) servers += (servers.empty() ? "" : ",") + a.to_string();
+    std::printf("fflight bench: %s, %s, %s, %zu vertices x %zu lights\n", servers.c_str(),
+                settings.open_loop ? ("open loop at " + std::to_string(static_cast<long long>(settings.rate)) +
+                                      " jobs/s over " + std::to_string(settings.connections) + " connections")
+                                         .c_str()
+                                   : ("closed loop, concurrency " + std::to_string(settings.connections)).c_str(),
+                encoding.c_str(), vertices, lights);
+    std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors, %llu reconnects\n", seconds,
+                settings.warmup_s, static_cast<unsigned long long>(t.jobs), static_cast<unsigned long long>(errors),
+                static_cast<unsigned long long>(t.reconnects));
+    for (const auto& [code, n] : t.errors)
+        std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
+    std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n", jobs_per_s,
+                jobs_per_s * static_cast<double>(vertices) / 1e6,
+                jobs_per_s * static_cast<double>(vertices * lights) / 1e6);
+    std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n", static_cast<double>(t.bytes_out) / seconds / 1e6,
+                static_cast<double>(t.bytes_in) / seconds / 1e6);
+    std::printf("  latency ms%s: min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n",
+                settings.open_loop ? " (from each job's due time)" : "", ms(h.min()), ms(h.percentile(50)),
+                ms(h.percentile(90)), ms(h.percentile(99)), ms(h.percentile(99.9)), ms(h.max()));
+    if (settings.open_loop) {
+        std::printf(
+            "  latency ms (uncorrected, from the actual send): min %.3f  p50 %.3f  p90 %.3f  "
+            "p99 %.3f  "
+            "p99.9 %.3f  max %.3f\n",
+            ms(u.min()), ms(u.percentile(50)), ms(u.percentile(90)), ms(u.percentile(99)), ms(u.percentile(99.9)),
+            ms(u.max()));
+    }
+    std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n", t.queue_us / n_ok,
+                t.compute_us / n_ok, t.batch / n_ok);
+    std::printf("  client: %.2f cores of CPU\n", cpu_cores);
+}
+
+}  // namespace fflight::client

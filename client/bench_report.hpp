@@ -1,0 +1,24 @@
+// fflight bench's report: the run's settings and what it measured, as text
+// or (--json) as JSON.
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+#include "load_generator.hpp"
+
+namespace fflight::client {
+
+struct bench_report {
+    load_settings settings;
+    std::string encoding, format;
+    std::size_t vertices = 0, lights = 0;
+    tally t;
+    double seconds = 0;    // measured
+    double cpu_cores = 0;  // the client's
+
+    void print_json() const;
+    void print_text() const;
+};
+
+}  // namespace fflight::client

@@ -1,0 +1,406 @@
+// load_generator: the channels, the open loop's clock, the reconnections.
+#include "load_generator.hpp"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <deque>
+#include <iostream>
+#include <unordered_map>
+
+#include <boost/asio.hpp>
+
+#include "reply_reader.hpp"
+
+namespace fflight::client {
+
+namespace {
+
+namespace asio = boost::asio;
+using tcp = asio::ip::tcp;
+using clock_type = std::chrono::steady_clock;
+constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
+
+}  // namespace
+
+std::uint64_t tally::error_count() const {
+    std::uint64_t n = 0;
+    for (const auto& [code, count] : errors) n += count;
+    return n;
+}
+
+class load_generator::impl {
+  public:
+    impl(load_settings s, request_template t) : s_(std::move(s)), t_(std::move(t)) {}
+
+    tally run(bool live) {
+        live_ = live;
+        start_ = clock_type::now();
+        measure_from_ = start_ + to_duration(s_.warmup_s);
+        stop_at_ = s_.requests ? clock_type::time_point::max() : measure_from_ + to_duration(s_.duration_s);
+        for (std::size_t c = 0; c < s_.connections; ++c) {
+            auto conn = std::make_shared<channel>(io_, s_.servers[c % s_.servers.size()]);
+            channels_.push_back(conn);
+            asio::co_spawn(io_, run_channel(conn), asio::detached);
+        }
+        if (s_.open_loop) asio::co_spawn(io_, schedule(), asio::detached);
+        asio::co_spawn(io_, report_progress(), asio::detached);
+        rusage before{};
+        getrusage(RUSAGE_SELF, &before);
+        io_.run();
+        rusage after{};
+        getrusage(RUSAGE_SELF, &after);
+        const auto cpu = [](const rusage& u) {
+            return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+                   static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
+        };
+        cpu_seconds_ = cpu(after) - cpu(before);
+        wall_seconds_ = std::chrono::duration<double>(clock_type::now() - start_).count();
+        if (live_) std::fputs("\r\033[K", stderr);
+        return result_;
+    }
+
+    double measured_seconds() const { return std::chrono::duration<double>(measured_end_ - measure_from_).count(); }
+    double cpu_cores() const { return wall_seconds_ > 0 ? cpu_seconds_ / wall_seconds_ : 0.0; }
+
+  private:
+    struct pending {
+        clock_type::time_point intended, sent;
+    };
+    // One of the bench's connections, over the life of the run: reopened
+    // when it fails while there is load to send.
+    struct channel {
+        channel(asio::io_context& io, server_address a) : wakeup(io), address(std::move(a)) {
+            wakeup.expires_at(clock_type::time_point::max());
+        }
+        std::shared_ptr<tcp::socket> socket;  // the current connection, while connected
+        asio::steady_timer wakeup;
+        server_address address;
+        std::deque<std::pair<std::uint64_t, clock_type::time_point>> queue;  // open loop: id, intended time
+        std::unordered_map<std::uint64_t, pending> in_flight;
+        bool alive = true;             // false once done or given up
+        bool connected = false;        // `socket` is open
+        std::uint64_t generation = 0;  // counts the connections opened
+        std::uint64_t answered = 0;    // responses on the current connection
+    };
+
+    static constexpr auto first_backoff = std::chrono::milliseconds(10);
+    static constexpr auto pacing_tick = std::chrono::microseconds(250);  // the open loop's clock
+    static constexpr auto max_backoff = std::chrono::milliseconds(500);
+
+    static clock_type::duration to_duration(double seconds) {
+        return std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(seconds));
+    }
+
+    bool issuing(clock_type::time_point now) const {
+        if (stopping_) return false;
+        if (s_.requests) return issued_ < s_.requests + warmup_requests();
+        return now < stop_at_;
+    }
+    std::uint64_t warmup_requests() const { return 0; }
+
+    bool measured(clock_type::time_point intended) const { return intended >= measure_from_ && intended < stop_at_; }
+
+    // Whether a channel has work that a new connection would carry.
+    bool wants_connection(const channel& c) const {
+        if (stopping_ || !c.alive) return false;
+        if (s_.open_loop) return !c.queue.empty() || !stop_issuing_;
+        return issuing(clock_type::now());
+    }
+
+    void record(const reply_reader::reply& reply, const pending& p, clock_type::time_point now) {
+        if (!measured(p.intended)) return;
+        const response& r = reply.r;
+        measured_end_ = std::max(measured_end_, now);
+        result_.bytes_in += reply.bytes;
+        if (r.ok) {
+            ++result_.jobs;
+            result_.corrected.record(static_cast<std::uint64_t>((now - p.intended).count()));
+            result_.uncorrected.record(static_cast<std::uint64_t>((now - p.sent).count()));
+            result_.queue_us += static_cast<double>(r.stats.queue_us);
+            result_.compute_us += static_cast<double>(r.stats.compute_us);
+            result_.batch += static_cast<double>(r.stats.batch_size);
+        } else {
+            ++result_.errors[std::string(to_string(r.code))];
+        }
+        check_done();
+    }
+
+    void check_done() {
+        if (s_.requests && result_.jobs + error_count() >= s_.requests) stop();
+    }
+
+    std::uint64_t error_count() const { return result_.error_count(); }
+
+    void stop() {
+        if (stopping_) return;
+        stopping_ = true;
+        for (auto& c : channels_) c->wakeup.cancel();
+    }
+
+    // The connection `generation` of `c` has failed (or timed out): its jobs
+    // in flight count as `why`, and the socket is closed. The channel lives
+    // on; its writer decides whether to reconnect.
+    void lose(channel& c, std::uint64_t generation, const std::string& why) {
+        if (!c.connected || c.generation != generation) return;
+        c.connected = false;
+        for (const auto& [id, p] : c.in_flight) {
+            if (measured(p.intended)) ++result_.errors[why];
+        }
+        c.in_flight.clear();
+        boost::system::error_code ec;
+        c.socket->close(ec);
+        c.socket.reset();
+        c.wakeup.cancel();
+        check_done();
+    }
+
+    // The channel is done: its jobs still queued (open loop) count as `why`.
+    void retire(channel& c, const std::string& why) {
+        if (!c.alive) return;
+        lose(c, c.generation, why);
+        c.alive = false;
+        for (const auto& [id, intended] : c.queue) {
+            if (measured(intended)) ++result_.errors[why];
+        }
+        c.queue.clear();
+        c.wakeup.cancel();
+        check_done();
+        if (std::all_of(channels_.begin(), channels_.end(), [](const auto& ch) { return !ch->alive; })) stop();
+    }
+
+    // The open loop's clock: job k is due at start + k / rate. It ticks at
+    // most every pacing_tick: a job due between two ticks goes out at the
+    // next one, never early, its latency counted from its due time all the
+    // same. (A timer per job at 10,000 jobs/s cost the client more than its
+    // sends: each re-arms the reactor's timerfd, two system calls. wrk2's
+    // clock ticks by the millisecond.)
+    asio::awaitable<void> schedule() {
+        asio::steady_timer timer(io_);
+        const double interval = 1.0 / s_.rate;
+        auto tick = clock_type::time_point::min();
+        for (std::uint64_t k = 0;; ++k) {
+            const auto due = start_ + to_duration(static_cast<double>(k) * interval);
+            if (!issuing(due)) break;
+            if (due > tick) {
+                tick = std::max(due, clock_type::now() + pacing_tick);
+                timer.expires_at(tick);
+                co_await timer.async_wait(use_tuple);
+            }
+            // Round-robin over the channels connected, else over those
+            // reconnecting (the job waits in the queue, its latency running).
+            channel* to = nullptr;
+            for (std::size_t tries = 0; tries < channels_.size() && !to; ++tries) {
+                channel& c = *channels_[(k + tries) % channels_.size()];
+                if (c.alive && c.connected) to = &c;
+            }
+            for (std::size_t tries = 0; tries < channels_.size() && !to; ++tries) {
+                channel& c = *channels_[(k + tries) % channels_.size()];
+                if (c.alive) to = &c;
+            }
+            if (!to) break;
+            to->queue.emplace_back(next_id_++, due);
+            to->wakeup.cancel();
+            ++issued_;
+        }
+        stop_issuing_ = true;
+        for (auto& c : channels_) c->wakeup.cancel();
+    }
+
+    // Opens a connection to the channel's address; the error's text when it cannot.
+    asio::awaitable<std::string> connect(channel& c, std::shared_ptr<tcp::socket>& socket) {
+        tcp::resolver resolver(io_);
+        auto [rec, endpoints] =
+            co_await resolver.async_resolve(c.address.host, std::to_string(c.address.port), use_tuple);
+        if (rec) co_return "resolve " + c.address.to_string() + ": " + rec.message();
+        auto s = std::make_shared<tcp::socket>(io_);
+        auto [cec, ep] = co_await asio::async_connect(*s, endpoints, use_tuple);
+        if (cec) co_return "connect " + c.address.to_string() + ": " + cec.message();
+        boost::system::error_code ec;
+        s->set_option(tcp::no_delay(true), ec);
+        socket = std::move(s);
+        co_return std::string();
+    }
+
+    // Waits on the channel's timer until `until` or a wake-up.
+    asio::awaitable<void> nap(channel& c, clock_type::time_point until) {
+        c.wakeup.expires_at(until);
+        co_await c.wakeup.async_wait(use_tuple);
+    }
+
+    asio::awaitable<void> run_channel(std::shared_ptr<channel> c) {
+        auto backoff = std::chrono::duration_cast<clock_type::duration>(first_backoff);
+        // Since when the channel has had no connection that answered: it
+        // gives up reconnecting after --timeout of that.
+        auto unproductive_since = clock_type::now();
+        bool ever_connected = false;
+        const auto give_up = [&](const std::string& error) {
+            std::cerr << "fflight bench: gave up reconnecting to " << c->address.to_string() << " after "
+                      << static_cast<double>(s_.timeout.count()) / 1000.0 << " s: " << error << "\n";
+            retire(*c, "connection_error");
+        };
+        while (c->alive) {
+            if (ever_connected && !wants_connection(*c)) break;
+            std::shared_ptr<tcp::socket> socket;
+            const std::string error = co_await connect(*c, socket);
+            if (!socket) {
+                if (!ever_connected) {  // nothing there at the start: give up at once
+                    if (!reported_connect_error_) std::cerr << "fflight bench: " << error << "\n";
+                    reported_connect_error_ = true;
+                    retire(*c, "connection_error");
+                    co_return;
+                }
+                const auto now = clock_type::now();
+                if (now - unproductive_since >= s_.timeout) co_return give_up(error);
+                co_await nap(*c, now + backoff);
+                backoff = std::min<clock_type::duration>(2 * backoff, max_backoff);
+                continue;
+            }
+            if (ever_connected) ++result_.reconnects;
+            ever_connected = true;
+            c->socket = socket;
+            c->connected = true;
+            c->answered = 0;
+            const std::uint64_t generation = ++c->generation;
+            asio::co_spawn(io_, read_responses(c, socket, generation), asio::detached);
+
+            if (co_await send_jobs(*c, *socket, generation)) break;  // all sent
+            // The connection failed. One that had answered is reopened at
+            // once; one that failed before answering, after a growing pause.
+            if (!wants_connection(*c)) break;
+            if (!reported_reconnect_) {
+                reported_reconnect_ = true;
+                if (live_) std::fputs("\r\033[K", stderr);
+                std::cerr << "fflight bench: a connection to " << c->address.to_string()
+                          << " failed; reconnecting (its jobs in flight count as errors)\n";
+            }
+            const auto now = clock_type::now();
+            if (c->answered > 0) {
+                unproductive_since = now;
+                backoff = std::chrono::duration_cast<clock_type::duration>(first_backoff);
+            } else {
+                if (now - unproductive_since >= s_.timeout) co_return give_up("the connection closed before answering");
+                co_await nap(*c, now + backoff);
+                backoff = std::min<clock_type::duration>(2 * backoff, max_backoff);
+            }
+        }
+        // Let the answers to what was sent arrive, then close.
+        const auto deadline = clock_type::now() + s_.timeout;
+        while (c->connected && !c->in_flight.empty() && clock_type::now() < deadline) co_await nap(*c, deadline);
+        if (c->connected && !c->in_flight.empty()) lose(*c, c->generation, "timeout");
+        retire(*c, "connection_error");
+    }
+
+    // Sends the channel's jobs on connection `generation`: true when there is
+    // nothing more to send, false when the connection failed.
+    asio::awaitable<bool> send_jobs(channel& c, tcp::socket& socket, std::uint64_t generation) {
+        std::string request;
+        std::vector<asio::const_buffer> buffers;
+        const auto up = [&] { return c.connected && c.generation == generation; };
+        while (up()) {
+            std::uint64_t id;
+            clock_type::time_point intended;
+            if (s_.open_loop) {
+                if (c.queue.empty()) {
+                    if (stop_issuing_ || stopping_) co_return true;
+                    co_await nap(c, clock_type::time_point::max());
+                    continue;
+                }
+                std::tie(id, intended) = c.queue.front();
+                c.queue.pop_front();
+            } else {
+                if (!c.in_flight.empty()) {  // closed loop: one job at a time
+                    // At the end, the answer still due is awaited by the caller, up to --timeout.
+                    if (!issuing(clock_type::now())) co_return true;
+                    co_await nap(c, stop_at_);
+                    continue;
+                }
+                intended = clock_type::now();
+                if (!issuing(intended)) co_return true;
+                id = next_id_++;
+                ++issued_;
+            }
+            t_.stamp(request, id);
+            buffers.clear();
+            buffers.push_back(asio::buffer(request));
+            for (const auto& s : t_.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
+            c.in_flight[id] = {intended, clock_type::now()};
+            auto [ec, n] = co_await asio::async_write(socket, buffers, use_tuple);
+            if (ec) {
+                lose(c, generation, "connection_error");
+                co_return false;
+            }
+            if (measured(intended)) result_.bytes_out += n;
+        }
+        co_return false;
+    }
+
+    // Reads the answers of connection `generation` and matches them to the
+    // jobs in flight.
+    asio::awaitable<void> read_responses(std::shared_ptr<channel> c, std::shared_ptr<tcp::socket> socket,
+                                         std::uint64_t generation) {
+        reply_reader reader(std::move(socket));
+        reply_reader::reply reply;
+        const auto up = [&] { return c->connected && c->generation == generation; };
+        while (up()) {
+            if (!co_await reader.next(reply)) break;
+            if (!up()) break;
+            const auto now = clock_type::now();
+            ++c->answered;
+            if (!reply.readable) {
+                ++result_.errors["unreadable_response"];
+                continue;
+            }
+            const auto it = c->in_flight.find(request_template::id_number(reply.r.id));
+            if (it == c->in_flight.end()) {
+                ++result_.errors["unmatched_response"];
+                continue;
+            }
+            const pending p = it->second;
+            c->in_flight.erase(it);
+            record(reply, p, now);
+            c->wakeup.cancel();
+        }
+        lose(*c, generation, "connection_error");
+    }
+
+    asio::awaitable<void> report_progress() {
+        asio::steady_timer timer(io_);
+        std::uint64_t last_jobs = 0;
+        for (int second = 1; !stopping_; ++second) {
+            timer.expires_at(start_ + std::chrono::seconds(second));
+            co_await timer.async_wait(use_tuple);
+            if (!live_ || stopping_) continue;
+            const std::uint64_t jobs = result_.jobs;
+            const bool warming = clock_type::now() < measure_from_;
+            std::fprintf(stderr, "\r\033[K[%3ds]%s %llu jobs/s, p50 %.2f ms, p99 %.2f ms, errors %llu", second,
+                         warming ? " warming up," : "", static_cast<unsigned long long>(jobs - last_jobs),
+                         static_cast<double>(result_.corrected.percentile(50)) / 1e6,
+                         static_cast<double>(result_.corrected.percentile(99)) / 1e6,
+                         static_cast<unsigned long long>(error_count()));
+            std::fflush(stderr);
+            last_jobs = jobs;
+        }
+    }
+
+    load_settings s_;
+    request_template t_;
+    asio::io_context io_{1};
+    std::vector<std::shared_ptr<channel>> channels_;
+    clock_type::time_point start_, measure_from_, stop_at_, measured_end_{};
+    std::uint64_t next_id_ = 0, issued_ = 0;
+    bool stopping_ = false, stop_issuing_ = false, live_ = false, reported_connect_error_ = false,
+         reported_reconnect_ = false;
+    double cpu_seconds_ = 0, wall_seconds_ = 0;
+    tally result_;
+};
+
+load_generator::load_generator(load_settings s, request_template t)
+    : impl_(std::make_unique<impl>(std::move(s), std::move(t))) {}
+load_generator::~load_generator() = default;
+tally load_generator::run(bool live) { return impl_->run(live); }
+double load_generator::measured_seconds() const { return impl_->measured_seconds(); }
+double load_generator::cpu_cores() const { return impl_->cpu_cores(); }
+
+}  // namespace fflight::client

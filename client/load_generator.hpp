@@ -1,0 +1,73 @@
+// fflight bench's load loop, in the manner of wrk2 and Triton's
+// perf_analyzer. Closed loop (each connection keeps one job in flight) or
+// open loop at a constant rate (job k is due at start + k/R, and its latency
+// counts from then, so a stalling server shows instead of hiding behind a
+// slower send rate: wrk2's correction of coordinated omission; the
+// uncorrected figure is kept too).
+//
+// One I/O thread, requests encoded once and only their id patched, answers
+// read without their colors: the client shares the machine with the server
+// and reports its own CPU use.
+//
+// A connection that fails while there is load to send is reopened, as wrk
+// does: its jobs in flight count as errors, it reconnects to the same
+// address after a short backoff (through a load balancer that lands on a
+// healthy server), and the run keeps its concurrency. The tally counts the
+// reconnections. A connection that cannot be opened at the start, or not
+// reopened within the timeout, is given up.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "connection.hpp"
+#include "histogram.hpp"
+#include "request_template.hpp"
+
+namespace fflight::client {
+
+struct load_settings {
+    std::vector<server_address> servers;
+    bool open_loop = false;
+    double rate = 0;
+    std::size_t connections = 1;
+    double duration_s = 10, warmup_s = 1;
+    std::uint64_t requests = 0;  // 0: by duration
+    std::chrono::milliseconds timeout{30000};
+};
+
+// What the report is made of.
+struct tally {
+    histogram corrected, uncorrected;  // nanoseconds
+    std::uint64_t jobs = 0, bytes_out = 0, bytes_in = 0;
+    std::map<std::string, std::uint64_t> errors;
+    double queue_us = 0, compute_us = 0, batch = 0;  // sums over ok jobs
+    std::uint64_t reconnects = 0;                    // connections reopened after one failed
+
+    std::uint64_t error_count() const;
+};
+
+class load_generator {
+  public:
+    load_generator(load_settings s, request_template t);
+    ~load_generator();
+
+    // Runs the load to its end; `live`: a progress line on stderr each second.
+    tally run(bool live);
+
+    double measured_seconds() const;
+    // The client's CPU use over the whole run (warm-up and the wait for the
+    // last answers included, as its CPU time is), in cores.
+    double cpu_cores() const;
+
+  private:
+    class impl;
+    std::unique_ptr<impl> impl_;
+};
+
+}  // namespace fflight::client
