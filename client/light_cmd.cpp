@@ -56,6 +56,21 @@ std::vector<float> colors_of(const lit_colors& c, bool back) {
     return rgba;
 }
 
+// Sends the job in its encoding, with a progress bar when `bar_shown`; the bytes sent.
+std::size_t send_job(connection& c, const job& j, bool binary, const std::string& token,
+                     std::chrono::milliseconds timeout, bool bar_shown) {
+    progress_bar bar("sending", bar_shown);
+    const auto on_progress = [&](std::size_t done, std::size_t total) { bar.update(done, total); };
+    if (binary) {
+        const binary_message m = encode_binary_request("1", j, token);
+        c.send(m, timeout, on_progress);
+        return m.size();
+    }
+    const std::string m = encode_json_request("1", j, token);
+    c.send(m, timeout, on_progress);
+    return m.size();
+}
+
 }  // namespace
 
 int light_command(int argc, char** argv) {
@@ -90,20 +105,7 @@ int light_command(int argc, char** argv) {
     connection c = connection::open(server, std::chrono::seconds(10));
 
     const auto t1 = std::chrono::steady_clock::now();
-    std::size_t sent = 0;
-    {
-        progress_bar bar("sending", tty && j.mesh.vertex_count > binary_above_vertices);
-        const auto on_progress = [&](std::size_t done, std::size_t total) { bar.update(done, total); };
-        if (binary) {
-            const binary_message m = encode_binary_request("1", j, token);
-            sent = m.size();
-            c.send(m, timeout, on_progress);
-        } else {
-            const std::string m = encode_json_request("1", j, token);
-            sent = m.size();
-            c.send(m, timeout, on_progress);
-        }
-    }
+    const std::size_t sent = send_job(c, j, binary, token, timeout, tty && j.mesh.vertex_count > binary_above_vertices);
     const double send_ms = ms_since(t1);
     const auto t2 = std::chrono::steady_clock::now();
     raw_message raw;
