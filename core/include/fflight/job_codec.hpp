@@ -1,7 +1,10 @@
 // The protocol codec: JSON text and binary frames to and from the typed
 // messages of protocol.hpp. The only place that knows JSON; simdjson parses
 // (fast on big vertex arrays), std::to_chars writes the bulk numbers, and
-// nlohmann-json builds the small objects.
+// nlohmann-json builds the small objects. One file a direction and side:
+// core/src/codec_request_decode.cpp and codec_response_encode.cpp (server),
+// codec_request_encode.cpp and codec_response_decode.cpp (client); what they
+// share in codec_json_read, codec_json_write, codec_names, codec_scene_read.
 #pragma once
 
 #include <cstddef>
