@@ -1,7 +1,7 @@
 // A blocking connection to fflightd, for the client's one-shot commands and
 // the tests: send a request in either encoding, read one response (JSON line
 // or binary frame) with a deadline. The load generator has its own
-// asynchronous loop (bench_cmd).
+// asynchronous loop (load_generator).
 #pragma once
 
 #include <chrono>
