@@ -4,9 +4,11 @@ add_library(fflight_core STATIC
     src/access_token.cpp
     src/benchmark_scene.cpp
     src/binary_frame.cpp
+    src/codec_peek.cpp
     src/compare.cpp
     src/random_scene.cpp
     src/dispatcher.cpp
+    src/frame_reader.cpp
     src/geometry.cpp
     src/host_buffer.cpp
     src/job_codec.cpp

@@ -23,6 +23,7 @@ fflight_test(test_reference test_reference.cpp)
 fflight_test(test_opencl test_opencl.cpp LIBS fflight_kernel_layout)
 fflight_test(test_validation test_validation.cpp)
 fflight_test(test_codec test_codec.cpp)
+fflight_test(test_frame_reader test_frame_reader.cpp)
 fflight_test(test_stdio test_stdio.cpp)
 add_dependencies(test_stdio fflightd)
 

@@ -1,5 +1,6 @@
 #include "fuzz_support.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdio>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "fflight/binary_frame.hpp"
+#include "fflight/frame_reader.hpp"
 #include "fflight/request_handler.hpp"
 #include "fflight/validate.hpp"
 
@@ -35,8 +37,6 @@ const decode_limits& token_limits() {
 namespace {
 
 bool requires_token(const decode_limits& l) { return l.token && l.token->required(); }
-
-std::uint64_t saturating_add(std::uint64_t a, std::uint64_t b) { return a + b < a ? UINT64_MAX : a + b; }
 
 std::string describe(const error& e) {
     return std::string(to_string(e.code())) + " field=\"" + e.field() + "\" message=\"" + e.what() + "\"";
@@ -201,11 +201,11 @@ void check_light_job(const request& r, const decode_limits& limits) {
 
     // Binary: a frame the server reads whole, decoding to the same request.
     const std::string frame = frame_bytes(encode_binary_request(id, j, with));
-    std::size_t consumed = 0;
-    bool fatal = false;
-    const auto b = read_binary_frame(std::span(reinterpret_cast<const unsigned char*>(frame.data()), frame.size()),
-                                     consumed, fatal, limits);
-    FUZZ_ASSERT(b && !fatal && consumed == frame.size(), "its binary encoding is not read as one frame");
+    const std::vector<message> read =
+        read_stream(std::span(reinterpret_cast<const unsigned char*>(frame.data()), frame.size()), limits);
+    FUZZ_ASSERT(read.size() == 1 && !read[0].last && read[0].end == frame.size(),
+                "its binary encoding is not read as one frame");
+    const outcome* b = &read[0].result;
     if (frame.size() > max_message_bytes) {
         FUZZ_ASSERT(b->refused && b->refused->code() == error_code::too_large,
                     "a frame over max_message_bytes is not too_large");
@@ -263,106 +263,62 @@ outcome decode_json_line(std::string_view line, bool padded, const decode_limits
     return o;
 }
 
-std::optional<outcome> read_binary_frame(std::span<const unsigned char> stream, std::size_t& consumed, bool& fatal,
-                                         const decode_limits& limits, std::size_t max_bytes) {
-    consumed = 0;
-    fatal = false;
+std::vector<message> read_stream(std::span<const unsigned char> stream, const decode_limits& limits, bool trickle,
+                                 std::size_t max_bytes) {
+    const std::string_view all(reinterpret_cast<const char*>(stream.data()), stream.size());
+    frame_reader reader(frame_limits{max_bytes, id_envelope_limit, limits});
+    std::vector<message> out;
     std::size_t at = 0;
-    auto have = [&](std::uint64_t bytes) { return bytes <= stream.size() - at; };
-
-    if (!have(binary::header_bytes)) return std::nullopt;
-    outcome o;
-    binary::header h;
-    try {
-        h = binary::parse_header(stream.subspan(at).first<binary::header_bytes>());
-    } catch (const error& e) {
-        o.refused = e;  // answered with id null; the connection is closed
-        fatal = true;
-        consumed = binary::header_bytes;
-        return o;
-    }
-    at += binary::header_bytes;
-    const std::size_t table = h.section_count * binary::section_entry_bytes;
-    if (!have(table)) return std::nullopt;
-    const std::vector<binary::section> sections = binary::parse_sections(stream.subspan(at, table), h.section_count);
-    at += table;
-
-    std::uint64_t payload = 0;
-    for (const auto& s : sections) payload = saturating_add(payload, s.bytes);
-    const std::uint64_t total = saturating_add(
-        binary::header_bytes + sections.size() * binary::section_entry_bytes + h.envelope_bytes, payload);
-
-    std::optional<error> refusal;
-    binary_layout layout;
-    if (total > max_bytes) {
-        refusal = error(
-            error_code::too_large, "",
-            "the frame declares " + std::to_string(total) + " bytes, over the limit of " + std::to_string(max_bytes));
-    } else {
-        try {
-            layout = check_binary_request(sections, limits);
-        } catch (const error& e) {
-            refusal = e;
+    std::size_t shown = trickle ? 0 : all.size();  // what the connection has delivered so far
+    for (;;) {
+        shown = std::max(shown, at);
+        frame_reader::step s = reader.next(all.substr(at, shown - at), shown == all.size());
+        at += s.consumed;
+        FUZZ_ASSERT(at <= shown, "a step consumed bytes it was not shown");
+        message m;
+        switch (s.what) {
+            case frame_reader::action::need:
+                FUZZ_ASSERT(shown < all.size(), "the reader asks for more bytes after the end of the stream");
+                FUZZ_ASSERT(s.need > shown - at, "the reader asks for bytes it was shown");
+                shown = std::min(all.size(), at + s.need);
+                continue;
+            case frame_reader::action::reserve:
+                continue;
+            case frame_reader::action::line:
+                m.result = decode_json_line(s.line, true, limits);
+                break;
+            case frame_reader::action::refuse:
+                m.result.refused = *s.refusal;
+                m.result.id = s.id;
+                m.last = s.last;
+                if (s.skip > all.size() - at) return out;  // the stream ends inside what is skipped
+                at += static_cast<std::size_t>(s.skip);
+                break;
+            case frame_reader::action::frame: {
+                binary_request_frame f = std::move(*s.frame);
+                for (const std::span<std::byte> target : f.targets()) {
+                    if (target.size() > all.size() - at) return out;
+                    // As session::read_exact (which copies nothing for an empty section:
+                    // a mesh of no vertices has no buffers, and memcpy to null is undefined).
+                    if (!target.empty()) std::memcpy(target.data(), all.data() + at, target.size());
+                    at += target.size();
+                }
+                try {
+                    m.result.accepted = decode_binary_request(f.envelope, std::move(f.mesh), limits, m.result.id);
+                } catch (const error& e) {
+                    m.result.refused = e;
+                }
+                break;
+            }
+            case frame_reader::action::end:
+            case frame_reader::action::fail:
+                return out;
         }
+        m.end = at;
+        const bool last = m.last;
+        out.push_back(std::move(m));
+        if (last) return out;
     }
-    if (refusal) {
-        std::uint64_t rest = saturating_add(h.envelope_bytes, payload);
-        if (h.envelope_bytes <= max_id_envelope) {
-            if (!have(h.envelope_bytes)) return std::nullopt;
-            o.id = peek_id(std::string_view(reinterpret_cast<const char*>(stream.data()) + at, h.envelope_bytes));
-            at += h.envelope_bytes;
-            rest = payload;
-        }
-        if (!have(rest)) return std::nullopt;
-        at += static_cast<std::size_t>(rest);
-        o.refused = *refusal;
-        consumed = at;
-        return o;
-    }
-
-    if (!have(h.envelope_bytes)) return std::nullopt;
-    const std::string envelope(reinterpret_cast<const char*>(stream.data()) + at, h.envelope_bytes);
-    at += h.envelope_bytes;
-
-    // Without the server's token, the sections are skipped unread.
-    try {
-        check_token(envelope, limits);
-    } catch (const error& e) {
-        if (!have(payload)) return std::nullopt;
-        o.id = peek_id(envelope);
-        o.refused = e;
-        consumed = at + static_cast<std::size_t>(payload);
-        return o;
-    }
-
-    mesh m;
-    try {
-        m = mesh::allocate(layout.vertices, layout.colors);
-    } catch (const std::bad_alloc&) {
-        if (!have(payload)) return std::nullopt;
-        o.id = peek_id(envelope);
-        o.refused = error(error_code::too_large, "", "out of memory for the mesh");
-        consumed = at + static_cast<std::size_t>(payload);
-        return o;
-    }
-    for (const auto& s : sections) {
-        host_buffer& dst = s.kind == binary::section_kind::positions ? m.positions
-                           : s.kind == binary::section_kind::normals ? m.normals
-                                                                     : m.colors;
-        if (!have(s.bytes)) return std::nullopt;
-        FUZZ_ASSERT(s.bytes <= dst.size(), "a section larger than the buffer it is read into");
-        // As session::read_exact (which copies nothing for an empty section:
-        // a mesh of no vertices has no buffers, and memcpy to null is undefined).
-        if (s.bytes > 0) std::memcpy(dst.data(), stream.data() + at, static_cast<std::size_t>(s.bytes));
-        at += static_cast<std::size_t>(s.bytes);
-    }
-    try {
-        o.accepted = decode_binary_request(envelope, std::move(m), limits, o.id);
-    } catch (const error& e) {
-        o.refused = e;
-    }
-    consumed = at;
-    return o;
 }
 
 void check(const outcome& o, const decode_limits& limits) {

@@ -1,8 +1,9 @@
 // What the fuzz targets share: the server's decoding paths replayed on bytes
-// in memory (a JSON line as session.cpp and stdio_session.cpp hand it to the
-// request handler; a binary frame as session.cpp's read_binary_frame reads
-// it, size limits included), the invariants checked on every outcome, and an
-// assertion that aborts, so libFuzzer records the input as a crash.
+// in memory (a JSON line as the sessions hand it to the request handler; a
+// connection's bytes as the TCP session reads them, through the same
+// frame_reader, size limits included), the invariants checked on every
+// outcome, and an assertion that aborts, so libFuzzer records the input as a
+// crash.
 //
 // The same sources build two ways: as libFuzzer targets (FFLIGHT_FUZZ, clang)
 // and as Catch2 tests that replay the checked-in corpus and crash inputs
@@ -15,6 +16,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "fflight/job_codec.hpp"
 #include "fflight/protocol.hpp"
@@ -34,8 +36,9 @@ namespace fflight::fuzz {
 inline constexpr std::size_t max_vertices = 100;
 inline constexpr std::size_t max_lights = 8;
 inline constexpr std::size_t max_message_bytes = 8192;
-// session.cpp reads a refused frame's envelope for its id up to this size.
-inline constexpr std::size_t max_id_envelope = std::size_t{1} << 20;
+// A refused frame's envelope is read for its id up to this size: an accepted
+// job's envelope always fits, and inputs can declare more.
+inline constexpr std::size_t id_envelope_limit = max_message_bytes;
 // The token of a server started with --token-file (the dictionary has it).
 inline constexpr std::string_view token = "fuzz-token-0123456789";
 
@@ -56,17 +59,23 @@ struct outcome {
 // it, as the TCP session passes it; without, as --stdio does.
 outcome decode_json_line(std::string_view line, bool padded, const decode_limits& limits = open_limits());
 
-// The next binary frame of `stream`, read as session.cpp reads one: header,
-// section table, the frame's size against max_message_bytes, the table
-// against the limits, the envelope (or, refused, only its id), the token, the
-// sections into the mesh's buffers, then request_handler::handle_binary's
-// decoding.
-// `consumed` is set to the frame's size. nullopt when the stream ends first
-// (the server would wait for more bytes, then time out). `fatal` is set when
-// the header cannot be read: the server answers and closes the connection.
-std::optional<outcome> read_binary_frame(std::span<const unsigned char> stream, std::size_t& consumed, bool& fatal,
-                                         const decode_limits& limits = open_limits(),
-                                         std::size_t max_bytes = max_message_bytes);
+// One message of a connection's bytes, and where in the stream it ended.
+// `last`: a header the server cannot read (it answers, then closes).
+struct message {
+    outcome result;
+    std::size_t end = 0;
+    bool last = false;
+};
+
+// A connection's bytes read by frame_reader as the TCP session reads them
+// (each frame's sections copied from the stream into its mesh's buffers),
+// every message with what the request handler answers. Stops where the
+// reader stops, and where the stream ends inside a message (the server waits
+// for the rest, then times the connection out). `trickle`: the bytes are shown
+// to the reader as a client sending one at a time would deliver them (never
+// more than a step needs), instead of all at once.
+std::vector<message> read_stream(std::span<const unsigned char> stream, const decode_limits& limits = open_limits(),
+                                 bool trickle = false, std::size_t max_bytes = max_message_bytes);
 
 // The invariants of every outcome of decoding under `limits`:
 //  - a refusal is parse_error, invalid_argument, too_large or (a token

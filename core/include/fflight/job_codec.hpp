@@ -49,6 +49,10 @@ request decode_binary_request(std::string_view envelope, mesh m, const decode_li
 
 // The id of a request that is refused unread ("null" when there is none).
 std::string peek_id(std::string_view envelope);
+// The id of a request whose text starts `{"id":…` (what fflight and most
+// clients write), from a prefix too long or too partial to parse whole;
+// "null" otherwise. So a refused line's answer still names its request.
+std::string leading_id(std::string_view text);
 
 // When the server requires a token: throws `unauthorized` unless the
 // envelope (a binary frame's JSON part) carries it, so a frame can be
