@@ -28,46 +28,22 @@ constexpr std::size_t initial_buffer = 64 * 1024;
 constexpr std::size_t max_id_envelope = 1 << 20;          // read an oversized frame's envelope for its id up to this
 constexpr auto linger_timeout = std::chrono::seconds(2);  // reading what a closed connection's client still sends
 
-// The id of a request whose text starts `{"id":…` (what fflight and most
-// clients write), from a prefix too long or too partial to parse whole;
-// "null" otherwise. So a refused line's answer still names its request.
-std::string leading_id(std::string_view text) {
-    std::size_t i = 0;
-    auto ws = [&] {
-        while (i < text.size() && (text[i] == ' ' || text[i] == '\t' || text[i] == '\r')) ++i;
-    };
-    auto expect = [&](std::string_view s) {
-        ws();
-        if (text.substr(i, s.size()) != s) return false;
-        i += s.size();
-        return true;
-    };
-    if (!expect("{") || !expect("\"id\"") || !expect(":")) return "null";
-    ws();
-    const std::size_t from = i;
-    if (i < text.size() && text[i] == '"') {
-        for (++i; i < text.size() && text[i] != '"'; ++i) {
-            if (text[i] == '\\') ++i;
-        }
-        if (i >= text.size() || i - from > 1024) return "null";
-        ++i;
-    } else {
-        while (i < text.size() && i - from <= 64 && std::strchr("+-.0123456789eE", text[i]) != nullptr) ++i;
-    }
-    if (i == from || i >= text.size()) return "null";
-    return peek_id("{\"id\":" + std::string(text.substr(from, i - from)) + "}");
-}
-
 error receive_budget_error(const receive_budget& b) {
     return error(error_code::busy, "",
                  "the server is receiving " + std::to_string(b.used()) +
                      " bytes of other requests (--max-receive-bytes " + std::to_string(b.limit()) + "): retry later");
 }
 
-bool is_space(char c) { return c == ' ' || c == '\n' || c == '\r' || c == '\t'; }
-
-std::uint64_t saturating_add(std::uint64_t a, std::uint64_t b) { return a + b < a ? UINT64_MAX : a + b; }
 }  // namespace
+
+frame_limits message_limits(const config& cfg, const request_handler& handler) {
+    return frame_limits{cfg.max_message_bytes, max_id_envelope, handler.limits()};
+}
+
+void record_response(metrics& m, const response& r, double seconds) {
+    m.record(r.op, r.ok, r.code, seconds);
+    if (r.ok && r.op == op_kind::light) m.record_job(r.vertices, r.stats);
+}
 
 session::session(tcp::socket socket, server_context& ctx)
     : socket_(std::move(socket)),
@@ -76,6 +52,7 @@ session::session(tcp::socket socket, server_context& ctx)
       writer_wakeup_(socket_.get_executor()),
       reader_wakeup_(socket_.get_executor()),
       buffer_(initial_buffer + json_padding),
+      reader_(message_limits(ctx.cfg, ctx.handler)),
       last_activity_(clock_type::now()) {
     boost::system::error_code ec;
     const auto remote = socket_.remote_endpoint(ec);
@@ -149,14 +126,9 @@ asio::awaitable<void> session::linger() {
 }
 
 std::chrono::steady_clock::time_point session::read_deadline() const {
-    if (in_message_) return message_start_ + ctx_.cfg.read_timeout;
+    if (message_ != message_state::between) return message_start_ + ctx_.cfg.read_timeout;
     if (in_flight_.load() > 0) return clock_type::time_point::max();  // waiting on our answers is not idling
     return last_activity_ + ctx_.cfg.idle_timeout;
-}
-
-void session::message_started() {
-    in_message_ = true;
-    message_start_ = clock_type::now();
 }
 
 // ---- reading ----------------------------------------------------------------
@@ -198,9 +170,9 @@ asio::awaitable<void> session::watchdog() {
         if (now >= read_due || now >= write_due) {
             timed_out_ = true;
             log_debug("closing " + peer_ + ": " +
-                      (now >= write_due ? "write timeout"
-                       : in_message_    ? "read timeout"
-                                        : "idle timeout"));
+                      (now >= write_due                     ? "write timeout"
+                       : message_ != message_state::between ? "read timeout"
+                                                            : "idle timeout"));
             close();
             break;
         }
@@ -284,108 +256,133 @@ asio::awaitable<void> session::wait_for_slot() {
 asio::awaitable<void> session::read_loop() {
     read_status status = read_status::ok;
     while (status == read_status::ok && !closed_) {
-        co_await wait_for_slot();
-        while (begin_ < end_ && is_space(buf()[begin_])) ++begin_;
-        if (begin_ == end_) {
-            begin_ = end_ = 0;
-            status = co_await fill(1);
-            continue;
-        }
-        message_started();
-        bool binary_frame = false;
-        if (binary::starts_frame(static_cast<unsigned char>(buf()[begin_]))) {
-            // 'F' could begin garbage on a JSON connection: only the whole magic means binary.
-            status = co_await fill(std::min<std::size_t>(binary::magic.size(), ctx_.cfg.max_message_bytes));
-            if (status == read_status::eof) status = read_status::ok;  // a lone trailing 'F': treat as a line
-            binary_frame = end_ - begin_ >= binary::magic.size() &&
-                           std::memcmp(buf() + begin_, binary::magic.data(), binary::magic.size()) == 0;
-        }
-        if (status == read_status::ok) status = binary_frame ? co_await read_binary_frame() : co_await read_json_line();
-        if (status == read_status::over_budget) status = read_status::failed;  // answered where it can be
-        in_message_ = false;
-        shrink_buffer();
-        last_activity_ = clock_type::now();
+        if (message_ == message_state::between) co_await wait_for_slot();
+        status = co_await take(reader_.next(unread(), peer_done_));
     }
     reading_done_ = true;
-    if (status == read_status::failed) {
+    if (status == read_status::failed || status == read_status::over_budget) {
         close();
     } else {
         notify(writer_wakeup_);  // the writer closes once every answer is out
     }
 }
 
-asio::awaitable<session::read_status> session::read_json_line() {
-    std::size_t scanned = 0;  // bytes after begin_ known to hold no '\n' (fill() may move begin_)
-    for (;;) {
-        const std::size_t scan = begin_ + scanned;
-        const void* nl = std::memchr(buf() + scan, '\n', end_ - scan);
-        if (nl != nullptr || peer_done_) {
-            const std::size_t pos = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - buf()) : end_;
-            std::size_t len = pos - begin_;
-            if (len > 0 && buf()[begin_ + len - 1] == '\r') --len;
-            const std::string_view line(buf() + begin_, len);
-            begin_ = nl ? pos + 1 : end_;
-            ++in_flight_;
-            if (line.size() >= server_context::offload_bytes) {
-                // Decode off the I/O thread; the old buffer and its share of
-                // the receive budget go with the task.
-                auto owned = std::make_shared<host_buffer>(std::move(buffer_));
-                auto lease = std::make_shared<budget_lease>(std::move(buffer_lease_));
-                const std::size_t rest = end_ - begin_;
-                if (rest > initial_buffer) (void)buffer_lease_.grow_to(ctx_.receiving, rest - initial_buffer);
-                host_buffer fresh(std::max(initial_buffer, rest) + json_padding);
-                std::memcpy(fresh.data(), owned->as<char>() + begin_, rest);
-                end_ = rest;
-                begin_ = 0;
-                buffer_ = std::move(fresh);
-                asio::post(ctx_.codec_pool, [owned, line, reply = make_reply(wire_encoding::json, lease),
-                                             ready = ctx_.handler.state() == service_state::ready,
-                                             this] { ctx_.handler.handle_json(line, true, reply, ready); });
-            } else {
-                ctx_.handler.handle_json(line, true, make_reply(wire_encoding::json));
-            }
-            co_return peer_done_ ? read_status::eof : read_status::ok;
-        }
-        scanned = end_ - begin_;
-        const bool too_long = end_ - begin_ >= ctx_.cfg.max_message_bytes;
-        const read_status st = too_long ? read_status::ok : co_await fill(end_ - begin_ + 1);
-        if (too_long || st == read_status::over_budget) {
-            // Drop the line up to its newline, answer, and carry on.
-            const std::string id = leading_id(std::string_view(buf() + begin_, end_ - begin_));
-            std::uint64_t dropped = 0;
-            if (co_await drop_line(dropped) != read_status::ok) co_return read_status::failed;
-            ++in_flight_;
-            answer_now(wire_encoding::json,
-                       request_handler::failure(id, too_long ? error(error_code::too_large, "",
-                                                                     "the line is " + std::to_string(dropped) +
-                                                                         " bytes, over the limit of " +
-                                                                         std::to_string(ctx_.cfg.max_message_bytes))
-                                                             : receive_budget_error(ctx_.receiving)));
-            co_return read_status::ok;
-        }
-        if (st == read_status::eof && end_ > begin_) {
-            peer_done_ = true;  // a last line without '\n': answer it, then stop reading
-            continue;
-        }
-        if (st != read_status::ok) co_return st;
+void session::note(const frame_reader::step& s) {
+    using action = frame_reader::action;
+    const bool message = s.what == action::line || s.what == action::frame || s.what == action::refuse;
+    if (message_ == message_state::between && (reader_.in_message() || message)) {
+        message_ = message_state::reading;
+        message_start_ = clock_type::now();
+    }
+    // A frame's answer is owed from its header on (a finishing writer waits
+    // for it), a line's once the line is whole.
+    if (message_ == message_state::reading && (reader_.in_frame() || message)) {
+        message_ = message_state::owed;
+        ++in_flight_;
     }
 }
 
-asio::awaitable<session::read_status> session::drop_line(std::uint64_t& dropped) {
-    dropped = end_ - begin_;
-    begin_ = end_ = 0;
-    for (;;) {
-        if (co_await fill(1) != read_status::ok) co_return read_status::failed;
-        const void* end_of_line = std::memchr(buf() + begin_, '\n', end_ - begin_);
-        if (end_of_line) {
-            const auto pos = static_cast<std::size_t>(static_cast<const char*>(end_of_line) - buf());
-            dropped += pos - begin_;
-            begin_ = pos + 1;
+void session::message_done() {
+    message_ = message_state::between;
+    shrink_buffer();
+    last_activity_ = clock_type::now();
+}
+
+asio::awaitable<session::read_status> session::take(frame_reader::step s) {
+    begin_ += s.consumed;
+    note(s);
+    switch (s.what) {
+        case frame_reader::action::need: {
+            if (begin_ == end_) begin_ = end_ = 0;
+            const read_status st = co_await fill(s.need);
+            if (st == read_status::over_budget) {
+                co_return co_await take(reader_.cannot_buffer(unread(), receive_budget_error(ctx_.receiving)));
+            }
+            if (st != read_status::eof) co_return st;
+            peer_done_ = true;  // what is buffered is read to its end: a last line without '\n' is answered
             co_return read_status::ok;
         }
-        dropped += end_ - begin_;
-        begin_ = end_ = 0;
+        case frame_reader::action::line:
+            take_line(s.line);
+            message_done();
+            co_return read_status::ok;
+        case frame_reader::action::reserve:
+            frame_lease_ = std::make_shared<budget_lease>();
+            if (!frame_lease_->grow_to(ctx_.receiving, static_cast<std::size_t>(s.reserve))) {
+                frame_lease_.reset();
+                co_return co_await take(reader_.cannot_buffer(unread(), receive_budget_error(ctx_.receiving)));
+            }
+            co_return read_status::ok;
+        case frame_reader::action::frame:
+            co_return co_await take_frame(std::move(*s.frame));
+        case frame_reader::action::refuse:
+            co_return co_await refuse(std::move(s));
+        case frame_reader::action::end:
+            co_return read_status::eof;
+        case frame_reader::action::fail:
+            break;
     }
+    co_return read_status::failed;
+}
+
+// A request decoded later, on the codec pool: read whole now, so a drain
+// begun before it is decoded does not refuse it.
+delivery session::handed_over(delivery::text holding) const {
+    return {holding,
+            ctx_.handler.state() == service_state::ready ? delivery::arrival::while_ready : delivery::arrival::now};
+}
+
+void session::take_line(std::string_view line) {
+    if (line.size() >= server_context::offload_bytes) {
+        // Decode off the I/O thread; the old buffer and its share of
+        // the receive budget go with the task.
+        auto owned = std::make_shared<host_buffer>(std::move(buffer_));
+        auto lease = std::make_shared<budget_lease>(std::move(buffer_lease_));
+        const std::size_t rest = end_ - begin_;
+        if (rest > initial_buffer) (void)buffer_lease_.grow_to(ctx_.receiving, rest - initial_buffer);
+        host_buffer fresh(std::max(initial_buffer, rest) + json_padding);
+        std::memcpy(fresh.data(), owned->as<char>() + begin_, rest);
+        end_ = rest;
+        begin_ = 0;
+        buffer_ = std::move(fresh);
+        asio::post(ctx_.codec_pool,
+                   [owned, line, reply = make_reply(wire_encoding::json, lease),
+                    how = handed_over(delivery::text::padded), this] { ctx_.handler.handle_json(line, how, reply); });
+    } else {
+        ctx_.handler.handle_json(line, {delivery::text::padded}, make_reply(wire_encoding::json));
+    }
+}
+
+asio::awaitable<session::read_status> session::refuse(frame_reader::step s) {
+    answer_now(s.encoding, request_handler::failure(s.id, *s.refusal));
+    if (s.last) {
+        log_debug(std::string("closing ") + peer_ + " after its answer: " + s.refusal->what());
+        co_return read_status::eof;
+    }
+    // Answered first: a client that reads the answer can stop sending.
+    const read_status st = co_await skip(s.skip);
+    frame_lease_.reset();
+    if (st != read_status::ok) co_return read_status::failed;
+    message_done();
+    co_return read_status::ok;
+}
+
+asio::awaitable<session::read_status> session::take_frame(binary_request_frame f) {
+    // The arrays go straight into the buffers the kernel reads.
+    for (const std::span<std::byte> target : f.targets()) {
+        if (co_await read_exact(target.data(), target.size()) != read_status::ok) co_return read_status::failed;
+    }
+    auto lease = std::move(frame_lease_);
+    if (f.mesh.vertex_count >= server_context::offload_vertices) {
+        auto owned = std::make_shared<binary_request_frame>(std::move(f));
+        asio::post(ctx_.codec_pool,
+                   [owned, reply = make_reply(wire_encoding::binary, lease), how = handed_over(delivery::text::plain),
+                    this] { ctx_.handler.handle_binary(owned->envelope, std::move(owned->mesh), reply, how); });
+    } else {
+        ctx_.handler.handle_binary(f.envelope, std::move(f.mesh), make_reply(wire_encoding::binary, lease));
+    }
+    message_done();
+    co_return read_status::ok;
 }
 
 // After each message: a buffer grown past the initial size goes back, with
@@ -400,137 +397,6 @@ void session::shrink_buffer() {
     begin_ = 0;
     buffer_ = std::move(small);
     buffer_lease_.reset();
-}
-
-asio::awaitable<session::read_status> session::read_binary_frame() {
-    // Any end of the stream inside a frame is a client that vanished mid-request.
-    if (co_await fill(binary::header_bytes) != read_status::ok) co_return read_status::failed;
-    binary::header h;
-    std::vector<binary::section> sections;
-    std::optional<error> unreadable;
-    try {
-        h = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
-            reinterpret_cast<const unsigned char*>(buf() + begin_), binary::header_bytes));
-        begin_ += binary::header_bytes;
-    } catch (const error& e) {
-        unreadable = e;
-    }
-    if (!unreadable) {
-        const std::size_t table = h.section_count * binary::section_entry_bytes;
-        if (co_await fill(table) != read_status::ok) co_return read_status::failed;
-        sections = binary::parse_sections(
-            std::span<const unsigned char>(reinterpret_cast<const unsigned char*>(buf() + begin_), table),
-            h.section_count);
-        begin_ += table;
-    } else {
-        // A header we cannot read: the stream cannot be resynchronized.
-        ++in_flight_;
-        answer_now(wire_encoding::binary, request_handler::failure("null", *unreadable));
-        log_debug(std::string("closing ") + peer_ + " after its answer: " + unreadable->what());
-        co_return read_status::eof;
-    }
-
-    std::uint64_t payload = 0;
-    for (const auto& s : sections) payload = saturating_add(payload, s.bytes);
-    const std::uint64_t total = saturating_add(
-        binary::header_bytes + sections.size() * binary::section_entry_bytes + h.envelope_bytes, payload);
-
-    ++in_flight_;
-    std::optional<error> refusal;
-    binary_layout layout;
-    if (total > ctx_.cfg.max_message_bytes) {
-        refusal = error(error_code::too_large, "",
-                        "the frame declares " + std::to_string(total) + " bytes, over the limit of " +
-                            std::to_string(ctx_.cfg.max_message_bytes));
-    } else {
-        try {
-            layout = check_binary_request(sections, ctx_.handler.limits());
-        } catch (const error& e) {
-            refusal = e;
-        }
-    }
-    if (refusal) {
-        // Read the envelope for the id when it is small, answer, skip the rest
-        // (answered first, a client that reads the answer can stop sending).
-        std::string id = "null";
-        std::uint64_t rest = saturating_add(h.envelope_bytes, payload);
-        if (h.envelope_bytes <= max_id_envelope) {
-            const read_status st = co_await fill(h.envelope_bytes);
-            if (st == read_status::ok) {
-                id = peek_id(std::string_view(buf() + begin_, h.envelope_bytes));
-                begin_ += h.envelope_bytes;
-                rest = payload;
-            } else if (st != read_status::over_budget) {
-                co_return read_status::failed;
-            }
-        }
-        answer_now(wire_encoding::binary, request_handler::failure(id, *refusal));
-        if (co_await skip(rest) != read_status::ok) co_return read_status::failed;
-        co_return read_status::ok;
-    }
-
-    // The mesh's bytes count against the receive budget from here until the
-    // job is answered; a big envelope's while it is buffered.
-    auto lease = std::make_shared<budget_lease>();
-    const read_status envelope_status = co_await fill(h.envelope_bytes);
-    if (envelope_status == read_status::over_budget || !lease->grow_to(ctx_.receiving, payload)) {
-        const std::string id = envelope_status == read_status::ok
-                                   ? peek_id(std::string_view(buf() + begin_, h.envelope_bytes))
-                                   : leading_id(std::string_view(buf() + begin_, end_ - begin_));
-        answer_now(wire_encoding::binary, request_handler::failure(id, receive_budget_error(ctx_.receiving)));
-        if (co_await skip(saturating_add(h.envelope_bytes, payload)) != read_status::ok) co_return read_status::failed;
-        co_return read_status::ok;
-    }
-    if (envelope_status != read_status::ok) co_return read_status::failed;
-    std::string envelope(buf() + begin_, h.envelope_bytes);
-    begin_ += h.envelope_bytes;
-
-    // Without the server's token, the sections are skipped unread.
-    std::optional<error> denied;
-    try {
-        check_token(envelope, ctx_.handler.limits());
-    } catch (const error& e) {
-        denied = e;
-    }
-    if (denied) {
-        answer_now(wire_encoding::binary, request_handler::failure(peek_id(envelope), *denied));
-        if (co_await skip(payload) != read_status::ok) co_return read_status::failed;
-        co_return read_status::ok;
-    }
-
-    mesh m;
-    bool out_of_memory = false;
-    try {
-        m = mesh::allocate(layout.vertices, layout.colors);
-    } catch (const std::bad_alloc&) {
-        out_of_memory = true;
-    }
-    if (out_of_memory) {
-        answer_now(wire_encoding::binary,
-                   request_handler::failure(peek_id(envelope),
-                                            error(error_code::too_large, "", "out of memory for the mesh")));
-        if (co_await skip(payload) != read_status::ok) co_return read_status::failed;
-        co_return read_status::ok;
-    }
-    // The arrays go straight into the buffers the kernel reads.
-    for (const auto& s : sections) {
-        host_buffer& dst = s.kind == binary::section_kind::positions ? m.positions
-                           : s.kind == binary::section_kind::normals ? m.normals
-                                                                     : m.colors;
-        if (co_await read_exact(dst.data(), static_cast<std::size_t>(s.bytes)) != read_status::ok) {
-            co_return read_status::failed;
-        }
-    }
-    if (layout.vertices >= server_context::offload_vertices) {
-        auto env = std::make_shared<std::string>(std::move(envelope));
-        auto owned = std::make_shared<mesh>(std::move(m));
-        asio::post(ctx_.codec_pool, [env, owned, reply = make_reply(wire_encoding::binary, lease),
-                                     ready = ctx_.handler.state() == service_state::ready,
-                                     this] { ctx_.handler.handle_binary(*env, std::move(*owned), reply, ready); });
-    } else {
-        ctx_.handler.handle_binary(envelope, std::move(m), make_reply(wire_encoding::binary, lease));
-    }
-    co_return read_status::ok;
 }
 
 // ---- answering ----------------------------------------------------------------
@@ -554,8 +420,7 @@ void session::answer_now(wire_encoding encoding, response&& r) { make_reply(enco
 void session::on_response(wire_encoding encoding, clock_type::time_point received, response&& r,
                           std::shared_ptr<budget_lease> lease) {
     const double seconds = std::chrono::duration<double>(clock_type::now() - received).count();
-    ctx_.metrics.record(r.op, r.ok, r.code, seconds);
-    if (r.ok && r.op == op_kind::light) ctx_.metrics.record_job(r.vertices, r.stats);
+    record_response(ctx_.metrics, r, seconds);
     if (ctx_.cfg.log_requests) {
         log_info("request peer=" + peer_ + " id=" + r.id + " op=" + std::string(to_string(r.op)) +
                  " encoding=" + (encoding == wire_encoding::json ? "json" : "binary") +

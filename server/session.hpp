@@ -17,9 +17,19 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 
+#include "fflight/frame_reader.hpp"
 #include "server_context.hpp"
 
 namespace fflight::server {
+
+// How a connection's messages are framed and limited (--max-message-bytes,
+// the decoder's limits, how much of a refused frame is read for its id):
+// for the TCP sessions and --stdio alike.
+frame_limits message_limits(const config& cfg, const request_handler& handler);
+
+// One answered request in the metrics, `seconds` after it was read: for the
+// TCP sessions and --stdio alike.
+void record_response(metrics& m, const response& r, double seconds);
 
 class session : public std::enable_shared_from_this<session> {
   public:
@@ -67,19 +77,24 @@ class session : public std::enable_shared_from_this<session> {
     // Reads into `dst` directly (after what the buffer holds).
     boost::asio::awaitable<read_status> read_exact(std::byte* dst, std::size_t bytes);
     boost::asio::awaitable<read_status> skip(std::uint64_t bytes);
-    boost::asio::awaitable<read_status> read_json_line();
-    // Drops the rest of a line (what is buffered and what follows, to its
-    // '\n'); `dropped` counts its bytes.
-    boost::asio::awaitable<read_status> drop_line(std::uint64_t& dropped);
     // Back to the initial buffer after a big message, when what is unread fits.
     void shrink_buffer();
-    boost::asio::awaitable<read_status> read_binary_frame();
     boost::asio::awaitable<void> wait_for_slot();
+    std::string_view unread() const { return {buffer_.as<char>() + begin_, end_ - begin_}; }
+
+    // What the frame reader said: done here (buffering, the receive budget,
+    // reading a frame's sections) or handed to the request handler.
+    boost::asio::awaitable<read_status> take(frame_reader::step s);
+    void note(const frame_reader::step& s);
+    void take_line(std::string_view line);
+    delivery handed_over(delivery::text holding) const;
+    boost::asio::awaitable<read_status> take_frame(binary_request_frame f);
+    boost::asio::awaitable<read_status> refuse(frame_reader::step s);
+    void message_done();
 
     // The deadline for the next read: idle between messages, read_timeout
     // within one.
     std::chrono::steady_clock::time_point read_deadline() const;
-    void message_started();
 
     // `lease`: the receive budget the request holds until its answer is written.
     request_handler::reply make_reply(wire_encoding encoding, std::shared_ptr<budget_lease> lease = nullptr);
@@ -102,8 +117,13 @@ class session : public std::enable_shared_from_this<session> {
     budget_lease buffer_lease_;  // what buffer_ holds beyond its initial size
     char* buf() { return buffer_.as<char>(); }
     std::size_t begin_ = 0, end_ = 0;
+    frame_reader reader_;
+    // between: no message begun; reading: one is begun; owed: its answer is
+    // owed (counted in in_flight_).
+    enum class message_state { between, reading, owed };
+    message_state message_ = message_state::between;
     std::chrono::steady_clock::time_point message_start_{};
-    bool in_message_ = false;
+    std::shared_ptr<budget_lease> frame_lease_;  // a frame's sections, from its reserve step to its answer
     std::chrono::steady_clock::time_point last_activity_;
     bool reading_ = false;  // a read is pending: the watchdog may end it
     bool writing_ = false;  // a write is pending, since write_start_

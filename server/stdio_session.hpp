@@ -1,6 +1,8 @@
-// `fflightd --stdio`: one JSON request per line on standard input, one
-// response per line on standard output, pipelined (responses in completion
-// order, paired by id). Returns when stdin ends and every job is answered.
+// `fflightd --stdio`: requests on standard input (JSON lines, and binary
+// frames mixed in, read by the same frame_reader as a TCP connection), one
+// response each on standard output, in the order of the requests (jobs are
+// still computed, and batched, as they come: an answer waits for the ones
+// before it). Returns when stdin ends and every request is answered.
 #pragma once
 
 #include "config.hpp"

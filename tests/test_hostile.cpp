@@ -1255,8 +1255,7 @@ TEST_CASE("a job too big for memory is too_large, not a crash", "[faults]") {
         request_handler h(d, decode_limits{}, server_info{});
         h.set_state(service_state::ready);
         std::promise<response> answer;
-        h.handle_json(R"({"id":5,"lights":[{}],)" + M + "}", false,
-                      [&](response&& r) { answer.set_value(std::move(r)); });
+        h.handle_json(R"({"id":5,"lights":[{}],)" + M + "}", {}, [&](response&& r) { answer.set_value(std::move(r)); });
         auto f = answer.get_future();
         REQUIRE(f.wait_for(10s) == std::future_status::ready);
         const response r = f.get();

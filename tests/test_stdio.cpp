@@ -413,8 +413,9 @@ TEST_CASE("fflightd --stdio refuses an over-long line and stays usable", "[serve
         const nlohmann::json r = nlohmann::json::parse(*line);
         responses[r["id"].dump()] = r;
     }
-    REQUIRE(responses.count("null") == 1);
-    CHECK(responses["null"]["error"]["code"] == "too_large");
+    // Refused unread, as a TCP connection refuses it: the answer names the id its text starts with.
+    REQUIRE(responses.count("1") == 1);
+    CHECK(responses["1"]["error"]["code"] == "too_large");
     REQUIRE(responses.count("2") == 1);
     CHECK(responses["2"]["ok"] == true);
     server.close_stdin();
@@ -446,6 +447,50 @@ TEST_CASE("fflightd --stdio counts its requests for the stats op", "[server]") {
     CHECK(counters["vertices"] == 2.0);
     CHECK(counters["ready"] == 1.0);
     CHECK(counters["bytes_in"].get<double>() > 100.0);
+    server.close_stdin();
+    const std::optional<int> status = server.wait(60s);
+    REQUIRE(status.has_value());
+    CHECK(WIFEXITED(*status));
+    CHECK(WEXITSTATUS(*status) == 0);
+}
+
+TEST_CASE("fflightd --stdio answers in the order of the requests, not of their completion", "[server]") {
+    child_process server({fflightd_path(), "--stdio", "--device", "reference"});
+    // A job that takes the reference a while, then requests answered at once:
+    // in completion order the small ones would come first.
+    job big = test_job();
+    big.scene.lights.resize(8, big.scene.lights[1]);
+    const std::size_t n = 100000;
+    big.mesh = mesh::allocate(n, false);
+    for (std::size_t v = 0; v < n; ++v) {
+        const float t = static_cast<float>(v) / static_cast<float>(n);
+        float* p = big.mesh.position_data() + 3 * v;
+        float* q = big.mesh.normal_data() + 3 * v;
+        p[0] = std::cos(7.0f * t);
+        p[1] = std::sin(5.0f * t);
+        p[2] = t;
+        q[0] = std::sin(11.0f * t);
+        q[1] = std::cos(3.0f * t);
+        q[2] = 1.0f;
+    }
+    std::vector<std::string> ids = {"\"big\""};
+    std::string input = encode_json_request(ids[0], big);
+    for (int i = 1; i <= 8; ++i) {
+        ids.push_back(std::to_string(i));
+        input +=
+            i % 2 ? encode_simple_request(ids.back(), op_kind::health) : encode_json_request(ids.back(), test_job());
+    }
+    input += "{\"id\":\"after\",\"op\":\n";  // refused at once (not JSON), answered in its turn too
+    ids.push_back("null");
+    REQUIRE(server.write(input, 60s));
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+        const std::optional<std::string> line = server.read_line(120s);
+        INFO("response " << i);
+        REQUIRE(line.has_value());
+        const nlohmann::json r = nlohmann::json::parse(*line);
+        CHECK(r["id"].dump() == ids[i]);
+        CHECK(r["ok"] == (ids[i] != "null"));
+    }
     server.close_stdin();
     const std::optional<int> status = server.wait(60s);
     REQUIRE(status.has_value());

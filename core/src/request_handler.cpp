@@ -16,11 +16,11 @@ health_status request_handler::health() const {
                                            : "draining"};
 }
 
-void request_handler::handle_json(std::string_view text, bool padded, reply done, bool received_while_ready) {
+void request_handler::handle_json(std::string_view text, delivery how, reply done) {
     std::string id = "null";
     request r;
     try {
-        r = decode_json_request(text, padded, limits_, id);
+        r = decode_json_request(text, how.holding == delivery::text::padded, limits_, id);
     } catch (const error& e) {
         done(failure(id, e));
         return;
@@ -28,11 +28,11 @@ void request_handler::handle_json(std::string_view text, bool padded, reply done
         done(failure(id, error(error_code::too_large, "", "out of memory while reading the request")));
         return;
     }
-    r.received_while_ready = received_while_ready;
+    r.received_while_ready = how.received == delivery::arrival::while_ready;
     handle(std::move(r), std::move(done));
 }
 
-void request_handler::handle_binary(std::string_view envelope, mesh m, reply done, bool received_while_ready) {
+void request_handler::handle_binary(std::string_view envelope, mesh m, reply done, delivery how) {
     std::string id = "null";
     request r;
     try {
@@ -44,7 +44,7 @@ void request_handler::handle_binary(std::string_view envelope, mesh m, reply don
         done(failure(id, error(error_code::too_large, "", "out of memory while reading the request")));
         return;
     }
-    r.received_while_ready = received_while_ready;
+    r.received_while_ready = how.received == delivery::arrival::while_ready;
     handle(std::move(r), std::move(done));
 }
 

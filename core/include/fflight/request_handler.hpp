@@ -16,6 +16,19 @@ namespace fflight {
 
 enum class service_state { starting, ready, draining };
 
+// How a transport hands a request over.
+struct delivery {
+    // padded: json_padding readable bytes follow the text, so simdjson reads
+    // it in place (plain text is copied first).
+    enum class text { plain, padded };
+    // while_ready: read whole while state() was ready, so a drain begun
+    // since (the request waited for a decoder thread) does not refuse it.
+    enum class arrival { now, while_ready };
+
+    text holding = text::plain;
+    arrival received = arrival::now;
+};
+
 class request_handler {
   public:
     // Called exactly once per request: at once, or on a worker thread when
@@ -24,10 +37,8 @@ class request_handler {
 
     request_handler(dispatcher& d, decode_limits limits, server_info info);
 
-    // `received_while_ready`: the transport read the request whole while the
-    // state was ready (state() then), so a drain begun since does not refuse it.
-    void handle_json(std::string_view text, bool padded, reply done, bool received_while_ready = false);
-    void handle_binary(std::string_view envelope, mesh m, reply done, bool received_while_ready = false);
+    void handle_json(std::string_view text, delivery how, reply done);
+    void handle_binary(std::string_view envelope, mesh m, reply done, delivery how = {});
     void handle(request&& r, reply done);
 
     // An error response for a request that could not be read at all.
