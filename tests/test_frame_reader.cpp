@@ -154,6 +154,26 @@ TEST_CASE("frame_reader: JSON lines, blank lines and the last line without its n
     CHECK(read_all("FFLX{}\n") == lines{"line FFLX{}", "end"});
 }
 
+TEST_CASE("frame_reader: a message has begun from its first byte, whitespace before it is no message", "[frame]") {
+    frame_reader r(limits());
+    CHECK(r.next(" \n", false).what == action::need);
+    CHECK_FALSE(r.in_message());
+    // An 'F' that may begin a frame: the magic is awaited within the message.
+    const frame_reader::step f = r.next("F", false);
+    CHECK(f.what == action::need);
+    CHECK(f.need == 4);
+    CHECK(r.in_message());
+    CHECK(r.next("FFL", false).need == 4);
+    CHECK(r.in_message());
+    CHECK(r.next("FFLB", false).need == 16);
+    CHECK(r.in_message());
+    frame_reader json(limits());
+    CHECK(json.next("{\"id\"", false).what == action::need);
+    CHECK(json.in_message());
+    CHECK(json.next("{\"id\":1}\n", false).what == action::line);
+    CHECK_FALSE(json.in_message());
+}
+
 TEST_CASE("frame_reader: a line of the limit or more is dropped to its newline and answered too_large", "[frame]") {
     const std::string big = "{\"id\":\"big\",\"pad\":\"" + std::string(max_message, 'x') + "\"}";
     const std::string limit = std::to_string(max_message);

@@ -54,6 +54,8 @@ frame_reader::step frame_reader::next(std::string_view b, bool at_end) {
     switch (state_) {
         case state::idle:
             return start(b, at_end);
+        case state::first:
+            return classify(b, at_end);
         case state::json:
             return json_line(b, at_end);
         case state::dropping:
@@ -80,20 +82,24 @@ frame_reader::step frame_reader::start(std::string_view b, bool at_end) {
         state_ = state::done;
         return after(i, simple(action::end));
     }
-    b.remove_prefix(i);
+    state_ = state::first;  // a message has begun (its read timeout runs)
+    return after(i, classify(b.substr(i), at_end));
+}
+
+frame_reader::step frame_reader::classify(std::string_view b, bool at_end) {
     if (binary::starts_frame(static_cast<unsigned char>(b[0]))) {
         // 'F' could begin garbage on a JSON connection: only the whole magic means binary.
         const std::size_t magic = std::min(binary::magic.size(), limits_.max_message_bytes);
-        if (b.size() < magic && !at_end) return need(magic, i);  // a lone trailing 'F' is read as a line
+        if (b.size() < magic && !at_end) return need(magic);  // a lone trailing 'F' is read as a line
         if (b.size() >= binary::magic.size() &&
             std::memcmp(b.data(), binary::magic.data(), binary::magic.size()) == 0) {
             state_ = state::frame_head;
-            return after(i, frame_head(b, at_end));
+            return frame_head(b, at_end);
         }
     }
     state_ = state::json;
     scanned_ = 0;
-    return after(i, json_line(b, at_end));
+    return json_line(b, at_end);
 }
 
 // ---- JSON lines ---------------------------------------------------------------

@@ -87,9 +87,11 @@ class frame_reader {
     const frame_limits& limits() const { return limits_; }
 
   private:
-    enum class state { idle, json, dropping, frame_head, frame_refused, frame_envelope, frame_reserved, done };
+    // first: a message has begun, its first bytes do not say yet whether it is a frame.
+    enum class state { idle, first, json, dropping, frame_head, frame_refused, frame_envelope, frame_reserved, done };
 
     step start(std::string_view b, bool at_end);
+    step classify(std::string_view b, bool at_end);
     step json_line(std::string_view b, bool at_end);
     step drop(std::string_view b, bool at_end);
     step frame_head(std::string_view b, bool at_end);
