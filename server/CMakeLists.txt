@@ -5,6 +5,7 @@ add_library(fflight_server_lib STATIC
     log.cpp
     metrics.cpp
     metrics_http.cpp
+    read_buffer.cpp
     server.cpp
     session.cpp
     stdio_session.cpp)

@@ -1,7 +1,8 @@
-// The connection's two coroutines (reader and writer) and the frame reading.
+// The connection's coroutines (reader, writer, watchdog, linger): the reader
+// does what the frame reader says (buffering within the receive budget,
+// reading a frame's sections, skipping what is refused) and hands requests
+// to the handler; the writer writes the answers as they complete.
 #include "session.hpp"
-
-#include <cstring>
 
 #include <boost/asio/as_tuple.hpp>
 #include <boost/asio/co_spawn.hpp>
@@ -51,7 +52,7 @@ session::session(tcp::socket socket, server_context& ctx)
       watchdog_timer_(socket_.get_executor()),
       writer_wakeup_(socket_.get_executor()),
       reader_wakeup_(socket_.get_executor()),
-      buffer_(initial_buffer + json_padding),
+      buffer_(initial_buffer, ctx.receiving),
       reader_(message_limits(ctx.cfg, ctx.handler)),
       last_activity_(clock_type::now()) {
     boost::system::error_code ec;
@@ -78,8 +79,8 @@ void session::close() {
 }
 
 void session::close_now() {
-    if (closed_) return;
-    closed_ = true;
+    if (closed()) return;
+    life_ = lifecycle::closed;
     watchdog_timer_.cancel();
     writer_wakeup_.cancel();
     reader_wakeup_.cancel();
@@ -96,7 +97,7 @@ void session::close_now() {
 
 void session::finish(clock_type::time_point give_up) {
     asio::post(socket_.get_executor(), [self = shared_from_this(), give_up] {
-        self->finishing_ = true;
+        if (self->life_ == lifecycle::open) self->life_ = lifecycle::finishing;
         // What the client had sent by now is read (and answered) before the
         // connection closes: the bytes waiting in the socket count too.
         boost::system::error_code ec;
@@ -110,7 +111,7 @@ void session::finish(clock_type::time_point give_up) {
 bool session::finished() const {
     // The reader waits on the socket (so what it has buffered is handled),
     // it has read everything sent before finish(), and every answer is out.
-    return finishing_ && reading_ && received_ >= finish_at_ && in_flight_.load() == 0;
+    return finishing() && io_.reading && received_ >= finish_at_ && in_flight_.load() == 0;
 }
 
 asio::awaitable<void> session::linger() {
@@ -137,15 +138,15 @@ std::chrono::steady_clock::time_point session::read_deadline() const {
 // the read against a timer with || would drop bytes a read had already taken
 // in when the timer wins the race.)
 asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::read_some(asio::mutable_buffer b) {
-    reading_ = true;
-    if (finishing_) notify(writer_wakeup_);  // it may be done now
+    io_.reading = true;
+    if (finishing()) notify(writer_wakeup_);  // it may be done now
     auto result = co_await socket_.async_read_some(b, use_tuple);
-    reading_ = false;
+    io_.reading = false;
     received_ += std::get<1>(result);
-    if (timed_out_) std::get<0>(result) = asio::error::timed_out;
+    if (io_.timed_out) std::get<0>(result) = asio::error::timed_out;
     // Bytes a read took in as the connection closed are not a request: one
     // read now could no longer be answered.
-    if (closed_ && !std::get<0>(result)) std::get<0>(result) = asio::error::operation_aborted;
+    if (closed() && !std::get<0>(result)) std::get<0>(result) = asio::error::operation_aborted;
     co_return result;
 }
 
@@ -163,12 +164,12 @@ asio::awaitable<void> session::watchdog() {
     const auto tick =
         std::max<clock_type::duration>(std::min({ctx_.cfg.read_timeout, ctx_.cfg.idle_timeout, ctx_.cfg.write_timeout}),
                                        std::chrono::milliseconds(10));
-    while (!closed_) {
+    while (!closed()) {
         const auto now = clock_type::now();
-        const auto read_due = reading_ ? read_deadline() : clock_type::time_point::max();
-        const auto write_due = writing_ ? write_start_ + ctx_.cfg.write_timeout : clock_type::time_point::max();
+        const auto read_due = io_.reading ? read_deadline() : clock_type::time_point::max();
+        const auto write_due = io_.writing ? io_.write_start + ctx_.cfg.write_timeout : clock_type::time_point::max();
         if (now >= read_due || now >= write_due) {
-            timed_out_ = true;
+            io_.timed_out = true;
             log_debug("closing " + peer_ + ": " +
                       (now >= write_due                     ? "write timeout"
                        : message_ != message_state::between ? "read timeout"
@@ -182,30 +183,16 @@ asio::awaitable<void> session::watchdog() {
 }
 
 asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
-    while (end_ - begin_ < bytes) {
-        if (closed_) co_return read_status::failed;
-        const std::size_t capacity = buffer_.size() - json_padding;
-        if (capacity < bytes) {
-            // Grow, keeping the unread bytes at the front, within the receive budget.
-            const std::size_t grown = std::max(bytes, std::min(capacity * 2, ctx_.cfg.max_message_bytes));
-            if (!buffer_lease_.grow_to(ctx_.receiving, grown - initial_buffer)) co_return read_status::over_budget;
-            host_buffer bigger(grown + json_padding);
-            std::memcpy(bigger.data(), buf() + begin_, end_ - begin_);
-            end_ -= begin_;
-            begin_ = 0;
-            buffer_ = std::move(bigger);
-        } else if (capacity - begin_ < bytes || end_ == capacity) {
-            std::memmove(buf(), buf() + begin_, end_ - begin_);
-            end_ -= begin_;
-            begin_ = 0;
-        }
-        const std::size_t room = buffer_.size() - json_padding - end_;
-        auto [ec, n] = co_await read_some(asio::buffer(buf() + end_, room));
+    while (buffer_.size() < bytes) {
+        if (closed()) co_return read_status::failed;
+        if (!buffer_.make_room(bytes, ctx_.cfg.max_message_bytes)) co_return read_status::over_budget;
+        const std::span<char> space = buffer_.space();
+        auto [ec, n] = co_await read_some(asio::buffer(space.data(), space.size()));
         if (ec) {
             if (ec != asio::error::eof) log_debug("closing " + peer_ + ": read failed: " + ec.message());
             co_return ec == asio::error::eof ? read_status::eof : read_status::failed;
         }
-        end_ += n;
+        buffer_.commit(n);
         ctx_.metrics.add_bytes_in(n);
         // Not last_activity_: whitespace between messages is not activity,
         // or a byte a minute would hold a connection forever.
@@ -213,14 +200,11 @@ asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
     co_return read_status::ok;
 }
 
-asio::awaitable<session::read_status> session::read_exact(std::byte* dst, std::size_t bytes) {
-    const std::size_t buffered = std::min(bytes, end_ - begin_);
-    if (buffered > 0) std::memcpy(dst, buf() + begin_, buffered);  // dst is null for an empty mesh's sections
-    begin_ += buffered;
-    std::size_t got = buffered;
-    while (got < bytes) {
-        if (closed_) co_return read_status::failed;
-        auto [ec, n] = co_await read_some(asio::buffer(dst + got, bytes - got));
+asio::awaitable<session::read_status> session::read_exact(std::span<std::byte> dst) {
+    std::size_t got = buffer_.take(dst);
+    while (got < dst.size()) {
+        if (closed()) co_return read_status::failed;
+        auto [ec, n] = co_await read_some(asio::buffer(dst.data() + got, dst.size() - got));
         if (ec) {
             log_debug("closing " + peer_ + ": read failed in a binary section: " + ec.message());
             co_return read_status::failed;
@@ -233,21 +217,17 @@ asio::awaitable<session::read_status> session::read_exact(std::byte* dst, std::s
 }
 
 asio::awaitable<session::read_status> session::skip(std::uint64_t bytes) {
-    while (bytes > 0) {
-        const std::size_t buffered = static_cast<std::size_t>(std::min<std::uint64_t>(bytes, end_ - begin_));
-        begin_ += buffered;
-        bytes -= buffered;
+    for (;;) {
+        bytes -= buffer_.drop(bytes);
         if (bytes == 0) break;
-        begin_ = end_ = 0;
-        const std::size_t want =
-            static_cast<std::size_t>(std::min<std::uint64_t>(bytes, buffer_.size() - json_padding));
+        const auto want = static_cast<std::size_t>(std::min<std::uint64_t>(bytes, buffer_.capacity()));
         if (co_await fill(want) != read_status::ok) co_return read_status::failed;
     }
     co_return read_status::ok;
 }
 
 asio::awaitable<void> session::wait_for_slot() {
-    while (!closed_ && in_flight_.load() >= ctx_.cfg.max_in_flight) {
+    while (!closed() && in_flight_.load() >= ctx_.cfg.max_in_flight) {
         reader_wakeup_.expires_at(clock_type::time_point::max());
         co_await reader_wakeup_.async_wait(use_tuple);
     }
@@ -255,11 +235,11 @@ asio::awaitable<void> session::wait_for_slot() {
 
 asio::awaitable<void> session::read_loop() {
     read_status status = read_status::ok;
-    while (status == read_status::ok && !closed_) {
+    while (status == read_status::ok && !closed()) {
         if (message_ == message_state::between) co_await wait_for_slot();
-        status = co_await take(reader_.next(unread(), peer_done_));
+        status = co_await take(reader_.next(unread(), input_ != input_state::reading));
     }
-    reading_done_ = true;
+    input_ = input_state::done;
     if (status == read_status::failed || status == read_status::over_budget) {
         close();
     } else {
@@ -284,22 +264,22 @@ void session::note(const frame_reader::step& s) {
 
 void session::message_done() {
     message_ = message_state::between;
-    shrink_buffer();
+    buffer_.shrink();
     last_activity_ = clock_type::now();
 }
 
 asio::awaitable<session::read_status> session::take(frame_reader::step s) {
-    begin_ += s.consumed;
+    buffer_.consume(s.consumed);
     note(s);
     switch (s.what) {
         case frame_reader::action::need: {
-            if (begin_ == end_) begin_ = end_ = 0;
             const read_status st = co_await fill(s.need);
             if (st == read_status::over_budget) {
                 co_return co_await take(reader_.cannot_buffer(unread(), receive_budget_error(ctx_.receiving)));
             }
             if (st != read_status::eof) co_return st;
-            peer_done_ = true;  // what is buffered is read to its end: a last line without '\n' is answered
+            // What is buffered is read to its end: a last line without '\n' is answered.
+            input_ = input_state::peer_ended;
             co_return read_status::ok;
         }
         case frame_reader::action::line:
@@ -336,15 +316,7 @@ void session::take_line(std::string_view line) {
     if (line.size() >= server_context::offload_bytes) {
         // Decode off the I/O thread; the old buffer and its share of
         // the receive budget go with the task.
-        auto owned = std::make_shared<host_buffer>(std::move(buffer_));
-        auto lease = std::make_shared<budget_lease>(std::move(buffer_lease_));
-        const std::size_t rest = end_ - begin_;
-        if (rest > initial_buffer) (void)buffer_lease_.grow_to(ctx_.receiving, rest - initial_buffer);
-        host_buffer fresh(std::max(initial_buffer, rest) + json_padding);
-        std::memcpy(fresh.data(), owned->as<char>() + begin_, rest);
-        end_ = rest;
-        begin_ = 0;
-        buffer_ = std::move(fresh);
+        auto [owned, lease] = buffer_.hand_off();
         asio::post(ctx_.codec_pool,
                    [owned, line, reply = make_reply(wire_encoding::json, lease),
                     how = handed_over(delivery::text::padded), this] { ctx_.handler.handle_json(line, how, reply); });
@@ -370,7 +342,7 @@ asio::awaitable<session::read_status> session::refuse(frame_reader::step s) {
 asio::awaitable<session::read_status> session::take_frame(binary_request_frame f) {
     // The arrays go straight into the buffers the kernel reads.
     for (const std::span<std::byte> target : f.targets()) {
-        if (co_await read_exact(target.data(), target.size()) != read_status::ok) co_return read_status::failed;
+        if (co_await read_exact(target) != read_status::ok) co_return read_status::failed;
     }
     auto lease = std::move(frame_lease_);
     if (f.mesh.vertex_count >= server_context::offload_vertices) {
@@ -383,20 +355,6 @@ asio::awaitable<session::read_status> session::take_frame(binary_request_frame f
     }
     message_done();
     co_return read_status::ok;
-}
-
-// After each message: a buffer grown past the initial size goes back, with
-// its share of the receive budget, as soon as what is unread fits the
-// initial one (an idle connection holds no budget for bytes it is not
-// receiving). Buffers come from a pool, so a regrowth is cheap.
-void session::shrink_buffer() {
-    if (buffer_.size() <= initial_buffer + json_padding || end_ - begin_ > initial_buffer) return;
-    host_buffer small(initial_buffer + json_padding);
-    std::memcpy(small.data(), buf() + begin_, end_ - begin_);
-    end_ -= begin_;
-    begin_ = 0;
-    buffer_ = std::move(small);
-    buffer_lease_.reset();
 }
 
 // ---- answering ----------------------------------------------------------------
@@ -417,56 +375,68 @@ request_handler::reply session::make_reply(wire_encoding encoding, std::shared_p
 
 void session::answer_now(wire_encoding encoding, response&& r) { make_reply(encoding)(std::move(r)); }
 
+namespace {
+// One line per answer (--log-requests).
+void log_request(const std::string& peer, wire_encoding encoding, const response& r, double seconds) {
+    log_info("request peer=" + peer + " id=" + r.id + " op=" + std::string(to_string(r.op)) +
+             " encoding=" + (encoding == wire_encoding::json ? "json" : "binary") +
+             " outcome=" + (r.ok ? std::string("ok") : std::string(to_string(r.code))) +
+             " vertices=" + std::to_string(r.vertices) + " batch=" + std::to_string(r.stats.batch_size) +
+             " queue_us=" + std::to_string(r.stats.queue_us) + " compute_us=" + std::to_string(r.stats.compute_us) +
+             " total_us=" + std::to_string(static_cast<long long>(seconds * 1e6)) +
+             (r.ok ? "" : " message=\"" + escape_control(r.message) + "\""));
+}
+
+// Tens of megabytes of JSON text: encoded on the codec pool, into pooled memory.
+bool big_json(wire_encoding encoding, const response& r) {
+    return encoding == wire_encoding::json && r.vertices >= server_context::offload_vertices;
+}
+}  // namespace
+
+session::outgoing session::encode(wire_encoding encoding, std::shared_ptr<response> r,
+                                  std::shared_ptr<budget_lease> lease) {
+    outgoing m;
+    m.op = r->op;
+    m.lease = std::move(lease);
+    if (big_json(encoding, *r)) {
+        // Pooled memory, no zero-fill.
+        auto text = std::make_shared<json_text>(encode_json_response_pooled(*r));
+        m.sections = {text->bytes()};
+        m.keep = std::move(text);
+    } else if (encoding == wire_encoding::json) {
+        m.head = encode_json_response(*r);
+    } else {
+        binary_message b = encode_binary_response(*r);
+        m.head = std::move(b.head);
+        m.sections = std::move(b.sections);
+        m.keep = std::move(r);
+    }
+    return m;
+}
+
 void session::on_response(wire_encoding encoding, clock_type::time_point received, response&& r,
                           std::shared_ptr<budget_lease> lease) {
     const double seconds = std::chrono::duration<double>(clock_type::now() - received).count();
     record_response(ctx_.metrics, r, seconds);
-    if (ctx_.cfg.log_requests) {
-        log_info("request peer=" + peer_ + " id=" + r.id + " op=" + std::string(to_string(r.op)) +
-                 " encoding=" + (encoding == wire_encoding::json ? "json" : "binary") +
-                 " outcome=" + (r.ok ? std::string("ok") : std::string(to_string(r.code))) +
-                 " vertices=" + std::to_string(r.vertices) + " batch=" + std::to_string(r.stats.batch_size) +
-                 " queue_us=" + std::to_string(r.stats.queue_us) + " compute_us=" + std::to_string(r.stats.compute_us) +
-                 " total_us=" + std::to_string(static_cast<long long>(seconds * 1e6)) +
-                 (r.ok ? "" : " message=\"" + escape_control(r.message) + "\""));
-    }
-    if (closed_) {
+    if (ctx_.cfg.log_requests) log_request(peer_, encoding, r, seconds);
+    if (closed()) {
         --in_flight_;
         return;
     }
     auto rp = std::make_shared<response>(std::move(r));
-    auto encode = [encoding, rp, lease] {
-        outgoing m;
-        m.op = rp->op;
-        m.lease = lease;
-        if (encoding == wire_encoding::json && rp->vertices >= server_context::offload_vertices) {
-            // Tens of megabytes of text: pooled memory, no zero-fill.
-            auto text = std::make_shared<json_text>(encode_json_response_pooled(*rp));
-            m.sections = {text->bytes()};
-            m.keep = std::move(text);
-        } else if (encoding == wire_encoding::json) {
-            m.head = encode_json_response(*rp);
-        } else {
-            binary_message b = encode_binary_response(*rp);
-            m.head = std::move(b.head);
-            m.sections = std::move(b.sections);
-            m.keep = rp;
-        }
-        return m;
-    };
-    if (encoding == wire_encoding::json && rp->vertices >= server_context::offload_vertices) {
-        asio::post(ctx_.codec_pool, [self = shared_from_this(), encode] {
-            outgoing m = encode();
+    if (big_json(encoding, *rp)) {
+        asio::post(ctx_.codec_pool, [self = shared_from_this(), encoding, rp, lease] {
+            outgoing m = encode(encoding, rp, lease);
             asio::post(self->socket_.get_executor(),
                        [self, m = std::move(m)]() mutable { self->enqueue(std::move(m)); });
         });
         return;
     }
-    enqueue(encode());
+    enqueue(encode(encoding, std::move(rp), std::move(lease)));
 }
 
 void session::enqueue(outgoing&& m) {
-    if (closed_) {
+    if (closed()) {
         --in_flight_;
         return;
     }
@@ -476,12 +446,12 @@ void session::enqueue(outgoing&& m) {
 
 asio::awaitable<void> session::write_loop() {
     std::vector<asio::const_buffer> buffers;
-    while (!closed_) {
-        if (finishing_ && clock_type::now() >= finish_deadline_) break;  // finish() gives up (a flood)
+    while (!closed()) {
+        if (finishing() && clock_type::now() >= finish_deadline_) break;  // finish() gives up (a flood)
         if (queue_.empty()) {
-            if (reading_done_ && in_flight_.load() == 0) break;  // every request answered
+            if (input_ == input_state::done && in_flight_.load() == 0) break;  // every request answered
             if (finished()) break;
-            writer_wakeup_.expires_at(finishing_ ? finish_deadline_ : clock_type::time_point::max());
+            writer_wakeup_.expires_at(finishing() ? finish_deadline_ : clock_type::time_point::max());
             co_await writer_wakeup_.async_wait(use_tuple);
             continue;
         }
@@ -490,11 +460,11 @@ asio::awaitable<void> session::write_loop() {
         buffers.clear();
         buffers.push_back(asio::buffer(m.head));
         for (const auto& s : m.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
-        writing_ = true;
-        write_start_ = clock_type::now();
+        io_.writing = true;
+        io_.write_start = clock_type::now();
         const auto [ec, written] = co_await asio::async_write(socket_, buffers, use_tuple);
-        writing_ = false;
-        if (timed_out_) break;  // the watchdog closed the connection: a write timeout
+        io_.writing = false;
+        if (io_.timed_out) break;  // the watchdog closed the connection: a write timeout
         if (ec) {
             log_debug("closing " + peer_ + ": write failed: " + ec.message());
             break;

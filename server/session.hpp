@@ -18,6 +18,7 @@
 #include <boost/asio/strand.hpp>
 
 #include "fflight/frame_reader.hpp"
+#include "read_buffer.hpp"
 #include "server_context.hpp"
 
 namespace fflight::server {
@@ -75,12 +76,10 @@ class session : public std::enable_shared_from_this<session> {
     // Reads until at least `bytes` are buffered.
     boost::asio::awaitable<read_status> fill(std::size_t bytes);
     // Reads into `dst` directly (after what the buffer holds).
-    boost::asio::awaitable<read_status> read_exact(std::byte* dst, std::size_t bytes);
+    boost::asio::awaitable<read_status> read_exact(std::span<std::byte> dst);
     boost::asio::awaitable<read_status> skip(std::uint64_t bytes);
-    // Back to the initial buffer after a big message, when what is unread fits.
-    void shrink_buffer();
     boost::asio::awaitable<void> wait_for_slot();
-    std::string_view unread() const { return {buffer_.as<char>() + begin_, end_ - begin_}; }
+    std::string_view unread() const { return buffer_.unread(); }
 
     // What the frame reader said: done here (buffering, the receive budget,
     // reading a frame's sections) or handed to the request handler.
@@ -101,6 +100,8 @@ class session : public std::enable_shared_from_this<session> {
     void answer_now(wire_encoding encoding, response&& r);
     void on_response(wire_encoding encoding, std::chrono::steady_clock::time_point received, response&& r,
                      std::shared_ptr<budget_lease> lease);
+    // The answer's bytes, in its request's encoding.
+    static outgoing encode(wire_encoding encoding, std::shared_ptr<response> r, std::shared_ptr<budget_lease> lease);
     void enqueue(outgoing&& m);
     void notify(boost::asio::steady_timer& t) { t.cancel(); }
 
@@ -109,14 +110,7 @@ class session : public std::enable_shared_from_this<session> {
     boost::asio::steady_timer watchdog_timer_, writer_wakeup_, reader_wakeup_;
     std::string peer_;
 
-    // The read buffer: [begin_, end_) holds unread bytes; json_padding
-    // readable bytes always follow the capacity, so simdjson reads in place.
-    // From the host_buffer pool: not zeroed, and recycled when a big line
-    // leaves with its decoder.
-    host_buffer buffer_;
-    budget_lease buffer_lease_;  // what buffer_ holds beyond its initial size
-    char* buf() { return buffer_.as<char>(); }
-    std::size_t begin_ = 0, end_ = 0;
+    read_buffer buffer_;
     frame_reader reader_;
     // between: no message begun; reading: one is begun; owed: its answer is
     // owed (counted in in_flight_).
@@ -125,21 +119,31 @@ class session : public std::enable_shared_from_this<session> {
     std::chrono::steady_clock::time_point message_start_{};
     std::shared_ptr<budget_lease> frame_lease_;  // a frame's sections, from its reserve step to its answer
     std::chrono::steady_clock::time_point last_activity_;
-    bool reading_ = false;  // a read is pending: the watchdog may end it
-    bool writing_ = false;  // a write is pending, since write_start_
-    std::chrono::steady_clock::time_point write_start_{};
-    bool timed_out_ = false;  // the watchdog closed the connection
+    // What the watchdog looks at: the pending read and write.
+    struct pending_io {
+        bool reading = false;  // a read is pending: the watchdog may end it
+        bool writing = false;  // a write is pending, since write_start
+        std::chrono::steady_clock::time_point write_start{};
+        bool timed_out = false;  // the watchdog closed the connection
+    };
+    pending_io io_;
 
     std::deque<outgoing> queue_;
     std::atomic<std::size_t> in_flight_{0};
-    bool reading_done_ = false;
-    bool finishing_ = false;       // finish(): close once what was sent before it is answered
-    std::uint64_t received_ = 0;   // bytes read from the socket
-    std::uint64_t finish_at_ = 0;  // received_ plus what waited in the socket at finish()
+    // reading: the client may send more; peer_ended: its side of the stream
+    // is closed (what is buffered is still read); done: the read loop is over.
+    enum class input_state { reading, peer_ended, done };
+    input_state input_ = input_state::reading;
+    // finishing: finish() was called: close once what was sent before it is
+    // answered; closed: close_now() ran (the socket lingers, then closes).
+    enum class lifecycle { open, finishing, closed };
+    lifecycle life_ = lifecycle::open;
+    std::uint64_t received_ = 0;                               // bytes read from the socket
+    std::uint64_t finish_at_ = 0;                              // received_ plus what waited in the socket at finish()
     std::chrono::steady_clock::time_point finish_deadline_{};  // finish()'s give_up
     bool finished() const;
-    bool peer_done_ = false;  // the peer ended its side of the stream
-    bool closed_ = false;
+    bool closed() const { return life_ == lifecycle::closed; }
+    bool finishing() const { return life_ == lifecycle::finishing; }
 };
 
 }  // namespace fflight::server
