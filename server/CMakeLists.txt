@@ -5,9 +5,11 @@ add_library(fflight_server_lib STATIC
     log.cpp
     metrics.cpp
     metrics_http.cpp
+    ordered_output.cpp
     read_buffer.cpp
     server.cpp
     session.cpp
+    stdin_buffer.cpp
     stdio_session.cpp)
 target_include_directories(fflight_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fflight_server_lib PUBLIC fflight_core Boost::headers PRIVATE fflight_warnings)

@@ -1,3 +1,5 @@
+// read_buffer: growth within the receive budget, compaction, the hand-off of a
+// big line's memory to its decoder.
 #include "read_buffer.hpp"
 
 #include <algorithm>

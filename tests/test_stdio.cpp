@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "fflight/binary_frame.hpp"
 #include "fflight/job_codec.hpp"
 #include "fflight/reference.hpp"
 #include "test_support.hpp"
@@ -126,6 +127,26 @@ class child_process {
                 return std::nullopt;
             }
         }
+    }
+
+    // The next `n` bytes of the child's stdout; nothing on timeout or at its end.
+    std::optional<std::string> read_bytes(std::size_t n, std::chrono::milliseconds timeout) {
+        const auto deadline = clock_type::now() + timeout;
+        while (buffer_.size() < n) {
+            if (eof_) return std::nullopt;
+            char chunk[65536];
+            const ssize_t got = ::read(stdout_, chunk, sizeof chunk);
+            if (got > 0) {
+                buffer_.append(chunk, static_cast<std::size_t>(got));
+            } else if (got == 0 || (errno != EAGAIN && errno != EINTR)) {
+                eof_ = true;
+            } else if (!wait_for(stdout_, POLLIN, deadline)) {
+                return std::nullopt;
+            }
+        }
+        std::string out = buffer_.substr(0, n);
+        buffer_.erase(0, n);
+        return out;
     }
 
     bool at_eof() const { return eof_ && buffer_.find('\n') == std::string::npos; }
@@ -491,6 +512,45 @@ TEST_CASE("fflightd --stdio answers in the order of the requests, not of their c
         CHECK(r["id"].dump() == ids[i]);
         CHECK(r["ok"] == (ids[i] != "null"));
     }
+    server.close_stdin();
+    const std::optional<int> status = server.wait(60s);
+    REQUIRE(status.has_value());
+    CHECK(WIFEXITED(*status));
+    CHECK(WEXITSTATUS(*status) == 0);
+}
+
+TEST_CASE("fflightd --stdio reads binary frames among the lines and answers them in binary", "[server]") {
+    child_process server({fflightd_path(), "--stdio", "--device", "reference"});
+    const job j = test_job();
+    const binary_message m = encode_binary_request("\"frame\"", j);
+    std::string input = m.head;
+    for (const auto& sec : m.sections) input.append(reinterpret_cast<const char*>(sec.data()), sec.size());
+    input += encode_simple_request("2", op_kind::health);
+    REQUIRE(server.write(input));
+
+    const std::optional<std::string> head = server.read_bytes(binary::header_bytes, 60s);
+    REQUIRE(head.has_value());
+    const binary::header h = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
+        reinterpret_cast<const unsigned char*>(head->data()), binary::header_bytes));
+    const std::optional<std::string> table = server.read_bytes(h.section_count * binary::section_entry_bytes, 60s);
+    REQUIRE(table.has_value());
+    const auto sections = binary::parse_sections(
+        std::span<const unsigned char>(reinterpret_cast<const unsigned char*>(table->data()), table->size()),
+        h.section_count);
+    const std::optional<std::string> envelope = server.read_bytes(h.envelope_bytes, 60s);
+    REQUIRE(envelope.has_value());
+    const nlohmann::json e = nlohmann::json::parse(*envelope);
+    CHECK(e["id"] == "frame");
+    CHECK(e["ok"] == true);
+    // Four outputs (two-sided, separate specular) of 50 vertices, RGBA float32.
+    REQUIRE(sections.size() == 4);
+    for (const auto& sec : sections) {
+        CHECK(sec.bytes == j.mesh.vertex_count * 16);
+        REQUIRE(server.read_bytes(static_cast<std::size_t>(sec.bytes), 60s).has_value());
+    }
+    const std::optional<std::string> line = server.read_line(60s);
+    REQUIRE(line.has_value());
+    CHECK(nlohmann::json::parse(*line)["id"] == 2);
     server.close_stdin();
     const std::optional<int> status = server.wait(60s);
     REQUIRE(status.has_value());
