@@ -7,6 +7,7 @@ add_library(fflight_core STATIC
     src/codec_json_read.cpp
     src/codec_json_write.cpp
     src/codec_names.cpp
+    src/codec_peek.cpp
     src/codec_request_decode.cpp
     src/codec_request_encode.cpp
     src/codec_response_decode.cpp
@@ -15,6 +16,7 @@ add_library(fflight_core STATIC
     src/compare.cpp
     src/random_scene.cpp
     src/dispatcher.cpp
+    src/frame_reader.cpp
     src/geometry.cpp
     src/host_buffer.cpp
     src/json_bulk.cpp

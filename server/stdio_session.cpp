@@ -1,59 +1,60 @@
+// run_stdio: frame_reader's steps on standard input, the requests handed to the
+// handler, the answers written in request order by ordered_output.
 #include "stdio_session.hpp"
 
 #include <chrono>
-#include <condition_variable>
-#include <cstdio>
-#include <iostream>
-#include <mutex>
-#include <string>
 
+#include "fflight/frame_reader.hpp"
 #include "metrics.hpp"
+#include "ordered_output.hpp"
+#include "session.hpp"
+#include "stdin_buffer.hpp"
 
 namespace fflight::server {
 
 int run_stdio(request_handler& handler, const config& c) {
-    std::ios::sync_with_stdio(false);
-    std::mutex mutex;
-    std::condition_variable changed;
-    std::size_t in_flight = 0;
     // The same counters as the TCP server's, for the `stats` op.
     metrics counters;
     attach_metrics(counters, handler);
-    using clock_type = std::chrono::steady_clock;
+    stdin_buffer in(counters);
+    ordered_output out(counters, c.max_in_flight);
+    frame_reader reader(message_limits(c, handler));
 
-    auto write = [&](response&& r, clock_type::time_point received) {
-        counters.record(r.op, r.ok, r.code, std::chrono::duration<double>(clock_type::now() - received).count());
-        if (r.ok && r.op == op_kind::light) counters.record_job(r.vertices, r.stats);
-        const std::string line = encode_json_response(r);
-        counters.add_bytes_out(line.size());
-        std::lock_guard lock(mutex);
-        std::fwrite(line.data(), 1, line.size(), stdout);
-        std::fflush(stdout);
-        --in_flight;
-        changed.notify_all();
+    auto reply = [&out](std::uint64_t seq, wire_encoding encoding) {
+        return [&out, seq, encoding, received = std::chrono::steady_clock::now()](response&& r) {
+            out.answer(seq, encoding, std::move(r), received);
+        };
     };
-
-    std::string line;
-    while (std::getline(std::cin, line)) {
-        if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank lines between requests
-        counters.add_bytes_in(line.size() + 1);
-        const auto received = clock_type::now();
-        {
-            std::unique_lock lock(mutex);
-            changed.wait(lock, [&] { return in_flight < c.max_in_flight; });
-            ++in_flight;
+    for (bool more = true; more;) {
+        frame_reader::step s = reader.next(in.unread(), in.at_end());
+        in.consume(s.consumed);
+        switch (s.what) {
+            case frame_reader::action::need:
+                in.fill(s.need);
+                break;
+            case frame_reader::action::reserve:
+                break;  // no receive budget here: one client, and --max-in-flight
+            case frame_reader::action::line:
+                handler.handle_json(s.line, {delivery::text::plain}, reply(out.admit(), wire_encoding::json));
+                break;
+            case frame_reader::action::frame: {
+                binary_request_frame f = std::move(*s.frame);
+                for (const auto& target : f.targets()) more = more && in.take(target);
+                if (more)
+                    handler.handle_binary(f.envelope, std::move(f.mesh), reply(out.admit(), wire_encoding::binary));
+                break;
+            }
+            case frame_reader::action::refuse:
+                reply(out.admit(), s.encoding)(request_handler::failure(s.id, *s.refusal));
+                more = !s.last && in.skip(s.skip);
+                break;
+            case frame_reader::action::end:
+            case frame_reader::action::fail:
+                more = false;
+                break;
         }
-        if (line.size() > c.max_message_bytes) {
-            write(request_handler::failure("null", error(error_code::too_large, "",
-                                                         std::to_string(line.size()) + " bytes is over the limit of " +
-                                                             std::to_string(c.max_message_bytes))),
-                  received);
-            continue;
-        }
-        handler.handle_json(line, false, [&write, received](response&& r) { write(std::move(r), received); });
     }
-    std::unique_lock lock(mutex);
-    changed.wait(lock, [&] { return in_flight == 0; });
+    out.wait_until_done();
     handler.set_stats_source({});  // `counters` goes out of scope
     return 0;
 }

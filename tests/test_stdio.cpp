@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "fflight/binary_frame.hpp"
 #include "fflight/job_codec.hpp"
 #include "fflight/reference.hpp"
 #include "test_support.hpp"
@@ -126,6 +127,26 @@ class child_process {
                 return std::nullopt;
             }
         }
+    }
+
+    // The next `n` bytes of the child's stdout; nothing on timeout or at its end.
+    std::optional<std::string> read_bytes(std::size_t n, std::chrono::milliseconds timeout) {
+        const auto deadline = clock_type::now() + timeout;
+        while (buffer_.size() < n) {
+            if (eof_) return std::nullopt;
+            char chunk[65536];
+            const ssize_t got = ::read(stdout_, chunk, sizeof chunk);
+            if (got > 0) {
+                buffer_.append(chunk, static_cast<std::size_t>(got));
+            } else if (got == 0 || (errno != EAGAIN && errno != EINTR)) {
+                eof_ = true;
+            } else if (!wait_for(stdout_, POLLIN, deadline)) {
+                return std::nullopt;
+            }
+        }
+        std::string out = buffer_.substr(0, n);
+        buffer_.erase(0, n);
+        return out;
     }
 
     bool at_eof() const { return eof_ && buffer_.find('\n') == std::string::npos; }
@@ -413,8 +434,9 @@ TEST_CASE("fflightd --stdio refuses an over-long line and stays usable", "[serve
         const nlohmann::json r = nlohmann::json::parse(*line);
         responses[r["id"].dump()] = r;
     }
-    REQUIRE(responses.count("null") == 1);
-    CHECK(responses["null"]["error"]["code"] == "too_large");
+    // Refused unread, as a TCP connection refuses it: the answer names the id its text starts with.
+    REQUIRE(responses.count("1") == 1);
+    CHECK(responses["1"]["error"]["code"] == "too_large");
     REQUIRE(responses.count("2") == 1);
     CHECK(responses["2"]["ok"] == true);
     server.close_stdin();
@@ -446,6 +468,89 @@ TEST_CASE("fflightd --stdio counts its requests for the stats op", "[server]") {
     CHECK(counters["vertices"] == 2.0);
     CHECK(counters["ready"] == 1.0);
     CHECK(counters["bytes_in"].get<double>() > 100.0);
+    server.close_stdin();
+    const std::optional<int> status = server.wait(60s);
+    REQUIRE(status.has_value());
+    CHECK(WIFEXITED(*status));
+    CHECK(WEXITSTATUS(*status) == 0);
+}
+
+TEST_CASE("fflightd --stdio answers in the order of the requests, not of their completion", "[server]") {
+    child_process server({fflightd_path(), "--stdio", "--device", "reference"});
+    // A job that takes the reference a while, then requests answered at once:
+    // in completion order the small ones would come first.
+    job big = test_job();
+    big.scene.lights.resize(8, big.scene.lights[1]);
+    const std::size_t n = 100000;
+    big.mesh = mesh::allocate(n, false);
+    for (std::size_t v = 0; v < n; ++v) {
+        const float t = static_cast<float>(v) / static_cast<float>(n);
+        float* p = big.mesh.position_data() + 3 * v;
+        float* q = big.mesh.normal_data() + 3 * v;
+        p[0] = std::cos(7.0f * t);
+        p[1] = std::sin(5.0f * t);
+        p[2] = t;
+        q[0] = std::sin(11.0f * t);
+        q[1] = std::cos(3.0f * t);
+        q[2] = 1.0f;
+    }
+    std::vector<std::string> ids = {"\"big\""};
+    std::string input = encode_json_request(ids[0], big);
+    for (int i = 1; i <= 8; ++i) {
+        ids.push_back(std::to_string(i));
+        input +=
+            i % 2 ? encode_simple_request(ids.back(), op_kind::health) : encode_json_request(ids.back(), test_job());
+    }
+    input += "{\"id\":\"after\",\"op\":\n";  // refused at once (not JSON), answered in its turn too
+    ids.push_back("null");
+    REQUIRE(server.write(input, 60s));
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+        const std::optional<std::string> line = server.read_line(120s);
+        INFO("response " << i);
+        REQUIRE(line.has_value());
+        const nlohmann::json r = nlohmann::json::parse(*line);
+        CHECK(r["id"].dump() == ids[i]);
+        CHECK(r["ok"] == (ids[i] != "null"));
+    }
+    server.close_stdin();
+    const std::optional<int> status = server.wait(60s);
+    REQUIRE(status.has_value());
+    CHECK(WIFEXITED(*status));
+    CHECK(WEXITSTATUS(*status) == 0);
+}
+
+TEST_CASE("fflightd --stdio reads binary frames among the lines and answers them in binary", "[server]") {
+    child_process server({fflightd_path(), "--stdio", "--device", "reference"});
+    const job j = test_job();
+    const binary_message m = encode_binary_request("\"frame\"", j);
+    std::string input = m.head;
+    for (const auto& sec : m.sections) input.append(reinterpret_cast<const char*>(sec.data()), sec.size());
+    input += encode_simple_request("2", op_kind::health);
+    REQUIRE(server.write(input));
+
+    const std::optional<std::string> head = server.read_bytes(binary::header_bytes, 60s);
+    REQUIRE(head.has_value());
+    const binary::header h = binary::parse_header(std::span<const unsigned char, binary::header_bytes>(
+        reinterpret_cast<const unsigned char*>(head->data()), binary::header_bytes));
+    const std::optional<std::string> table = server.read_bytes(h.section_count * binary::section_entry_bytes, 60s);
+    REQUIRE(table.has_value());
+    const auto sections = binary::parse_sections(
+        std::span<const unsigned char>(reinterpret_cast<const unsigned char*>(table->data()), table->size()),
+        h.section_count);
+    const std::optional<std::string> envelope = server.read_bytes(h.envelope_bytes, 60s);
+    REQUIRE(envelope.has_value());
+    const nlohmann::json e = nlohmann::json::parse(*envelope);
+    CHECK(e["id"] == "frame");
+    CHECK(e["ok"] == true);
+    // Four outputs (two-sided, separate specular) of 50 vertices, RGBA float32.
+    REQUIRE(sections.size() == 4);
+    for (const auto& sec : sections) {
+        CHECK(sec.bytes == j.mesh.vertex_count * 16);
+        REQUIRE(server.read_bytes(static_cast<std::size_t>(sec.bytes), 60s).has_value());
+    }
+    const std::optional<std::string> line = server.read_line(60s);
+    REQUIRE(line.has_value());
+    CHECK(nlohmann::json::parse(*line)["id"] == 2);
     server.close_stdin();
     const std::optional<int> status = server.wait(60s);
     REQUIRE(status.has_value());
