@@ -26,10 +26,10 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
         s.connections = cl.count("--concurrency");
     }
     if (s.connections == 0) throw usage_error("bench: at least one connection");
-    s.duration_s = cl.number("--duration");
-    s.warmup_s = cl.number("--warmup");
+    s.duration_s = std::chrono::duration<double>(cl.duration("--duration")).count();
+    s.warmup_s = std::chrono::duration<double>(cl.duration("--warmup")).count();
     if (cl.has("--requests")) s.requests = cl.count("--requests");
-    s.timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
+    s.timeout = cl.timeout("--timeout");
     report.encoding = cl.get("--encoding");
     report.format = cl.get("--format");
     const std::string &encoding = report.encoding, &format = report.format;
@@ -50,14 +50,14 @@ int bench_command(int argc, char** argv) {
          {"--rate", "R",
           "open loop: R jobs per second (sent on a 0.25 ms clock, never early), latency from each job's due time", ""},
          {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
-         {"--duration", "SECONDS", "how long to measure", "10"},
+         {"--duration", "DURATION", "how long to measure", "10"},
          {"--requests", "N", "measure N jobs instead of a duration", ""},
-         {"--warmup", "SECONDS", "load before measuring, not counted", "1"},
+         {"--warmup", "DURATION", "load before measuring, not counted", "1"},
          {"--vertices", "N", "vertices per job (the benchmark scene)", "1000"},
          {"--lights", "L", "lights per job", "8"},
          {"--encoding", "json|binary", "the wire encoding", "binary"},
          {"--format", "float32|unorm8", "the color format asked for", "float32"},
-         {"--timeout", "SECONDS", "for answers still due at the end, and to reopen a failed connection", "30"},
+         {"--timeout", "DURATION", "for answers still due at the end, and to reopen a failed connection", "30"},
          {"--json", "", "print the report as JSON", ""},
          token_file_option()});
     if (!cl.parse(argc, argv, 2)) return 0;

@@ -92,6 +92,12 @@ std::chrono::microseconds command_line::duration(const std::string& name) const 
     }
 }
 
+std::chrono::milliseconds command_line::timeout(const std::string& name) const {
+    const auto d = std::chrono::ceil<std::chrono::milliseconds>(duration(name));
+    if (d.count() <= 0) throw usage_error(command_ + ": " + name + ": '" + get(name) + "' is no time at all");
+    return d;
+}
+
 std::string command_line::help() const {
     std::string h = "usage: fflight " + command_ + " " + synopsis_ + "\n\noptions:\n";
     for (const auto& o : options_) {

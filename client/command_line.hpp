@@ -37,6 +37,8 @@ class command_line {
     std::uint64_t count(const std::string& name) const;
     // A duration as fflightd reads one ("1.5", "500ms", "30s"; fflight/units.hpp).
     std::chrono::microseconds duration(const std::string& name) const;
+    // The same, over zero and in milliseconds (a timeout of zero would fail every exchange at once).
+    std::chrono::milliseconds timeout(const std::string& name) const;
     const std::vector<std::string>& positional() const { return positional_; }
     std::string help() const;
 

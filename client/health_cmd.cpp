@@ -12,10 +12,10 @@ namespace fflight::client {
 int health_command(int argc, char** argv) {
     command_line cl("health", "[--server HOST:PORT]",
                     {{"--server", "HOST:PORT", "the fflightd to ask", "127.0.0.1:7878"},
-                     {"--timeout", "SECONDS", "for the whole exchange", "5"},
+                     {"--timeout", "DURATION", "for the whole exchange", "5"},
                      token_file_option()});
     if (!cl.parse(argc, argv, 2)) return 0;
-    const auto timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
+    const auto timeout = cl.timeout("--timeout");
     const server_address server = server_address::parse(cl.get("--server"));
     const std::string token = read_token(cl);
     try {

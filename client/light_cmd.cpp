@@ -81,7 +81,7 @@ int light_command(int argc, char** argv) {
                      {"--png", "OUT.png", "also a picture of the lit mesh", ""},
                      {"--encoding", "auto|json|binary", "auto: binary above 10k vertices", "auto"},
                      {"--face", "front|back", "the color written for two-sided scenes", "front"},
-                     {"--timeout", "SECONDS", "for the whole exchange", "300"},
+                     {"--timeout", "DURATION", "for the whole exchange", "300"},
                      token_file_option()},
                     1);
     if (!cl.parse(argc, argv, 2)) return 0;
@@ -89,7 +89,7 @@ int light_command(int argc, char** argv) {
     if (encoding != "auto" && encoding != "json" && encoding != "binary") {
         throw usage_error("light: --encoding: '" + encoding + "' is not auto, json or binary");
     }
-    const auto timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
+    const auto timeout = cl.timeout("--timeout");
     const bool tty = progress_bar::stderr_is_terminal();
     const std::string token = read_token(cl);
 

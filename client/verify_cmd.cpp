@@ -36,7 +36,7 @@ int verify_command(int argc, char** argv) {
                      {"--jobs", "K", "how many random scenes", "20"},
                      {"--vertices", "N", "vertices per scene", "2000"},
                      {"--encoding", "json|binary|both", "both: alternate", "both"},
-                     {"--timeout", "SECONDS", "per job", "60"},
+                     {"--timeout", "DURATION", "per job", "60"},
                      {"--quiet", "", "only the summary line", ""},
                      token_file_option()});
     if (!cl.parse(argc, argv, 2)) return 0;
@@ -45,7 +45,7 @@ int verify_command(int argc, char** argv) {
     if (encoding != "json" && encoding != "binary" && encoding != "both") {
         throw usage_error("verify: --encoding: '" + encoding + "' is not json, binary or both");
     }
-    const auto timeout = std::chrono::milliseconds(static_cast<long long>(cl.number("--timeout") * 1000));
+    const auto timeout = cl.timeout("--timeout");
     const server_address server = server_address::parse(cl.get("--server"));
     const std::string token = read_token(cl);
     connection c = connection::open(server, std::chrono::seconds(10));

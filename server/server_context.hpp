@@ -102,10 +102,6 @@ struct server_context {
     boost::asio::thread_pool& codec_pool;
     receive_budget& receiving;
     std::shared_ptr<completion_gate> gate = std::make_shared<completion_gate>();
-
-    // Messages this big are decoded and encoded on codec_pool.
-    static constexpr std::size_t offload_bytes = std::size_t{1} << 20;
-    static constexpr std::size_t offload_vertices = std::size_t{1} << 15;
 };
 
 }  // namespace fflight::server

@@ -25,9 +25,6 @@ using clock_type = std::chrono::steady_clock;
 constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
 
 namespace {
-constexpr std::size_t initial_buffer = 64 * 1024;
-constexpr std::size_t max_id_envelope = 1 << 20;          // read an oversized frame's envelope for its id up to this
-constexpr auto linger_timeout = std::chrono::seconds(2);  // reading what a closed connection's client still sends
 
 error receive_budget_error(const receive_budget& b) {
     return error(error_code::busy, "",
@@ -38,7 +35,7 @@ error receive_budget_error(const receive_budget& b) {
 }  // namespace
 
 frame_limits message_limits(const config& cfg, const request_handler& handler) {
-    return frame_limits{cfg.max_message_bytes, max_id_envelope, handler.limits()};
+    return frame_limits{cfg.max_message_bytes, cfg.max_id_envelope_bytes, handler.limits()};
 }
 
 void record_response(metrics& m, const response& r, double seconds) {
@@ -52,7 +49,7 @@ session::session(tcp::socket socket, server_context& ctx)
       watchdog_timer_(socket_.get_executor()),
       writer_wakeup_(socket_.get_executor()),
       reader_wakeup_(socket_.get_executor()),
-      buffer_(initial_buffer, ctx.receiving),
+      buffer_(ctx.cfg.receive_buffer_bytes, ctx.receiving),
       reader_(message_limits(ctx.cfg, ctx.handler)),
       last_activity_(clock_type::now()) {
     boost::system::error_code ec;
@@ -116,7 +113,7 @@ bool session::finished() const {
 
 asio::awaitable<void> session::linger() {
     auto self = shared_from_this();
-    asio::steady_timer timer(socket_.get_executor(), linger_timeout);
+    asio::steady_timer timer(socket_.get_executor(), ctx_.cfg.linger_timeout);
     char sink[16384];
     for (;;) {
         auto r = co_await (socket_.async_read_some(asio::buffer(sink), use_tuple) || timer.async_wait(use_tuple));
@@ -313,7 +310,7 @@ delivery session::handed_over(delivery::text holding) const {
 }
 
 void session::take_line(std::string_view line) {
-    if (line.size() >= server_context::offload_bytes) {
+    if (line.size() >= ctx_.cfg.offload_bytes) {
         // Decode off the I/O thread; the old buffer and its share of
         // the receive budget go with the task.
         auto [owned, lease] = buffer_.hand_off();
@@ -345,7 +342,7 @@ asio::awaitable<session::read_status> session::take_frame(binary_request_frame f
         if (co_await read_exact(target) != read_status::ok) co_return read_status::failed;
     }
     auto lease = std::move(frame_lease_);
-    if (f.mesh.vertex_count >= server_context::offload_vertices) {
+    if (f.mesh.vertex_count >= ctx_.cfg.offload_vertices) {
         auto owned = std::make_shared<binary_request_frame>(std::move(f));
         asio::post(ctx_.codec_pool,
                    [owned, reply = make_reply(wire_encoding::binary, lease), how = handed_over(delivery::text::plain),
@@ -389,7 +386,7 @@ void log_request(const std::string& peer, wire_encoding encoding, const response
 
 // Tens of megabytes of JSON text: encoded on the codec pool, into pooled memory.
 bool big_json(wire_encoding encoding, const response& r) {
-    return encoding == wire_encoding::json && r.vertices >= server_context::offload_vertices;
+    return encoding == wire_encoding::json && r.vertices >= ctx_.cfg.offload_vertices;
 }
 }  // namespace
 
