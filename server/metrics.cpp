@@ -26,8 +26,8 @@ std::vector<double> time_buckets() {
             0.05,    0.1,    0.25,    0.5,    1,     2.5,    5,     10,   30};
 }
 
-constexpr std::string_view outcome_names[] = {"ok",   "parse_error", "invalid_argument", "too_large",
-                                              "busy", "unavailable", "internal",         "unauthorized"};
+// "ok", then the codes' own names.
+std::string_view outcome_name(std::size_t index) { return index == 0 ? "ok" : to_string(all_error_codes[index - 1]); }
 
 std::size_t outcome_index(bool ok, error_code code) { return ok ? 0 : 1 + static_cast<std::size_t>(code); }
 
@@ -86,7 +86,6 @@ void metrics::connection_opened() {
 }
 
 std::string metrics::prometheus_text() const {
-    static_assert(std::size(outcome_names) == outcome_count, "one name per outcome");
     std::string out;
     out +=
         "# HELP fflight_requests_total Requests answered, by op and outcome (ok or the error code).\n"
@@ -94,7 +93,7 @@ std::string metrics::prometheus_text() const {
     for (std::size_t op = 0; op < op_count; ++op) {
         for (std::size_t o = 0; o < outcome_count; ++o) {
             out += "fflight_requests_total{op=\"" + std::string(to_string(static_cast<op_kind>(op))) + "\",outcome=\"" +
-                   std::string(outcome_names[o]) + "\"} " +
+                   std::string(outcome_name(o)) + "\"} " +
                    std::to_string(requests_[op * outcome_count + o].load(std::memory_order_relaxed)) + "\n";
         }
     }

@@ -64,8 +64,8 @@ class metrics {
     stats_snapshot snapshot() const;
 
   private:
-    static constexpr std::size_t op_count = 4;
-    static constexpr std::size_t outcome_count = 8;  // ok + 7 error codes
+    static constexpr std::size_t op_count = op_kind_count;
+    static constexpr std::size_t outcome_count = 1 + error_code_count;  // ok, then each error code
     std::array<std::atomic<std::uint64_t>, op_count * outcome_count> requests_{};
     std::atomic<std::uint64_t> vertices_{0}, jobs_{0};
     std::atomic<std::uint64_t> bytes_in_{0}, bytes_out_{0};

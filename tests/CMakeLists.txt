@@ -66,6 +66,8 @@ fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_
 fflight_test(test_dispatcher test_dispatcher.cpp)
 # The server's metrics text and stats snapshot, without a server.
 fflight_test(test_metrics test_metrics.cpp LIBS fflight_server_lib)
+# The request handler without a transport: ops, ids and errors of its answers.
+fflight_test(test_request_handler test_request_handler.cpp)
 
 # Bugs found by fuzzing and the sanitizers, as tests (and the fuzz targets:
 # corpus replays here, libFuzzer binaries with FFLIGHT_FUZZ).

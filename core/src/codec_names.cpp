@@ -34,6 +34,8 @@ std::string_view to_string(op_kind op) {
             return "info";
         case op_kind::stats:
             return "stats";
+        case op_kind::unknown:
+            return "unknown";
     }
     return "light";
 }

@@ -72,6 +72,16 @@ std::string id_text(element e) {
     }
 }
 
+// The op `v` names, or unknown (for the metrics of a request refused unread).
+op_kind named_op(element v) {
+    std::string_view name;
+    if (v.get_string().get(name)) return op_kind::unknown;
+    for (const auto& [n, k] : op_names) {
+        if (n == name) return k;
+    }
+    return op_kind::unknown;
+}
+
 // Before anything else of a request is read: its token, if the server wants one.
 void check_token(object o, op_kind op, const decode_limits& limits) {
     element v;
@@ -86,14 +96,16 @@ void check_token(object o, op_kind op, const decode_limits& limits) {
 // The envelope of every request: id, op, token, the job's fields, and (JSON
 // only) the mesh; `binary_mesh` the vertex arrays when they were read apart
 // (a binary frame's sections, or json_bulk's arrays of a big JSON job).
-request decode_request(element root, const decode_limits& limits, std::string& id, mesh* binary_mesh) {
+request decode_request(element root, const decode_limits& limits, std::string& id, mesh* binary_mesh, op_kind* op) {
     object o;
     if (root.get_object().get(o)) fail("", std::string("a request is a JSON object, not ") + type_name(root.type()));
     request r;
+    element op_value;
+    const bool has_op = !o["op"].get(op_value);
+    if (op) *op = has_op ? named_op(op_value) : op_kind::light;  // before the id, which may be what fails
     element id_value;
     if (!o["id"].get(id_value)) id = r.id = id_text(id_value);
-    element op_value;
-    if (!o["op"].get(op_value)) r.op = read_enum(op_value, "op", op_names);
+    if (has_op) r.op = read_enum(op_value, "op", op_names);
     check_token(o, r.op, limits);
 
     auto j = std::make_unique<job>();
@@ -132,7 +144,8 @@ request decode_request(element root, const decode_limits& limits, std::string& i
 
 using namespace codec;
 
-request decode_json_request(std::string_view text, bool padded, const decode_limits& limits, std::string& id) {
+request decode_json_request(std::string_view text, bool padded, const decode_limits& limits, std::string& id,
+                            op_kind* op) {
     // A big job: its vertex arrays read by json_bulk, the rest by simdjson's
     // DOM, when both are plain; anything else (errors included) is read
     // whole below, as a small job is, so the answer is the same either way.
@@ -140,15 +153,15 @@ request decode_json_request(std::string_view text, bool padded, const decode_lim
         if (auto split = json_bulk::split_mesh(text, limits.max_vertices)) {
             element root;
             object o;
-            element op;
+            element op_value;
             std::string_view op_name = "light";
-            if (parse_envelope(split->envelope, root, o) && (o["op"].get(op) || !op.get_string().get(op_name)) &&
-                op_name == "light") {
-                return decode_request(root, limits, id, &split->vertices);
+            if (parse_envelope(split->envelope, root, o) &&
+                (o["op"].get(op_value) || !op_value.get_string().get(op_name)) && op_name == "light") {
+                return decode_request(root, limits, id, &split->vertices, op);
             }
         }
     }
-    return decode_request(parse(text, padded), limits, id, nullptr);
+    return decode_request(parse(text, padded), limits, id, nullptr, op);
 }
 
 binary_layout check_binary_request(const std::vector<binary::section>& sections, const decode_limits& limits) {
@@ -190,8 +203,9 @@ binary_layout check_binary_request(const std::vector<binary::section>& sections,
     return layout;
 }
 
-request decode_binary_request(std::string_view envelope_text, mesh m, const decode_limits& limits, std::string& id) {
-    return decode_request(parse(envelope_text, false), limits, id, &m);
+request decode_binary_request(std::string_view envelope_text, mesh m, const decode_limits& limits, std::string& id,
+                              op_kind* op) {
+    return decode_request(parse(envelope_text, false), limits, id, &m, op);
 }
 
 std::string peek_id(std::string_view envelope_text) {

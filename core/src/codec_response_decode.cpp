@@ -56,9 +56,7 @@ void read_error(element v, response& r) {
     element x;
     std::string_view code;
     if (!e["code"].get(x) && !x.get_string().get(code)) {
-        for (error_code c :
-             {error_code::parse_error, error_code::invalid_argument, error_code::too_large, error_code::busy,
-              error_code::unavailable, error_code::internal, error_code::unauthorized}) {
+        for (error_code c : all_error_codes) {
             if (to_string(c) == code) r.code = c;
         }
     }

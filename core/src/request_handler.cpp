@@ -18,14 +18,15 @@ health_status request_handler::health() const {
 
 void request_handler::handle_json(std::string_view text, delivery how, reply done) {
     std::string id = "null";
+    op_kind op = op_kind::unknown;
     request r;
     try {
-        r = decode_json_request(text, how.holding == delivery::text::padded, limits_, id);
+        r = decode_json_request(text, how.holding == delivery::text::padded, limits_, id, &op);
     } catch (const error& e) {
-        done(failure(id, e));
+        done(failure(id, e, op));
         return;
     } catch (const std::bad_alloc&) {
-        done(failure(id, error(error_code::too_large, "", "out of memory while reading the request")));
+        done(failure(id, error(error_code::too_large, "", "out of memory while reading the request"), op));
         return;
     }
     r.received_while_ready = how.received == delivery::arrival::while_ready;
@@ -34,14 +35,15 @@ void request_handler::handle_json(std::string_view text, delivery how, reply don
 
 void request_handler::handle_binary(std::string_view envelope, mesh m, reply done, delivery how) {
     std::string id = "null";
+    op_kind op = op_kind::unknown;
     request r;
     try {
-        r = decode_binary_request(envelope, std::move(m), limits_, id);
+        r = decode_binary_request(envelope, std::move(m), limits_, id, &op);
     } catch (const error& e) {
-        done(failure(id, e));
+        done(failure(id, e, op));
         return;
     } catch (const std::bad_alloc&) {
-        done(failure(id, error(error_code::too_large, "", "out of memory while reading the request")));
+        done(failure(id, error(error_code::too_large, "", "out of memory while reading the request"), op));
         return;
     }
     r.received_while_ready = how.received == delivery::arrival::while_ready;
@@ -64,6 +66,9 @@ void request_handler::handle(request&& r, reply done) {
             break;
         case op_kind::light:
             run_light(std::move(r), std::move(done));
+            return;
+        case op_kind::unknown:  // the decoder never returns it
+            done(response::failure(r.id, r.op, error(error_code::internal, "op", "no op to run")));
             return;
     }
     done(std::move(out));

@@ -3,6 +3,7 @@
 // boundary (request_handler) turns them into error responses.
 #pragma once
 
+#include <cstddef>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -18,6 +19,22 @@ enum class error_code {
     internal,          // a fault of ours
     unauthorized,      // the server wants a token and the request has none or a wrong one
 };
+
+// Every code, for those that count or read them (metrics, the client's
+// decoder): a new code goes in the enum, here, and in to_string (a switch
+// the compiler checks).
+inline constexpr error_code all_error_codes[] = {
+    error_code::parse_error, error_code::invalid_argument, error_code::too_large,   error_code::busy,
+    error_code::unavailable, error_code::internal,         error_code::unauthorized};
+inline constexpr std::size_t error_code_count = sizeof all_error_codes / sizeof all_error_codes[0];
+static_assert(
+    [] {
+        for (std::size_t i = 0; i < error_code_count; ++i) {
+            if (static_cast<std::size_t>(all_error_codes[i]) != i) return false;
+        }
+        return true;
+    }(),
+    "all_error_codes lists every code in the enum's order (metrics index by it)");
 
 std::string_view to_string(error_code code);
 

@@ -35,8 +35,10 @@ inline constexpr std::size_t json_padding = 64;
 
 // One JSON request (without its '\n'). `padded`: json_padding readable bytes
 // follow the text. Throws fflight::error; `id` is set as soon as the id is
-// known, so an error response can echo it.
-request decode_json_request(std::string_view text, bool padded, const decode_limits& limits, std::string& id);
+// known, so an error response can echo it, and `*op` (when given) as soon as
+// the op is (unknown until then, or when "op" names none).
+request decode_json_request(std::string_view text, bool padded, const decode_limits& limits, std::string& id,
+                            op_kind* op = nullptr);
 
 // A binary request's section table: checks kinds, formats and sizes against
 // the limits and returns the vertex count and whether colors come along.
@@ -48,7 +50,8 @@ binary_layout check_binary_request(const std::vector<binary::section>& sections,
 
 // A binary request's envelope (the job's non-bulk fields as JSON), with its
 // vertex arrays already received into `m`.
-request decode_binary_request(std::string_view envelope, mesh m, const decode_limits& limits, std::string& id);
+request decode_binary_request(std::string_view envelope, mesh m, const decode_limits& limits, std::string& id,
+                              op_kind* op = nullptr);
 
 // The id of a request that is refused unread ("null" when there is none).
 std::string peek_id(std::string_view envelope);

@@ -21,7 +21,11 @@ namespace fflight {
 inline constexpr int protocol_version = 1;
 
 enum class wire_encoding { json, binary };
-enum class op_kind { light, health, info, stats };
+// `unknown`: a request refused before its op could be read (too large,
+// unparseable, a bad "op"); it names only the op label of the metrics and
+// of the log, never a request that runs.
+enum class op_kind { light, health, info, stats, unknown };
+inline constexpr std::size_t op_kind_count = 5;
 
 std::string_view to_string(op_kind op);
 

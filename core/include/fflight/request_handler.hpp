@@ -42,8 +42,8 @@ class request_handler {
     void handle(request&& r, reply done);
 
     // An error response for a request that could not be read at all.
-    static response failure(std::string id, const error& e) {
-        return response::failure(std::move(id), op_kind::light, e);
+    static response failure(std::string id, const error& e, op_kind op = op_kind::unknown) {
+        return response::failure(std::move(id), op, e);
     }
 
     void set_state(service_state s) { state_.store(s); }
