@@ -392,15 +392,11 @@ static inline real power_of_square(real x2, int e) {
     return r;
 }
 
+/* x^e for an integer e: plain squaring of x² up to FFL_PLAIN_POWER_MAX, the
+ * deficit's squaring above (see power_pair). */
 static inline real power_integer(real c2, real s2, int e) {
-    if (e <= FFL_PLAIN_POWER_MAX) {
-        const real x2 = select(clamp(c2, 0.0f, 1.0f), 1.0f - s2, s2 < 0.5f); /* x², accurate near 1 */
-        real r = (e & 1) ? sqrt(x2) : (real)1.0f, p = x2;
-        for (int k = e >> 1; k != 0; k >>= 1) {
-            if (k & 1) r *= p;
-            if (k > 1) p *= p;
-        }
-        return r;
+    if (e <= FFL_PLAIN_POWER_MAX) { /* x², accurate near 1 */
+        return power_of_square(select(clamp(c2, 0.0f, 1.0f), 1.0f - s2, s2 < 0.5f), e);
     }
     power_pair p; /* x² */
     p.w = clamp(s2, 0.0f, 1.0f);
@@ -784,34 +780,13 @@ static inline void light_loop(light_sums* s, __global const float4* lights, int 
     }
 }
 
-/* ---- the kernel ---------------------------------------------------------- */
+/* ---- the vertex in eye coordinates --------------------------------------- */
 
-/* chunk_jobs[c] is the job (index into `jobs`) of vertices [c·W, c·W + W), or
- * -1 for padding. Vertex data and outputs of all jobs of a batch are
- * concatenated, each job starting on a chunk boundary. */
-__kernel void light_vertices(__global const float* positions, __global const float* normals,
-                             __global const float* colors, __global const int* chunk_jobs, __global const float4* jobs,
-                             __global const float4* lights, __global out_t* front, __global out_t* back,
-                             __global out_t* front_secondary, __global out_t* back_secondary, const int chunk_count) {
-    const int chunk = (int)get_global_id(0);
-    if (chunk >= chunk_count) return;
-    const int job = chunk_jobs[chunk];
-    if (job < 0) return;
-
-    __global const float4* J = jobs + job * FFL_JOB_FLOAT4S;
-    const int4 control = as_int4(J[FFL_J_CONTROL]);
-    const int flags = control.x;
-    const int two_side = HAS(FFL_FEATURE_TWO_SIDE) && (flags & FFL_JOB_TWO_SIDE);
-    const int separate = HAS(FFL_FEATURE_SEPARATE_SPECULAR) && (flags & FFL_JOB_SEPARATE_SPECULAR);
-    const int local_viewer = HAS(FFL_FEATURE_LOCAL_VIEWER) && (flags & FFL_JOB_LOCAL_VIEWER);
-
-    /* Eye coordinates: V = M · V_object; n = n_object · M⁻¹ (normalized only
-     * when asked; a zero normal stays zero). */
-    const vec3r Vo = load_xyz(positions, chunk);
-    const vec3r no = load_xyz(normals, chunk);
+/* V = V_e = M · V_object, and VP_e, the unit vector from the vertex to the
+ * eye, for the local viewer ((0, 0, 1) otherwise). */
+static inline void eye_position(vertex_state* v, __global const float4* J, vec3r Vo, const int local_viewer) {
     const float4 m0 = J[FFL_J_MODELVIEW], m1 = J[FFL_J_MODELVIEW + 1], m2 = J[FFL_J_MODELVIEW + 2];
     vec3r V;
-    /* VP_e for the local viewer: unit vector from the vertex to the eye. */
     vec3r VPe;
     VPe.x = VPe.y = (real)0.0f;
     VPe.z = (real)1.0f;
@@ -858,17 +833,19 @@ __kernel void light_vertices(__global const float* positions, __global const flo
     }
 #endif
 #endif
-    /* The normal is transformed in double (once per vertex): without
-     * normalize, the highlight's power raises |n| to s_rm, up to 128, which
-     * would amplify float32's rounding of n and |n|² beyond the tolerance. */
-    vertex_state v;
-    v.V = V;
-    v.VPe = VPe;
-    v.shininess_front = J[FFL_J_SHININESS].x;
-    v.shininess_back = J[FFL_J_SHININESS].y;
-    const float shininess_front = v.shininess_front, shininess_back = v.shininess_back;
+    v->V = V;
+    v->VPe = VPe;
+}
+
+/* n = n_e = n_object · M⁻¹, normalized only when asked (a zero normal stays
+ * zero), and |n|^s_rm of each face for the highlight. The normal is
+ * transformed in double: without normalize, the highlight's power raises
+ * |n| to s_rm, up to 128, which would amplify float32's rounding of n and
+ * |n|² beyond the tolerance. */
+static inline void eye_normal(vertex_state* v, __global const float4* J, vec3r no, const int flags) {
+    const float shininess_front = v->shininess_front, shininess_back = v->shininess_back;
     vec3r n;
-    scaled n_power_front, n_power_back; /* |n|^s_rm for each face, for the highlight */
+    scaled n_power_front, n_power_back;
 #if FFL_DOUBLE
     {
         const dreal x = TO_DREAL(no.x), y = TO_DREAL(no.y), z = TO_DREAL(no.z);
@@ -923,21 +900,34 @@ __kernel void light_vertices(__global const float* positions, __global const flo
         }
     }
 #endif
-    v.n = n;
-    v.inv_n2 = 1.0f / dot3(n, n);
-    v.range_front = range_of(&n_power_front);
-    v.range_back = two_side ? range_of(&n_power_back) : power_unit;
-    v.n_power_front = n_power_front;
-    v.n_power_back = n_power_back;
+    v->n = n;
+    v->n_power_front = n_power_front;
+    v->n_power_back = n_power_back;
+}
 
-    light_sums sums;
-    sums.A = sums.D = sums.S = sums.Db = sums.Sb = zero3();
-    const int first = control.y, count = control.z;
-    light_loop(&sums, lights, first, first + count, &v, two_side, local_viewer);
-    const sum3 A = sums.A, D = sums.D, S = sums.S, Db = sums.Db, Sb = sums.Sb;
+/* What every light of the job sees of this vertex: V, VP_e, n, |n|^s_rm. */
+static inline vertex_state vertex_of(__global const float4* J, vec3r Vo, vec3r no, const int flags, const int two_side,
+                                     const int local_viewer) {
+    vertex_state v;
+    v.shininess_front = J[FFL_J_SHININESS].x;
+    v.shininess_back = J[FFL_J_SHININESS].y;
+    eye_position(&v, J, Vo, local_viewer);
+    eye_normal(&v, J, no, flags);
+    v.inv_n2 = 1.0f / dot3(v.n, v.n);
+    v.range_front = range_of(&v.n_power_front);
+    v.range_back = two_side ? range_of(&v.n_power_back) : power_unit;
+    return v;
+}
 
-    /* Materials (color material replaces a property by the vertex color). */
-    const int cm_mode = control.w;
+/* ---- the colors ------------------------------------------------------------ */
+
+/* c = e_cm + a_cm·(a_cs + A) + d_cm·D (+ s_cm·S) of each face that exists,
+ * with the material's properties replaced by the vertex color under color
+ * material; the secondary colors s_cm·S apart under separate specular. */
+static inline void store_colors(const light_sums* s, __global const float4* J, const int flags, const int cm_mode,
+                                __global const float* colors, int chunk, const int two_side, const int separate,
+                                __global out_t* front, __global out_t* back, __global out_t* front_secondary,
+                                __global out_t* back_secondary) {
     color4r vertex_color;
 #if HAS(FFL_FEATURE_COLOR_MATERIAL)
     if (flags & (FFL_JOB_CM_FRONT | FFL_JOB_CM_BACK))
@@ -949,17 +939,51 @@ __kernel void light_vertices(__global const float* positions, __global const flo
     const int clamp_on = flags & FFL_JOB_CLAMP;
     const float4 scene_ambient = J[FFL_J_SCENE_AMBIENT];
     const materialr mf = face_material(J + FFL_J_FRONT, flags & FFL_JOB_CM_FRONT, cm_mode, vertex_color);
-    store_rgba(front, chunk, face_color(mf, scene_ambient, A, D, S, !separate, clamp_on));
+    store_rgba(front, chunk, face_color(mf, scene_ambient, s->A, s->D, s->S, !separate, clamp_on));
 #if HAS(FFL_FEATURE_SEPARATE_SPECULAR)
-    if (separate) store_rgba(front_secondary, chunk, secondary_color(mf, S, clamp_on));
+    if (separate) store_rgba(front_secondary, chunk, secondary_color(mf, s->S, clamp_on));
 #endif
 #if HAS(FFL_FEATURE_TWO_SIDE)
     if (two_side) {
         const materialr mb = face_material(J + FFL_J_BACK, flags & FFL_JOB_CM_BACK, cm_mode, vertex_color);
-        store_rgba(back, chunk, face_color(mb, scene_ambient, A, Db, Sb, !separate, clamp_on));
+        store_rgba(back, chunk, face_color(mb, scene_ambient, s->A, s->Db, s->Sb, !separate, clamp_on));
 #if HAS(FFL_FEATURE_SEPARATE_SPECULAR)
-        if (separate) store_rgba(back_secondary, chunk, secondary_color(mb, Sb, clamp_on));
+        if (separate) store_rgba(back_secondary, chunk, secondary_color(mb, s->Sb, clamp_on));
 #endif
     }
 #endif
+}
+
+/* ---- the kernel ---------------------------------------------------------- */
+
+/* chunk_jobs[c] is the job (index into `jobs`) of vertices [c·W, c·W + W), or
+ * -1 for padding. Vertex data and outputs of all jobs of a batch are
+ * concatenated, each job starting on a chunk boundary. */
+__kernel void light_vertices(__global const float* positions, __global const float* normals,
+                             __global const float* colors, __global const int* chunk_jobs, __global const float4* jobs,
+                             __global const float4* lights, __global out_t* front, __global out_t* back,
+                             __global out_t* front_secondary, __global out_t* back_secondary, const int chunk_count) {
+    const int chunk = (int)get_global_id(0);
+    if (chunk >= chunk_count) return;
+    const int job = chunk_jobs[chunk];
+    if (job < 0) return;
+
+    __global const float4* J = jobs + job * FFL_JOB_FLOAT4S;
+    const int4 control = as_int4(J[FFL_J_CONTROL]);
+    const int flags = control.x;
+    const int two_side = HAS(FFL_FEATURE_TWO_SIDE) && (flags & FFL_JOB_TWO_SIDE);
+    const int separate = HAS(FFL_FEATURE_SEPARATE_SPECULAR) && (flags & FFL_JOB_SEPARATE_SPECULAR);
+    const int local_viewer = HAS(FFL_FEATURE_LOCAL_VIEWER) && (flags & FFL_JOB_LOCAL_VIEWER);
+
+    const vertex_state v =
+        vertex_of(J, load_xyz(positions, chunk), load_xyz(normals, chunk), flags, two_side, local_viewer);
+
+    /* Σ_i over the job's lights: the weighted light colors of each term. */
+    light_sums sums;
+    sums.A = sums.D = sums.S = sums.Db = sums.Sb = zero3();
+    const int first = control.y, count = control.z;
+    light_loop(&sums, lights, first, first + count, &v, two_side, local_viewer);
+
+    store_colors(&sums, J, flags, control.w, colors, chunk, two_side, separate, front, back, front_secondary,
+                 back_secondary);
 }
