@@ -11,9 +11,15 @@ add_library(fflight_core STATIC
     src/host_buffer.cpp
     src/job_codec.cpp
     src/json_bulk.cpp
+    src/kernel_arguments.cpp
     src/kernel_records.cpp
+    src/kernel_sources.cpp
     src/opencl.cpp
+    src/opencl_device.cpp
+    src/opencl_devices.cpp
     src/opencl_engine.cpp
+    src/opencl_options.cpp
+    src/program_cache.cpp
     src/reference.cpp
     src/reference_backend.cpp
     src/request_handler.cpp

@@ -53,6 +53,20 @@
 #define FFL_CM_SPECULAR 3
 #define FFL_CM_AMBIENT_AND_DIFFUSE 4
 
+/* The parameters of light_vertices, by index: the kernel declares them in
+ * this order and the host binds them by these names (kernel_arguments). */
+#define FFL_ARG_POSITIONS 0    /* xyz per vertex */
+#define FFL_ARG_NORMALS 1      /* xyz per vertex */
+#define FFL_ARG_COLORS 2       /* rgba per vertex (color material) */
+#define FFL_ARG_CHUNK_JOBS 3   /* the job of each chunk of FFL_WIDTH vertices */
+#define FFL_ARG_JOBS 4         /* FFL_JOB_FLOAT4S per job */
+#define FFL_ARG_LIGHTS 5       /* FFL_LIGHT_FLOAT4S per light */
+#define FFL_ARG_FRONT 6        /* the outputs: front, back, front_secondary, */
+#define FFL_ARG_OUTPUTS 4      /* back_secondary, from FFL_ARG_FRONT on */
+#define FFL_ARG_BUFFERS 10     /* the buffer parameters, 0 to 9 */
+#define FFL_ARG_CHUNK_COUNT 10 /* int: chunks in the launch */
+#define FFL_ARG_COUNT 11
+
 /* Compile-time switches (-D) of a kernel variant; a variant with a feature
  * off must never see a job that uses it. */
 #define FFL_FEATURE_TWO_SIDE 1

@@ -958,7 +958,8 @@ static inline void store_colors(const light_sums* s, __global const float4* J, c
 
 /* chunk_jobs[c] is the job (index into `jobs`) of vertices [c·W, c·W + W), or
  * -1 for padding. Vertex data and outputs of all jobs of a batch are
- * concatenated, each job starting on a chunk boundary. */
+ * concatenated, each job starting on a chunk boundary. The parameters are in
+ * layout.h's FFL_ARG_* order, by which the host binds them. */
 __kernel void light_vertices(__global const float* positions, __global const float* normals,
                              __global const float* colors, __global const int* chunk_jobs, __global const float4* jobs,
                              __global const float4* lights, __global out_t* front, __global out_t* back,
