@@ -5,6 +5,7 @@
 #include <string>
 #include <thread>
 
+#include "fflight/compare.hpp"
 #include "fflight/opencl_engine.hpp"
 #include "fflight/reference.hpp"
 #include "fflight/reference_backend.hpp"
@@ -63,12 +64,6 @@ job warm_up_job() {
     return j;
 }
 
-float worst_difference(const host_buffer& a, const host_buffer& b, std::size_t floats) {
-    float worst = 0.0f;
-    for (std::size_t i = 0; i < floats; ++i) worst = std::max(worst, std::fabs(a.as<float>()[i] - b.as<float>()[i]));
-    return worst;
-}
-
 }  // namespace
 
 void warm_up(compute_backend& backend) {
@@ -80,15 +75,11 @@ void warm_up(compute_backend& backend) {
         job* jobs[] = {&j};
         lit_colors* outs[] = {&got};
         backend.run(d, jobs, outs);
-        const std::size_t floats = 4 * j.mesh.vertex_count;
-        const float worst = std::max({worst_difference(expected.front, got.front, floats),
-                                      worst_difference(expected.back, got.back, floats),
-                                      worst_difference(expected.front_secondary, got.front_secondary, floats),
-                                      worst_difference(expected.back_secondary, got.back_secondary, floats)});
-        if (!(worst <= 1e-5f)) {
+        const color_difference diff = compare(expected, got);
+        if (!diff.within(color_tolerance)) {
             throw std::runtime_error("device " + backend.device(d).path +
-                                     " disagrees with the CPU reference on the warm-up job (worst difference " +
-                                     std::to_string(worst) + "): refusing to serve wrong colors");
+                                     " disagrees with the CPU reference on the warm-up job (" + diff.describe() +
+                                     "): refusing to serve wrong colors");
         }
     }
 }
