@@ -24,6 +24,8 @@ class opencl_devices {
 
     cl_platform_id platform() const { return platform_; }
     const std::string& platform_name() const { return platform_name_; }
+    // The engine moves each into its opencl_device (which then owns a
+    // sub-device's handle); ids() stays as it was.
     std::vector<device>& devices() { return devices_; }
     const std::vector<cl_device_id>& ids() const { return ids_; }
     unsigned width() const { return width_; }

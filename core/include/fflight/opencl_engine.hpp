@@ -47,9 +47,9 @@ class opencl_engine final : public compute_backend {
     double benchmark_kernel(std::size_t device, job& j, lit_colors& out, int launches, bool copy);
 
   private:
-    // Declared in the order they are made; released in reverse (the
-    // devices' kernels and buffers, the programs, the context, the
-    // sub-devices).
+    // Declared in the order they are made, released in reverse: the
+    // devices (kernels, buffers, queues, sub-devices), the programs, the
+    // context. The destructor first waits for the background builds.
     opencl_devices selection_;
     cl::handle<cl_context> context_;
     std::unique_ptr<program_cache> programs_;
