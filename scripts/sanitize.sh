@@ -68,10 +68,10 @@ run_asan() {
   configure_and_build "$dir" address,undefined || return 1
   rm -rf "$logs" && mkdir -p "$logs"
   # allocator_may_return_null: a job too big for memory must throw bad_alloc
-  # as it does without ASan (test_hostile checks the too_large answer).
+  # as it does without ASan (test_hostile_faults checks the too_large answer).
   # quarantine_size_mb: freed memory ASan holds back to catch use after free
-  # (256 MiB by default) would count in the RSS bounds of test_hostile; 32 MiB
-  # still covers the lifetime of a job's buffers.
+  # (256 MiB by default) would count in the RSS bounds of test_hostile_input;
+  # 32 MiB still covers the lifetime of a job's buffers.
   export ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1:quarantine_size_mb=32:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:log_exe_name=1:log_path=$logs/asan"
   export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_exe_name=1:log_path=$logs/ubsan"

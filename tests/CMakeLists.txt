@@ -55,9 +55,12 @@ if(FFLIGHT_MESA_TESTS)
 endif()
 fflight_test(test_server test_server.cpp server_process.cpp LIBS fflight_client_lib)
 add_dependencies(test_server fflightd)
-# The hostile-input battery and the fault tests, against a real fflightd.
-fflight_test(test_hostile test_hostile.cpp server_process.cpp LIBS fflight_client_lib)
-add_dependencies(test_hostile fflightd)
+# The hostile-input battery and the fault tests, against a real fflightd
+# (what they share in test_hostile_support.hpp).
+fflight_test(test_hostile_input test_hostile_input.cpp server_process.cpp LIBS fflight_client_lib)
+add_dependencies(test_hostile_input fflightd)
+fflight_test(test_hostile_faults test_hostile_faults.cpp server_process.cpp LIBS fflight_client_lib)
+add_dependencies(test_hostile_faults fflightd)
 fflight_test(test_mesh_io test_mesh_io.cpp LIBS fflight_client_lib)
 fflight_test(test_client test_client.cpp server_process.cpp LIBS fflight_client_lib ENV "FFLIGHT=$<TARGET_FILE:fflight>")
 add_dependencies(test_client fflightd fflight)

@@ -1,11 +1,11 @@
-// The hostile-input battery and the fault tests, against a real fflightd on
-// 127.0.0.1: every kind of bad input gets the answer docs/PROTOCOL.md
-// documents (an error naming the field, or the connection closed), the
-// server stays up, a good job sent afterwards is answered with the
-// reference's colors, and its memory stays bounded (peak RSS printed and
-// checked at the end). Then the faults: clients that vanish mid-job, SIGTERM
-// under load, OpenCL missing or a kernel that does not build (or builds
-// wrong) at start, and jobs too big for memory.
+// The hostile-input battery, against a real fflightd on 127.0.0.1: every
+// kind of bad input gets the answer docs/PROTOCOL.md documents (an error
+// naming the field, or the connection closed), the server stays up, a good
+// job sent afterwards is answered with the reference's colors, and its memory
+// stays bounded (peak RSS printed and checked at the end). Clients that
+// vanish mid-job are among its cases, on the battery's server, so that its
+// peak covers them too; then thousands of idle connections, on a server of
+// their own. The faults at start and under load are in test_hostile_faults.cpp.
 //
 // What tests/test_server.cpp already covers (the size limits with small
 // values, the connection limit, a binary header of another version, plain
@@ -13,46 +13,30 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
-#include <signal.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
-#include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <future>
 #include <iostream>
 #include <limits>
 #include <map>
-#include <mutex>
 #include <random>
-#include <sstream>
 #include <thread>
 
-#include "connection.hpp"
 #include "fflight/benchmark_scene.hpp"
-#include "fflight/random_scene.hpp"
-#include "fflight/reference.hpp"
-#include "fflight/request_handler.hpp"
-#include "server_process.hpp"
-#include "test_support.hpp"
+#include "test_hostile_support.hpp"
 
 using namespace fflight;
 using namespace fflight::test;
+using namespace fflight::hostile_test;
 using namespace std::chrono_literals;
-using client::connection;
-using clock_type = std::chrono::steady_clock;
 
 namespace {
 
-constexpr std::uint64_t base_seed = 4177;
-constexpr auto io_timeout = 30s;
 // The battery's server: short read and idle timeouts so the slow-client
 // cases finish in seconds.
 constexpr int read_timeout_s = 2, idle_timeout_s = 3;
@@ -60,9 +44,6 @@ constexpr int read_timeout_s = 2, idle_timeout_s = 3;
 // 100 MiB (PoCL, the kernels); the battery declares 2 GB and more, sends
 // 100,000-deep nesting, thousands of connections: none of that may show.
 constexpr std::size_t peak_rss_bound_mib = 512;
-
-// A minimal valid mesh, for the JSON cases.
-const std::string M = R"("mesh":{"positions":[0,0,0],"normals":[0,0,1]})";
 
 // ---- the server and its process ----------------------------------------
 
@@ -81,15 +62,6 @@ server_process start_battery_server() {
 server_process& battery_server() {
     static server_process s = start_battery_server();
     return s;
-}
-
-// Not a zombie, not gone: /proc/PID/stat's state after the command name.
-bool alive(pid_t pid) {
-    std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
-    std::string line;
-    std::getline(f, line);
-    const auto paren = line.rfind(')');
-    return paren != std::string::npos && paren + 2 < line.size() && line[paren + 2] != 'Z';
 }
 
 // A /proc/PID/status value in kB (VmRSS, VmHWM).
@@ -113,47 +85,6 @@ rlim_t raise_fd_limit() {
         ::getrlimit(RLIMIT_NOFILE, &r);
     }
     return r.rlim_cur;
-}
-
-// ---- jobs and answers -----------------------------------------------------
-
-job make_job(std::uint64_t seed, std::size_t vertices) {
-    std::mt19937_64 rng(seed);
-    random_scene_options o;
-    o.vertices = vertices;
-    return random_job(rng, o);
-}
-
-// A good job after a hostile input: sent on `c`, answered with the
-// reference's colors. Alternates the encodings.
-void good_job(connection& c) {
-    static std::atomic<std::uint64_t> counter{0};
-    const std::uint64_t k = counter++;
-    const job j = make_job(base_seed + 100 + k, 257);
-    const std::string id = "\"good-" + std::to_string(k) + "\"";
-    if (k % 2 == 0)
-        c.send(encode_json_request(id, j), io_timeout);
-    else
-        c.send(encode_binary_request(id, j), io_timeout);
-    const response r = c.receive(io_timeout);
-    INFO("the good job after it: " << (r.ok ? "ok" : std::string(to_string(r.code)) + ": " + r.message));
-    REQUIRE(r.ok);
-    CHECK(r.id == id);
-    REQUIRE(r.colors.has_value());
-    std::vector<std::uint8_t> ill;
-    const color_difference d = compare(run_reference(j, &ill), *r.colors, &ill);
-    INFO(d.describe());
-    CHECK(d.within(color_tolerance));
-}
-
-void good_job_on_new_connection(const server_process& s) {
-    connection c = s.connect();
-    good_job(c);
-}
-
-std::string describe(const response& r) {
-    if (r.ok) return "ok (id " + r.id + ")";
-    return std::string(to_string(r.code)) + " (id " + r.id + ", field '" + r.field + "'): " + r.message;
 }
 
 // The next answer on `c` is the error `code` naming `field`, for request `id`.
@@ -227,34 +158,10 @@ std::string raw_header(std::uint16_t version, std::uint16_t sections, std::uint3
     return "FFLB" + le(version, 2) + le(sections, 2) + le(envelope_bytes, 4) + le(flags, 4);
 }
 
-binary::section sec(binary::section_kind k, std::uint64_t bytes) { return {k, binary::section_format::float32, bytes}; }
-
 std::string floats(std::initializer_list<float> values) {
     std::string s(values.size() * 4, '\0');
     std::memcpy(s.data(), values.begin(), s.size());
     return s;
-}
-
-// Whether the server ends the stream (end of file or reset) within
-// `timeout`; what arrives before is appended to `seen`.
-bool wait_closed(int fd, std::chrono::milliseconds timeout, std::string* seen = nullptr) {
-    const auto deadline = clock_type::now() + timeout;
-    char buf[4096];
-    for (;;) {
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock_type::now()).count();
-        if (left <= 0) return false;
-        pollfd p{fd, POLLIN, 0};
-        const int r = ::poll(&p, 1, static_cast<int>(left));
-        if (r < 0 && errno == EINTR) continue;
-        if (r <= 0) return false;
-        const ssize_t n = ::recv(fd, buf, sizeof buf, MSG_DONTWAIT);
-        if (n == 0) return true;
-        if (n < 0) {
-            if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) continue;
-            return true;  // reset
-        }
-        if (seen) seen->append(buf, static_cast<std::size_t>(n));
-    }
 }
 
 // Sends `text` (cyclically) one byte a second until the server closes the
@@ -293,81 +200,6 @@ std::string random_bytes(std::mt19937_64& rng, std::size_t n) {
     std::string s(n, '\0');
     for (auto& c : s) c = static_cast<char>(rng() & 0xff);
     return s;
-}
-
-// ---- running fflightd to see it refuse to start -------------------------
-
-struct run_result {
-    int status = -1;  // exit status, or 128 + signal
-    std::string out, err;
-};
-
-std::string read_file(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
-// Runs $FFLIGHTD with `args` and the environment changed by `env` (an empty
-// value unsets), to its exit (killed after `timeout`).
-run_result run_fflightd(std::vector<std::string> args, const std::map<std::string, std::string>& env,
-                        std::chrono::seconds timeout = 120s) {
-    const char* exe = std::getenv("FFLIGHTD");
-    REQUIRE(exe != nullptr);
-    static std::atomic<int> counter{0};
-    const std::string base = "/tmp/fflight-hostile-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
-    const std::string out_path = base + ".out", err_path = base + ".err";
-    const pid_t pid = ::fork();
-    REQUIRE(pid >= 0);
-    if (pid == 0) {
-        for (const auto& [name, value] : env) {
-            if (value.empty())
-                ::unsetenv(name.c_str());
-            else
-                ::setenv(name.c_str(), value.c_str(), 1);
-        }
-        std::FILE* out = std::freopen(out_path.c_str(), "w", stdout);
-        std::FILE* err = std::freopen(err_path.c_str(), "w", stderr);
-        if (!out || !err) _exit(126);
-        std::vector<char*> argv{const_cast<char*>(exe)};
-        for (auto& a : args) argv.push_back(a.data());
-        argv.push_back(nullptr);
-        ::execv(exe, argv.data());
-        _exit(127);
-    }
-    run_result r;
-    const auto deadline = clock_type::now() + timeout;
-    for (;;) {
-        int status = 0;
-        if (::waitpid(pid, &status, WNOHANG) == pid) {
-            r.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-            break;
-        }
-        if (clock_type::now() >= deadline) {
-            ::kill(pid, SIGKILL);
-            ::waitpid(pid, &status, 0);
-            r.status = -1;
-            break;
-        }
-        std::this_thread::sleep_for(20ms);
-    }
-    r.out = read_file(out_path);
-    r.err = read_file(err_path);
-    ::unlink(out_path.c_str());
-    ::unlink(err_path.c_str());
-    return r;
-}
-
-std::filesystem::path kernel_source_dir() {
-    const char* t = std::getenv("FFLIGHT_TEST_SOURCE_DIR");
-    REQUIRE(t != nullptr);  // ctest sets it
-    return std::filesystem::path(t) / ".." / "kernels";
-}
-
-void write_file(const std::filesystem::path& p, const std::string& text) {
-    std::ofstream f(p, std::ios::binary);
-    f << text;
 }
 
 }  // namespace
@@ -1019,249 +851,4 @@ TEST_CASE("2,000 idle connections: the first max-connections wait, the rest get 
     }
     good_job(again);
     CHECK(stats_until(again, 20s, [](const auto& x) { return x.at("open_connections") == 1; }));
-}
-
-// ===========================================================================
-// Faults.
-// ===========================================================================
-
-TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then exit 0", "[faults]") {
-    server_process s = server_process::start({"--grace-period", "60", "--log-requests"});
-    constexpr int clients = 8, depth = 3, jobs_per_client = 4;
-    // Each client cycles through a few jobs whose reference colors are known.
-    struct known {
-        job j;
-        lit_colors expected;
-        std::vector<std::uint8_t> ill;
-    };
-    std::vector<std::vector<known>> work(clients);
-    for (int t = 0; t < clients; ++t) {
-        for (int k = 0; k < jobs_per_client; ++k) {
-            known w;
-            w.j = make_job(base_seed + 500 + static_cast<std::uint64_t>(t * jobs_per_client + k), 10000);
-            w.expected = run_reference(w.j, &w.ill);
-            work[t].push_back(std::move(w));
-        }
-    }
-    std::atomic<long long> signalled_ns{std::numeric_limits<long long>::max()};
-    auto now_ns = [] {
-        return std::chrono::duration_cast<std::chrono::nanoseconds>(clock_type::now().time_since_epoch()).count();
-    };
-    std::atomic<int> wrong{0}, other{0}, ok_after_signal{0}, ok_total{0}, unavailable{0}, lost_before_signal{0},
-        lost_after_signal{0}, timeouts{0};
-    std::mutex report;
-    std::vector<std::string> lost;  // ids never answered
-    std::vector<std::thread> threads;
-    for (int t = 0; t < clients; ++t) {
-        threads.emplace_back([&, t] {
-            connection c = s.connect();
-            std::map<std::string, std::pair<int, long long>> outstanding;  // id -> (job, sent at)
-            std::uint64_t next = 0;
-            bool stop = false;
-            auto send_one = [&] {
-                const int k = static_cast<int>(next % jobs_per_client);
-                const std::string id = std::to_string(t * 1000000 + static_cast<int>(next++));
-                // Sent when the last byte has left: a request still on its way
-                // at the signal may meet a closed connection.
-                outstanding[id] = {k, std::numeric_limits<long long>::max()};
-                const job& j = work[t][static_cast<std::size_t>(k)].j;
-                if (next % 2)
-                    c.send(encode_binary_request(id, j), io_timeout);
-                else
-                    c.send(encode_json_request(id, j), io_timeout);
-                outstanding[id].second = now_ns();
-            };
-            try {
-                for (int d = 0; d < depth; ++d) send_one();
-                for (;;) {
-                    response r;
-                    try {
-                        r = c.receive(io_timeout);
-                    } catch (const std::exception& e) {
-                        if (std::string(e.what()).find("timed out") != std::string::npos ||
-                            std::string(e.what()).find("timeout") != std::string::npos) {
-                            ++timeouts;
-                            std::lock_guard lock(report);
-                            std::cout << "client " << t << ": " << e.what() << "\n";
-                        }
-                        break;  // the server closed the connection
-                    }
-                    const auto it = outstanding.find(r.id);
-                    if (it == outstanding.end()) {
-                        ++other;
-                        continue;
-                    }
-                    const known& w = work[t][static_cast<std::size_t>(it->second.first)];
-                    outstanding.erase(it);
-                    if (r.ok) {
-                        ++ok_total;
-                        if (now_ns() > signalled_ns.load()) ++ok_after_signal;
-                        if (!r.colors || !compare(w.expected, *r.colors, &w.ill).within(color_tolerance)) ++wrong;
-                    } else if (r.code == error_code::unavailable) {
-                        ++unavailable;
-                        stop = true;  // the server is draining: send no more
-                    } else {
-                        ++other;
-                        std::lock_guard lock(report);
-                        std::cout << "client " << t << ": " << describe(r) << "\n";
-                    }
-                    if (!stop) {
-                        try {
-                            send_one();
-                        } catch (const std::exception&) {
-                            // A send into a closed connection: that request is among the
-                            // outstanding; what the server wrote before may still be read.
-                            stop = true;
-                        }
-                    }
-                }
-            } catch (const std::exception&) {
-                // A send into a closed connection: that request is among the outstanding.
-            }
-            std::lock_guard lock(report);
-            for (const auto& [id, sent] : outstanding) {
-                lost.push_back(id);
-                if (sent.second < signalled_ns.load()) {
-                    ++lost_before_signal;
-                    std::cout << "client " << t << ": request " << id << ", sent "
-                              << static_cast<double>(signalled_ns.load() - sent.second) / 1e6
-                              << " ms before the signal, never answered\n";
-                } else {
-                    ++lost_after_signal;
-                }
-            }
-        });
-    }
-    std::this_thread::sleep_for(2s);
-    signalled_ns = now_ns();
-    s.signal(SIGTERM);
-    for (auto& t : threads) t.join();
-    const int status = s.wait(90s);
-    std::cout << "SIGTERM under load: " << ok_total.load() << " jobs answered ok (" << ok_after_signal.load()
-              << " after the signal), " << unavailable.load() << " unavailable, " << lost_after_signal.load()
-              << " sent after the signal and never read\n";
-    const std::string log = s.log();
-    INFO("fflightd's log:\n" << log);
-    CHECK(status == 0);
-    CHECK(wrong.load() == 0);
-    CHECK(other.load() == 0);
-    CHECK(timeouts.load() == 0);
-    CHECK(lost_before_signal.load() == 0);
-    CHECK(ok_after_signal.load() > 0);  // the jobs in flight at the signal were finished
-    CHECK(log.find("drained: every accepted request is answered") != std::string::npos);
-    // What the server answered (--log-requests) reached its client: a request
-    // never answered is one the server never read.
-    int answered_but_lost = 0;
-    for (const std::string& id : lost) {
-        const auto at = log.find(" id=" + id + " ");
-        if (at != std::string::npos) {
-            ++answered_but_lost;
-            const auto begin = log.rfind('\n', at), end = log.find('\n', at);
-            std::cout << "request " << id << " was answered by the server, but the answer was lost: "
-                      << log.substr(begin == std::string::npos ? 0 : begin + 1,
-                                    end == std::string::npos ? std::string::npos : end - begin - 1)
-                      << "\n";
-        }
-    }
-    CHECK(answered_but_lost == 0);
-}
-
-TEST_CASE("OpenCL unavailable at start: a clear message and a non-zero exit, no silent fallback", "[faults]") {
-    const fflight::test::temp_dir no_icd("fflight-hostile-no-icd");
-    const std::filesystem::path& empty = no_icd.path;
-    const run_result r =
-        run_fflightd({"--listen", "127.0.0.1:0"}, {{"OCL_ICD_VENDORS", empty.string()}, {"OCL_ICD_FILENAMES", ""}});
-    INFO("stderr: " << r.err << "\nstdout: " << r.out);
-    CHECK(r.status == 1);
-    CHECK(r.err.find("cannot use OpenCL") != std::string::npos);
-    CHECK(r.err.find("no OpenCL platform") != std::string::npos);
-    CHECK(r.err.find("--device reference") != std::string::npos);
-    CHECK(r.out.find("listening") == std::string::npos);
-}
-
-TEST_CASE("a kernel that fails to build, or is missing: the compiler's message and a non-zero exit", "[faults]") {
-    const auto src = kernel_source_dir();
-    const std::string layout = read_file((src / "layout.h").string()),
-                      lighting = read_file((src / "lighting.cl").string());
-    REQUIRE(lighting.find("__kernel void light_vertices(") != std::string::npos);
-    const fflight::test::temp_dir kernels("fflight-hostile-kernels");
-    const std::filesystem::path& dir = kernels.path;
-    SECTION("a syntax error") {
-        std::string broken = lighting;
-        broken.replace(broken.find("__kernel void light_vertices("), 29,
-                       "__kernel void light_vertices(undeclared_type_on_purpose t, ");
-        write_file(dir / "layout.h", layout);
-        write_file(dir / "lighting.cl", broken);
-        const run_result r = run_fflightd({"--listen", "127.0.0.1:0"}, {{"FFLIGHT_KERNEL_DIR", dir.string()}});
-        INFO("stderr: " << r.err);
-        CHECK(r.status == 1);
-        CHECK(r.err.find("cannot build the OpenCL kernels") != std::string::npos);
-        CHECK(r.err.find("undeclared_type_on_purpose") != std::string::npos);  // the build log
-        CHECK(r.out.find("listening") == std::string::npos);
-    }
-    SECTION("a missing file") {
-        write_file(dir / "layout.h", layout);
-        const run_result r = run_fflightd({"--listen", "127.0.0.1:0"}, {{"FFLIGHT_KERNEL_DIR", dir.string()}});
-        INFO("stderr: " << r.err);
-        CHECK(r.status == 1);
-        CHECK(r.err.find("lighting.cl") != std::string::npos);
-        CHECK(r.err.find("cannot read") != std::string::npos);
-        CHECK(r.out.find("listening") == std::string::npos);
-    }
-    SECTION("a kernel that builds but computes wrong colors: the warm-up refuses to serve") {
-        // fmax(a, b) -> a: every clamp at 0 (n·VP, n·h, the spot cosine) gone.
-        write_file(dir / "layout.h", layout + "\n#define fmax(a, b) (a)\n");
-        write_file(dir / "lighting.cl", lighting);
-        const run_result r = run_fflightd({"--listen", "127.0.0.1:0"}, {{"FFLIGHT_KERNEL_DIR", dir.string()}});
-        INFO("stderr: " << r.err);
-        CHECK(r.status == 1);
-        CHECK(r.err.find("disagrees with the CPU reference") != std::string::npos);
-        CHECK(r.out.find("listening") == std::string::npos);
-    }
-}
-
-TEST_CASE("a job too big for memory is too_large, not a crash", "[faults]") {
-    SECTION("a binary frame within the limits whose mesh cannot be allocated") {
-        // Limits raised past the address space: 2^46 vertices are 768 TiB of positions.
-        server_process s = server_process::start({"--max-vertices", "65536G", "--max-message-bytes", "4194304G",
-                                                  "--max-receive-bytes", "4194304G", "--read-timeout", "2"});
-        connection c = s.connect();
-        const std::uint64_t bytes = std::uint64_t{12} << 46;
-        c.send(binary::encode_head(
-                   {sec(binary::section_kind::positions, bytes), sec(binary::section_kind::normals, bytes)},
-                   R"({"id":"huge"})"),
-               io_timeout);
-        const response r = c.receive(10s);
-        INFO("answer: " << describe(r));
-        CHECK(r.code == error_code::too_large);
-        CHECK(r.id == "\"huge\"");
-        CHECK(r.message.find("memory") != std::string::npos);
-        CHECK(wait_closed(c.native_handle(), 8s));  // the payload never comes
-        good_job_on_new_connection(s);
-        CHECK(alive(s.pid()));
-    }
-    SECTION("a launch that runs out of memory answers too_large") {
-        // The backend's allocations are the other place memory runs out.
-        struct out_of_memory : compute_backend {
-            device_description d{"out of memory", "test:oom", 1, 1};
-            std::size_t device_count() const override { return 1; }
-            const device_description& device(std::size_t) const override { return d; }
-            unsigned batch_key(const job&) const override { return 0; }
-            void run(std::size_t, std::span<job* const>, std::span<lit_colors* const>) override {
-                throw std::bad_alloc();
-            }
-        };
-        dispatcher d(std::make_unique<out_of_memory>());
-        request_handler h(d, decode_limits{}, server_info{});
-        h.set_state(service_state::ready);
-        std::promise<response> answer;
-        h.handle_json(R"({"id":5,"lights":[{}],)" + M + "}", {}, [&](response&& r) { answer.set_value(std::move(r)); });
-        auto f = answer.get_future();
-        REQUIRE(f.wait_for(10s) == std::future_status::ready);
-        const response r = f.get();
-        INFO("answer: " << describe(r));
-        CHECK(r.code == error_code::too_large);
-        CHECK(r.id == "5");
-        CHECK(r.message.find("memory") != std::string::npos);
-    }
 }
