@@ -25,7 +25,7 @@ add_library(fflight_client_lib STATIC
 target_include_directories(fflight_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fflight_client_lib
     PUBLIC fflight_core Boost::headers
-    PRIVATE assimp::assimp PNG::PNG nlohmann_json::nlohmann_json fflight_warnings)
+    PRIVATE assimp::assimp PNG::PNG fflight_warnings)
 target_compile_definitions(fflight_client_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)
 
 add_executable(fflight main.cpp)

@@ -1,10 +1,10 @@
-// bench_report: the numbers of a run, printed.
+// bench_report: the numbers of a run, printed as text or handed to the
+// codec as a bench_summary.
 #include "bench_report.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
-
-#include <nlohmann/json.hpp>
 
 namespace fflight::client {
 
@@ -12,48 +12,44 @@ namespace {
 
 double ms(std::uint64_t ns) { return static_cast<double>(ns) / 1e6; }
 
+latency_summary latency_of(const histogram& x) {
+    return {ms(x.min()), ms(x.percentile(50)), ms(x.percentile(90)), ms(x.percentile(99)), ms(x.percentile(99.9)),
+            ms(x.max()), x.mean() / 1e6};
+}
+
 }  // namespace
 
-void bench_report::print_json() const {
+bench_summary bench_report::summary() const {
     const double jobs_per_s = static_cast<double>(t.jobs) / seconds;
     const double n_ok = std::max<double>(1.0, static_cast<double>(t.jobs));
-    const histogram& h = t.corrected;
-    const histogram& u = t.uncorrected;
-    nlohmann::json errs = nlohmann::json::object();
-    for (const auto& [code, n] : t.errors) errs[code] = n;
-    auto latency = [](const histogram& x) {
-        return nlohmann::json{
-            {"min", ms(x.min())},          {"p50", ms(x.percentile(50))},    {"p90", ms(x.percentile(90))},
-            {"p99", ms(x.percentile(99))}, {"p999", ms(x.percentile(99.9))}, {"max", ms(x.max())},
-            {"mean", x.mean() / 1e6}};
-    };
-    nlohmann::json servers = nlohmann::json::array();
-    for (const auto& a : settings.servers) servers.push_back(a.to_string());
-    const nlohmann::json report = {{"servers", servers},
-                                   {"mode", settings.open_loop ? "open" : "closed"},
-                                   {"rate", settings.rate},
-                                   {"connections", settings.connections},
-                                   {"encoding", encoding},
-                                   {"format", format},
-                                   {"vertices", vertices},
-                                   {"lights", lights},
-                                   {"seconds", seconds},
-                                   {"jobs", t.jobs},
-                                   {"jobs_per_s", jobs_per_s},
-                                   {"vertices_per_s", jobs_per_s * static_cast<double>(vertices)},
-                                   {"vertex_lights_per_s", jobs_per_s * static_cast<double>(vertices * lights)},
-                                   {"mb_per_s_out", static_cast<double>(t.bytes_out) / seconds / 1e6},
-                                   {"mb_per_s_in", static_cast<double>(t.bytes_in) / seconds / 1e6},
-                                   {"latency_ms", latency(h)},
-                                   {"latency_uncorrected_ms", latency(u)},
-                                   {"errors", errs},
-                                   {"reconnects", t.reconnects},
-                                   {"server_mean_queue_us", t.queue_us / n_ok},
-                                   {"server_mean_compute_us", t.compute_us / n_ok},
-                                   {"server_mean_batch", t.batch / n_ok},
-                                   {"client_cpu_cores", cpu_cores}};
-    std::cout << report.dump(2) << "\n";
+    bench_summary r;
+    for (const auto& a : settings.servers) r.servers.push_back(a.to_string());
+    r.open_loop = settings.open_loop;
+    r.rate = settings.rate;
+    r.connections = settings.connections;
+    r.encoding = encoding;
+    r.format = format;
+    r.vertices = vertices;
+    r.lights = lights;
+    r.seconds = seconds;
+    r.jobs = t.jobs;
+    r.jobs_per_s = jobs_per_s;
+    r.vertices_per_s = jobs_per_s * static_cast<double>(vertices);
+    r.vertex_lights_per_s = jobs_per_s * static_cast<double>(vertices * lights);
+    r.mb_per_s_out = static_cast<double>(t.bytes_out) / seconds / 1e6;
+    r.mb_per_s_in = static_cast<double>(t.bytes_in) / seconds / 1e6;
+    r.latency_ms = latency_of(t.corrected);
+    r.latency_uncorrected_ms = latency_of(t.uncorrected);
+    r.errors = t.errors;
+    r.reconnects = t.reconnects;
+    r.server_mean_queue_us = t.queue_us / n_ok;
+    r.server_mean_compute_us = t.compute_us / n_ok;
+    r.server_mean_batch = t.batch / n_ok;
+    r.client_cpu_cores = cpu_cores;
+    return r;
 }
+
+void bench_report::print_json() const { std::cout << encode_bench_report(summary()) << "\n"; }
 
 void bench_report::print_text() const {
     const double jobs_per_s = static_cast<double>(t.jobs) / seconds;

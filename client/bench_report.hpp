@@ -1,10 +1,11 @@
 // fflight bench's report: the run's settings and what it measured, as text
-// or (--json) as JSON.
+// or (--json) as JSON, which the codec writes (fflight/report_codec.hpp).
 #pragma once
 
 #include <cstddef>
 #include <string>
 
+#include "fflight/report_codec.hpp"
 #include "load_generator.hpp"
 
 namespace fflight::client {
@@ -17,6 +18,8 @@ struct bench_report {
     double seconds = 0;    // measured
     double cpu_cores = 0;  // the client's
 
+    // The figures of the JSON report: rates per second, latencies in ms.
+    bench_summary summary() const;
     void print_json() const;
     void print_text() const;
 };

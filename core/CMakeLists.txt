@@ -8,6 +8,7 @@ add_library(fflight_core STATIC
     src/codec_json_write.cpp
     src/codec_names.cpp
     src/codec_peek.cpp
+    src/codec_report_encode.cpp
     src/codec_request_decode.cpp
     src/codec_request_encode.cpp
     src/codec_response_decode.cpp

@@ -1,5 +1,7 @@
 // The codec's JSON: requests and responses written and read back
-// bit-exactly, the skimmer's view of an answer, scene files and tokens.
+// bit-exactly, the skimmer's view of an answer, fflight bench's report,
+// scene files and tokens.
+#include "fflight/report_codec.hpp"
 #include "fflight/response_skimmer.hpp"
 #include "test_codec_support.hpp"
 
@@ -400,6 +402,108 @@ TEST_CASE("stats counters are written as integers, a gauge's fraction as it is",
     CHECK(counters.at("ready").is_number_integer());
     CHECK(counters.at("mean_batch_size").is_number_float());
     CHECK(counters.at("mean_batch_size").get<double>() == 2.5);
+}
+
+// ---- fflight bench's report ------------------------------------------------------
+
+TEST_CASE("the bench report: every field under its key, counts as integers, in the order the scripts read",
+          "[protocol]") {
+    bench_summary b;
+    b.servers = {"127.0.0.1:7878", "[::1]:7879"};
+    b.open_loop = true;
+    b.rate = 5000;
+    b.connections = 64;
+    b.encoding = "binary";
+    b.format = "unorm8";
+    b.vertices = 1000;
+    b.lights = 3;
+    b.seconds = 10;
+    b.jobs = 49999;
+    b.jobs_per_s = 4999.9;
+    b.vertices_per_s = 4999900;
+    b.vertex_lights_per_s = 14999700;
+    b.mb_per_s_out = 61.25;
+    b.mb_per_s_in = 20.5;
+    b.latency_ms = {0.125, 0.5, 0.75, 1.5, 2.25, 3.5, 0.625};
+    b.latency_uncorrected_ms = {0.0625, 0.25, 0.5, 1.25, 2, 3, 0.375};
+    b.errors = {{"busy", 7}, {"timeout", 1}};
+    b.reconnects = 2;
+    b.server_mean_queue_us = 12.5;
+    b.server_mean_compute_us = 80.25;
+    b.server_mean_batch = 1.5;
+    b.client_cpu_cores = 0.75;
+    const std::string text = encode_bench_report(b);
+    INFO(text);
+    const nlohmann::json j = nlohmann::json::parse(text);
+    CHECK(j.size() == 23);
+    CHECK(j.at("servers") == nlohmann::json::array({"127.0.0.1:7878", "[::1]:7879"}));
+    CHECK(j.at("mode") == "open");
+    CHECK(j.at("encoding") == "binary");
+    CHECK(j.at("format") == "unorm8");
+    for (const char* count : {"connections", "vertices", "lights", "jobs", "reconnects"}) {
+        INFO(count);
+        CHECK(j.at(count).is_number_integer());
+    }
+    CHECK(j.at("connections") == 64);
+    CHECK(j.at("vertices") == 1000);
+    CHECK(j.at("lights") == 3);
+    CHECK(j.at("jobs") == 49999);
+    CHECK(j.at("reconnects") == 2);
+    // Fractions stay fractions when whole: "rate": 5000.0, "seconds": 10.0.
+    CHECK(j.at("rate").is_number_float());
+    CHECK(j.at("rate") == 5000.0);
+    CHECK(j.at("seconds").is_number_float());
+    CHECK(j.at("seconds") == 10.0);
+    CHECK(text.find("\"seconds\": 10.0,") != std::string::npos);
+    CHECK(j.at("jobs_per_s") == 4999.9);
+    CHECK(j.at("vertices_per_s") == 4999900.0);
+    CHECK(j.at("vertex_lights_per_s") == 14999700.0);
+    CHECK(j.at("mb_per_s_out") == 61.25);
+    CHECK(j.at("mb_per_s_in") == 20.5);
+    const auto check_latency = [](const nlohmann::json& l, const latency_summary& x) {
+        CHECK(l.size() == 7);
+        CHECK(l.at("min") == x.min);
+        CHECK(l.at("p50") == x.p50);
+        CHECK(l.at("p90") == x.p90);
+        CHECK(l.at("p99") == x.p99);
+        CHECK(l.at("p999") == x.p999);
+        CHECK(l.at("max") == x.max);
+        CHECK(l.at("mean") == x.mean);
+        CHECK(l.at("p999").is_number_float());
+    };
+    check_latency(j.at("latency_ms"), b.latency_ms);
+    check_latency(j.at("latency_uncorrected_ms"), b.latency_uncorrected_ms);
+    CHECK(j.at("errors") == nlohmann::json{{"busy", 7}, {"timeout", 1}});
+    CHECK(j.at("errors").at("busy").is_number_integer());
+    CHECK(j.at("server_mean_queue_us") == 12.5);
+    CHECK(j.at("server_mean_compute_us") == 80.25);
+    CHECK(j.at("server_mean_batch") == 1.5);
+    CHECK(j.at("client_cpu_cores") == 0.75);
+    // Indented by two, keys in the order they have always come (by name),
+    // no final newline (fflight prints one).
+    CHECK(text.rfind("{\n  \"client_cpu_cores\": 0.75,\n  \"connections\": 64,\n", 0) == 0);
+    CHECK(text.find("\"latency_ms\": {\n    \"max\": 3.5,\n    \"mean\": 0.625,\n") != std::string::npos);
+    CHECK(text.back() == '}');
+    std::vector<std::string> keys;
+    for (std::size_t at = text.find("\n  \""); at != std::string::npos; at = text.find("\n  \"", at + 1))
+        keys.push_back(text.substr(at + 4, text.find('"', at + 4) - at - 4));
+    CHECK(keys.size() == 23);
+    CHECK(std::is_sorted(keys.begin(), keys.end()));
+
+    SECTION("a closed loop without errors or servers: mode closed, an empty object and array") {
+        bench_summary c;
+        const nlohmann::json k = nlohmann::json::parse(encode_bench_report(c));
+        CHECK(k.at("mode") == "closed");
+        CHECK(k.at("servers") == nlohmann::json::array());
+        CHECK(k.at("errors") == nlohmann::json::object());
+    }
+    SECTION("a value that is not finite is null") {
+        b.jobs_per_s = std::numeric_limits<double>::quiet_NaN();
+        b.mb_per_s_in = std::numeric_limits<double>::infinity();
+        const nlohmann::json k = nlohmann::json::parse(encode_bench_report(b));
+        CHECK(k.at("jobs_per_s").is_null());
+        CHECK(k.at("mb_per_s_in").is_null());
+    }
 }
 
 namespace {

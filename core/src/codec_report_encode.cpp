@@ -1,0 +1,50 @@
+// The client's encoder of fflight bench's report (report_codec.hpp): the
+// struct's fields under their keys, written by nlohmann-json as the small
+// objects of the protocol are.
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "fflight/report_codec.hpp"
+
+namespace fflight {
+
+namespace {
+
+nlohmann::json latency_json(const latency_summary& x) {
+    return {{"min", x.min},   {"p50", x.p50}, {"p90", x.p90},  {"p99", x.p99},
+            {"p999", x.p999}, {"max", x.max}, {"mean", x.mean}};
+}
+
+}  // namespace
+
+std::string encode_bench_report(const bench_summary& r) {
+    nlohmann::json errors = nlohmann::json::object();
+    for (const auto& [code, n] : r.errors) errors[code] = n;
+    const nlohmann::json report = {{"servers", r.servers},
+                                   {"mode", r.open_loop ? "open" : "closed"},
+                                   {"rate", r.rate},
+                                   {"connections", r.connections},
+                                   {"encoding", r.encoding},
+                                   {"format", r.format},
+                                   {"vertices", r.vertices},
+                                   {"lights", r.lights},
+                                   {"seconds", r.seconds},
+                                   {"jobs", r.jobs},
+                                   {"jobs_per_s", r.jobs_per_s},
+                                   {"vertices_per_s", r.vertices_per_s},
+                                   {"vertex_lights_per_s", r.vertex_lights_per_s},
+                                   {"mb_per_s_out", r.mb_per_s_out},
+                                   {"mb_per_s_in", r.mb_per_s_in},
+                                   {"latency_ms", latency_json(r.latency_ms)},
+                                   {"latency_uncorrected_ms", latency_json(r.latency_uncorrected_ms)},
+                                   {"errors", errors},
+                                   {"reconnects", r.reconnects},
+                                   {"server_mean_queue_us", r.server_mean_queue_us},
+                                   {"server_mean_compute_us", r.server_mean_compute_us},
+                                   {"server_mean_batch", r.server_mean_batch},
+                                   {"client_cpu_cores", r.client_cpu_cores}};
+    return report.dump(2);
+}
+
+}  // namespace fflight
