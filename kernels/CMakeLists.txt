@@ -3,6 +3,8 @@
 # host's list of files (kernel_files.h, generated below) is made from it.
 set(FFLIGHT_KERNEL_SOURCES
     layout=${CMAKE_CURRENT_SOURCE_DIR}/layout.h
+    vectors=${CMAKE_CURRENT_SOURCE_DIR}/vectors.cl
+    powers=${CMAKE_CURRENT_SOURCE_DIR}/powers.cl
     lighting=${CMAKE_CURRENT_SOURCE_DIR}/lighting.cl)
 set(embedded ${CMAKE_CURRENT_BINARY_DIR}/embedded_kernels.cpp)
 set(deps)

@@ -1,13 +1,13 @@
 // fflightd's big allocations through operator new (16 MiB and more) on
 // transparent huge pages, as host_buffer's are (fflight::allocate_pages).
 //
-// On this machine kind a first touch of fresh memory costs about 37 µs per
-// 4 KiB page (256 MiB: about 1 s), against 24 ms for the same in 2 MiB
-// pages. Besides the pooled host_buffers, big jobs allocate big through
-// operator new: simdjson's parser takes about twice a document for its tape
-// and indexes (a 4M-vertex JSON request is 272 MB of text), fresh the first
-// time each codec thread meets a document that big and for any over 1 GiB
-// (job_codec.cpp keeps smaller ones). THP in "madvise" mode (Debian's
+// A first touch of fresh memory faults once per 4 KiB page, or once per
+// 2 MiB on huge pages (docs/PERFORMANCE.md has the cost measured). Besides
+// the pooled host_buffers, big jobs allocate big through operator new:
+// simdjson's parser takes about twice a document for its tape and indexes
+// (a 4M-vertex JSON request is 272 MB of text), fresh the first time each
+// codec thread meets a document that big and for any over 1 GiB (the
+// codec's reader, codec_json_read.cpp, keeps smaller ones). THP in "madvise" mode (Debian's
 // default) grants huge pages on request; elsewhere the advice is ignored.
 //
 // Only in the daemon's executable, and not under the sanitizers, which

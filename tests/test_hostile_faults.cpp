@@ -262,11 +262,21 @@ TEST_CASE("OpenCL unavailable at start: a clear message and a non-zero exit, no 
 
 TEST_CASE("a kernel that fails to build, or is missing: the compiler's message and a non-zero exit", "[faults]") {
     const auto src = kernel_source_dir();
-    const std::string layout = read_file((src / "layout.h").string()),
-                      lighting = read_file((src / "lighting.cl").string());
+    // Every source of the program (kernels/CMakeLists.txt lists them), copied as it is unless a section changes it.
+    std::map<std::string, std::string> sources;
+    for (const auto& entry : std::filesystem::directory_iterator(src)) {
+        const auto ext = entry.path().extension();
+        if (ext == ".cl" || ext == ".h") sources[entry.path().filename().string()] = read_file(entry.path().string());
+    }
+    REQUIRE(sources.count("layout.h") == 1);
+    REQUIRE(sources.count("lighting.cl") == 1);
+    const std::string layout = sources.at("layout.h"), lighting = sources.at("lighting.cl");
     REQUIRE(lighting.find("__kernel void light_vertices(") != std::string::npos);
     const fflight::test::temp_dir kernels("fflight-hostile-kernels");
     const std::filesystem::path& dir = kernels.path;
+    for (const auto& [name, text] : sources) {
+        if (name != "layout.h" && name != "lighting.cl") write_file(dir / name, text);
+    }
     SECTION("a syntax error") {
         std::string broken = lighting;
         broken.replace(broken.find("__kernel void light_vertices("), 29,

@@ -43,10 +43,9 @@ std::size_t capacity_for(std::size_t bytes) {
 
 // Big allocations ask for transparent huge pages (THP "madvise", Debian's
 // default, grants them on request): a fresh buffer's first touch then faults
-// once per 2 MiB instead of once per 4 KiB. On this machine kind that is up
-// to 40x faster (256 MiB: 1000 ms in 4 KiB pages, 24 ms in huge ones), and
-// first touches of fresh receive buffers, parser memory and outputs were most
-// of a 4M-vertex JSON job's time.
+// once per 2 MiB instead of once per 4 KiB; first touches of fresh receive
+// buffers, parser memory and outputs were most of a 4M-vertex JSON job's
+// time (docs/PERFORMANCE.md).
 void* allocate_pages(std::size_t bytes, std::size_t alignment) noexcept {
     constexpr std::size_t huge_page = std::size_t{2} << 20;
     if (bytes < huge_page) return std::aligned_alloc(alignment, (bytes + alignment - 1) / alignment * alignment);
