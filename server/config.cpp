@@ -144,10 +144,6 @@ std::vector<option> service_options() {
              c.device = v;
          },
          [](const config& c) { return c.device; }},
-        {"--devices", "FFLIGHT_DEVICES", "WHICH",
-         "OpenCL devices: auto, all, indices (0,1) or a name substring; ':split[=K]' makes sub-devices of K cores",
-         [](config& c, const std::string& v) { c.opencl.devices = v; },
-         [](const config& c) { return c.opencl.devices; }},
         {"--token-file", "FFLIGHT_TOKEN_FILE", "FILE",
          "a file holding a shared secret every request but health must carry as \"token\"; none by default",
          [](config& c, const std::string& v) {
@@ -291,10 +287,41 @@ std::vector<option> timeout_options() {
     };
 }
 
+// The OpenCL engine's (opencl_options): the same variables that
+// opencl_options::from_environment reads for the benchmarks and tests.
+std::vector<option> opencl_option_list() {
+    return {
+        {"--opencl-platform", "FFLIGHT_OPENCL_PLATFORM", "NAME",
+         "the OpenCL platform: a case-insensitive substring of its name; PoCL when none is given",
+         [](config& c, const std::string& v) { c.opencl.platform = v; },
+         [](const config& c) { return c.opencl.platform; }},
+        {"--devices", "FFLIGHT_DEVICES", "WHICH",
+         "OpenCL devices: auto, all, indices (0,1) or a name substring; ':split[=K]' makes sub-devices of K cores",
+         [](config& c, const std::string& v) { c.opencl.devices = v; },
+         [](const config& c) { return c.opencl.devices; }},
+        {"--vector-width", "FFLIGHT_VECTOR_WIDTH", "N",
+         "vertices per work-item: 1, 4, 8 or 16; 0 picks twice the device's preferred float width, up to 16",
+         [](config& c, const std::string& v) {
+             const std::uint64_t n = parse_size(v, "--vector-width");
+             if (n != 0 && n != 1 && n != 4 && n != 8 && n != 16)
+                 throw std::invalid_argument("--vector-width: '" + v + "' is not 0, 1, 4, 8 or 16");
+             c.opencl.vector_width = static_cast<unsigned>(n);
+         },
+         [](const config& c) { return std::to_string(c.opencl.vector_width); }},
+        count_option(
+            "--work-group", "FFLIGHT_WORK_GROUP", "work-items per work-group; 0 for the engine's default",
+            [](auto& c) -> auto& { return c.opencl.work_group; }, zero::allowed),
+        switch_option(
+            "--specialize", "FFLIGHT_SPECIALIZE",
+            "compile kernel variants for the features batches use (--specialize=off: the generic kernel only)",
+            [](auto& c) -> auto& { return c.opencl.specialize; }),
+    };
+}
+
 const std::vector<option>& options() {
     static const std::vector<option> list = [] {
         std::vector<option> all = service_options();
-        for (auto* group : {limit_options, timeout_options}) {
+        for (auto* group : {opencl_option_list, limit_options, timeout_options}) {
             for (auto& o : group()) all.push_back(std::move(o));
         }
         return all;
@@ -333,7 +360,6 @@ std::string wrap(const std::string& text, std::size_t indent) {
 
 config config::parse(int argc, char** argv) {
     config c;
-    c.opencl = opencl_options::from_environment();
     for (const option& o : options()) {
         if (const char* v = std::getenv(o.env); v && *v) o.set(c, v);
     }
@@ -382,8 +408,9 @@ std::string config::help() {
     for (const option_description& o : describe()) {
         std::string left = "  " + o.flag + (o.value_name.empty() ? "" : " " + o.value_name);
         left.resize(std::max<std::size_t>(left.size() + 1, column), ' ');
-        const std::string by_default =
-            o.value_name.empty() || o.default_value.empty() ? "" : " (default " + o.default_value + ")";
+        const std::string by_default = o.default_value.empty() || (o.value_name.empty() && o.default_value == "off")
+                                           ? ""
+                                           : " (default " + o.default_value + ")";
         h += wrap(left + o.help + by_default, column) + std::string(column, ' ') + "[" + o.env + "]\n";
     }
     for (const auto& [flag, what] : {std::pair{"--version", "print the version and exit"}, {"--help", "this text"}}) {
@@ -393,8 +420,7 @@ std::string config::help() {
     }
     h += "\n";
     h += units_help;
-    h += "\nOpenCL: FFLIGHT_OPENCL_PLATFORM (platform name substring), FFLIGHT_VECTOR_WIDTH (1,4,8,16),\n"
-         "FFLIGHT_WORK_GROUP; PoCL reads POCL_DEVICES and POCL_CACHE_DIR.\n\n"
+    h += "\nPoCL itself reads POCL_DEVICES and POCL_CACHE_DIR.\n\n"
          "Exit status: 0 after --help or --version, at the end of --stdio's input, or once a SIGTERM or\n"
          "SIGINT has drained the server; 1 when it cannot start (devices, warm-up, listening); 2 for a\n"
          "usage error (an unknown option or a value it refuses).\n";

@@ -127,8 +127,11 @@ TEST_CASE("every option is set by its flag and by its variable, and the flag win
         {"FILE", {dir.file("a"), dir.file("a"), dir.file("b"), dir.file("b")}},
         {"", {"1", "on", "false", "off"}},
     };
-    // --max-receive-bytes may not fall below --max-message-bytes (512M).
-    const std::map<std::string, samples> by_flag = {{"--max-receive-bytes", {"3G", "3G", "5G", "5G"}}};
+    // --max-receive-bytes may not fall below --max-message-bytes (512M); the
+    // vector width is one of a few; --specialize is on by default.
+    const std::map<std::string, samples> by_flag = {{"--max-receive-bytes", {"3G", "3G", "5G", "5G"}},
+                                                    {"--vector-width", {"8", "8", "4", "4"}},
+                                                    {"--specialize", {"off", "off", "on", "on"}}};
     const config defaults;
     for (const auto& o : config::describe()) {
         INFO(o.flag << " " << o.env);
@@ -137,7 +140,9 @@ TEST_CASE("every option is set by its flag and by its variable, and the flag win
         const samples s = special != by_flag.end() ? special->second : by_kind.at(o.value_name);
         const bool is_switch = o.value_name.empty();
 
-        const config by_flag_only = parse(is_switch ? std::vector<std::string>{o.flag} : std::vector{o.flag, s.first});
+        const config by_flag_only =
+            parse(is_switch ? std::vector<std::string>{special == by_flag.end() ? o.flag : o.flag + "=" + s.first}
+                            : std::vector{o.flag, s.first});
         CHECK(config::value_of(by_flag_only, o.flag) == s.first_shown);
         CHECK(config::value_of(by_flag_only, o.flag) != config::value_of(defaults, o.flag));
         {
@@ -226,6 +231,8 @@ TEST_CASE("refusals name the option and what was wrong", "[config]") {
         {{"--max-vertices", "17179869184G"}, "--max-vertices: '17179869184G' is too large"},
         {{"--stdio=maybe"}, "--stdio: 'maybe' is not true or false"},
         {{"--device", "gpu"}, "--device: 'gpu' is not opencl or reference"},
+        {{"--vector-width", "2"}, "--vector-width: '2' is not 0, 1, 4, 8 or 16"},
+        {{"--specialize=2"}, "--specialize: '2' is not true or false"},
         {{"--listen", "nowhere"}, "--listen: expected HOST:PORT"},
         {{"--listen"}, "--listen needs a value"},
         {{"--nope"}, "unknown option '--nope'"},

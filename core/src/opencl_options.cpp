@@ -28,7 +28,7 @@ unsigned env_unsigned(const char* name, unsigned fallback) {
 opencl_options opencl_options::from_environment() {
     opencl_options o;
     o.platform = env_or("FFLIGHT_OPENCL_PLATFORM", "");
-    o.devices = env_or("FFLIGHT_OPENCL_DEVICES", "auto");
+    o.devices = env_or("FFLIGHT_DEVICES", "auto");
     o.vector_width = env_unsigned("FFLIGHT_VECTOR_WIDTH", 0);
     o.work_group = env_unsigned("FFLIGHT_WORK_GROUP", 0);
     o.specialize = env_unsigned("FFLIGHT_SPECIALIZE", 1) != 0;

@@ -23,8 +23,10 @@ struct opencl_options {
     // needs, without them competing for the cores.
     bool defer_builds = false;
 
-    // FFLIGHT_OPENCL_PLATFORM, FFLIGHT_OPENCL_DEVICES, FFLIGHT_VECTOR_WIDTH,
-    // FFLIGHT_WORK_GROUP, FFLIGHT_SPECIALIZE (0 or 1) override the defaults.
+    // FFLIGHT_OPENCL_PLATFORM, FFLIGHT_DEVICES, FFLIGHT_VECTOR_WIDTH,
+    // FFLIGHT_WORK_GROUP, FFLIGHT_SPECIALIZE (0 or 1) override the defaults:
+    // for benchmarks and tests; fflightd reads the same variables, and flags
+    // of the same names, through its options table (server/config.cpp).
     static opencl_options from_environment();
 };
 
