@@ -385,17 +385,17 @@ void log_request(const std::string& peer, wire_encoding encoding, const response
 }
 
 // Tens of megabytes of JSON text: encoded on the codec pool, into pooled memory.
-bool big_json(wire_encoding encoding, const response& r) {
-    return encoding == wire_encoding::json && r.vertices >= ctx_.cfg.offload_vertices;
+bool big_json(wire_encoding encoding, const response& r, std::size_t offload_vertices) {
+    return encoding == wire_encoding::json && r.vertices >= offload_vertices;
 }
 }  // namespace
 
 session::outgoing session::encode(wire_encoding encoding, std::shared_ptr<response> r,
-                                  std::shared_ptr<budget_lease> lease) {
+                                  std::shared_ptr<budget_lease> lease, std::size_t offload_vertices) {
     outgoing m;
     m.op = r->op;
     m.lease = std::move(lease);
-    if (big_json(encoding, *r)) {
+    if (big_json(encoding, *r, offload_vertices)) {
         // Pooled memory, no zero-fill.
         auto text = std::make_shared<json_text>(encode_json_response_pooled(*r));
         m.sections = {text->bytes()};
@@ -421,15 +421,15 @@ void session::on_response(wire_encoding encoding, clock_type::time_point receive
         return;
     }
     auto rp = std::make_shared<response>(std::move(r));
-    if (big_json(encoding, *rp)) {
+    if (big_json(encoding, *rp, ctx_.cfg.offload_vertices)) {
         asio::post(ctx_.codec_pool, [self = shared_from_this(), encoding, rp, lease] {
-            outgoing m = encode(encoding, rp, lease);
+            outgoing m = encode(encoding, rp, lease, self->ctx_.cfg.offload_vertices);
             asio::post(self->socket_.get_executor(),
                        [self, m = std::move(m)]() mutable { self->enqueue(std::move(m)); });
         });
         return;
     }
-    enqueue(encode(encoding, std::move(rp), std::move(lease)));
+    enqueue(encode(encoding, std::move(rp), std::move(lease), ctx_.cfg.offload_vertices));
 }
 
 void session::enqueue(outgoing&& m) {

@@ -101,7 +101,8 @@ class session : public std::enable_shared_from_this<session> {
     void on_response(wire_encoding encoding, std::chrono::steady_clock::time_point received, response&& r,
                      std::shared_ptr<budget_lease> lease);
     // The answer's bytes, in its request's encoding.
-    static outgoing encode(wire_encoding encoding, std::shared_ptr<response> r, std::shared_ptr<budget_lease> lease);
+    static outgoing encode(wire_encoding encoding, std::shared_ptr<response> r, std::shared_ptr<budget_lease> lease,
+                           std::size_t offload_vertices);
     void enqueue(outgoing&& m);
     void notify(boost::asio::steady_timer& t) { t.cancel(); }
 
