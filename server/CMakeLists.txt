@@ -10,7 +10,8 @@ add_library(fflight_server_lib STATIC
     server.cpp
     session.cpp
     stdin_buffer.cpp
-    stdio_session.cpp)
+    stdio_session.cpp
+    watchdog.cpp)
 target_include_directories(fflight_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fflight_server_lib PUBLIC fflight_core Boost::headers PRIVATE fflight_warnings)
 target_compile_definitions(fflight_server_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)

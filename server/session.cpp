@@ -46,7 +46,7 @@ void record_response(metrics& m, const response& r, double seconds) {
 session::session(tcp::socket socket, server_context& ctx)
     : socket_(std::move(socket)),
       ctx_(ctx),
-      watchdog_timer_(socket_.get_executor()),
+      watchdog_(socket_.get_executor(), ctx.cfg),
       writer_wakeup_(socket_.get_executor()),
       reader_wakeup_(socket_.get_executor()),
       buffer_(ctx.cfg.receive_buffer_bytes, ctx.receiving),
@@ -68,7 +68,15 @@ void session::start() {
     asio::co_spawn(
         socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->write_loop(); }, asio::detached);
     asio::co_spawn(
-        socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->watchdog(); }, asio::detached);
+        socket_.get_executor(),
+        [self]() -> asio::awaitable<void> {
+            co_await self->watchdog_.run([s = self.get()] { return s->read_deadline(); },
+                                         [s = self.get()](const char* what) {
+                                             log_debug("closing " + s->peer_ + ": " + what);
+                                             s->close();
+                                         });
+        },
+        asio::detached);
 }
 
 void session::close() {
@@ -78,7 +86,7 @@ void session::close() {
 void session::close_now() {
     if (closed()) return;
     life_ = lifecycle::closed;
-    watchdog_timer_.cancel();
+    watchdog_.stop();
     writer_wakeup_.cancel();
     reader_wakeup_.cancel();
     // A lingering close: the FIN goes out after the answers already
@@ -108,7 +116,7 @@ void session::finish(clock_type::time_point give_up) {
 bool session::finished() const {
     // The reader waits on the socket (so what it has buffered is handled),
     // it has read everything sent before finish(), and every answer is out.
-    return finishing() && io_.reading && received_ >= finish_at_ && in_flight_.load() == 0;
+    return finishing() && watchdog_.reading() && received_ >= finish_at_ && in_flight_.load() == 0;
 }
 
 asio::awaitable<void> session::linger() {
@@ -123,10 +131,10 @@ asio::awaitable<void> session::linger() {
     socket_.close(ec);
 }
 
-std::chrono::steady_clock::time_point session::read_deadline() const {
-    if (message_ != message_state::between) return message_start_ + ctx_.cfg.read_timeout;
-    if (in_flight_.load() > 0) return clock_type::time_point::max();  // waiting on our answers is not idling
-    return last_activity_ + ctx_.cfg.idle_timeout;
+watchdog::deadline session::read_deadline() const {
+    if (message_ != message_state::between) return {message_start_ + ctx_.cfg.read_timeout, "read timeout"};
+    if (in_flight_.load() > 0) return {};  // waiting on our answers is not idling
+    return {last_activity_ + ctx_.cfg.idle_timeout, "idle timeout"};
 }
 
 // ---- reading ----------------------------------------------------------------
@@ -135,48 +143,16 @@ std::chrono::steady_clock::time_point session::read_deadline() const {
 // the read against a timer with || would drop bytes a read had already taken
 // in when the timer wins the race.)
 asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::read_some(asio::mutable_buffer b) {
-    io_.reading = true;
+    watchdog_.read_started();
     if (finishing()) notify(writer_wakeup_);  // it may be done now
     auto result = co_await socket_.async_read_some(b, use_tuple);
-    io_.reading = false;
+    watchdog_.read_ended();
     received_ += std::get<1>(result);
-    if (io_.timed_out) std::get<0>(result) = asio::error::timed_out;
+    if (watchdog_.timed_out()) std::get<0>(result) = asio::error::timed_out;
     // Bytes a read took in as the connection closed are not a request: one
     // read now could no longer be answered.
     if (closed() && !std::get<0>(result)) std::get<0>(result) = asio::error::operation_aborted;
     co_return result;
-}
-
-// Closes the connection when a read outlives its deadline (a client that
-// trickles a message in, or says nothing, does not hold a connection) or a
-// write outlives the write timeout (a client that does not take its answers).
-//
-// Nothing re-arms the timer as reads and writes come and go (a cancel and a
-// wake-up per read and per write cost more than the rest of a small job's
-// reading): it wakes at the nearest deadline, but at least every `tick`, the
-// shortest timeout, and looks again. Every deadline set after the timer is
-// armed is an event then or later plus a timeout of at least `tick`, so none
-// can fall before the timer's wake-up.
-asio::awaitable<void> session::watchdog() {
-    const auto tick =
-        std::max<clock_type::duration>(std::min({ctx_.cfg.read_timeout, ctx_.cfg.idle_timeout, ctx_.cfg.write_timeout}),
-                                       std::chrono::milliseconds(10));
-    while (!closed()) {
-        const auto now = clock_type::now();
-        const auto read_due = io_.reading ? read_deadline() : clock_type::time_point::max();
-        const auto write_due = io_.writing ? io_.write_start + ctx_.cfg.write_timeout : clock_type::time_point::max();
-        if (now >= read_due || now >= write_due) {
-            io_.timed_out = true;
-            log_debug("closing " + peer_ + ": " +
-                      (now >= write_due                     ? "write timeout"
-                       : message_ != message_state::between ? "read timeout"
-                                                            : "idle timeout"));
-            close();
-            break;
-        }
-        watchdog_timer_.expires_at(std::min({read_due, write_due, now + tick}));
-        co_await watchdog_timer_.async_wait(use_tuple);
-    }
 }
 
 asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
@@ -457,11 +433,10 @@ asio::awaitable<void> session::write_loop() {
         buffers.clear();
         buffers.push_back(asio::buffer(m.head));
         for (const auto& s : m.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
-        io_.writing = true;
-        io_.write_start = clock_type::now();
+        watchdog_.write_started();
         const auto [ec, written] = co_await asio::async_write(socket_, buffers, use_tuple);
-        io_.writing = false;
-        if (io_.timed_out) break;  // the watchdog closed the connection: a write timeout
+        watchdog_.write_ended();
+        if (watchdog_.timed_out()) break;  // the watchdog closed the connection: a write timeout
         if (ec) {
             log_debug("closing " + peer_ + ": write failed: " + ec.message());
             break;

@@ -20,6 +20,7 @@
 #include "fflight/frame_reader.hpp"
 #include "read_buffer.hpp"
 #include "server_context.hpp"
+#include "watchdog.hpp"
 
 namespace fflight::server {
 
@@ -68,8 +69,6 @@ class session : public std::enable_shared_from_this<session> {
     boost::asio::awaitable<void> write_loop();
 
     boost::asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> read_some(boost::asio::mutable_buffer b);
-    // Closes the connection when a read or a write outlives its deadline.
-    boost::asio::awaitable<void> watchdog();
     // After close(): drops what the client still sends, then closes the socket.
     boost::asio::awaitable<void> linger();
 
@@ -91,9 +90,9 @@ class session : public std::enable_shared_from_this<session> {
     boost::asio::awaitable<read_status> refuse(frame_reader::step s);
     void message_done();
 
-    // The deadline for the next read: idle between messages, read_timeout
-    // within one.
-    std::chrono::steady_clock::time_point read_deadline() const;
+    // The deadline for the pending read (the watchdog asks): idle between
+    // messages, read_timeout within one.
+    watchdog::deadline read_deadline() const;
 
     // `lease`: the receive budget the request holds until its answer is written.
     request_handler::reply make_reply(wire_encoding encoding, std::shared_ptr<budget_lease> lease = nullptr);
@@ -108,7 +107,8 @@ class session : public std::enable_shared_from_this<session> {
 
     tcp::socket socket_;
     server_context& ctx_;
-    boost::asio::steady_timer watchdog_timer_, writer_wakeup_, reader_wakeup_;
+    watchdog watchdog_;
+    boost::asio::steady_timer writer_wakeup_, reader_wakeup_;
     std::string peer_;
 
     read_buffer buffer_;
@@ -120,14 +120,6 @@ class session : public std::enable_shared_from_this<session> {
     std::chrono::steady_clock::time_point message_start_{};
     std::shared_ptr<budget_lease> frame_lease_;  // a frame's sections, from its reserve step to its answer
     std::chrono::steady_clock::time_point last_activity_;
-    // What the watchdog looks at: the pending read and write.
-    struct pending_io {
-        bool reading = false;  // a read is pending: the watchdog may end it
-        bool writing = false;  // a write is pending, since write_start
-        std::chrono::steady_clock::time_point write_start{};
-        bool timed_out = false;  // the watchdog closed the connection
-    };
-    pending_io io_;
 
     std::deque<outgoing> queue_;
     std::atomic<std::size_t> in_flight_{0};
