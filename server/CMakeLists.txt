@@ -7,6 +7,7 @@ add_library(fflight_server_lib STATIC
     metrics_http.cpp
     ordered_output.cpp
     read_buffer.cpp
+    response_writer.cpp
     server.cpp
     session.cpp
     stdin_buffer.cpp

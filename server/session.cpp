@@ -11,7 +11,6 @@
 #include <boost/asio/post.hpp>
 #include <boost/asio/read.hpp>
 #include <boost/asio/use_awaitable.hpp>
-#include <boost/asio/write.hpp>
 
 #include "fflight/binary_frame.hpp"
 #include "fflight/job_codec.hpp"
@@ -47,8 +46,8 @@ session::session(tcp::socket socket, server_context& ctx)
     : socket_(std::move(socket)),
       ctx_(ctx),
       watchdog_(socket_.get_executor(), ctx.cfg),
-      writer_wakeup_(socket_.get_executor()),
       reader_wakeup_(socket_.get_executor()),
+      writer_(socket_, ctx, watchdog_, peer_),
       buffer_(ctx.cfg.receive_buffer_bytes, ctx.receiving),
       reader_(message_limits(ctx.cfg, ctx.handler)),
       last_activity_(clock_type::now()) {
@@ -87,7 +86,7 @@ void session::close_now() {
     if (closed()) return;
     life_ = lifecycle::closed;
     watchdog_.stop();
-    writer_wakeup_.cancel();
+    writer_.wake();
     reader_wakeup_.cancel();
     // A lingering close: the FIN goes out after the answers already
     // written, and what the client still sends is read and dropped.
@@ -109,7 +108,7 @@ void session::finish(clock_type::time_point give_up) {
         const std::size_t waiting = self->socket_.available(ec);
         self->finish_at_ = self->received_ + (ec ? 0 : waiting);
         self->finish_deadline_ = give_up;
-        self->notify(self->writer_wakeup_);
+        self->writer_.wake();
     });
 }
 
@@ -144,7 +143,7 @@ watchdog::deadline session::read_deadline() const {
 // in when the timer wins the race.)
 asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::read_some(asio::mutable_buffer b) {
     watchdog_.read_started();
-    if (finishing()) notify(writer_wakeup_);  // it may be done now
+    if (finishing()) writer_.wake();  // it may be done now
     auto result = co_await socket_.async_read_some(b, use_tuple);
     watchdog_.read_ended();
     received_ += std::get<1>(result);
@@ -216,7 +215,7 @@ asio::awaitable<void> session::read_loop() {
     if (status == read_status::failed || status == read_status::over_budget) {
         close();
     } else {
-        notify(writer_wakeup_);  // the writer closes once every answer is out
+        writer_.wake();  // the writer closes once every answer is out
     }
 }
 
@@ -359,33 +358,7 @@ void log_request(const std::string& peer, wire_encoding encoding, const response
              " total_us=" + std::to_string(static_cast<long long>(seconds * 1e6)) +
              (r.ok ? "" : " message=\"" + escape_control(r.message) + "\""));
 }
-
-// Tens of megabytes of JSON text: encoded on the codec pool, into pooled memory.
-bool big_json(wire_encoding encoding, const response& r, std::size_t offload_vertices) {
-    return encoding == wire_encoding::json && r.vertices >= offload_vertices;
-}
 }  // namespace
-
-session::outgoing session::encode(wire_encoding encoding, std::shared_ptr<response> r,
-                                  std::shared_ptr<budget_lease> lease, std::size_t offload_vertices) {
-    outgoing m;
-    m.op = r->op;
-    m.lease = std::move(lease);
-    if (big_json(encoding, *r, offload_vertices)) {
-        // Pooled memory, no zero-fill.
-        auto text = std::make_shared<json_text>(encode_json_response_pooled(*r));
-        m.sections = {text->bytes()};
-        m.keep = std::move(text);
-    } else if (encoding == wire_encoding::json) {
-        m.head = encode_json_response(*r);
-    } else {
-        binary_message b = encode_binary_response(*r);
-        m.head = std::move(b.head);
-        m.sections = std::move(b.sections);
-        m.keep = std::move(r);
-    }
-    return m;
-}
 
 void session::on_response(wire_encoding encoding, clock_type::time_point received, response&& r,
                           std::shared_ptr<budget_lease> lease) {
@@ -396,52 +369,29 @@ void session::on_response(wire_encoding encoding, clock_type::time_point receive
         --in_flight_;
         return;
     }
-    auto rp = std::make_shared<response>(std::move(r));
-    if (big_json(encoding, *rp, ctx_.cfg.offload_vertices)) {
-        asio::post(ctx_.codec_pool, [self = shared_from_this(), encoding, rp, lease] {
-            outgoing m = encode(encoding, rp, lease, self->ctx_.cfg.offload_vertices);
-            asio::post(self->socket_.get_executor(),
-                       [self, m = std::move(m)]() mutable { self->enqueue(std::move(m)); });
-        });
-        return;
-    }
-    enqueue(encode(encoding, std::move(rp), std::move(lease), ctx_.cfg.offload_vertices));
+    writer_.encode(encoding, std::make_shared<response>(std::move(r)), std::move(lease),
+                   [self = shared_from_this()](response_writer::outgoing&& m) { self->enqueue(std::move(m)); });
 }
 
-void session::enqueue(outgoing&& m) {
+void session::enqueue(response_writer::outgoing&& m) {
     if (closed()) {
         --in_flight_;
         return;
     }
-    queue_.push_back(std::move(m));
-    notify(writer_wakeup_);
+    writer_.push(std::move(m));
 }
 
 asio::awaitable<void> session::write_loop() {
-    std::vector<asio::const_buffer> buffers;
     while (!closed()) {
         if (finishing() && clock_type::now() >= finish_deadline_) break;  // finish() gives up (a flood)
-        if (queue_.empty()) {
+        if (writer_.empty()) {
             if (input_ == input_state::done && in_flight_.load() == 0) break;  // every request answered
             if (finished()) break;
-            writer_wakeup_.expires_at(finishing() ? finish_deadline_ : clock_type::time_point::max());
-            co_await writer_wakeup_.async_wait(use_tuple);
+            co_await writer_.wait(finishing() ? finish_deadline_ : clock_type::time_point::max());
             continue;
         }
-        outgoing m = std::move(queue_.front());
-        queue_.pop_front();
-        buffers.clear();
-        buffers.push_back(asio::buffer(m.head));
-        for (const auto& s : m.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
-        watchdog_.write_started();
-        const auto [ec, written] = co_await asio::async_write(socket_, buffers, use_tuple);
-        watchdog_.write_ended();
-        if (watchdog_.timed_out()) break;  // the watchdog closed the connection: a write timeout
-        if (ec) {
-            log_debug("closing " + peer_ + ": write failed: " + ec.message());
-            break;
-        }
-        ctx_.metrics.add_bytes_out(written);
+        const response_writer::outgoing m = writer_.pop();
+        if (!co_await writer_.write(m)) break;
         last_activity_ = clock_type::now();
         --in_flight_;  // at 0, the idle clock starts from last_activity_
         notify(reader_wakeup_);

@@ -6,11 +6,9 @@
 
 #include <atomic>
 #include <chrono>
-#include <deque>
 #include <memory>
 #include <string>
 #include <tuple>
-#include <vector>
 
 #include <boost/asio/awaitable.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -19,6 +17,7 @@
 
 #include "fflight/frame_reader.hpp"
 #include "read_buffer.hpp"
+#include "response_writer.hpp"
 #include "server_context.hpp"
 #include "watchdog.hpp"
 
@@ -55,13 +54,6 @@ class session : public std::enable_shared_from_this<session> {
   private:
     // close()'s work, on the session's strand.
     void close_now();
-    struct outgoing {
-        std::string head;
-        std::vector<std::span<const std::byte>> sections;
-        std::shared_ptr<void> keep;           // owns what `sections` points into
-        std::shared_ptr<budget_lease> lease;  // the request's share of the receive budget
-        op_kind op = op_kind::light;
-    };
     // over_budget: the buffer would have to grow past --max-receive-bytes.
     enum class read_status { ok, eof, failed, over_budget };
 
@@ -99,17 +91,15 @@ class session : public std::enable_shared_from_this<session> {
     void answer_now(wire_encoding encoding, response&& r);
     void on_response(wire_encoding encoding, std::chrono::steady_clock::time_point received, response&& r,
                      std::shared_ptr<budget_lease> lease);
-    // The answer's bytes, in its request's encoding.
-    static outgoing encode(wire_encoding encoding, std::shared_ptr<response> r, std::shared_ptr<budget_lease> lease,
-                           std::size_t offload_vertices);
-    void enqueue(outgoing&& m);
+    void enqueue(response_writer::outgoing&& m);
     void notify(boost::asio::steady_timer& t) { t.cancel(); }
 
     tcp::socket socket_;
     server_context& ctx_;
-    watchdog watchdog_;
-    boost::asio::steady_timer writer_wakeup_, reader_wakeup_;
     std::string peer_;
+    watchdog watchdog_;
+    boost::asio::steady_timer reader_wakeup_;
+    response_writer writer_;
 
     read_buffer buffer_;
     frame_reader reader_;
@@ -121,7 +111,6 @@ class session : public std::enable_shared_from_this<session> {
     std::shared_ptr<budget_lease> frame_lease_;  // a frame's sections, from its reserve step to its answer
     std::chrono::steady_clock::time_point last_activity_;
 
-    std::deque<outgoing> queue_;
     std::atomic<std::size_t> in_flight_{0};
     // reading: the client may send more; peer_ended: its side of the stream
     // is closed (what is buffered is still read); done: the read loop is over.
