@@ -10,6 +10,7 @@ add_library(fflight_server_lib STATIC
     response_writer.cpp
     server.cpp
     session.cpp
+    session_drain.cpp
     stdin_buffer.cpp
     stdio_session.cpp
     watchdog.cpp)

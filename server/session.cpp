@@ -83,52 +83,27 @@ void session::close() {
 }
 
 void session::close_now() {
-    if (closed()) return;
-    life_ = lifecycle::closed;
+    if (!drain_.close()) return;
     watchdog_.stop();
     writer_.wake();
     reader_wakeup_.cancel();
     // A lingering close: the FIN goes out after the answers already
     // written, and what the client still sends is read and dropped.
-    // Closing over unread bytes would make the kernel reset the
-    // connection and discard answers it has not delivered yet (a drain
-    // under load would lose answered jobs).
-    boost::system::error_code ec;
-    socket_.shutdown(tcp::socket::shutdown_send, ec);
-    socket_.cancel(ec);  // the reader's pending read
-    asio::co_spawn(socket_.get_executor(), linger(), asio::detached);
+    session_drain::linger_close(socket_, ctx_.cfg.linger_timeout, shared_from_this());
 }
 
 void session::finish(clock_type::time_point give_up) {
     asio::post(socket_.get_executor(), [self = shared_from_this(), give_up] {
-        if (self->life_ == lifecycle::open) self->life_ = lifecycle::finishing;
         // What the client had sent by now is read (and answered) before the
         // connection closes: the bytes waiting in the socket count too.
         boost::system::error_code ec;
         const std::size_t waiting = self->socket_.available(ec);
-        self->finish_at_ = self->received_ + (ec ? 0 : waiting);
-        self->finish_deadline_ = give_up;
+        self->drain_.finish(ec ? 0 : waiting, give_up);
         self->writer_.wake();
     });
 }
 
-bool session::finished() const {
-    // The reader waits on the socket (so what it has buffered is handled),
-    // it has read everything sent before finish(), and every answer is out.
-    return finishing() && watchdog_.reading() && received_ >= finish_at_ && in_flight_.load() == 0;
-}
-
-asio::awaitable<void> session::linger() {
-    auto self = shared_from_this();
-    asio::steady_timer timer(socket_.get_executor(), ctx_.cfg.linger_timeout);
-    char sink[16384];
-    for (;;) {
-        auto r = co_await (socket_.async_read_some(asio::buffer(sink), use_tuple) || timer.async_wait(use_tuple));
-        if (r.index() == 1 || std::get<0>(std::get<0>(r))) break;  // the time is up, or the client is gone
-    }
-    boost::system::error_code ec;
-    socket_.close(ec);
-}
+bool session::finished() const { return drain_.finished(watchdog_.reading(), in_flight_.load()); }
 
 watchdog::deadline session::read_deadline() const {
     if (message_ != message_state::between) return {message_start_ + ctx_.cfg.read_timeout, "read timeout"};
@@ -146,7 +121,7 @@ asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::rea
     if (finishing()) writer_.wake();  // it may be done now
     auto result = co_await socket_.async_read_some(b, use_tuple);
     watchdog_.read_ended();
-    received_ += std::get<1>(result);
+    drain_.count_received(std::get<1>(result));
     if (watchdog_.timed_out()) std::get<0>(result) = asio::error::timed_out;
     // Bytes a read took in as the connection closed are not a request: one
     // read now could no longer be answered.
@@ -383,11 +358,11 @@ void session::enqueue(response_writer::outgoing&& m) {
 
 asio::awaitable<void> session::write_loop() {
     while (!closed()) {
-        if (finishing() && clock_type::now() >= finish_deadline_) break;  // finish() gives up (a flood)
+        if (drain_.gave_up()) break;  // finish() gives up (a flood)
         if (writer_.empty()) {
             if (input_ == input_state::done && in_flight_.load() == 0) break;  // every request answered
             if (finished()) break;
-            co_await writer_.wait(finishing() ? finish_deadline_ : clock_type::time_point::max());
+            co_await writer_.wait(drain_.writer_wait());
             continue;
         }
         const response_writer::outgoing m = writer_.pop();

@@ -19,6 +19,7 @@
 #include "read_buffer.hpp"
 #include "response_writer.hpp"
 #include "server_context.hpp"
+#include "session_drain.hpp"
 #include "watchdog.hpp"
 
 namespace fflight::server {
@@ -61,8 +62,6 @@ class session : public std::enable_shared_from_this<session> {
     boost::asio::awaitable<void> write_loop();
 
     boost::asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> read_some(boost::asio::mutable_buffer b);
-    // After close(): drops what the client still sends, then closes the socket.
-    boost::asio::awaitable<void> linger();
 
     // Reads until at least `bytes` are buffered.
     boost::asio::awaitable<read_status> fill(std::size_t bytes);
@@ -116,16 +115,11 @@ class session : public std::enable_shared_from_this<session> {
     // is closed (what is buffered is still read); done: the read loop is over.
     enum class input_state { reading, peer_ended, done };
     input_state input_ = input_state::reading;
-    // finishing: finish() was called: close once what was sent before it is
-    // answered; closed: close_now() ran (the socket lingers, then closes).
-    enum class lifecycle { open, finishing, closed };
-    lifecycle life_ = lifecycle::open;
-    std::uint64_t received_ = 0;                               // bytes read from the socket
-    std::uint64_t finish_at_ = 0;                              // received_ plus what waited in the socket at finish()
-    std::chrono::steady_clock::time_point finish_deadline_{};  // finish()'s give_up
+    session_drain drain_;
+    // Finishing is done (see session_drain::finished).
     bool finished() const;
-    bool closed() const { return life_ == lifecycle::closed; }
-    bool finishing() const { return life_ == lifecycle::finishing; }
+    bool closed() const { return drain_.closed(); }
+    bool finishing() const { return drain_.finishing(); }
 };
 
 }  // namespace fflight::server
