@@ -1,15 +1,14 @@
-// The connection's coroutines (reader, writer, watchdog, linger): the reader
-// does what the frame reader says (buffering within the receive budget,
-// reading a frame's sections, skipping what is refused) and hands requests
-// to the handler; the writer writes the answers as they complete.
+// The connection's coroutines joined: the reader does what the frame reader
+// says (buffering in the read buffer, within the receive budget; reading a
+// frame's sections; skipping what is refused) and hands requests to the
+// handler; the writer loop writes the answers through the response writer
+// as they complete; the watchdog and the drain say when the connection ends.
 #include "session.hpp"
 
 #include <boost/asio/as_tuple.hpp>
 #include <boost/asio/co_spawn.hpp>
 #include <boost/asio/detached.hpp>
-#include <boost/asio/experimental/awaitable_operators.hpp>
 #include <boost/asio/post.hpp>
-#include <boost/asio/read.hpp>
 #include <boost/asio/use_awaitable.hpp>
 
 #include "fflight/binary_frame.hpp"
@@ -19,7 +18,6 @@
 namespace fflight::server {
 
 namespace asio = boost::asio;
-using namespace asio::experimental::awaitable_operators;
 using clock_type = std::chrono::steady_clock;
 constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
 
@@ -70,12 +68,14 @@ void session::start() {
         socket_.get_executor(),
         [self]() -> asio::awaitable<void> {
             co_await self->watchdog_.run([s = self.get()] { return s->read_deadline(); },
-                                         [s = self.get()](const char* what) {
-                                             log_debug("closing " + s->peer_ + ": " + what);
-                                             s->close();
-                                         });
+                                         [s = self.get()](const char* what) { s->timed_out(what); });
         },
         asio::detached);
+}
+
+void session::timed_out(const char* what) {
+    log_debug("closing " + peer_ + ": " + what);
+    close();
 }
 
 void session::close() {

@@ -1,7 +1,10 @@
 // One client connection: reads frames (JSON lines and binary frames, mixed
 // freely), keeps up to max_in_flight requests in flight, writes responses
 // as they complete (paired by id), and enforces the read, idle and write
-// timeouts. Runs on its own strand; never computes on it.
+// timeouts. Runs on its own strand; never computes on it. Its pieces: the
+// frame reader (framing), read_buffer (buffer growth and the receive
+// budget), watchdog (the deadlines), response_writer (encoding, the queue,
+// the writes) and session_drain (finish and the lingering close).
 #pragma once
 
 #include <atomic>
@@ -84,6 +87,8 @@ class session : public std::enable_shared_from_this<session> {
     // The deadline for the pending read (the watchdog asks): idle between
     // messages, read_timeout within one.
     watchdog::deadline read_deadline() const;
+    // The watchdog's verdict: `what` outlived its deadline.
+    void timed_out(const char* what);
 
     // `lease`: the receive budget the request holds until its answer is written.
     request_handler::reply make_reply(wire_encoding encoding, std::shared_ptr<budget_lease> lease = nullptr);
