@@ -1,17 +1,15 @@
-// The connection's coroutines (reader, writer, watchdog, linger): the reader
-// does what the frame reader says (buffering within the receive budget,
-// reading a frame's sections, skipping what is refused) and hands requests
-// to the handler; the writer writes the answers as they complete.
+// The connection's coroutines joined: the reader does what the frame reader
+// says (buffering in the read buffer, within the receive budget; reading a
+// frame's sections; skipping what is refused) and hands requests to the
+// handler; the writer loop writes the answers through the response writer
+// as they complete; the watchdog and the drain say when the connection ends.
 #include "session.hpp"
 
 #include <boost/asio/as_tuple.hpp>
 #include <boost/asio/co_spawn.hpp>
 #include <boost/asio/detached.hpp>
-#include <boost/asio/experimental/awaitable_operators.hpp>
 #include <boost/asio/post.hpp>
-#include <boost/asio/read.hpp>
 #include <boost/asio/use_awaitable.hpp>
-#include <boost/asio/write.hpp>
 
 #include "fflight/binary_frame.hpp"
 #include "fflight/job_codec.hpp"
@@ -20,7 +18,6 @@
 namespace fflight::server {
 
 namespace asio = boost::asio;
-using namespace asio::experimental::awaitable_operators;
 using clock_type = std::chrono::steady_clock;
 constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
 
@@ -46,9 +43,9 @@ void record_response(metrics& m, const response& r, double seconds) {
 session::session(tcp::socket socket, server_context& ctx)
     : socket_(std::move(socket)),
       ctx_(ctx),
-      watchdog_timer_(socket_.get_executor()),
-      writer_wakeup_(socket_.get_executor()),
+      watchdog_(socket_.get_executor(), ctx.cfg),
       reader_wakeup_(socket_.get_executor()),
+      writer_(socket_, ctx, watchdog_, peer_),
       buffer_(ctx.cfg.receive_buffer_bytes, ctx.receiving),
       reader_(message_limits(ctx.cfg, ctx.handler)),
       last_activity_(clock_type::now()) {
@@ -68,7 +65,17 @@ void session::start() {
     asio::co_spawn(
         socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->write_loop(); }, asio::detached);
     asio::co_spawn(
-        socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->watchdog(); }, asio::detached);
+        socket_.get_executor(),
+        [self]() -> asio::awaitable<void> {
+            co_await self->watchdog_.run([s = self.get()] { return s->read_deadline(); },
+                                         [s = self.get()](const char* what) { s->timed_out(what); });
+        },
+        asio::detached);
+}
+
+void session::timed_out(const char* what) {
+    log_debug("closing " + peer_ + ": " + what);
+    close();
 }
 
 void session::close() {
@@ -76,57 +83,32 @@ void session::close() {
 }
 
 void session::close_now() {
-    if (closed()) return;
-    life_ = lifecycle::closed;
-    watchdog_timer_.cancel();
-    writer_wakeup_.cancel();
+    if (!drain_.close()) return;
+    watchdog_.stop();
+    writer_.wake();
     reader_wakeup_.cancel();
     // A lingering close: the FIN goes out after the answers already
     // written, and what the client still sends is read and dropped.
-    // Closing over unread bytes would make the kernel reset the
-    // connection and discard answers it has not delivered yet (a drain
-    // under load would lose answered jobs).
-    boost::system::error_code ec;
-    socket_.shutdown(tcp::socket::shutdown_send, ec);
-    socket_.cancel(ec);  // the reader's pending read
-    asio::co_spawn(socket_.get_executor(), linger(), asio::detached);
+    session_drain::linger_close(socket_, ctx_.cfg.linger_timeout, shared_from_this());
 }
 
 void session::finish(clock_type::time_point give_up) {
     asio::post(socket_.get_executor(), [self = shared_from_this(), give_up] {
-        if (self->life_ == lifecycle::open) self->life_ = lifecycle::finishing;
         // What the client had sent by now is read (and answered) before the
         // connection closes: the bytes waiting in the socket count too.
         boost::system::error_code ec;
         const std::size_t waiting = self->socket_.available(ec);
-        self->finish_at_ = self->received_ + (ec ? 0 : waiting);
-        self->finish_deadline_ = give_up;
-        self->notify(self->writer_wakeup_);
+        self->drain_.finish(ec ? 0 : waiting, give_up);
+        self->writer_.wake();
     });
 }
 
-bool session::finished() const {
-    // The reader waits on the socket (so what it has buffered is handled),
-    // it has read everything sent before finish(), and every answer is out.
-    return finishing() && io_.reading && received_ >= finish_at_ && in_flight_.load() == 0;
-}
+bool session::finished() const { return drain_.finished(watchdog_.reading(), in_flight_.load()); }
 
-asio::awaitable<void> session::linger() {
-    auto self = shared_from_this();
-    asio::steady_timer timer(socket_.get_executor(), ctx_.cfg.linger_timeout);
-    char sink[16384];
-    for (;;) {
-        auto r = co_await (socket_.async_read_some(asio::buffer(sink), use_tuple) || timer.async_wait(use_tuple));
-        if (r.index() == 1 || std::get<0>(std::get<0>(r))) break;  // the time is up, or the client is gone
-    }
-    boost::system::error_code ec;
-    socket_.close(ec);
-}
-
-std::chrono::steady_clock::time_point session::read_deadline() const {
-    if (message_ != message_state::between) return message_start_ + ctx_.cfg.read_timeout;
-    if (in_flight_.load() > 0) return clock_type::time_point::max();  // waiting on our answers is not idling
-    return last_activity_ + ctx_.cfg.idle_timeout;
+watchdog::deadline session::read_deadline() const {
+    if (message_ != message_state::between) return {message_start_ + ctx_.cfg.read_timeout, "read timeout"};
+    if (in_flight_.load() > 0) return {};  // waiting on our answers is not idling
+    return {last_activity_ + ctx_.cfg.idle_timeout, "idle timeout"};
 }
 
 // ---- reading ----------------------------------------------------------------
@@ -135,48 +117,16 @@ std::chrono::steady_clock::time_point session::read_deadline() const {
 // the read against a timer with || would drop bytes a read had already taken
 // in when the timer wins the race.)
 asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::read_some(asio::mutable_buffer b) {
-    io_.reading = true;
-    if (finishing()) notify(writer_wakeup_);  // it may be done now
+    watchdog_.read_started();
+    if (finishing()) writer_.wake();  // it may be done now
     auto result = co_await socket_.async_read_some(b, use_tuple);
-    io_.reading = false;
-    received_ += std::get<1>(result);
-    if (io_.timed_out) std::get<0>(result) = asio::error::timed_out;
+    watchdog_.read_ended();
+    drain_.count_received(std::get<1>(result));
+    if (watchdog_.timed_out()) std::get<0>(result) = asio::error::timed_out;
     // Bytes a read took in as the connection closed are not a request: one
     // read now could no longer be answered.
     if (closed() && !std::get<0>(result)) std::get<0>(result) = asio::error::operation_aborted;
     co_return result;
-}
-
-// Closes the connection when a read outlives its deadline (a client that
-// trickles a message in, or says nothing, does not hold a connection) or a
-// write outlives the write timeout (a client that does not take its answers).
-//
-// Nothing re-arms the timer as reads and writes come and go (a cancel and a
-// wake-up per read and per write cost more than the rest of a small job's
-// reading): it wakes at the nearest deadline, but at least every `tick`, the
-// shortest timeout, and looks again. Every deadline set after the timer is
-// armed is an event then or later plus a timeout of at least `tick`, so none
-// can fall before the timer's wake-up.
-asio::awaitable<void> session::watchdog() {
-    const auto tick =
-        std::max<clock_type::duration>(std::min({ctx_.cfg.read_timeout, ctx_.cfg.idle_timeout, ctx_.cfg.write_timeout}),
-                                       std::chrono::milliseconds(10));
-    while (!closed()) {
-        const auto now = clock_type::now();
-        const auto read_due = io_.reading ? read_deadline() : clock_type::time_point::max();
-        const auto write_due = io_.writing ? io_.write_start + ctx_.cfg.write_timeout : clock_type::time_point::max();
-        if (now >= read_due || now >= write_due) {
-            io_.timed_out = true;
-            log_debug("closing " + peer_ + ": " +
-                      (now >= write_due                     ? "write timeout"
-                       : message_ != message_state::between ? "read timeout"
-                                                            : "idle timeout"));
-            close();
-            break;
-        }
-        watchdog_timer_.expires_at(std::min({read_due, write_due, now + tick}));
-        co_await watchdog_timer_.async_wait(use_tuple);
-    }
 }
 
 asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
@@ -240,7 +190,7 @@ asio::awaitable<void> session::read_loop() {
     if (status == read_status::failed || status == read_status::over_budget) {
         close();
     } else {
-        notify(writer_wakeup_);  // the writer closes once every answer is out
+        writer_.wake();  // the writer closes once every answer is out
     }
 }
 
@@ -383,33 +333,7 @@ void log_request(const std::string& peer, wire_encoding encoding, const response
              " total_us=" + std::to_string(static_cast<long long>(seconds * 1e6)) +
              (r.ok ? "" : " message=\"" + escape_control(r.message) + "\""));
 }
-
-// Tens of megabytes of JSON text: encoded on the codec pool, into pooled memory.
-bool big_json(wire_encoding encoding, const response& r, const config& cfg) {
-    return encoding == wire_encoding::json && r.vertices >= cfg.offload_vertices;
-}
 }  // namespace
-
-session::outgoing session::encode(wire_encoding encoding, std::shared_ptr<response> r,
-                                  std::shared_ptr<budget_lease> lease, bool big) {
-    outgoing m;
-    m.op = r->op;
-    m.lease = std::move(lease);
-    if (big) {
-        // Pooled memory, no zero-fill.
-        auto text = std::make_shared<json_text>(encode_json_response_pooled(*r));
-        m.sections = {text->bytes()};
-        m.keep = std::move(text);
-    } else if (encoding == wire_encoding::json) {
-        m.head = encode_json_response(*r);
-    } else {
-        binary_message b = encode_binary_response(*r);
-        m.head = std::move(b.head);
-        m.sections = std::move(b.sections);
-        m.keep = std::move(r);
-    }
-    return m;
-}
 
 void session::on_response(wire_encoding encoding, clock_type::time_point received, response&& r,
                           std::shared_ptr<budget_lease> lease) {
@@ -420,53 +344,29 @@ void session::on_response(wire_encoding encoding, clock_type::time_point receive
         --in_flight_;
         return;
     }
-    auto rp = std::make_shared<response>(std::move(r));
-    if (big_json(encoding, *rp, ctx_.cfg)) {
-        asio::post(ctx_.codec_pool, [self = shared_from_this(), encoding, rp, lease] {
-            outgoing m = encode(encoding, rp, lease, true);
-            asio::post(self->socket_.get_executor(),
-                       [self, m = std::move(m)]() mutable { self->enqueue(std::move(m)); });
-        });
-        return;
-    }
-    enqueue(encode(encoding, std::move(rp), std::move(lease), false));
+    writer_.encode(encoding, std::make_shared<response>(std::move(r)), std::move(lease),
+                   [self = shared_from_this()](response_writer::outgoing&& m) { self->enqueue(std::move(m)); });
 }
 
-void session::enqueue(outgoing&& m) {
+void session::enqueue(response_writer::outgoing&& m) {
     if (closed()) {
         --in_flight_;
         return;
     }
-    queue_.push_back(std::move(m));
-    notify(writer_wakeup_);
+    writer_.push(std::move(m));
 }
 
 asio::awaitable<void> session::write_loop() {
-    std::vector<asio::const_buffer> buffers;
     while (!closed()) {
-        if (finishing() && clock_type::now() >= finish_deadline_) break;  // finish() gives up (a flood)
-        if (queue_.empty()) {
+        if (drain_.gave_up()) break;  // finish() gives up (a flood)
+        if (writer_.empty()) {
             if (input_ == input_state::done && in_flight_.load() == 0) break;  // every request answered
             if (finished()) break;
-            writer_wakeup_.expires_at(finishing() ? finish_deadline_ : clock_type::time_point::max());
-            co_await writer_wakeup_.async_wait(use_tuple);
+            co_await writer_.wait(drain_.writer_wait());
             continue;
         }
-        outgoing m = std::move(queue_.front());
-        queue_.pop_front();
-        buffers.clear();
-        buffers.push_back(asio::buffer(m.head));
-        for (const auto& s : m.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
-        io_.writing = true;
-        io_.write_start = clock_type::now();
-        const auto [ec, written] = co_await asio::async_write(socket_, buffers, use_tuple);
-        io_.writing = false;
-        if (io_.timed_out) break;  // the watchdog closed the connection: a write timeout
-        if (ec) {
-            log_debug("closing " + peer_ + ": write failed: " + ec.message());
-            break;
-        }
-        ctx_.metrics.add_bytes_out(written);
+        const response_writer::outgoing m = writer_.pop();
+        if (!co_await writer_.write(m)) break;
         last_activity_ = clock_type::now();
         --in_flight_;  // at 0, the idle clock starts from last_activity_
         notify(reader_wakeup_);

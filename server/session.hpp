@@ -1,16 +1,17 @@
 // One client connection: reads frames (JSON lines and binary frames, mixed
 // freely), keeps up to max_in_flight requests in flight, writes responses
 // as they complete (paired by id), and enforces the read, idle and write
-// timeouts. Runs on its own strand; never computes on it.
+// timeouts. Runs on its own strand; never computes on it. Its pieces: the
+// frame reader (framing), read_buffer (buffer growth and the receive
+// budget), watchdog (the deadlines), response_writer (encoding, the queue,
+// the writes) and session_drain (finish and the lingering close).
 #pragma once
 
 #include <atomic>
 #include <chrono>
-#include <deque>
 #include <memory>
 #include <string>
 #include <tuple>
-#include <vector>
 
 #include <boost/asio/awaitable.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -19,7 +20,10 @@
 
 #include "fflight/frame_reader.hpp"
 #include "read_buffer.hpp"
+#include "response_writer.hpp"
 #include "server_context.hpp"
+#include "session_drain.hpp"
+#include "watchdog.hpp"
 
 namespace fflight::server {
 
@@ -54,13 +58,6 @@ class session : public std::enable_shared_from_this<session> {
   private:
     // close()'s work, on the session's strand.
     void close_now();
-    struct outgoing {
-        std::string head;
-        std::vector<std::span<const std::byte>> sections;
-        std::shared_ptr<void> keep;           // owns what `sections` points into
-        std::shared_ptr<budget_lease> lease;  // the request's share of the receive budget
-        op_kind op = op_kind::light;
-    };
     // over_budget: the buffer would have to grow past --max-receive-bytes.
     enum class read_status { ok, eof, failed, over_budget };
 
@@ -68,10 +65,6 @@ class session : public std::enable_shared_from_this<session> {
     boost::asio::awaitable<void> write_loop();
 
     boost::asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> read_some(boost::asio::mutable_buffer b);
-    // Closes the connection when a read or a write outlives its deadline.
-    boost::asio::awaitable<void> watchdog();
-    // After close(): drops what the client still sends, then closes the socket.
-    boost::asio::awaitable<void> linger();
 
     // Reads until at least `bytes` are buffered.
     boost::asio::awaitable<read_status> fill(std::size_t bytes);
@@ -91,26 +84,26 @@ class session : public std::enable_shared_from_this<session> {
     boost::asio::awaitable<read_status> refuse(frame_reader::step s);
     void message_done();
 
-    // The deadline for the next read: idle between messages, read_timeout
-    // within one.
-    std::chrono::steady_clock::time_point read_deadline() const;
+    // The deadline for the pending read (the watchdog asks): idle between
+    // messages, read_timeout within one.
+    watchdog::deadline read_deadline() const;
+    // The watchdog's verdict: `what` outlived its deadline.
+    void timed_out(const char* what);
 
     // `lease`: the receive budget the request holds until its answer is written.
     request_handler::reply make_reply(wire_encoding encoding, std::shared_ptr<budget_lease> lease = nullptr);
     void answer_now(wire_encoding encoding, response&& r);
     void on_response(wire_encoding encoding, std::chrono::steady_clock::time_point received, response&& r,
                      std::shared_ptr<budget_lease> lease);
-    // The answer's bytes, in its request's encoding.
-    // `big`: a JSON text of tens of megabytes, written into pooled memory (on the codec pool).
-    static outgoing encode(wire_encoding encoding, std::shared_ptr<response> r, std::shared_ptr<budget_lease> lease,
-                           bool big);
-    void enqueue(outgoing&& m);
+    void enqueue(response_writer::outgoing&& m);
     void notify(boost::asio::steady_timer& t) { t.cancel(); }
 
     tcp::socket socket_;
     server_context& ctx_;
-    boost::asio::steady_timer watchdog_timer_, writer_wakeup_, reader_wakeup_;
     std::string peer_;
+    watchdog watchdog_;
+    boost::asio::steady_timer reader_wakeup_;
+    response_writer writer_;
 
     read_buffer buffer_;
     frame_reader reader_;
@@ -121,31 +114,17 @@ class session : public std::enable_shared_from_this<session> {
     std::chrono::steady_clock::time_point message_start_{};
     std::shared_ptr<budget_lease> frame_lease_;  // a frame's sections, from its reserve step to its answer
     std::chrono::steady_clock::time_point last_activity_;
-    // What the watchdog looks at: the pending read and write.
-    struct pending_io {
-        bool reading = false;  // a read is pending: the watchdog may end it
-        bool writing = false;  // a write is pending, since write_start
-        std::chrono::steady_clock::time_point write_start{};
-        bool timed_out = false;  // the watchdog closed the connection
-    };
-    pending_io io_;
 
-    std::deque<outgoing> queue_;
     std::atomic<std::size_t> in_flight_{0};
     // reading: the client may send more; peer_ended: its side of the stream
     // is closed (what is buffered is still read); done: the read loop is over.
     enum class input_state { reading, peer_ended, done };
     input_state input_ = input_state::reading;
-    // finishing: finish() was called: close once what was sent before it is
-    // answered; closed: close_now() ran (the socket lingers, then closes).
-    enum class lifecycle { open, finishing, closed };
-    lifecycle life_ = lifecycle::open;
-    std::uint64_t received_ = 0;                               // bytes read from the socket
-    std::uint64_t finish_at_ = 0;                              // received_ plus what waited in the socket at finish()
-    std::chrono::steady_clock::time_point finish_deadline_{};  // finish()'s give_up
+    session_drain drain_;
+    // Finishing is done (see session_drain::finished).
     bool finished() const;
-    bool closed() const { return life_ == lifecycle::closed; }
-    bool finishing() const { return life_ == lifecycle::finishing; }
+    bool closed() const { return drain_.closed(); }
+    bool finishing() const { return drain_.finishing(); }
 };
 
 }  // namespace fflight::server
