@@ -1,6 +1,6 @@
 // What the codec's tests share: values that survive a careless round trip
-// only by luck, jobs and answers built of them, bit-exact comparisons, the
-// errors' checks, and binary frames taken apart.
+// only by luck, jobs and answers built of them, their checks as whole records
+// compared bit for bit, the errors' checks, and binary frames taken apart.
 #pragma once
 
 #include <algorithm>
@@ -25,6 +25,7 @@
 #include "fflight/job_codec.hpp"
 #include "fflight/json_bulk.hpp"
 #include "fflight/reference.hpp"
+#include "record_compare.hpp"
 #include "test_support.hpp"
 
 namespace fflight::codec_test {
@@ -41,79 +42,18 @@ inline float tricky_at(std::size_t i) { return tricky[i % tricky_count]; }
 
 inline bool same_bits(float a, float b) { return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b); }
 
-template <int N>
-inline bool same_bits(const glm::vec<N, float>& a, const glm::vec<N, float>& b) {
-    for (int i = 0; i < N; ++i) {
-        if (!same_bits(a[i], b[i])) return false;
-    }
-    return true;
+// Records compared whole and bit for bit (record_compare.hpp): every field,
+// also one added later, and the first difference named.
+template <class T>
+void check_same_record(const T& a, const T& b) {
+    const std::string d = record_compare::difference(a, b);
+    INFO("first difference: " << d);
+    CHECK(d.empty());
 }
 
-#define CHECK_BITS(a, b)            \
-    do {                            \
-        INFO(#a " vs " #b);         \
-        CHECK(same_bits((a), (b))); \
-    } while (0)
-
-inline void check_same_material(const material& a, const material& b) {
-    CHECK_BITS(a.emission, b.emission);
-    CHECK_BITS(a.ambient, b.ambient);
-    CHECK_BITS(a.diffuse, b.diffuse);
-    CHECK_BITS(a.specular, b.specular);
-    CHECK_BITS(a.shininess, b.shininess);
-}
-
-inline void check_same_scene(const scene& a, const scene& b) {
-    for (int c = 0; c < 4; ++c) CHECK_BITS(a.modelview[c], b.modelview[c]);
-    CHECK(a.normalize == b.normalize);
-    CHECK(a.rescale_normal == b.rescale_normal);
-    check_same_material(a.front, b.front);
-    check_same_material(a.back, b.back);
-    REQUIRE(a.lights.size() == b.lights.size());
-    for (std::size_t i = 0; i < a.lights.size(); ++i) {
-        INFO("light " << i);
-        const light &x = a.lights[i], &y = b.lights[i];
-        CHECK_BITS(x.ambient, y.ambient);
-        CHECK_BITS(x.diffuse, y.diffuse);
-        CHECK_BITS(x.specular, y.specular);
-        CHECK_BITS(x.position, y.position);
-        CHECK_BITS(x.spot_direction, y.spot_direction);
-        CHECK_BITS(x.spot_exponent, y.spot_exponent);
-        CHECK_BITS(x.spot_cutoff, y.spot_cutoff);
-        CHECK_BITS(x.attenuation, y.attenuation);
-    }
-    CHECK_BITS(a.light_model.ambient, b.light_model.ambient);
-    CHECK(a.light_model.local_viewer == b.light_model.local_viewer);
-    CHECK(a.light_model.two_side == b.light_model.two_side);
-    CHECK(a.light_model.color_control == b.light_model.color_control);
-    REQUIRE(a.color_material.has_value() == b.color_material.has_value());
-    if (a.color_material) {
-        CHECK(a.color_material->face == b.color_material->face);
-        CHECK(a.color_material->mode == b.color_material->mode);
-    }
-    CHECK(a.output.clamp == b.output.clamp);
-    CHECK(a.output.format == b.output.format);
-}
-
-inline void check_same_floats(const float* a, const float* b, std::size_t n, const char* what) {
-    std::size_t mismatches = 0, first = n;
-    for (std::size_t i = 0; i < n; ++i) {
-        if (!same_bits(a[i], b[i])) {
-            if (!mismatches++) first = i;
-        }
-    }
-    INFO(what << ": " << mismatches << " of " << n << " differ, the first at " << first);
-    CHECK(mismatches == 0);
-}
-
-inline void check_same_mesh(const mesh& a, const mesh& b) {
-    REQUIRE(a.vertex_count == b.vertex_count);
-    const std::size_t n = a.vertex_count;
-    check_same_floats(a.position_data(), b.position_data(), 3 * n, "positions");
-    check_same_floats(a.normal_data(), b.normal_data(), 3 * n, "normals");
-    REQUIRE(a.colors.empty() == b.colors.empty());
-    if (!a.colors.empty()) check_same_floats(a.color_data(), b.color_data(), 4 * n, "colors");
-}
+inline void check_same_scene(const scene& a, const scene& b) { check_same_record(a, b); }
+// The vertex arrays with their padding, and has_colors.
+inline void check_same_mesh(const mesh& a, const mesh& b) { check_same_record(a, b); }
 
 // A valid scene with no field at its default, and awkward floats.
 inline scene busy_scene() {
@@ -282,17 +222,7 @@ inline response light_response(const scene& s, std::size_t vertices) {
     return r;
 }
 
-inline void check_same_colors(const lit_colors& a, const lit_colors& b) {
-    REQUIRE(a.format == b.format);
-    REQUIRE(a.vertex_count == b.vertex_count);
-    const host_buffer* xs[] = {&a.front, &a.back, &a.front_secondary, &a.back_secondary};
-    const host_buffer* ys[] = {&b.front, &b.back, &b.front_secondary, &b.back_secondary};
-    const std::size_t bytes = a.vertex_count * lit_colors::bytes_per_vertex(a.format);
-    for (int k = 0; k < 4; ++k) {
-        INFO("output " << k);
-        REQUIRE(xs[k]->empty() == ys[k]->empty());
-        if (!xs[k]->empty()) CHECK(std::memcmp(xs[k]->data(), ys[k]->data(), bytes) == 0);
-    }
-}
+// The outputs' vertices (their padding is not written: record_compare's bytes_compared).
+inline void check_same_colors(const lit_colors& a, const lit_colors& b) { check_same_record(a, b); }
 
 }  // namespace fflight::codec_test

@@ -9,6 +9,8 @@ set(FFLIGHT_FUZZ_TARGETS fuzz_json_request fuzz_binary_request fuzz_validate)
 add_library(fflight_fuzz_support STATIC fuzz_support.cpp)
 target_link_libraries(fflight_fuzz_support PUBLIC fflight_core PRIVATE fflight_warnings)
 target_include_directories(fflight_fuzz_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# record_compare.hpp, the tests' whole-record comparison.
+target_include_directories(fflight_fuzz_support PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 
 foreach(target IN LISTS FFLIGHT_FUZZ_TARGETS)
   fflight_test(test_${target} ${target}.cpp replay.cpp LIBS fflight_fuzz_support)

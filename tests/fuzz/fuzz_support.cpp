@@ -1,7 +1,6 @@
 #include "fuzz_support.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -9,12 +8,14 @@
 #include <limits>
 #include <memory>
 #include <new>
+#include <type_traits>
 #include <vector>
 
 #include "fflight/binary_frame.hpp"
 #include "fflight/frame_reader.hpp"
 #include "fflight/request_handler.hpp"
 #include "fflight/validate.hpp"
+#include "record_compare.hpp"
 
 namespace fflight::fuzz {
 
@@ -44,79 +45,21 @@ std::string describe(const error& e) {
 
 // ---- comparing requests bit for bit ------------------------------------------
 
-bool same_bits(float a, float b) { return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b); }
-
-template <int N>
-bool same_bits(const glm::vec<N, float>& a, const glm::vec<N, float>& b) {
-    for (int i = 0; i < N; ++i) {
-        if (!same_bits(a[i], b[i])) return false;
-    }
-    return true;
-}
-
-bool same_material(const material& a, const material& b) {
-    return same_bits(a.emission, b.emission) && same_bits(a.ambient, b.ambient) && same_bits(a.diffuse, b.diffuse) &&
-           same_bits(a.specular, b.specular) && same_bits(a.shininess, b.shininess);
-}
-
-bool same_light(const light& a, const light& b) {
-    return same_bits(a.ambient, b.ambient) && same_bits(a.diffuse, b.diffuse) && same_bits(a.specular, b.specular) &&
-           same_bits(a.position, b.position) && same_bits(a.spot_direction, b.spot_direction) &&
-           same_bits(a.spot_exponent, b.spot_exponent) && same_bits(a.spot_cutoff, b.spot_cutoff) &&
-           same_bits(a.attenuation, b.attenuation);
-}
-
-std::string scene_difference(const scene& a, const scene& b) {
-    for (int c = 0; c < 4; ++c) {
-        if (!same_bits(a.modelview[c], b.modelview[c])) return "modelview column " + std::to_string(c);
-    }
-    if (a.normalize != b.normalize) return "normalize";
-    if (a.rescale_normal != b.rescale_normal) return "rescale_normal";
-    if (!same_material(a.front, b.front)) return "material.front";
-    if (!same_material(a.back, b.back)) return "material.back";
-    if (a.lights.size() != b.lights.size()) {
-        return "lights: " + std::to_string(a.lights.size()) + " vs " + std::to_string(b.lights.size());
-    }
-    for (std::size_t i = 0; i < a.lights.size(); ++i) {
-        if (!same_light(a.lights[i], b.lights[i])) return "lights[" + std::to_string(i) + "]";
-    }
-    if (!same_bits(a.light_model.ambient, b.light_model.ambient)) return "light_model.ambient";
-    if (a.light_model.local_viewer != b.light_model.local_viewer) return "light_model.local_viewer";
-    if (a.light_model.two_side != b.light_model.two_side) return "light_model.two_side";
-    if (a.light_model.color_control != b.light_model.color_control) return "light_model.color_control";
-    if (a.color_material.has_value() != b.color_material.has_value()) return "color_material (present)";
-    if (a.color_material &&
-        (a.color_material->face != b.color_material->face || a.color_material->mode != b.color_material->mode)) {
-        return "color_material";
-    }
-    if (a.output.clamp != b.output.clamp) return "output.clamp";
-    if (a.output.format != b.output.format) return "output.format";
-    return "";
-}
-
-// The array's `used` bytes equal, and the padding after them zero in both
-// (kernels compute on the padding).
-std::string array_difference(const host_buffer& a, const host_buffer& b, std::size_t used, const char* name) {
-    if (a.size() != b.size()) return std::string(name) + ": buffer sizes differ";
-    if (a.size() < used) return std::string(name) + ": buffer smaller than its vertices";
-    if (used > 0 && std::memcmp(a.data(), b.data(), used) != 0) return std::string(name) + ": values differ";
-    for (const host_buffer* x : {&a, &b}) {
-        for (std::size_t i = used; i < x->size(); ++i) {
-            if (x->data()[i] != std::byte{0}) return std::string(name) + ": padding not zero";
-        }
+// A vertex array holds its vertices, and its padding after their `used` bytes
+// is zero (kernels compute on the padding).
+std::string padding_fault(const host_buffer& b, std::size_t used, const char* name) {
+    if (b.size() < used) return std::string(name) + ": buffer smaller than its vertices";
+    for (std::size_t i = used; i < b.size(); ++i) {
+        if (b.data()[i] != std::byte{0}) return std::string(name) + ": padding not zero";
     }
     return "";
 }
 
-std::string mesh_difference(const mesh& a, const mesh& b) {
-    if (a.vertex_count != b.vertex_count) {
-        return "vertex count " + std::to_string(a.vertex_count) + " vs " + std::to_string(b.vertex_count);
-    }
-    if (a.has_colors != b.has_colors) return "has_colors";
-    const std::size_t n = a.vertex_count;
-    std::string d = array_difference(a.positions, b.positions, n * 12, "mesh.positions");
-    if (d.empty()) d = array_difference(a.normals, b.normals, n * 12, "mesh.normals");
-    if (d.empty() && a.has_colors) d = array_difference(a.colors, b.colors, n * 16, "mesh.colors");
+std::string mesh_padding_fault(const mesh& m) {
+    const std::size_t n = m.vertex_count;
+    std::string d = padding_fault(m.positions, n * 12, "mesh.positions");
+    if (d.empty()) d = padding_fault(m.normals, n * 12, "mesh.normals");
+    if (d.empty() && m.has_colors) d = padding_fault(m.colors, n * 16, "mesh.colors");
     return d;
 }
 
@@ -188,7 +131,7 @@ void check_light_job(const request& r, const decode_limits& limits) {
         return difference(expected, decoded, r.job.get());
     };
     FUZZ_ASSERT(j.mesh.has_colors == j.scene.color_material.has_value(), "colors without color_material, or back");
-    const std::string padding = mesh_difference(j.mesh, j.mesh);
+    const std::string padding = mesh_padding_fault(j.mesh);
     FUZZ_ASSERT(padding.empty(), "the decoded mesh: " + padding);
 
     // JSON: one line that decodes to the same request.
@@ -348,13 +291,19 @@ void check_token_agreement(const outcome& open, const outcome& with_token) {
 }
 
 std::string difference(const request& a, const request& b, const job* a_job) {
-    if (a.id != b.id) return "id " + a.id + " vs " + b.id;
-    if (a.op != b.op) return "op " + std::string(to_string(a.op)) + " vs " + std::string(to_string(b.op));
-    if ((a_job == nullptr) != (b.job == nullptr)) return "one has a job, the other not";
-    if (!a_job) return "";
-    const std::string s = scene_difference(a_job->scene, b.job->scene);
-    if (!s.empty()) return s;
-    return mesh_difference(a_job->mesh, b.job->mesh);
+    // Every field of the request as record_compare visits it, a's job given apart.
+    std::string d;
+    record_compare::each_field(a, b, [&](std::string_view name, const auto& x, const auto& y) {
+        if constexpr (std::is_same_v<std::remove_cvref_t<decltype(x)>, std::unique_ptr<job>>) {
+            d = record_compare::difference(a_job, static_cast<const job*>(y.get()), std::string(name));
+        } else {
+            d = record_compare::difference(x, y, std::string(name));
+        }
+        return d.empty();
+    });
+    // Equal arrays: b's padding is a's.
+    if (d.empty() && a_job) d = mesh_padding_fault(a_job->mesh);
+    return d;
 }
 
 std::string difference(const request& a, const request& b) { return difference(a, b, a.job.get()); }

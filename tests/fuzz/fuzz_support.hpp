@@ -93,8 +93,9 @@ void check(const outcome& o, const decode_limits& limits = open_limits());
 // or wrong. Something accepted with the token is accepted without it too.
 void check_token_agreement(const outcome& open, const outcome& with_token);
 
-// Whether two requests are the same (id text, op, and the job bit for bit,
-// padding of the vertex arrays included); "" if so, else what differs.
+// Whether two requests are the same: every field compared whole by
+// record_compare (id text, op, the job bit for bit, padding of the vertex
+// arrays included, and zero); "" if so, else where they first differ.
 std::string difference(const request& a, const request& b);
 // The same, with `a`'s job given apart (a request owns its job).
 std::string difference(const request& a, const request& b, const job* a_job);
