@@ -43,6 +43,8 @@ fflight_test(test_validation test_validation.cpp)
 fflight_test(test_codec_json test_codec_json.cpp)
 fflight_test(test_codec_bulk test_codec_bulk.cpp)
 fflight_test(test_codec_binary test_codec_binary.cpp)
+# The tests' whole-record comparison (record_compare.hpp), which the codec's and the fuzz targets' use.
+fflight_test(test_record_compare test_record_compare.cpp)
 fflight_test(test_frame_reader test_frame_reader.cpp)
 fflight_test(test_stdio test_stdio.cpp)
 add_dependencies(test_stdio fflightd)

@@ -31,7 +31,9 @@ namespace fflight::record_compare {
 // ---- the names of a record's fields -------------------------------------------
 // Boost 1.81's PFR has no field names (get_name came with 1.84). They are read
 // as 1.84 reads them: from the signature of a function whose template argument
-// is the field's address in an object that is declared but never defined.
+// is the field's address in an object that is declared but never defined
+// (which Clang refuses for a type without linkage: none in an anonymous
+// namespace).
 
 namespace detail {
 
@@ -52,11 +54,13 @@ constexpr bool identifier_char(char c) {
 }
 
 // The member in GCC's "(& fake_object<fflight::light>.fflight::light::ambient))}"
-// or Clang's "{&fake_object.ambient}]"; empty if neither.
+// (a ')' ends it: the type may hold a '}', as "{anonymous}" does) or Clang's
+// "{&fake_object.ambient}]"; empty if neither.
 constexpr std::string_view name_in_signature(std::string_view signature) {
     const std::size_t object = signature.find("fake_object");
     if (object == std::string_view::npos) return {};
-    const std::size_t end = signature.find_first_of(")}", object);
+    std::size_t end = signature.find(')', object);
+    if (end == std::string_view::npos) end = signature.find('}', object);
     if (end == std::string_view::npos) return {};
     std::size_t begin = end;
     while (begin > object && identifier_char(signature[begin - 1])) --begin;
