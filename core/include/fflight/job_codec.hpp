@@ -4,7 +4,9 @@
 // nlohmann-json builds the small objects. One file a direction and side:
 // core/src/codec_request_decode.cpp and codec_response_encode.cpp (server),
 // codec_request_encode.cpp and codec_response_decode.cpp (client); what they
-// share in codec_json_read, codec_json_write, codec_names, codec_scene_read.
+// share in codec_json_read, codec_json_write, codec_names, codec_scene_read;
+// a refused request's id in codec_peek.cpp. The client's other JSON: the
+// bench report (report_codec.hpp) and the reply skimmer (response_skimmer.hpp).
 #pragma once
 
 #include <cstddef>
