@@ -20,7 +20,10 @@ RUN apt-get update \
       libsimdjson-dev libassimp-dev libpng-dev \
  && rm -rf /var/lib/apt/lists/*
 COPY . /src
+# RelWithDebInfo's -O2 without its -g: the install strips the binaries, and
+# -g makes GCC take half as long again (server/session.cpp: 19 s against 12 s).
 RUN cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O2 -DNDEBUG" \
       -DFFLIGHT_BUILD_TESTS=OFF -DFFLIGHT_BUILD_BENCH=OFF \
  && cmake --build /build -j "$(nproc)" --target fflightd fflight \
  && cmake --install /build --prefix /opt/fflight --strip \

@@ -21,10 +21,14 @@ supp="$root/tests/sanitizers"
 # gcc's sanitizer runtimes come with build-essential; named to be sure.
 "$root/scripts/apt_install.sh" --with-project-packages libasan8 libubsan1 libtsan2
 
-configure_and_build() {  # DIR SANITIZERS TARGET...
-  local dir="$1" sanitizers="$2"
-  shift 2
+# FLAGS replace RelWithDebInfo's -O2 -g: GCC compiles the instrumented tree
+# at -O1 with line tables (-g1) in half the time or less, and the reports
+# keep their files and lines; -O1 is what ASan's documentation suggests.
+configure_and_build() {  # DIR SANITIZERS FLAGS TARGET...
+  local dir="$1" sanitizers="$2" flags="$3"
+  shift 3
   cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_C_FLAGS_RELWITHDEBINFO="$flags -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags -DNDEBUG" \
     -DFFLIGHT_SANITIZE="$sanitizers" -DFFLIGHT_BUILD_BENCH=OFF >/dev/null || return 1
   nice -n 10 cmake --build "$dir" -j "$(nproc)" "$@" || return 1
 }
@@ -65,7 +69,7 @@ timing_cases=('~fflight bench against a healthy server*' '~fflight bench gives u
 run_asan() {
   local dir="$root/build-asan" logs="$root/build-asan/sanitizer-logs"
   local start=$SECONDS
-  configure_and_build "$dir" address,undefined || return 1
+  configure_and_build "$dir" address,undefined "-O1 -g1" || return 1
   rm -rf "$logs" && mkdir -p "$logs"
   # allocator_may_return_null: a job too big for memory must throw bad_alloc
   # as it does without ASan (test_hostile_faults checks the too_large answer).
@@ -88,7 +92,7 @@ run_asan() {
 run_tsan() {
   local dir="$root/build-tsan" logs="$root/build-tsan/sanitizer-logs"
   local start=$SECONDS
-  configure_and_build "$dir" thread --target test_server test_client fflightd fflight || return 1
+  configure_and_build "$dir" thread "-O2 -g1" --target test_server test_client fflightd fflight || return 1
   rm -rf "$logs" && mkdir -p "$logs"
   export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4:suppressions=$supp/tsan.supp:log_exe_name=1:log_path=$logs/tsan"
   local status=0

@@ -2,12 +2,24 @@
 # with CTest and labelled by tag.
 find_package(Catch2 2 REQUIRED)
 
+# The tests' own code (assertion macros by the thousand, not the code under
+# test) at -O1 with line tables only: GCC takes two to three times less to
+# compile it than at RelWithDebInfo's -O2 -g, and more still under the
+# sanitizers; stack traces keep their file and line. The libraries the tests
+# link keep the build type's flags.
+add_library(fflight_test_code INTERFACE)
+target_compile_options(fflight_test_code INTERFACE "$<$<CONFIG:RelWithDebInfo,Release>:-O1;-g1>")
+
 add_library(fflight_test_main OBJECT catch_main.cpp)
-target_link_libraries(fflight_test_main PUBLIC Catch2::Catch2)
+target_link_libraries(fflight_test_main PUBLIC Catch2::Catch2 PRIVATE fflight_test_code)
 
 add_library(fflight_test_support STATIC test_support.cpp)
-target_link_libraries(fflight_test_support PUBLIC fflight_core Catch2::Catch2 PRIVATE fflight_warnings)
+target_link_libraries(fflight_test_support PUBLIC fflight_core Catch2::Catch2 fflight_test_code PRIVATE fflight_warnings)
 target_include_directories(fflight_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+# A real fflightd for the tests that talk to one (server_process.hpp), built once.
+add_library(fflight_test_server STATIC server_process.cpp)
+target_link_libraries(fflight_test_server PUBLIC fflight_test_support fflight_client_lib PRIVATE fflight_warnings)
 
 # fflight_test(NAME sources... [LIBS libs...] [ENV VAR=VALUE...]): every test
 # gets FFLIGHTD and FFLIGHT_TEST_SOURCE_DIR, and ENV besides; its LABELS are
@@ -55,16 +67,16 @@ if(FFLIGHT_MESA_TESTS)
   pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
   fflight_test(test_mesa test_mesa.cpp LIBS PkgConfig::OSMESA)
 endif()
-fflight_test(test_server test_server.cpp server_process.cpp LIBS fflight_client_lib)
+fflight_test(test_server test_server.cpp LIBS fflight_test_server)
 add_dependencies(test_server fflightd)
 # The hostile-input battery and the fault tests, against a real fflightd
 # (what they share in test_hostile_support.hpp).
-fflight_test(test_hostile_input test_hostile_input.cpp server_process.cpp LIBS fflight_client_lib)
+fflight_test(test_hostile_input test_hostile_input.cpp LIBS fflight_test_server)
 add_dependencies(test_hostile_input fflightd)
-fflight_test(test_hostile_faults test_hostile_faults.cpp server_process.cpp LIBS fflight_client_lib)
+fflight_test(test_hostile_faults test_hostile_faults.cpp LIBS fflight_test_server)
 add_dependencies(test_hostile_faults fflightd)
 fflight_test(test_mesh_io test_mesh_io.cpp LIBS fflight_client_lib)
-fflight_test(test_client test_client.cpp server_process.cpp LIBS fflight_client_lib ENV "FFLIGHT=$<TARGET_FILE:fflight>")
+fflight_test(test_client test_client.cpp LIBS fflight_test_server ENV "FFLIGHT=$<TARGET_FILE:fflight>")
 add_dependencies(test_client fflightd fflight)
 # The options tables of both programs and the dispatcher, without a server.
 fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_lib)
@@ -76,6 +88,6 @@ fflight_test(test_request_handler test_request_handler.cpp)
 
 # Bugs found by fuzzing and the sanitizers, as tests (and the fuzz targets:
 # corpus replays here, libFuzzer binaries with FFLIGHT_FUZZ).
-fflight_test(test_regressions test_regressions.cpp server_process.cpp LIBS fflight_client_lib)
+fflight_test(test_regressions test_regressions.cpp LIBS fflight_test_server)
 add_dependencies(test_regressions fflightd)
 add_subdirectory(fuzz)

@@ -114,8 +114,8 @@ dispatch_limits no_delay() {
 }  // namespace
 
 TEST_CASE("every accepted job completes once, with its job handed back and its colors", "[dispatcher]") {
+    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
     setup s(no_delay());
-    outcomes got;
     const std::vector<std::size_t> sizes = {1, 0, 17, 1000, 3};
     for (const std::size_t n : sizes) {
         CHECK(s.d->submit(make_job(n), got.completion()) == dispatcher::admission::accepted);
@@ -140,8 +140,8 @@ TEST_CASE("every accepted job completes once, with its job handed back and its c
 TEST_CASE("small jobs waiting behind a launch share the next ones, up to --max-batch", "[dispatcher]") {
     dispatch_limits l = no_delay();
     l.max_batch_jobs = 4;
+    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
     setup s(l);
-    outcomes got;
     s.backend->hold();
     REQUIRE(s.d->submit(make_job(5), got.completion()) == dispatcher::admission::accepted);
     s.backend->wait_running(1);
@@ -162,8 +162,8 @@ TEST_CASE("a batch stops at --max-batch-vertices; large jobs and other formats r
     dispatch_limits l = no_delay();
     l.max_batch_vertices = 100;
     l.large_job_vertices = 200;
+    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
     setup s(l);
-    outcomes got;
     s.backend->hold();
     REQUIRE(s.d->submit(make_job(1), got.completion()) == dispatcher::admission::accepted);
     s.backend->wait_running(1);
@@ -183,8 +183,8 @@ TEST_CASE("a small job waits up to --max-queue-delay-us for company", "[dispatch
     dispatch_limits l;
     l.max_queue_delay = std::chrono::seconds(5);
     l.max_batch_jobs = 2;  // two make a full batch, which goes at once
+    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
     setup s(l);
-    outcomes got;
     const auto start = std::chrono::steady_clock::now();
     REQUIRE(s.d->submit(make_job(3), got.completion()) == dispatcher::admission::accepted);
     REQUIRE(s.d->submit(make_job(4), got.completion()) == dispatcher::admission::accepted);
@@ -196,8 +196,8 @@ TEST_CASE("a small job waits up to --max-queue-delay-us for company", "[dispatch
 TEST_CASE("past --max-queue a job is busy, and its completion never runs", "[dispatcher]") {
     dispatch_limits l = no_delay();
     l.max_queued_jobs = 2;
+    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
     setup s(l);
-    outcomes got;
     std::atomic<int> refused_ran{0};
     s.backend->hold();
     REQUIRE(s.d->submit(make_job(1), got.completion()) == dispatcher::admission::accepted);
@@ -216,8 +216,8 @@ TEST_CASE("past --max-queue a job is busy, and its completion never runs", "[dis
 TEST_CASE("past --max-pending-vertices a job is busy, unless nothing else is pending", "[dispatcher]") {
     dispatch_limits l = no_delay();
     l.max_pending_vertices = 100;
+    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
     setup s(l);
-    outcomes got;
     s.backend->hold();
     REQUIRE(s.d->submit(make_job(60), got.completion()) == dispatcher::admission::accepted);
     s.backend->wait_running(1);
@@ -235,8 +235,8 @@ TEST_CASE("past --max-pending-vertices a job is busy, unless nothing else is pen
 }
 
 TEST_CASE("each device runs its own launch at the same time", "[dispatcher]") {
+    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
     setup s(no_delay(), 2);
-    outcomes got;
     s.backend->hold();
     for (int i = 0; i < 2; ++i) {
         REQUIRE(s.d->submit(make_job(70000), got.completion()) == dispatcher::admission::accepted);
@@ -250,8 +250,8 @@ TEST_CASE("each device runs its own launch at the same time", "[dispatcher]") {
 
 TEST_CASE("a failed launch hands each of its jobs the error", "[dispatcher]") {
     dispatch_limits l = no_delay();
+    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
     setup s(l);
-    outcomes got;
     s.backend->fail();
     s.backend->hold();
     REQUIRE(s.d->submit(make_job(1), got.completion()) == dispatcher::admission::accepted);
@@ -268,8 +268,8 @@ TEST_CASE("a failed launch hands each of its jobs the error", "[dispatcher]") {
 }
 
 TEST_CASE("stop: accepted jobs still finish, later ones are refused as stopped", "[dispatcher]") {
+    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
     setup s(no_delay());
-    outcomes got;
     s.backend->hold();
     REQUIRE(s.d->submit(make_job(1), got.completion()) == dispatcher::admission::accepted);
     s.backend->wait_running(1);

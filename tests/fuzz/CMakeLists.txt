@@ -7,7 +7,7 @@
 set(FFLIGHT_FUZZ_TARGETS fuzz_json_request fuzz_binary_request fuzz_validate)
 
 add_library(fflight_fuzz_support STATIC fuzz_support.cpp)
-target_link_libraries(fflight_fuzz_support PUBLIC fflight_core PRIVATE fflight_warnings)
+target_link_libraries(fflight_fuzz_support PUBLIC fflight_core PRIVATE fflight_warnings fflight_test_code)
 target_include_directories(fflight_fuzz_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # record_compare.hpp, the tests' whole-record comparison.
 target_include_directories(fflight_fuzz_support PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
