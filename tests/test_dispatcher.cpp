@@ -183,7 +183,7 @@ TEST_CASE("a small job waits up to --max-queue-delay-us for company", "[dispatch
     dispatch_limits l;
     l.max_queue_delay = std::chrono::seconds(5);
     l.max_batch_jobs = 2;  // two make a full batch, which goes at once
-    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
+    outcomes got;          // before the dispatcher: it outlives the worker threads that fill it
     setup s(l);
     const auto start = std::chrono::steady_clock::now();
     REQUIRE(s.d->submit(make_job(3), got.completion()) == dispatcher::admission::accepted);
