@@ -1,5 +1,6 @@
 // fflight light: a mesh file (or the demo mesh) and a scene in, the lit mesh
 // out as PLY with per-vertex colors, and optionally a picture.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -46,12 +47,28 @@ double ms_since(std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
 
-// 4 floats per vertex in [0,1] from the chosen face's colors.
-std::vector<float> colors_of(const lit_colors& c, bool back) {
-    const host_buffer& b = back && !c.back.empty() ? c.back : c.front;
+// One color of a lit_colors buffer, as a float in [0,1].
+float component(const lit_colors& c, const host_buffer& b, std::size_t i) {
+    return c.format == color_format::unorm8 ? b.as<unsigned char>()[i] / 255.0f : b.as<float>()[i];
+}
+
+// 4 floats per vertex in [0,1] from the chosen face's colors and the chosen array (--colors):
+// "sum" is what GL shows, the primary color plus the secondary one (separate specular color only;
+// GL's color sum adds RGB, clamps each channel to [0,1] and keeps the primary's alpha);
+// "primary" the primary color alone; "secondary" the secondary color (black without separate
+// specular color) with alpha 1, its own alpha being 0.
+std::vector<float> colors_of(const lit_colors& c, bool back, const std::string& which) {
+    const bool two_sided = back && !c.back.empty();
+    const host_buffer& primary = two_sided ? c.back : c.front;
+    const host_buffer& secondary = two_sided ? c.back_secondary : c.front_secondary;
+    const bool with_primary = which != "secondary";
+    const bool with_secondary = which != "primary" && !secondary.empty();
     std::vector<float> rgba(4 * c.vertex_count);
     for (std::size_t i = 0; i < rgba.size(); ++i) {
-        rgba[i] = c.format == color_format::unorm8 ? b.as<unsigned char>()[i] / 255.0f : b.as<float>()[i];
+        const bool alpha = i % 4 == 3;
+        float v = with_primary ? component(c, primary, i) : (alpha ? 1.0f : 0.0f);
+        if (with_secondary && !alpha) v += component(c, secondary, i);
+        rgba[i] = std::clamp(v, 0.0f, 1.0f);
     }
     return rgba;
 }
@@ -74,20 +91,32 @@ std::size_t send_job(connection& c, const job& j, bool binary, const std::string
 }  // namespace
 
 int light_command(int argc, char** argv) {
-    command_line cl("light", "[MESH] [--scene SCENE.json] [--server HOST:PORT] -o OUT.ply [--png OUT.png]",
-                    {{"--scene", "SCENE.json", "a job of JOB-FORMAT.md without the mesh: material, lights, ...", ""},
-                     {"--server", "HOST:PORT", "the fflightd to send the job to", "127.0.0.1:7878"},
-                     {"-o", "OUT.ply", "the lit mesh, PLY with per-vertex colors", "lit.ply"},
-                     {"--png", "OUT.png", "also a picture of the lit mesh", ""},
-                     {"--encoding", "auto|json|binary", "auto: binary above 10k vertices", "auto"},
-                     {"--face", "front|back", "the color written for two-sided scenes", "front"},
-                     {"--timeout", "DURATION", "for the whole exchange", "300"},
-                     token_file_option()},
-                    1);
+    command_line cl(
+        "light", "[MESH] [--scene SCENE.json] [--server HOST:PORT] -o OUT.ply [--png OUT.png]",
+        {{"--scene", "SCENE.json", "a job of JOB-FORMAT.md without the mesh: material, lights, ...", ""},
+         {"--server", "HOST:PORT", "the fflightd to send the job to", "127.0.0.1:7878"},
+         {"-o", "OUT.ply", "the lit mesh, PLY with per-vertex colors", "lit.ply"},
+         {"--png", "OUT.png", "also a picture of the lit mesh", ""},
+         {"--encoding", "auto|json|binary", "auto: binary above 10k vertices", "auto"},
+         {"--face", "front|back", "the face whose colors are written (back: two-sided scenes only)", "front"},
+         {"--colors", "sum|primary|secondary",
+          "the colors written: sum is what GL shows (primary + secondary, clamped, for "
+          "separate_specular_color scenes; the primary alone otherwise), primary or secondary "
+          "one array alone (secondary with alpha 1)",
+          "sum"},
+         {"--timeout", "DURATION", "for the whole exchange", "300"},
+         token_file_option()},
+        1);
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string encoding = cl.get("--encoding");
     if (encoding != "auto" && encoding != "json" && encoding != "binary") {
         throw usage_error("light: --encoding: '" + encoding + "' is not auto, json or binary");
+    }
+    const std::string face = cl.get("--face");
+    if (face != "front" && face != "back") throw usage_error("light: --face: '" + face + "' is not front or back");
+    const std::string which = cl.get("--colors");
+    if (which != "sum" && which != "primary" && which != "secondary") {
+        throw usage_error("light: --colors: '" + which + "' is not sum, primary or secondary");
     }
     const auto timeout = cl.timeout("--timeout");
     const bool tty = progress_bar::stderr_is_terminal();
@@ -122,7 +151,7 @@ int light_command(int argc, char** argv) {
                   << (r.field.empty() ? "" : " at " + r.field) << ": " << r.message << "\n";
         return 1;
     }
-    const std::vector<float> rgba = colors_of(*r.colors, cl.get("--face") == "back");
+    const std::vector<float> rgba = colors_of(*r.colors, face == "back", which);
     write_ply(cl.get("-o"), geometry, rgba.data());
     if (cl.has("--png")) write_png(cl.get("--png"), geometry, rgba.data());
 

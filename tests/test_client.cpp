@@ -36,7 +36,9 @@
 #include "connection.hpp"
 #include "demo_mesh.hpp"
 #include "fflight/job_codec.hpp"
+#include "fflight/reference.hpp"
 #include "histogram.hpp"
+#include "job_builder.hpp"
 #include "mesh_io.hpp"
 #include "ply.hpp"
 #include "server_process.hpp"
@@ -481,6 +483,91 @@ TEST_CASE("fflight light --scene: one red directional light and no ambient light
     CHECK_FALSE(green_or_blue);
     // The +z face: diffuse 0.8 × n·l 0.8.
     CHECK(red == Approx(std::round(0.64f * 255.0f) / 255.0f));
+}
+
+float max_abs(const glm::vec4& d) { return std::max({std::abs(d.r), std::abs(d.g), std::abs(d.b), std::abs(d.a)}); }
+
+// The CPU reference's colors of `mesh` lit by `s`: the array `which` of fflight light --colors,
+// 4 floats per vertex.
+std::vector<glm::vec4> reference_colors(const client::triangle_mesh& mesh, const scene& s, const std::string& which) {
+    scene plain = s;
+    plain.output.format = color_format::float32;
+    const job j = client::make_job(mesh, plain);
+    lit_colors out = lit_colors::allocate(j.scene, j.mesh.vertex_count);
+    reference_light(j, out);
+    REQUIRE_FALSE(out.front_secondary.empty());
+    std::vector<glm::vec4> colors(mesh.vertex_count());
+    for (std::size_t v = 0; v < colors.size(); ++v) {
+        const float* p = out.front.as<float>() + 4 * v;
+        const float* q = out.front_secondary.as<float>() + 4 * v;
+        const glm::vec4 primary(p[0], p[1], p[2], p[3]), secondary(q[0], q[1], q[2], 1.0f);
+        if (which == "primary") colors[v] = primary;
+        if (which == "secondary") colors[v] = secondary;
+        if (which == "sum") colors[v] = glm::clamp(primary + glm::vec4(glm::vec3(secondary), 0.0f), 0.0f, 1.0f);
+    }
+    return colors;
+}
+
+TEST_CASE("fflight light: separate specular color writes primary + secondary, or the array asked for", "[client]") {
+    server_process s = server_process::start();
+    temp_dir dir("fflight_client");
+    write_file(dir.file("cube.obj"), cube_obj());
+    const client::triangle_mesh mesh = client::load_mesh(dir.file("cube.obj"));
+    for (const std::string format : {"float32", "unorm8"}) {
+        // A white highlight on a red face: the sum saturates red and brightens green and blue.
+        const std::string text = R"({"lights": [{"specular": [1, 1, 1, 1], "position": [0, 0.6, 0.8, 0]}],
+            "material": {"front": {"diffuse": [0.7, 0.1, 0.1, 1], "specular": [0.9, 0.9, 0.9, 1],
+                                   "shininess": 8}},
+            "light_model": {"color_control": "separate_specular_color"},
+            "output": {"format": ")" +
+                                 format + R"("}})";
+        write_file(dir.file("spec.json"), text);
+        const scene sc = decode_scene(text);
+        REQUIRE(sc.has_secondary());
+        const std::vector<glm::vec4> sum = reference_colors(mesh, sc, "sum");
+        const std::vector<glm::vec4> primary = reference_colors(mesh, sc, "primary");
+        for (const std::string encoding : {"json", "binary"}) {
+            for (const std::string which : {"", "sum", "primary", "secondary"}) {
+                const std::string ply = dir.file("spec.ply");
+                std::vector<std::string> args{"light",      dir.file("cube.obj"),
+                                              "--scene",    dir.file("spec.json"),
+                                              "--server",   s.address().to_string(),
+                                              "--encoding", encoding,
+                                              "-o",         ply};
+                if (!which.empty()) args.insert(args.end(), {"--colors", which});
+                const run_result r = run_fflight(args);
+                INFO(format << " " << encoding << "\n" << r);
+                REQUIRE(r.status == 0);
+                const client::triangle_mesh lit = client::read_ply(ply);
+                REQUIRE(lit.colors.size() == mesh.vertex_count());
+                const std::vector<glm::vec4> expected = reference_colors(mesh, sc, which.empty() ? "sum" : which);
+                // 8 bits in the PLY; with unorm8 responses primary and secondary are rounded apart.
+                float worst = 0.0f;
+                bool differs_from_primary = false;
+                for (std::size_t v = 0; v < expected.size(); ++v) {
+                    worst = std::max(worst, max_abs((lit.colors[v] - expected[v])));
+                    differs_from_primary |= max_abs((lit.colors[v] - primary[v])) > 10.0f / 255.0f;
+                }
+                CHECK(worst * 255.0f <= 1.5f);
+                CHECK(differs_from_primary == (which != "primary"));
+            }
+        }
+        // The reference's sum differs from its primary somewhere (the test means something).
+        bool any = false;
+        for (std::size_t v = 0; v < sum.size(); ++v) any |= sum[v] != primary[v];
+        CHECK(any);
+    }
+}
+
+TEST_CASE("fflight light: --face and --colors accept only their values", "[client]") {
+    for (const auto& [option, value] :
+         {std::pair<std::string, std::string>{"--face", "sideways"}, {"--colors", "both"}}) {
+        const run_result r = run_fflight({"light", option, value, "-o", "/nonexistent/x.ply"});
+        INFO(r);
+        CHECK(r.status == 2);
+        CHECK(contains(r.err, option));
+        CHECK(contains(r.err, value));
+    }
 }
 
 TEST_CASE("fflight light --scene: an invalid field names itself and fails", "[client]") {
