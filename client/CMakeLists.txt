@@ -21,7 +21,8 @@ add_library(fflight_client_lib STATIC
     progress.cpp
     reply_reader.cpp
     request_template.cpp
-    verify_cmd.cpp)
+    verify_cmd.cpp
+    vertex_normals.cpp)
 target_include_directories(fflight_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fflight_client_lib
     PUBLIC fflight_core Boost::headers

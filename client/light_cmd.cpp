@@ -104,6 +104,10 @@ int light_command(int argc, char** argv) {
           "separate_specular_color scenes; the primary alone otherwise), primary or secondary "
           "one array alone (secondary with alpha 1)",
           "sum"},
+         {"--crease-angle", "DEG",
+          "for a mesh file without normals: a face adds to a vertex's normal only if its normal is "
+          "within DEG degrees of the vertex's own face's (sharper edges stay hard); 180: smooth everywhere",
+          "180"},
          {"--timeout", "DURATION", "for the whole exchange", "300"},
          token_file_option()},
         1);
@@ -118,13 +122,17 @@ int light_command(int argc, char** argv) {
     if (which != "sum" && which != "primary" && which != "secondary") {
         throw usage_error("light: --colors: '" + which + "' is not sum, primary or secondary");
     }
+    const double crease = cl.number("--crease-angle");
+    if (!(crease >= 0.0 && crease <= 180.0)) {
+        throw usage_error("light: --crease-angle: '" + cl.get("--crease-angle") + "' is not in [0, 180] degrees");
+    }
     const auto timeout = cl.timeout("--timeout");
     const bool tty = progress_bar::stderr_is_terminal();
     const std::string token = read_token(cl);
 
     const auto t0 = std::chrono::steady_clock::now();
     const std::string mesh_name = cl.positional().empty() ? "the demo mesh" : cl.positional()[0];
-    const triangle_mesh geometry = cl.positional().empty() ? demo_mesh() : load_mesh(cl.positional()[0]);
+    const triangle_mesh geometry = cl.positional().empty() ? demo_mesh() : load_mesh(cl.positional()[0], crease);
     const scene s = cl.has("--scene") ? read_scene(cl.get("--scene")) : default_scene(geometry);
     const job j = make_job(geometry, s);
     const double load_ms = ms_since(t0);

@@ -1,8 +1,12 @@
 // Loading model files through assimp into one merged, world-space triangle mesh.
 #include "mesh_io.hpp"
 
+#include "vertex_normals.hpp"
+
 #include <filesystem>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -36,70 +40,89 @@ glm::vec3 safe_normalize(const glm::vec3& v) {
 }
 
 bool has_triangles(const aiMesh& m) { return (m.mPrimitiveTypes & aiPrimitiveType_TRIANGLE) != 0; }
+bool only_points(const aiMesh& m) { return m.mPrimitiveTypes == aiPrimitiveType_POINT; }
 
-void append_mesh(triangle_mesh& out, const aiMesh& in, const glm::mat4& world, bool with_colors) {
-    if (!in.HasNormals()) throw std::runtime_error("mesh '" + std::string(in.mName.C_Str()) + "' has no normals");
+// What the file's meshes are taken as: its triangles, or, when it has none, its points.
+enum class taking { triangles, points };
+
+bool taken(const aiMesh& m, taking what) { return what == taking::triangles ? has_triangles(m) : only_points(m); }
+
+// The merged mesh and which of its vertices came without a normal.
+struct loaded {
+    triangle_mesh mesh;
+    std::vector<bool> missing_normal;
+};
+
+void append_mesh(loaded& out, const aiMesh& in, const glm::mat4& world, bool with_colors) {
     const glm::mat3 normal_matrix = glm::inverseTranspose(glm::mat3(world));
     // A mirroring transform turns counter-clockwise triangles clockwise: swap two corners so
     // the front faces stay the ones the normals point out of.
     const bool mirrored = glm::determinant(glm::mat3(world)) < 0.0f;
-    const auto base = static_cast<std::uint32_t>(out.positions.size());
+    triangle_mesh& mesh = out.mesh;
+    const auto base = static_cast<std::uint32_t>(mesh.positions.size());
     for (unsigned i = 0; i < in.mNumVertices; ++i) {
-        out.positions.push_back(glm::vec3(world * glm::vec4(to_glm(in.mVertices[i]), 1.0f)));
-        out.normals.push_back(safe_normalize(normal_matrix * to_glm(in.mNormals[i])));
-        if (with_colors) out.colors.push_back(in.HasVertexColors(0) ? to_glm(in.mColors[0][i]) : glm::vec4(1.0f));
+        mesh.positions.push_back(glm::vec3(world * glm::vec4(to_glm(in.mVertices[i]), 1.0f)));
+        mesh.normals.push_back(in.HasNormals() ? safe_normalize(normal_matrix * to_glm(in.mNormals[i])) : glm::vec3(0));
+        out.missing_normal.push_back(!in.HasNormals());
+        if (with_colors) mesh.colors.push_back(in.HasVertexColors(0) ? to_glm(in.mColors[0][i]) : glm::vec4(1.0f));
     }
     for (unsigned f = 0; f < in.mNumFaces; ++f) {
         const aiFace& face = in.mFaces[f];
         if (face.mNumIndices != 3) continue;
-        out.indices.push_back(base + face.mIndices[0]);
-        out.indices.push_back(base + face.mIndices[mirrored ? 2 : 1]);
-        out.indices.push_back(base + face.mIndices[mirrored ? 1 : 2]);
+        mesh.indices.push_back(base + face.mIndices[0]);
+        mesh.indices.push_back(base + face.mIndices[mirrored ? 2 : 1]);
+        mesh.indices.push_back(base + face.mIndices[mirrored ? 1 : 2]);
     }
 }
 
-void append_node(triangle_mesh& out, const aiScene& scene, const aiNode& node, const glm::mat4& parent,
-                 bool with_colors) {
+void append_node(loaded& out, const aiScene& scene, const aiNode& node, const glm::mat4& parent, bool with_colors,
+                 taking what) {
     const glm::mat4 world = parent * to_glm(node.mTransformation);
     for (unsigned i = 0; i < node.mNumMeshes; ++i) {
         const aiMesh& m = *scene.mMeshes[node.mMeshes[i]];
-        if (has_triangles(m)) append_mesh(out, m, world, with_colors);
+        if (taken(m, what)) append_mesh(out, m, world, with_colors);
     }
-    for (unsigned i = 0; i < node.mNumChildren; ++i) append_node(out, scene, *node.mChildren[i], world, with_colors);
+    for (unsigned i = 0; i < node.mNumChildren; ++i)
+        append_node(out, scene, *node.mChildren[i], world, with_colors, what);
 }
 
-bool any_colors(const aiScene& scene) {
+bool any(const aiScene& scene, taking what, bool (*test)(const aiMesh&)) {
     for (unsigned i = 0; i < scene.mNumMeshes; ++i)
-        if (has_triangles(*scene.mMeshes[i]) && scene.mMeshes[i]->HasVertexColors(0)) return true;
+        if (taken(*scene.mMeshes[i], what) && test(*scene.mMeshes[i])) return true;
     return false;
 }
 
 }  // namespace
 
-triangle_mesh load_mesh(const std::string& path) {
+triangle_mesh load_mesh(const std::string& path, double crease_angle_deg) {
     const std::string context = "cannot read " + path;
     // Checked first: assimp's own message for a missing file is vaguer.
     if (!std::filesystem::exists(path)) throw std::runtime_error(context + ": no such file");
     if (std::filesystem::is_directory(path)) throw std::runtime_error(context + ": a directory");
     Assimp::Importer importer;
-    // SortByPType splits off points and lines, which append_node then leaves out: they have no
-    // surface to light. GenSmoothNormals only fills in meshes without normals. JoinIdentical-
-    // Vertices merges the per-corner copies that OBJ and friends produce: each vertex is lit once.
-    const unsigned flags =
-        aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_GenSmoothNormals | aiProcess_JoinIdenticalVertices;
+    // SortByPType splits off points and lines: lines are left out, points too unless the file has
+    // no triangles (a point cloud). JoinIdenticalVertices merges the per-corner copies that OBJ and
+    // friends produce: each vertex is lit once. Missing normals are computed here, not by assimp
+    // (whose GenSmoothNormals averages only over the faces that share a vertex *index*).
+    const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_JoinIdenticalVertices;
     const aiScene* scene = importer.ReadFile(path, flags);
     if (scene == nullptr || scene->mRootNode == nullptr)
         throw std::runtime_error(context + ": " + importer.GetErrorString());
 
-    triangle_mesh mesh;
-    try {
-        append_node(mesh, *scene, *scene->mRootNode, glm::mat4(1.0f), any_colors(*scene));
-    } catch (const std::runtime_error& e) {
-        throw std::runtime_error(context + ": " + e.what());
-    }
-    if (mesh.indices.empty()) throw std::runtime_error(context + ": no triangles");
-    check_mesh(mesh, context);
-    return mesh;
+    const auto has_colors = [](const aiMesh& m) { return m.HasVertexColors(0); };
+    const auto no_normals = [](const aiMesh& m) { return !m.HasNormals(); };
+    const taking what =
+        any(*scene, taking::triangles, [](const aiMesh&) { return true; }) ? taking::triangles : taking::points;
+    if (what == taking::points && !any(*scene, what, [](const aiMesh&) { return true; }))
+        throw std::runtime_error(context + ": no triangles and no points");
+    if (what == taking::points && any(*scene, what, no_normals))
+        throw std::runtime_error(context + ": a point cloud without normals (with no faces to compute them " +
+                                 "from, every point needs its normal in the file)");
+    loaded l;
+    append_node(l, *scene, *scene->mRootNode, glm::mat4(1.0f), any(*scene, what, has_colors), what);
+    if (what == taking::triangles) compute_vertex_normals(l.mesh, l.missing_normal, crease_angle_deg);
+    check_mesh(l.mesh, context);
+    return std::move(l.mesh);
 }
 
 void check_mesh(const triangle_mesh& mesh, const std::string& context) {

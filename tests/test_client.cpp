@@ -559,9 +559,9 @@ TEST_CASE("fflight light: separate specular color writes primary + secondary, or
     }
 }
 
-TEST_CASE("fflight light: --face and --colors accept only their values", "[client]") {
+TEST_CASE("fflight light: --face, --colors and --crease-angle accept only their values", "[client]") {
     for (const auto& [option, value] :
-         {std::pair<std::string, std::string>{"--face", "sideways"}, {"--colors", "both"}}) {
+         {std::pair<std::string, std::string>{"--face", "sideways"}, {"--colors", "both"}, {"--crease-angle", "200"}}) {
         const run_result r = run_fflight({"light", option, value, "-o", "/nonexistent/x.ply"});
         INFO(r);
         CHECK(r.status == 2);

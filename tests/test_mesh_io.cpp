@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -233,6 +235,115 @@ picture read_png(const std::string& path) {
     p.pixels.resize(PNG_IMAGE_SIZE(image));
     REQUIRE(png_image_finish_read(&image, nullptr, p.pixels.data(), 0, nullptr));
     return p;
+}
+
+// --- meshes without normals, in every format, against analytic normals ---
+
+// Positions and triangles (counter-clockwise seen from outside).
+struct indexed_mesh {
+    std::vector<glm::vec3> positions;
+    std::vector<std::uint32_t> indices;
+};
+
+// The 2×2×2 cube: 8 shared corners, 12 triangles.
+indexed_mesh cube_mesh() {
+    indexed_mesh m;
+    for (int i = 0; i < 8; ++i) m.positions.push_back({i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1});
+    // Each face's corners counter-clockwise from outside (bits: x 1, y 2, z 4).
+    const std::uint32_t faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& f : faces) m.indices.insert(m.indices.end(), {f[0], f[1], f[2], f[0], f[2], f[3]});
+    return m;
+}
+
+// The icosahedron subdivided `levels` times, every vertex on the unit sphere.
+indexed_mesh icosphere(int levels) {
+    const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
+    indexed_mesh m;
+    for (const glm::vec3 p : {glm::vec3(-1, t, 0),
+                              {1, t, 0},
+                              {-1, -t, 0},
+                              {1, -t, 0},
+                              {0, -1, t},
+                              {0, 1, t},
+                              {0, -1, -t},
+                              {0, 1, -t},
+                              {t, 0, -1},
+                              {t, 0, 1},
+                              {-t, 0, -1},
+                              {-t, 0, 1}})
+        m.positions.push_back(glm::normalize(p));
+    m.indices = {0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4,  11, 10, 2,  10, 7, 6, 7, 1, 8,
+                 3, 9,  4, 3, 4, 2, 3, 2, 6, 3, 6, 8,  3, 8,  9,  4, 9, 5, 2, 4,  11, 6,  2,  10, 8,  6, 7, 9, 8, 1};
+    for (int l = 0; l < levels; ++l) {
+        std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> middle;
+        const auto mid = [&](std::uint32_t a, std::uint32_t b) {
+            const auto key = std::minmax(a, b);
+            const auto [it, added] = middle.try_emplace(key, static_cast<std::uint32_t>(m.positions.size()));
+            if (added) m.positions.push_back(glm::normalize(m.positions[a] + m.positions[b]));
+            return it->second;
+        };
+        std::vector<std::uint32_t> next;
+        for (std::size_t f = 0; f < m.indices.size(); f += 3) {
+            const std::uint32_t a = m.indices[f], b = m.indices[f + 1], c = m.indices[f + 2];
+            const std::uint32_t ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+            next.insert(next.end(), {a, ab, ca, b, bc, ab, c, ca, bc, ab, bc, ca});
+        }
+        m.indices = next;
+    }
+    return m;
+}
+
+// Every triangle with its own three vertices, as files with flat or per-face data have them.
+indexed_mesh soup(const indexed_mesh& m) {
+    indexed_mesh out;
+    for (const std::uint32_t i : m.indices) {
+        out.indices.push_back(static_cast<std::uint32_t>(out.positions.size()));
+        out.positions.push_back(m.positions[i]);
+    }
+    return out;
+}
+
+std::string number(float v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
+}
+
+// `m` written without normals as `format` (obj, ply or gltf) to dir/name.format; the path.
+std::string write_without_normals(const temp_dir& dir, const std::string& name, const indexed_mesh& m,
+                                  const std::string& format) {
+    const std::string path = dir.file(name + "." + format);
+    std::string text;
+    if (format == "gltf") {
+        gltf_asset a;
+        a.positions = m.positions;
+        for (const std::uint32_t i : m.indices) a.indices.push_back(static_cast<std::uint16_t>(i));
+        a.nodes_json = R"([{"mesh":0}])";
+        a.write_gltf(path);
+        return path;
+    }
+    if (format == "ply") {
+        text = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(m.positions.size()) +
+               "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+               std::to_string(m.indices.size() / 3) + "\nproperty list uchar int vertex_indices\nend_header\n";
+    }
+    for (const glm::vec3& p : m.positions)
+        text += (format == "obj" ? "v " : "") + number(p.x) + " " + number(p.y) + " " + number(p.z) + "\n";
+    for (std::size_t f = 0; f < m.indices.size(); f += 3) {
+        const int one = format == "obj" ? 1 : 0;
+        text += format == "obj" ? "f" : "3";
+        for (int k = 0; k < 3; ++k) text += " " + std::to_string(m.indices[f + k] + one);
+        text += "\n";
+    }
+    write_file(path, text);
+    return path;
+}
+
+// The angle between two directions, in radians (accurate near 0, unlike acos of the dot).
+double angle(const glm::vec3& a, const glm::vec3& b) {
+    const glm::dvec3 x = glm::normalize(glm::dvec3(a)), y = glm::normalize(glm::dvec3(b));
+    return 2.0 * std::atan2(glm::length(x - y), glm::length(x + y));
 }
 
 template <class F>
@@ -507,4 +618,90 @@ TEST_CASE("write_png draws the lit demo mesh, framed, on a dark background", "[c
 
     const std::string nowhere = dir.file("no/such/dir/out.png");
     check_error_names([&] { write_png(nowhere, m, rgba.data()); }, nowhere);
+}
+
+TEST_CASE("computed normals: a cube's are its corner diagonals, in OBJ, PLY and glTF", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    for (const std::string format : {"obj", "ply", "gltf"}) {
+        for (const bool split : {false, true}) {
+            INFO(format << (split ? ", a vertex per triangle corner" : ", 8 shared vertices"));
+            const indexed_mesh cube = split ? soup(cube_mesh()) : cube_mesh();
+            const triangle_mesh m = load_mesh(write_without_normals(dir, "cube", cube, format));
+            CHECK(m.triangle_count() == 12);
+            check_unit_normals(m);
+            check_winding(m);
+            for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+                INFO("normal " << str(m.normals[v]) << " at " << str(m.positions[v]));
+                CHECK(near(m.normals[v], glm::normalize(m.positions[v]), 1e-6f));
+            }
+        }
+    }
+}
+
+// The largest angle between `p` (on the unit sphere) and the normal of a triangle with a corner
+// there: the triangle's plane is perpendicular to the direction of its circumcentre, so this is the
+// largest angular circumradius around p, and every positive combination of those normals (any
+// weighting) lies within it of p.
+double cone_bound(const indexed_mesh& m, const glm::vec3& p) {
+    double bound = 0.0;
+    for (std::size_t f = 0; f < m.indices.size(); f += 3) {
+        const glm::vec3 a = m.positions[m.indices[f]], b = m.positions[m.indices[f + 1]],
+                        c = m.positions[m.indices[f + 2]];
+        if (a == p || b == p || c == p) bound = std::max(bound, angle(glm::cross(b - a, c - a), p));
+    }
+    return bound;
+}
+
+TEST_CASE("computed normals: an icosphere's are radial, in OBJ, PLY and glTF", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    // The angle-weighted normal's deviation from radial is first order in the edge length (the
+    // fans of a subdivided icosahedron are not symmetric about their vertex): it halves with each
+    // subdivision, 5.2e-3 rad after 3, 6.5e-4 after 6, where the test asks < 1e-3. One adjacent
+    // face's normal (what assimp gave) is off by the circumradius, ~37.4°/2^6 = 1e-2 rad there.
+    // Every vertex must also lie within its cone bound, which holds for any weighting.
+    struct level_case {
+        int levels;
+        bool split;
+        double tight;
+    };
+    for (const level_case lc : {level_case{6, false, 1e-3}, level_case{3, true, 6e-3}}) {
+        const indexed_mesh shared = icosphere(lc.levels);
+        const indexed_mesh sphere = lc.split ? soup(shared) : shared;
+        for (const std::string format : {"obj", "ply", "gltf"}) {
+            INFO(format << ", " << lc.levels << " levels" << (lc.split ? ", a vertex per triangle corner" : ""));
+            const triangle_mesh m = load_mesh(write_without_normals(dir, "sphere", sphere, format));
+            CHECK(m.triangle_count() == sphere.indices.size() / 3);
+            check_unit_normals(m);
+            check_winding(m);
+            double worst = 0.0;
+            for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+                const double off = angle(m.normals[v], m.positions[v]);
+                worst = std::max(worst, off);
+                if (lc.levels <= 3) CHECK(off <= cone_bound(shared, m.positions[v]) + 1e-6);
+            }
+            CHECK(worst < lc.tight);
+        }
+    }
+}
+
+TEST_CASE("computed normals: a crease angle keeps a cube's edges hard and a sphere smooth", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    for (const std::string format : {"obj", "ply", "gltf"}) {
+        INFO(format);
+        const triangle_mesh m = load_mesh(write_without_normals(dir, "cube", cube_mesh(), format), 45.0);
+        CHECK(m.triangle_count() == 12);
+        CHECK(m.vertex_count() == 24);  // each corner split once per face
+        check_unit_normals(m);
+        for (std::size_t t = 0; t < m.triangle_count(); ++t)
+            for (int k = 0; k < 3; ++k) {
+                const glm::vec3 n = m.normals[m.indices[3 * t + k]];
+                INFO("triangle " << t << " corner " << k << " normal " << str(n));
+                CHECK(near(n, glm::normalize(face_normal(m, t)), 1e-6f));
+            }
+        // The icosphere's neighbouring faces are ~12° apart at 2 levels: 45° changes nothing there.
+        const std::string sphere = write_without_normals(dir, "sphere", icosphere(2), format);
+        const triangle_mesh smooth = load_mesh(sphere), creased = load_mesh(sphere, 45.0);
+        CHECK(creased.vertex_count() == smooth.vertex_count());
+        CHECK(creased.normals == smooth.normals);
+    }
 }
