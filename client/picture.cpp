@@ -107,6 +107,23 @@ void draw_triangle(raster& r, const screen_vertex& a, const screen_vertex& b, co
     }
 }
 
+// A point of a point cloud: a disc of `radius` pixels, z-tested, in the point's color.
+void draw_point(raster& r, const screen_vertex& s, float radius) {
+    if (s.inv_w == 0.0f || s.z < -1.0f || s.z > 1.0f) return;
+    const glm::vec3 color = s.color_over_w / s.inv_w;
+    const int x0 = std::max(0, int(std::floor(s.xy.x - radius))), x1 = std::min(r.width - 1, int(s.xy.x + radius));
+    const int y0 = std::max(0, int(std::floor(s.xy.y - radius))), y1 = std::min(r.height - 1, int(s.xy.y + radius));
+    for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) {
+            const glm::vec2 d = glm::vec2(float(x) + 0.5f, float(y) + 0.5f) - s.xy;
+            const std::size_t i = std::size_t(y) * r.width + x;
+            if (glm::dot(d, d) > radius * radius || s.z >= r.depth[i]) continue;
+            r.depth[i] = s.z;
+            r.color[i] = color;
+        }
+    }
+}
+
 raster render(const triangle_mesh& mesh, const float* rgba, int width, int height) {
     raster r(width, height);
     const glm::mat4 vp = framing_camera(mesh, float(width) / float(height));
@@ -116,6 +133,9 @@ raster render(const triangle_mesh& mesh, const float* rgba, int width, int heigh
         screen[v] = project(vp, mesh.positions[v], colors[v], width, height);
     for (std::size_t t = 0; t < mesh.triangle_count(); ++t)
         draw_triangle(r, screen[mesh.indices[3 * t]], screen[mesh.indices[3 * t + 1]], screen[mesh.indices[3 * t + 2]]);
+    // A point cloud (no triangles): its points as discs 2.5 pixels across (at the written size).
+    if (mesh.indices.empty())
+        for (const screen_vertex& s : screen) draw_point(r, s, 1.25f * supersample);
     return r;
 }
 

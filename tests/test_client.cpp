@@ -559,6 +559,36 @@ TEST_CASE("fflight light: separate specular color writes primary + secondary, or
     }
 }
 
+TEST_CASE("fflight light: a point cloud with normals is lit, one without them refused", "[client]") {
+    server_process s = server_process::start();
+    temp_dir dir("fflight_client");
+    std::string with =
+        "ply\nformat ascii 1.0\nelement vertex 6\nproperty float x\nproperty float y\nproperty float z\n"
+        "property float nx\nproperty float ny\nproperty float nz\nend_header\n";
+    std::string without = "";
+    for (const char* p : {"1 0 0", "-1 0 0", "0 1 0", "0 -1 0", "0 0 1", "0 0 -1"}) {
+        with += std::string(p) + " " + p + "\n";
+        without += std::string("v ") + p + "\n";
+    }
+    write_file(dir.file("points.ply"), with);
+    write_file(dir.file("bare.obj"), without);
+    const run_result lit = run_fflight({"light", dir.file("points.ply"), "--server", s.address().to_string(), "-o",
+                                        dir.file("lit.ply"), "--png", dir.file("lit.png")});
+    INFO(lit);
+    REQUIRE(lit.status == 0);
+    const client::triangle_mesh m = client::read_ply(dir.file("lit.ply"));
+    check_lit_ply(m, 6);
+    CHECK(m.triangle_count() == 0);
+    CHECK(has_png_signature(dir.file("lit.png")));
+
+    const run_result refused =
+        run_fflight({"light", dir.file("bare.obj"), "--server", s.address().to_string(), "-o", dir.file("bare.ply")});
+    INFO(refused);
+    CHECK(refused.status == 1);
+    CHECK(contains(refused.err, "without normals"));
+    CHECK_FALSE(fs::exists(dir.file("bare.ply")));
+}
+
 TEST_CASE("fflight light: --face, --colors and --crease-angle accept only their values", "[client]") {
     for (const auto& [option, value] :
          {std::pair<std::string, std::string>{"--face", "sideways"}, {"--colors", "both"}, {"--crease-angle", "200"}}) {

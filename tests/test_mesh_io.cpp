@@ -705,3 +705,56 @@ TEST_CASE("computed normals: a crease angle keeps a cube's edges hard and a sphe
         CHECK(creased.normals == smooth.normals);
     }
 }
+
+// The icosphere's vertices as a point cloud file (`format` ply or obj), with radial normals or none.
+std::string write_point_cloud(const temp_dir& dir, const std::string& format, bool with_normals) {
+    const indexed_mesh sphere = icosphere(1);
+    std::string text;
+    if (format == "ply") {
+        text = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(sphere.positions.size()) +
+               "\nproperty float x\nproperty float y\nproperty float z\n" +
+               (with_normals ? "property float nx\nproperty float ny\nproperty float nz\n" : "") + "end_header\n";
+    }
+    for (const glm::vec3& p : sphere.positions) {
+        const std::string xyz = number(p.x) + " " + number(p.y) + " " + number(p.z);
+        if (format == "ply") text += xyz + (with_normals ? " " + xyz : "") + "\n";
+        if (format == "obj") text += "v " + xyz + "\n" + (with_normals ? "vn " + xyz + "\n" : "");
+    }
+    const std::string path = dir.file(std::string(with_normals ? "points" : "bare") + "." + format);
+    write_file(path, text);
+    return path;
+}
+
+TEST_CASE("load_mesh reads a point cloud with normals, and refuses one without, saying so", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    for (const std::string format : {"ply", "obj"}) {
+        INFO(format);
+        const triangle_mesh m = load_mesh(write_point_cloud(dir, format, true));
+        CHECK(m.vertex_count() == icosphere(1).positions.size());
+        CHECK(m.triangle_count() == 0);
+        check_unit_normals(m);
+        for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+            INFO("normal " << str(m.normals[v]) << " at " << str(m.positions[v]));
+            CHECK(near(m.normals[v], m.positions[v], 1e-6f));  // the file's, radial
+        }
+        const std::string bare = write_point_cloud(dir, format, false);
+        check_error_names([&] { load_mesh(bare); }, bare);
+        CHECK_THROWS_WITH(load_mesh(bare), Catch::Contains("point cloud without normals"));
+    }
+}
+
+TEST_CASE("write_png draws a point cloud's points", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    const triangle_mesh m = load_mesh(write_point_cloud(dir, "ply", true));
+    std::vector<float> rgba;
+    for (std::size_t v = 0; v < m.vertex_count(); ++v) rgba.insert(rgba.end(), {1.0f, 0.0f, 0.0f, 1.0f});
+    const std::string path = dir.file("points.png");
+    write_png(path, m, rgba.data(), 320, 240);
+    const picture p = read_png(path);
+    int red = 0;
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) red += p.at(x, y) == glm::ivec3(255, 0, 0);
+    // Every point covers a few pixels wholly; some hide others.
+    CHECK(red >= int(m.vertex_count()));
+    CHECK(red < p.width * p.height / 10);  // points, not a surface
+}
