@@ -93,7 +93,12 @@ std::size_t send_job(connection& c, const job& j, bool binary, const std::string
 int light_command(int argc, char** argv) {
     command_line cl(
         "light", "[MESH] [--scene SCENE.json] [--server HOST:PORT] -o OUT.ply [--png OUT.png]",
-        {{"--scene", "SCENE.json", "a job of JOB-FORMAT.md without the mesh: material, lights, ...", ""},
+        {{"--scene", "SCENE.json",
+          "a job of JOB-FORMAT.md without the mesh: material, lights, ... It replaces the default scene "
+          "whole, its modelview included (the identity when absent: the eye at the mesh file's origin), so "
+          "the default framing (the mesh scaled to radius 1, turned, 4 units in front of the eye) applies "
+          "only without --scene. The picture is taken from the scene's eye either way",
+          ""},
          {"--server", "HOST:PORT", "the fflightd to send the job to", "127.0.0.1:7878"},
          {"-o", "OUT.ply", "the lit mesh, PLY with per-vertex colors", "lit.ply"},
          {"--png", "OUT.png", "also a picture of the lit mesh", ""},
@@ -161,7 +166,7 @@ int light_command(int argc, char** argv) {
     }
     const std::vector<float> rgba = colors_of(*r.colors, face == "back", which);
     write_ply(cl.get("-o"), geometry, rgba.data());
-    if (cl.has("--png")) write_png(cl.get("--png"), geometry, rgba.data());
+    if (cl.has("--png")) write_png(cl.get("--png"), geometry, rgba.data(), s.modelview);
 
     std::printf("lit %zu vertices of %s with %zu lights on %s (%s)\n", j.mesh.vertex_count, mesh_name.c_str(),
                 s.lights.size(), r.stats.device.c_str(), server.to_string().c_str());

@@ -1,4 +1,4 @@
-// The PNG picture: project with a framing camera, rasterize with a z-buffer at twice the
+// The PNG picture: project with the scene's camera, rasterize with a z-buffer at twice the
 // resolution (edges come out smooth after the box filter), write with libpng's simplified API
 // (no setjmp error handling to mix with C++).
 #include "picture.hpp"
@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 
 #include <png.h>
@@ -17,25 +18,27 @@ namespace {
 
 constexpr int supersample = 2;  // per axis
 constexpr glm::vec3 background{0.08f, 0.09f, 0.11f};
-constexpr float fov_y = glm::radians(35.0f);
 
-// A perspective camera from front-above, far enough that the sphere around the bounding box's
-// centre through the farthest vertex fits both the vertical and the horizontal field of view.
-glm::mat4 framing_camera(const triangle_mesh& mesh, float aspect) {
-    glm::vec3 lo(0.0f), hi(0.0f);
-    if (!mesh.positions.empty()) lo = hi = mesh.positions[0];
-    for (const glm::vec3& p : mesh.positions) lo = glm::min(lo, p), hi = glm::max(hi, p);
-    const glm::vec3 centre = 0.5f * (lo + hi);
-    float radius = 0.0f;
-    for (const glm::vec3& p : mesh.positions) radius = std::max(radius, glm::distance(p, centre));
-    if (radius <= 0.0f) radius = 1.0f;
-
-    const float half_fov = std::atan(std::tan(0.5f * fov_y) * std::min(1.0f, aspect));
-    const float distance = 1.1f * radius / std::sin(half_fov);  // 10% margin
-    const glm::vec3 eye = centre + distance * glm::normalize(glm::vec3(0.0f, 0.5f, 1.0f));
-    const glm::mat4 view = glm::lookAt(eye, centre, glm::vec3(0.0f, 1.0f, 0.0f));
-    const glm::mat4 projection = glm::perspective(fov_y, aspect, 0.5f * (distance - radius), distance + 2.0f * radius);
-    return projection * view;
+// The scene's own camera: GL's eye at the origin looking down -z once `modelview` has taken the
+// mesh to eye coordinates, with a symmetric perspective just wide enough (10% margin, at most
+// 120 degrees) for every vertex in front of the eye, near and far planes around them. Vertices
+// behind the eye are clipped; with none in front, a 90-degree view of nothing.
+glm::mat4 eye_camera(const triangle_mesh& mesh, const glm::mat4& modelview, float aspect) {
+    float tan_half = 0.0f, nearest = std::numeric_limits<float>::max(), farthest = 0.0f;
+    for (const glm::vec3& p : mesh.positions) {
+        const glm::vec4 e = modelview * glm::vec4(p, 1.0f);
+        if (e.w == 0.0f) continue;
+        const glm::vec3 q = glm::vec3(e) / e.w;
+        if (!(q.z < 0.0f)) continue;
+        const float depth = -q.z;
+        tan_half = std::max({tan_half, std::abs(q.y) / depth, std::abs(q.x) / depth / aspect});
+        nearest = std::min(nearest, depth);
+        farthest = std::max(farthest, depth);
+    }
+    if (farthest == 0.0f) return glm::perspective(glm::radians(90.0f), aspect, 0.1f, 100.0f) * modelview;
+    tan_half = std::clamp(1.1f * tan_half, 1e-3f, std::tan(glm::radians(60.0f)));
+    const float near_plane = 0.5f * nearest, far_plane = 1.5f * farthest + near_plane;
+    return glm::perspective(2.0f * std::atan(tan_half), aspect, near_plane, far_plane) * modelview;
 }
 
 std::vector<glm::vec3> vertex_colors(const triangle_mesh& mesh, const float* rgba) {
@@ -124,9 +127,9 @@ void draw_point(raster& r, const screen_vertex& s, float radius) {
     }
 }
 
-raster render(const triangle_mesh& mesh, const float* rgba, int width, int height) {
+raster render(const triangle_mesh& mesh, const float* rgba, const glm::mat4& modelview, int width, int height) {
     raster r(width, height);
-    const glm::mat4 vp = framing_camera(mesh, float(width) / float(height));
+    const glm::mat4 vp = eye_camera(mesh, modelview, float(width) / float(height));
     const std::vector<glm::vec3> colors = vertex_colors(mesh, rgba);
     std::vector<screen_vertex> screen(mesh.vertex_count());
     for (std::size_t v = 0; v < screen.size(); ++v)
@@ -169,13 +172,14 @@ void save_png(const std::string& path, int width, int height, const std::vector<
 
 }  // namespace
 
-void write_png(const std::string& path, const triangle_mesh& mesh, const float* rgba, int width, int height) {
+void write_png(const std::string& path, const triangle_mesh& mesh, const float* rgba, const glm::mat4& modelview,
+               int width, int height) {
     check_mesh(mesh, "cannot write " + path);
     constexpr int max_size = 16384;
     if (width <= 0 || height <= 0 || width > max_size || height > max_size)
         throw std::runtime_error("cannot write " + path + ": bad picture size " + std::to_string(width) + "x" +
                                  std::to_string(height));
-    const raster r = render(mesh, rgba, width * supersample, height * supersample);
+    const raster r = render(mesh, rgba, modelview, width * supersample, height * supersample);
     save_png(path, width, height, downsample(r, supersample));
 }
 

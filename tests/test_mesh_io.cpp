@@ -16,8 +16,12 @@
 #include <png.h>
 #include <catch2/catch.hpp>
 #include <glm/glm.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 
+#include "default_scene.hpp"
 #include "demo_mesh.hpp"
+#include "fflight/reference.hpp"
+#include "job_builder.hpp"
 #include "mesh_io.hpp"
 #include "picture.hpp"
 #include "ply.hpp"
@@ -594,7 +598,7 @@ TEST_CASE("write_png draws the lit demo mesh, framed, on a dark background", "[c
     const triangle_mesh m = demo_mesh();
     const std::vector<float> rgba = simple_lighting(m);
     const std::string path = dir.file("demo.png");
-    write_png(path, m, rgba.data(), 320, 240);
+    write_png(path, m, rgba.data(), default_scene(m).modelview, 320, 240);
     const picture p = read_png(path);
     CHECK(p.rgb);
     REQUIRE(p.width == 320);
@@ -617,7 +621,7 @@ TEST_CASE("write_png draws the lit demo mesh, framed, on a dark background", "[c
     CHECK(covered > p.height / 2);
 
     const std::string nowhere = dir.file("no/such/dir/out.png");
-    check_error_names([&] { write_png(nowhere, m, rgba.data()); }, nowhere);
+    check_error_names([&] { write_png(nowhere, m, rgba.data(), default_scene(m).modelview); }, nowhere);
 }
 
 TEST_CASE("computed normals: a cube's are its corner diagonals, in OBJ, PLY and glTF", "[client]") {
@@ -749,7 +753,7 @@ TEST_CASE("write_png draws a point cloud's points", "[client]") {
     std::vector<float> rgba;
     for (std::size_t v = 0; v < m.vertex_count(); ++v) rgba.insert(rgba.end(), {1.0f, 0.0f, 0.0f, 1.0f});
     const std::string path = dir.file("points.png");
-    write_png(path, m, rgba.data(), 320, 240);
+    write_png(path, m, rgba.data(), default_scene(m).modelview, 320, 240);
     const picture p = read_png(path);
     int red = 0;
     for (int y = 0; y < p.height; ++y)
@@ -757,4 +761,56 @@ TEST_CASE("write_png draws a point cloud's points", "[client]") {
     // Every point covers a few pixels wholly; some hide others.
     CHECK(red >= int(m.vertex_count()));
     CHECK(red < p.width * p.height / 10);  // points, not a surface
+}
+
+TEST_CASE("write_png takes the picture from the scene's eye: a light there makes the centre brightest", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    const indexed_mesh sphere = icosphere(4);
+    triangle_mesh m;
+    m.positions = sphere.positions;
+    m.normals = sphere.positions;
+    m.indices = sphere.indices;
+    // Turned (which a sphere's lighting does not see, but a camera in mesh coordinates would) and
+    // moved off the eye's axis, so the camera must follow the modelview to see the bright spot.
+    fflight::scene s;
+    s.modelview = glm::translate(glm::mat4(1.0f), glm::vec3(0.6f, -0.4f, -5.0f)) *
+                  glm::rotate(glm::mat4(1.0f), glm::radians(70.0f), glm::normalize(glm::vec3(1, 1, 0)));
+    fflight::light at_eye = fflight::light::gl_default(0);
+    at_eye.position = {0, 0, 0, 1};
+    at_eye.ambient = at_eye.specular = {0, 0, 0, 1};
+    s.lights = {at_eye};
+    s.light_model.ambient = {0, 0, 0, 1};
+    s.front.ambient = {0, 0, 0, 1};
+    const fflight::job j = make_job(m, s);
+    fflight::lit_colors lit = fflight::lit_colors::allocate(j.scene, j.mesh.vertex_count);
+    fflight::reference_light(j, lit);
+    const std::vector<float> rgba(lit.front.as<float>(), lit.front.as<float>() + 4 * m.vertex_count());
+
+    const std::string path = dir.file("eye.png");
+    write_png(path, m, rgba.data(), s.modelview, 320, 240);
+    const picture p = read_png(path);
+    const glm::ivec3 bg = p.at(0, 0);
+    glm::ivec2 lo(p.width, p.height), hi(-1, -1);
+    int brightest = 0;
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            if (p.at(x, y) == bg) continue;
+            lo = glm::min(lo, glm::ivec2(x, y));
+            hi = glm::max(hi, glm::ivec2(x, y));
+            brightest = std::max(brightest, p.at(x, y).r + p.at(x, y).g + p.at(x, y).b);
+        }
+    REQUIRE(hi.x > lo.x);
+    CHECK(lo.x > 0);  // framed: the whole sphere inside
+    CHECK(hi.y < p.height - 1);
+    // The pixels at the brightest value (a small plateau after 8-bit rounding): their centroid
+    // is the centre of the sphere's outline, where the nearest point to the eye faces it.
+    glm::dvec2 sum(0.0);
+    int count = 0;
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x)
+            if (p.at(x, y).r + p.at(x, y).g + p.at(x, y).b == brightest) sum += glm::dvec2(x, y), ++count;
+    const glm::dvec2 centre = 0.5 * glm::dvec2(lo + hi);
+    INFO("brightest at " << sum.x / count << ", " << sum.y / count << "; outline centre " << centre.x << ", "
+                         << centre.y << "; outline " << hi.x - lo.x << " pixels wide");
+    CHECK(glm::distance(sum / double(count), centre) < 0.03 * (hi.x - lo.x));
 }
