@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -14,8 +16,12 @@
 #include <png.h>
 #include <catch2/catch.hpp>
 #include <glm/glm.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 
+#include "default_scene.hpp"
 #include "demo_mesh.hpp"
+#include "fflight/reference.hpp"
+#include "job_builder.hpp"
 #include "mesh_io.hpp"
 #include "picture.hpp"
 #include "ply.hpp"
@@ -233,6 +239,115 @@ picture read_png(const std::string& path) {
     p.pixels.resize(PNG_IMAGE_SIZE(image));
     REQUIRE(png_image_finish_read(&image, nullptr, p.pixels.data(), 0, nullptr));
     return p;
+}
+
+// --- meshes without normals, in every format, against analytic normals ---
+
+// Positions and triangles (counter-clockwise seen from outside).
+struct indexed_mesh {
+    std::vector<glm::vec3> positions;
+    std::vector<std::uint32_t> indices;
+};
+
+// The 2×2×2 cube: 8 shared corners, 12 triangles.
+indexed_mesh cube_mesh() {
+    indexed_mesh m;
+    for (int i = 0; i < 8; ++i) m.positions.push_back({i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1});
+    // Each face's corners counter-clockwise from outside (bits: x 1, y 2, z 4).
+    const std::uint32_t faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& f : faces) m.indices.insert(m.indices.end(), {f[0], f[1], f[2], f[0], f[2], f[3]});
+    return m;
+}
+
+// The icosahedron subdivided `levels` times, every vertex on the unit sphere.
+indexed_mesh icosphere(int levels) {
+    const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
+    indexed_mesh m;
+    for (const glm::vec3 p : {glm::vec3(-1, t, 0),
+                              {1, t, 0},
+                              {-1, -t, 0},
+                              {1, -t, 0},
+                              {0, -1, t},
+                              {0, 1, t},
+                              {0, -1, -t},
+                              {0, 1, -t},
+                              {t, 0, -1},
+                              {t, 0, 1},
+                              {-t, 0, -1},
+                              {-t, 0, 1}})
+        m.positions.push_back(glm::normalize(p));
+    m.indices = {0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4,  11, 10, 2,  10, 7, 6, 7, 1, 8,
+                 3, 9,  4, 3, 4, 2, 3, 2, 6, 3, 6, 8,  3, 8,  9,  4, 9, 5, 2, 4,  11, 6,  2,  10, 8,  6, 7, 9, 8, 1};
+    for (int l = 0; l < levels; ++l) {
+        std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> middle;
+        const auto mid = [&](std::uint32_t a, std::uint32_t b) {
+            const auto key = std::minmax(a, b);
+            const auto [it, added] = middle.try_emplace(key, static_cast<std::uint32_t>(m.positions.size()));
+            if (added) m.positions.push_back(glm::normalize(m.positions[a] + m.positions[b]));
+            return it->second;
+        };
+        std::vector<std::uint32_t> next;
+        for (std::size_t f = 0; f < m.indices.size(); f += 3) {
+            const std::uint32_t a = m.indices[f], b = m.indices[f + 1], c = m.indices[f + 2];
+            const std::uint32_t ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+            next.insert(next.end(), {a, ab, ca, b, bc, ab, c, ca, bc, ab, bc, ca});
+        }
+        m.indices = next;
+    }
+    return m;
+}
+
+// Every triangle with its own three vertices, as files with flat or per-face data have them.
+indexed_mesh soup(const indexed_mesh& m) {
+    indexed_mesh out;
+    for (const std::uint32_t i : m.indices) {
+        out.indices.push_back(static_cast<std::uint32_t>(out.positions.size()));
+        out.positions.push_back(m.positions[i]);
+    }
+    return out;
+}
+
+std::string number(float v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
+}
+
+// `m` written without normals as `format` (obj, ply or gltf) to dir/name.format; the path.
+std::string write_without_normals(const temp_dir& dir, const std::string& name, const indexed_mesh& m,
+                                  const std::string& format) {
+    const std::string path = dir.file(name + "." + format);
+    std::string text;
+    if (format == "gltf") {
+        gltf_asset a;
+        a.positions = m.positions;
+        for (const std::uint32_t i : m.indices) a.indices.push_back(static_cast<std::uint16_t>(i));
+        a.nodes_json = R"([{"mesh":0}])";
+        a.write_gltf(path);
+        return path;
+    }
+    if (format == "ply") {
+        text = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(m.positions.size()) +
+               "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+               std::to_string(m.indices.size() / 3) + "\nproperty list uchar int vertex_indices\nend_header\n";
+    }
+    for (const glm::vec3& p : m.positions)
+        text += (format == "obj" ? "v " : "") + number(p.x) + " " + number(p.y) + " " + number(p.z) + "\n";
+    for (std::size_t f = 0; f < m.indices.size(); f += 3) {
+        const int one = format == "obj" ? 1 : 0;
+        text += format == "obj" ? "f" : "3";
+        for (int k = 0; k < 3; ++k) text += " " + std::to_string(m.indices[f + k] + one);
+        text += "\n";
+    }
+    write_file(path, text);
+    return path;
+}
+
+// The angle between two directions, in radians (accurate near 0, unlike acos of the dot).
+double angle(const glm::vec3& a, const glm::vec3& b) {
+    const glm::dvec3 x = glm::normalize(glm::dvec3(a)), y = glm::normalize(glm::dvec3(b));
+    return 2.0 * std::atan2(glm::length(x - y), glm::length(x + y));
 }
 
 template <class F>
@@ -483,7 +598,7 @@ TEST_CASE("write_png draws the lit demo mesh, framed, on a dark background", "[c
     const triangle_mesh m = demo_mesh();
     const std::vector<float> rgba = simple_lighting(m);
     const std::string path = dir.file("demo.png");
-    write_png(path, m, rgba.data(), 320, 240);
+    write_png(path, m, rgba.data(), default_scene(m).modelview, 320, 240);
     const picture p = read_png(path);
     CHECK(p.rgb);
     REQUIRE(p.width == 320);
@@ -506,5 +621,196 @@ TEST_CASE("write_png draws the lit demo mesh, framed, on a dark background", "[c
     CHECK(covered > p.height / 2);
 
     const std::string nowhere = dir.file("no/such/dir/out.png");
-    check_error_names([&] { write_png(nowhere, m, rgba.data()); }, nowhere);
+    check_error_names([&] { write_png(nowhere, m, rgba.data(), default_scene(m).modelview); }, nowhere);
+}
+
+TEST_CASE("computed normals: a cube's are its corner diagonals, in OBJ, PLY and glTF", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    for (const std::string format : {"obj", "ply", "gltf"}) {
+        for (const bool split : {false, true}) {
+            INFO(format << (split ? ", a vertex per triangle corner" : ", 8 shared vertices"));
+            const indexed_mesh cube = split ? soup(cube_mesh()) : cube_mesh();
+            const triangle_mesh m = load_mesh(write_without_normals(dir, "cube", cube, format));
+            CHECK(m.triangle_count() == 12);
+            check_unit_normals(m);
+            check_winding(m);
+            for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+                INFO("normal " << str(m.normals[v]) << " at " << str(m.positions[v]));
+                CHECK(near(m.normals[v], glm::normalize(m.positions[v]), 1e-6f));
+            }
+        }
+    }
+}
+
+// The largest angle between `p` (on the unit sphere) and the normal of a triangle with a corner
+// there: the triangle's plane is perpendicular to the direction of its circumcentre, so this is the
+// largest angular circumradius around p, and every positive combination of those normals (any
+// weighting) lies within it of p.
+double cone_bound(const indexed_mesh& m, const glm::vec3& p) {
+    double bound = 0.0;
+    for (std::size_t f = 0; f < m.indices.size(); f += 3) {
+        const glm::vec3 a = m.positions[m.indices[f]], b = m.positions[m.indices[f + 1]],
+                        c = m.positions[m.indices[f + 2]];
+        if (a == p || b == p || c == p) bound = std::max(bound, angle(glm::cross(b - a, c - a), p));
+    }
+    return bound;
+}
+
+TEST_CASE("computed normals: an icosphere's are radial, in OBJ, PLY and glTF", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    // The angle-weighted normal's deviation from radial is first order in the edge length (the
+    // fans of a subdivided icosahedron are not symmetric about their vertex): it halves with each
+    // subdivision, 5.2e-3 rad after 3, 6.5e-4 after 6, where the test asks < 1e-3. One adjacent
+    // face's normal (what assimp gave) is off by the circumradius, ~37.4°/2^6 = 1e-2 rad there.
+    // Every vertex must also lie within its cone bound, which holds for any weighting.
+    struct level_case {
+        int levels;
+        bool split;
+        double tight;
+    };
+    for (const level_case lc : {level_case{6, false, 1e-3}, level_case{3, true, 6e-3}}) {
+        const indexed_mesh shared = icosphere(lc.levels);
+        const indexed_mesh sphere = lc.split ? soup(shared) : shared;
+        for (const std::string format : {"obj", "ply", "gltf"}) {
+            INFO(format << ", " << lc.levels << " levels" << (lc.split ? ", a vertex per triangle corner" : ""));
+            const triangle_mesh m = load_mesh(write_without_normals(dir, "sphere", sphere, format));
+            CHECK(m.triangle_count() == sphere.indices.size() / 3);
+            check_unit_normals(m);
+            check_winding(m);
+            double worst = 0.0;
+            for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+                const double off = angle(m.normals[v], m.positions[v]);
+                worst = std::max(worst, off);
+                if (lc.levels <= 3) CHECK(off <= cone_bound(shared, m.positions[v]) + 1e-6);
+            }
+            CHECK(worst < lc.tight);
+        }
+    }
+}
+
+TEST_CASE("computed normals: a crease angle keeps a cube's edges hard and a sphere smooth", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    for (const std::string format : {"obj", "ply", "gltf"}) {
+        INFO(format);
+        const triangle_mesh m = load_mesh(write_without_normals(dir, "cube", cube_mesh(), format), 45.0);
+        CHECK(m.triangle_count() == 12);
+        CHECK(m.vertex_count() == 24);  // each corner split once per face
+        check_unit_normals(m);
+        for (std::size_t t = 0; t < m.triangle_count(); ++t)
+            for (int k = 0; k < 3; ++k) {
+                const glm::vec3 n = m.normals[m.indices[3 * t + k]];
+                INFO("triangle " << t << " corner " << k << " normal " << str(n));
+                CHECK(near(n, glm::normalize(face_normal(m, t)), 1e-6f));
+            }
+        // The icosphere's neighbouring faces are ~12° apart at 2 levels: 45° changes nothing there.
+        const std::string sphere = write_without_normals(dir, "sphere", icosphere(2), format);
+        const triangle_mesh smooth = load_mesh(sphere), creased = load_mesh(sphere, 45.0);
+        CHECK(creased.vertex_count() == smooth.vertex_count());
+        CHECK(creased.normals == smooth.normals);
+    }
+}
+
+// The icosphere's vertices as a point cloud file (`format` ply or obj), with radial normals or none.
+std::string write_point_cloud(const temp_dir& dir, const std::string& format, bool with_normals) {
+    const indexed_mesh sphere = icosphere(1);
+    std::string text;
+    if (format == "ply") {
+        text = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(sphere.positions.size()) +
+               "\nproperty float x\nproperty float y\nproperty float z\n" +
+               (with_normals ? "property float nx\nproperty float ny\nproperty float nz\n" : "") + "end_header\n";
+    }
+    for (const glm::vec3& p : sphere.positions) {
+        const std::string xyz = number(p.x) + " " + number(p.y) + " " + number(p.z);
+        if (format == "ply") text += xyz + (with_normals ? " " + xyz : "") + "\n";
+        if (format == "obj") text += "v " + xyz + "\n" + (with_normals ? "vn " + xyz + "\n" : "");
+    }
+    const std::string path = dir.file(std::string(with_normals ? "points" : "bare") + "." + format);
+    write_file(path, text);
+    return path;
+}
+
+TEST_CASE("load_mesh reads a point cloud with normals, and refuses one without, saying so", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    for (const std::string format : {"ply", "obj"}) {
+        INFO(format);
+        const triangle_mesh m = load_mesh(write_point_cloud(dir, format, true));
+        CHECK(m.vertex_count() == icosphere(1).positions.size());
+        CHECK(m.triangle_count() == 0);
+        check_unit_normals(m);
+        for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+            INFO("normal " << str(m.normals[v]) << " at " << str(m.positions[v]));
+            CHECK(near(m.normals[v], m.positions[v], 1e-6f));  // the file's, radial
+        }
+        const std::string bare = write_point_cloud(dir, format, false);
+        check_error_names([&] { load_mesh(bare); }, bare);
+        CHECK_THROWS_WITH(load_mesh(bare), Catch::Contains("point cloud without normals"));
+    }
+}
+
+TEST_CASE("write_png draws a point cloud's points", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    const triangle_mesh m = load_mesh(write_point_cloud(dir, "ply", true));
+    std::vector<float> rgba;
+    for (std::size_t v = 0; v < m.vertex_count(); ++v) rgba.insert(rgba.end(), {1.0f, 0.0f, 0.0f, 1.0f});
+    const std::string path = dir.file("points.png");
+    write_png(path, m, rgba.data(), default_scene(m).modelview, 320, 240);
+    const picture p = read_png(path);
+    int red = 0;
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) red += p.at(x, y) == glm::ivec3(255, 0, 0);
+    // Every point covers a few pixels wholly; some hide others.
+    CHECK(red >= int(m.vertex_count()));
+    CHECK(red < p.width * p.height / 10);  // points, not a surface
+}
+
+TEST_CASE("write_png takes the picture from the scene's eye: a light there makes the centre brightest", "[client]") {
+    temp_dir dir("fflight_mesh_io");
+    const indexed_mesh sphere = icosphere(4);
+    triangle_mesh m;
+    m.positions = sphere.positions;
+    m.normals = sphere.positions;
+    m.indices = sphere.indices;
+    // Turned (which a sphere's lighting does not see, but a camera in mesh coordinates would) and
+    // moved off the eye's axis, so the camera must follow the modelview to see the bright spot.
+    fflight::scene s;
+    s.modelview = glm::translate(glm::mat4(1.0f), glm::vec3(0.6f, -0.4f, -5.0f)) *
+                  glm::rotate(glm::mat4(1.0f), glm::radians(70.0f), glm::normalize(glm::vec3(1, 1, 0)));
+    fflight::light at_eye = fflight::light::gl_default(0);
+    at_eye.position = {0, 0, 0, 1};
+    at_eye.ambient = at_eye.specular = {0, 0, 0, 1};
+    s.lights = {at_eye};
+    s.light_model.ambient = {0, 0, 0, 1};
+    s.front.ambient = {0, 0, 0, 1};
+    const fflight::job j = make_job(m, s);
+    fflight::lit_colors lit = fflight::lit_colors::allocate(j.scene, j.mesh.vertex_count);
+    fflight::reference_light(j, lit);
+    const std::vector<float> rgba(lit.front.as<float>(), lit.front.as<float>() + 4 * m.vertex_count());
+
+    const std::string path = dir.file("eye.png");
+    write_png(path, m, rgba.data(), s.modelview, 320, 240);
+    const picture p = read_png(path);
+    const glm::ivec3 bg = p.at(0, 0);
+    glm::ivec2 lo(p.width, p.height), hi(-1, -1);
+    int brightest = 0;
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            if (p.at(x, y) == bg) continue;
+            lo = glm::min(lo, glm::ivec2(x, y));
+            hi = glm::max(hi, glm::ivec2(x, y));
+            brightest = std::max(brightest, p.at(x, y).r + p.at(x, y).g + p.at(x, y).b);
+        }
+    REQUIRE(hi.x > lo.x);
+    CHECK(lo.x > 0);  // framed: the whole sphere inside
+    CHECK(hi.y < p.height - 1);
+    // The pixels at the brightest value (a small plateau after 8-bit rounding): their centroid
+    // is the centre of the sphere's outline, where the nearest point to the eye faces it.
+    glm::dvec2 sum(0.0);
+    int count = 0;
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x)
+            if (p.at(x, y).r + p.at(x, y).g + p.at(x, y).b == brightest) sum += glm::dvec2(x, y), ++count;
+    const glm::dvec2 centre = 0.5 * glm::dvec2(lo + hi);
+    INFO("brightest at " << sum.x / count << ", " << sum.y / count << "; outline centre " << centre.x << ", "
+                         << centre.y << "; outline " << hi.x - lo.x << " pixels wide");
+    CHECK(glm::distance(sum / double(count), centre) < 0.03 * (hi.x - lo.x));
 }
