@@ -215,7 +215,7 @@ TEST_CASE("the engine is safe for concurrent callers through the dispatcher", "[
 }
 
 TEST_CASE("programs are built once per variant and reused", "[opencl]") {
-    opencl_engine& e = engine();
+    opencl_engine& e = engine(0, variants::specialized);
     random_scene_options o;
     for (std::uint64_t k = 0; k < 10; ++k) check_random(e, base_seed + 6000 + k, o);
     e.wait_for_builds();  // the variants these jobs asked for
@@ -232,7 +232,7 @@ TEST_CASE("the identity modelview's variants (no transform) match the reference"
     // GL's default modelview compiles the transform out (FFL_FEATURE_MODELVIEW
     // off); the same scenes with a modelview that is not the identity (a
     // uniform scale by 1 + 2^-10) keep it.
-    opencl_engine& e = engine();
+    opencl_engine& e = engine(0, variants::specialized);
     random_scene_options o;
     auto make = [&](std::uint64_t k, bool identity) {
         std::mt19937_64 rng(base_seed + 7000 + k);

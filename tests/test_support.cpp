@@ -40,14 +40,15 @@ lit_colors run_engine(compute_backend& e, job& j, std::size_t device) {
     return out;
 }
 
-opencl_engine& engine(unsigned width) {
+opencl_engine& engine(unsigned width, variants v) {
     static std::mutex mutex;
-    static std::map<unsigned, std::unique_ptr<opencl_engine>> engines;
+    static std::map<std::pair<unsigned, variants>, std::unique_ptr<opencl_engine>> engines;
     std::lock_guard lock(mutex);
-    auto& e = engines[width];
+    auto& e = engines[{width, v}];
     if (!e) {
         opencl_options o = opencl_options::from_environment();
         o.vector_width = width;
+        o.specialize = v == variants::specialized;
         e = std::make_unique<opencl_engine>(o);
     }
     return *e;

@@ -23,8 +23,18 @@ job one_vertex(const scene& s, glm::vec3 position, glm::vec3 normal, glm::vec4 c
 lit_colors run_reference(const job& j, std::vector<std::uint8_t>* ill_conditioned = nullptr);
 lit_colors run_engine(compute_backend& engine, job& j, std::size_t device = 0);
 
+// Which of lighting.cl's programs an engine runs. generic: the one variant
+// with every feature switched at run time, whatever the scene: a test checks
+// that program, and builds nothing in the background (each random scene of
+// the server's default would start a build of its own feature set: 240 for
+// the random-scene test alone, minutes of PoCL on a cold cache, most of them
+// finished after the test had run on the generic variant anyway).
+// specialized: each job's own variant, as fflightd runs by default; a test
+// waits for it (wait_for_builds) before it checks it.
+enum class variants { generic, specialized };
+
 // The engine for `width` vertices per work-item (0: the device's choice).
-opencl_engine& engine(unsigned width = 0);
+opencl_engine& engine(unsigned width = 0, variants v = variants::generic);
 
 glm::vec4 front_of(const lit_colors& c, std::size_t vertex = 0);
 glm::vec4 back_of(const lit_colors& c, std::size_t vertex = 0);
