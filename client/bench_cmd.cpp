@@ -1,5 +1,7 @@
 // fflight bench: load on one server or many (load_generator), reported as
 // text or JSON (bench_report).
+#include <iostream>
+
 #include "bench_report.hpp"
 #include "command_line.hpp"
 #include "commands.hpp"
@@ -28,6 +30,10 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     if (s.connections == 0) throw usage_error("bench: at least one connection");
     s.duration_s = std::chrono::duration<double>(cl.duration("--duration")).count();
     s.warmup_s = std::chrono::duration<double>(cl.duration("--warmup")).count();
+    if (cl.has("--warmup-requests")) {
+        s.warmup_requests = cl.count("--warmup-requests");
+        s.warmup_s = 0;
+    }
     if (cl.has("--requests")) s.requests = cl.count("--requests");
     s.timeout = cl.timeout("--timeout");
     report.encoding = cl.get("--encoding");
@@ -38,6 +44,30 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     if (format != "float32" && format != "unorm8")
         throw usage_error("bench: --format: '" + format + "' is not float32 or unorm8");
     return s;
+}
+
+// What was wrong with the run, on stderr: 0 when nothing, else 1.
+int verdict(const bench_report& report) {
+    const tally& t = report.t;
+    int status = 0;
+    const auto list = [](const std::map<std::string, std::uint64_t>& errors) {
+        std::string l;
+        for (const auto& [code, n] : errors) l += (l.empty() ? "" : ", ") + code + " " + std::to_string(n);
+        return l;
+    };
+    if (t.jobs == 0) {
+        std::cerr << "fflight bench: no job was measured\n";  // a run that measured no job proves nothing
+        status = 1;
+    }
+    if (const std::uint64_t n = t.error_count(); n > 0) {
+        std::cerr << "fflight bench: " << n << " error" << (n == 1 ? "" : "s") << " (" << list(t.errors) << ")\n";
+        status = 1;
+    }
+    if (!t.warmup_errors.empty()) {
+        std::cerr << "fflight bench: errors during the warm-up, not measured (" << list(t.warmup_errors) << ")\n";
+        status = 1;
+    }
+    return status;
 }
 
 }  // namespace
@@ -53,6 +83,7 @@ int bench_command(int argc, char** argv) {
          {"--duration", "DURATION", "how long to measure", "10"},
          {"--requests", "N", "measure N jobs instead of a duration", ""},
          {"--warmup", "DURATION", "load before measuring, not counted", "1"},
+         {"--warmup-requests", "N", "warm up by N jobs instead of a duration", ""},
          {"--vertices", "N", "vertices per job (the benchmark scene)", "1000"},
          {"--lights", "L", "lights per job", "8"},
          {"--encoding", "json|binary", "the wire encoding", "binary"},
@@ -77,7 +108,7 @@ int bench_command(int argc, char** argv) {
         report.print_json();
     else
         report.print_text();
-    return report.t.error_count() == 0 && report.t.jobs > 0 ? 0 : 1;  // a run that measured no job proves nothing
+    return verdict(report);
 }
 
 }  // namespace fflight::client

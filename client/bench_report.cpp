@@ -65,11 +65,25 @@ void bench_report::print_text() const {
                                          .c_str()
                                    : ("closed loop, concurrency " + std::to_string(settings.connections)).c_str(),
                 encoding.c_str(), vertices, lights);
-    std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors, %llu reconnects\n", seconds,
-                settings.warmup_s, static_cast<unsigned long long>(t.jobs), static_cast<unsigned long long>(errors),
+    char warmup[64];
+    if (settings.warmup_requests)
+        std::snprintf(warmup, sizeof warmup, "%llu warm-up jobs",
+                      static_cast<unsigned long long>(settings.warmup_requests));
+    else
+        std::snprintf(warmup, sizeof warmup, "%.1f s warm-up", settings.warmup_s);
+    std::printf("  %.1f s measured after %s: %llu jobs, %llu errors, %llu reconnects\n", seconds, warmup,
+                static_cast<unsigned long long>(t.jobs), static_cast<unsigned long long>(errors),
                 static_cast<unsigned long long>(t.reconnects));
     for (const auto& [code, n] : t.errors)
         std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
+    std::uint64_t warmup_errors = 0;
+    for (const auto& [code, n] : t.warmup_errors) warmup_errors += n;
+    if (warmup_errors > 0) {
+        std::printf("  warm-up (not measured): %llu jobs, %llu errors\n",
+                    static_cast<unsigned long long>(t.warmup_jobs), static_cast<unsigned long long>(warmup_errors));
+        for (const auto& [code, n] : t.warmup_errors)
+            std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
+    }
     std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n", jobs_per_s,
                 jobs_per_s * static_cast<double>(vertices) / 1e6,
                 jobs_per_s * static_cast<double>(vertices * lights) / 1e6);

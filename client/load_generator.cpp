@@ -37,8 +37,10 @@ class load_generator::impl {
     tally run(bool live) {
         live_ = live;
         start_ = clock_type::now();
-        measure_from_ = start_ + to_duration(s_.warmup_s);
-        stop_at_ = s_.requests ? clock_type::time_point::max() : measure_from_ + to_duration(s_.duration_s);
+        // Warm-up by a count: the measurement starts with job number warmup_requests (issue()).
+        measure_from_ = start_ + (s_.warmup_requests ? clock_type::duration::zero() : to_duration(s_.warmup_s));
+        stop_at_ = s_.requests || s_.warmup_requests ? clock_type::time_point::max()
+                                                     : measure_from_ + to_duration(s_.duration_s);
         for (std::size_t c = 0; c < s_.connections; ++c) {
             auto conn = std::make_shared<channel>(io_, s_.servers[c % s_.servers.size()]);
             channels_.push_back(conn);
@@ -93,14 +95,41 @@ class load_generator::impl {
         return std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(seconds));
     }
 
+    // Whether a job due at `now` is to be sent: --requests counts the jobs after the warm-up.
     bool issuing(clock_type::time_point now) const {
         if (stopping_) return false;
-        if (s_.requests) return issued_ < s_.requests + warmup_requests();
+        if (s_.requests) return measured_issued_ < s_.requests;
         return now < stop_at_;
     }
-    std::uint64_t warmup_requests() const { return 0; }
 
-    bool measured(clock_type::time_point intended) const { return intended >= measure_from_ && intended < stop_at_; }
+    // A new job's id, due at `intended`; the job numbered warmup_requests starts the measurement.
+    std::uint64_t issue(clock_type::time_point intended) {
+        const std::uint64_t id = next_id_++;
+        if (s_.warmup_requests && id == s_.warmup_requests) {
+            measure_from_ = intended;
+            if (!s_.requests) stop_at_ = intended + to_duration(s_.duration_s);
+        }
+        if (measured(id, intended)) ++measured_issued_;
+        ++issued_;
+        return id;
+    }
+
+    bool warming(std::uint64_t id, clock_type::time_point intended) const {
+        return id < s_.warmup_requests || intended < measure_from_;
+    }
+    bool measured(std::uint64_t id, clock_type::time_point intended) const {
+        return !warming(id, intended) && intended < stop_at_;
+    }
+
+    // Job `id` failed as `why`: an error of the measurement, or of the warm-up.
+    void fail(std::uint64_t id, clock_type::time_point intended, const std::string& why) {
+        if (measured(id, intended)) {
+            ++result_.errors[why];
+            ++outcomes_;
+        } else if (warming(id, intended)) {
+            ++result_.warmup_errors[why];
+        }
+    }
 
     // Whether a channel has work that a new connection would carry.
     bool wants_connection(const channel& c) const {
@@ -109,9 +138,17 @@ class load_generator::impl {
         return issuing(clock_type::now());
     }
 
-    void record(const reply_reader::reply& reply, const pending& p, clock_type::time_point now) {
-        if (!measured(p.intended)) return;
+    void record(const reply_reader::reply& reply, std::uint64_t id, const pending& p, clock_type::time_point now) {
         const response& r = reply.r;
+        if (!measured(id, p.intended)) {
+            if (!warming(id, p.intended)) return;
+            if (r.ok)
+                ++result_.warmup_jobs;
+            else
+                ++result_.warmup_errors[std::string(to_string(r.code))];
+            return;
+        }
+        ++outcomes_;
         measured_end_ = std::max(measured_end_, now);
         result_.bytes_in += reply.bytes;
         if (r.ok) {
@@ -128,7 +165,7 @@ class load_generator::impl {
     }
 
     void check_done() {
-        if (s_.requests && result_.jobs + error_count() >= s_.requests) stop();
+        if (s_.requests && outcomes_ >= s_.requests) stop();
     }
 
     std::uint64_t error_count() const { return result_.error_count(); }
@@ -145,9 +182,7 @@ class load_generator::impl {
     void lose(channel& c, std::uint64_t generation, const std::string& why) {
         if (!c.connected || c.generation != generation) return;
         c.connected = false;
-        for (const auto& [id, p] : c.in_flight) {
-            if (measured(p.intended)) ++result_.errors[why];
-        }
+        for (const auto& [id, p] : c.in_flight) fail(id, p.intended, why);
         c.in_flight.clear();
         boost::system::error_code ec;
         c.socket->close(ec);
@@ -161,9 +196,7 @@ class load_generator::impl {
         if (!c.alive) return;
         lose(c, c.generation, why);
         c.alive = false;
-        for (const auto& [id, intended] : c.queue) {
-            if (measured(intended)) ++result_.errors[why];
-        }
+        for (const auto& [id, intended] : c.queue) fail(id, intended, why);
         c.queue.clear();
         c.wakeup.cancel();
         check_done();
@@ -200,9 +233,8 @@ class load_generator::impl {
                 if (c.alive) to = &c;
             }
             if (!to) break;
-            to->queue.emplace_back(next_id_++, due);
+            to->queue.emplace_back(issue(due), due);
             to->wakeup.cancel();
-            ++issued_;
         }
         stop_issuing_ = true;
         for (auto& c : channels_) c->wakeup.cancel();
@@ -318,8 +350,7 @@ class load_generator::impl {
                 }
                 intended = clock_type::now();
                 if (!issuing(intended)) co_return true;
-                id = next_id_++;
-                ++issued_;
+                id = issue(intended);
             }
             t_.stamp(request, id);
             buffers.clear();
@@ -331,7 +362,7 @@ class load_generator::impl {
                 lose(c, generation, "connection_error");
                 co_return false;
             }
-            if (measured(intended)) result_.bytes_out += n;
+            if (measured(id, intended)) result_.bytes_out += n;
         }
         co_return false;
     }
@@ -357,9 +388,10 @@ class load_generator::impl {
                 ++result_.errors["unmatched_response"];
                 continue;
             }
+            const std::uint64_t id = it->first;
             const pending p = it->second;
             c->in_flight.erase(it);
-            record(reply, p, now);
+            record(reply, id, p, now);
             c->wakeup.cancel();
         }
         lose(*c, generation, "connection_error");
@@ -390,6 +422,7 @@ class load_generator::impl {
     std::vector<std::shared_ptr<channel>> channels_;
     clock_type::time_point start_, measure_from_, stop_at_, measured_end_{};
     std::uint64_t next_id_ = 0, issued_ = 0;
+    std::uint64_t measured_issued_ = 0, outcomes_ = 0;  // jobs of the measurement sent, and answered or failed
     bool stopping_ = false, stop_issuing_ = false, live_ = false, reported_connect_error_ = false,
          reported_reconnect_ = false;
     double cpu_seconds_ = 0, wall_seconds_ = 0;

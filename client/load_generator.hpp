@@ -37,7 +37,8 @@ struct load_settings {
     double rate = 0;
     std::size_t connections = 1;
     double duration_s = 10, warmup_s = 1;
-    std::uint64_t requests = 0;  // 0: by duration
+    std::uint64_t warmup_requests = 0;  // > 0: warm up by this many jobs instead of warmup_s
+    std::uint64_t requests = 0;         // 0: by duration; else this many jobs measured after the warm-up
     std::chrono::milliseconds timeout{30000};
 };
 
@@ -46,8 +47,10 @@ struct tally {
     histogram corrected, uncorrected;  // nanoseconds
     std::uint64_t jobs = 0, bytes_out = 0, bytes_in = 0;
     std::map<std::string, std::uint64_t> errors;
-    double queue_us = 0, compute_us = 0, batch = 0;  // sums over ok jobs
-    std::uint64_t reconnects = 0;                    // connections reopened after one failed
+    double queue_us = 0, compute_us = 0, batch = 0;      // sums over ok jobs
+    std::uint64_t reconnects = 0;                        // connections reopened after one failed
+    std::uint64_t warmup_jobs = 0;                       // answered ok during the warm-up, not measured
+    std::map<std::string, std::uint64_t> warmup_errors;  // failed during the warm-up, not measured
 
     std::uint64_t error_count() const;
 };

@@ -569,6 +569,41 @@ TEST_CASE("fflight bench against a healthy server: no errors, ordered percentile
     }
 }
 
+TEST_CASE("fflight bench --requests N measures N jobs after the warm-up", "[client][bench_requests]") {
+    server_process s = server_process::start();
+    const std::string server = s.address().to_string();
+    const double before = server_jobs(s);
+    SECTION("the default warm-up, by time") {
+        const std::uint64_t n = 50;
+        const json report = bench_json(run_fflight({"bench", "--server", server, "--requests", std::to_string(n),
+                                                    "--concurrency", "2", "--vertices", "200", "--json"}));
+        check_healthy_bench(report);
+        CHECK(report.at("jobs") == n);
+        CHECK(server_jobs(s) - before > static_cast<double>(n));  // the warm-up's jobs too
+    }
+    SECTION("a warm-up by a count") {
+        const std::uint64_t warmup = 30, n = 40;
+        const json report =
+            bench_json(run_fflight({"bench", "--server", server, "--requests", std::to_string(n), "--warmup-requests",
+                                    std::to_string(warmup), "--concurrency", "3", "--vertices", "200", "--json"}));
+        check_healthy_bench(report);
+        CHECK(report.at("jobs") == n);
+        CHECK(server_jobs(s) - before == static_cast<double>(warmup + n));
+    }
+    SECTION("a warm-up by a count before an open loop's duration") {
+        const std::uint64_t warmup = 20;
+        const double rate = 200, seconds = 1;
+        const json report =
+            bench_json(run_fflight({"bench", "--server", server, "--rate", "200", "--duration", "1",
+                                    "--warmup-requests", std::to_string(warmup), "--vertices", "200", "--json"}));
+        check_healthy_bench(report);
+        const double jobs = report.at("jobs").get<double>();
+        CHECK(jobs >= rate * seconds - 2);
+        CHECK(jobs <= rate * seconds + 2);
+        CHECK(server_jobs(s) - before == Approx(jobs + warmup).margin(2));
+    }
+}
+
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
     // Closed loop: each connection waits for its job's answer; at the end it waits --timeout
     // more, then counts the job as timed out.
