@@ -19,22 +19,26 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     load_settings s;
     s.servers = server_address::parse_list(cl.get("--server"));
     s.open_loop = cl.has("--rate");
-    if (s.open_loop && cl.has("--concurrency")) throw usage_error("bench: --rate and --concurrency exclude each other");
+    cl.exclusive("--rate", "--concurrency");
+    cl.exclusive("--requests", "--duration");
+    cl.exclusive("--warmup", "--warmup-requests");
     if (s.open_loop) {
         s.rate = cl.number("--rate");
-        if (!(s.rate > 0)) throw usage_error("bench: --rate must be positive");
-        s.connections = cl.count("--connections");
+        if (!(s.rate > 0)) throw usage_error("bench: --rate: '" + cl.get("--rate") + "' is not over zero");
+        s.connections = cl.count("--connections", 1);
     } else {
-        s.connections = cl.count("--concurrency");
+        // The closed loop keeps one job in flight per connection: --concurrency is its connections.
+        if (cl.has("--connections"))
+            throw usage_error("bench: --connections is for the open loop (--rate); the closed loop's is --concurrency");
+        s.connections = cl.count("--concurrency", 1);
     }
-    if (s.connections == 0) throw usage_error("bench: at least one connection");
-    s.duration_s = std::chrono::duration<double>(cl.duration("--duration")).count();
+    s.duration_s = std::chrono::duration<double>(cl.duration("--duration", true)).count();
     s.warmup_s = std::chrono::duration<double>(cl.duration("--warmup")).count();
     if (cl.has("--warmup-requests")) {
         s.warmup_requests = cl.count("--warmup-requests");
         s.warmup_s = 0;
     }
-    if (cl.has("--requests")) s.requests = cl.count("--requests");
+    if (cl.has("--requests")) s.requests = cl.count("--requests", 1);
     s.timeout = cl.timeout("--timeout");
     report.encoding = cl.get("--encoding");
     report.format = cl.get("--format");
@@ -95,7 +99,7 @@ int bench_command(int argc, char** argv) {
     const std::string token = read_token(cl);
     bench_report report;
     report.settings = read_settings(cl, report);
-    report.vertices = cl.count("--vertices");
+    report.vertices = cl.count("--vertices", 1);
     report.lights = cl.count("--lights");
     job j = benchmark_job(report.vertices, report.lights);
     if (report.format == "unorm8") j.scene.output.format = color_format::unorm8;

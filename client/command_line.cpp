@@ -1,5 +1,6 @@
 #include "command_line.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
@@ -72,24 +73,37 @@ double command_line::number(const std::string& name) const {
     const std::string v = get(name);
     char* end = nullptr;
     const double d = std::strtod(v.c_str(), &end);
-    if (v.empty() || *end != '\0') throw usage_error(command_ + ": " + name + ": '" + v + "' is not a number");
+    if (v.empty() || *end != '\0' || !std::isfinite(d))
+        throw usage_error(command_ + ": " + name + ": '" + v + "' is not a number");
     return d;
 }
 
-std::uint64_t command_line::count(const std::string& name) const {
+std::uint64_t command_line::count(const std::string& name, std::uint64_t at_least) const {
+    std::uint64_t n = 0;
     try {
-        return parse_size(get(name), name);  // k, M, G as fflightd reads them (fflight/units.hpp)
+        n = parse_size(get(name), name);  // k, M, G as fflightd reads them (fflight/units.hpp)
     } catch (const std::invalid_argument& e) {
         throw usage_error(command_ + ": " + e.what());
     }
+    if (n < at_least)
+        throw usage_error(command_ + ": " + name + ": '" + get(name) + "' is less than " + std::to_string(at_least));
+    return n;
 }
 
-std::chrono::microseconds command_line::duration(const std::string& name) const {
+std::chrono::microseconds command_line::duration(const std::string& name, bool positive) const {
+    std::chrono::microseconds d{};
     try {
-        return parse_duration(get(name), name);
+        d = parse_duration(get(name), name);  // refuses negative durations
     } catch (const std::invalid_argument& e) {
         throw usage_error(command_ + ": " + e.what());
     }
+    if (positive && d.count() <= 0)
+        throw usage_error(command_ + ": " + name + ": '" + get(name) + "' is no time at all");
+    return d;
+}
+
+void command_line::exclusive(const std::string& a, const std::string& b) const {
+    if (has(a) && has(b)) throw usage_error(command_ + ": " + a + " and " + b + " exclude each other");
 }
 
 std::chrono::milliseconds command_line::timeout(const std::string& name) const {

@@ -33,10 +33,14 @@ class command_line {
 
     bool has(const std::string& name) const;
     std::string get(const std::string& name) const;  // the value or the default
-    double number(const std::string& name) const;
-    std::uint64_t count(const std::string& name) const;
-    // A duration as fflightd reads one ("1.5", "500ms", "30s"; fflight/units.hpp).
-    std::chrono::microseconds duration(const std::string& name) const;
+    double number(const std::string& name) const;    // finite
+    // A count of at least `at_least` (a usage_error naming the option when below).
+    std::uint64_t count(const std::string& name, std::uint64_t at_least = 0) const;
+    // A duration as fflightd reads one ("1.5", "500ms", "30s"; fflight/units.hpp), never negative;
+    // `positive`: over zero too.
+    std::chrono::microseconds duration(const std::string& name, bool positive = false) const;
+    // Refuses `a` and `b` given together, naming both.
+    void exclusive(const std::string& a, const std::string& b) const;
     // The same, over zero and in milliseconds (a timeout of zero would fail every exchange at once).
     std::chrono::milliseconds timeout(const std::string& name) const;
     const std::vector<std::string>& positional() const { return positional_; }

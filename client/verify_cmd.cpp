@@ -40,12 +40,13 @@ int verify_command(int argc, char** argv) {
                      {"--quiet", "", "only the summary line", ""},
                      token_file_option()});
     if (!cl.parse(argc, argv, 2)) return 0;
-    const std::uint64_t seed = cl.count("--seed"), jobs = cl.count("--jobs");
+    const std::uint64_t seed = cl.count("--seed"), jobs = cl.count("--jobs", 1);
     const std::string encoding = cl.get("--encoding");
     if (encoding != "json" && encoding != "binary" && encoding != "both") {
         throw usage_error("verify: --encoding: '" + encoding + "' is not json, binary or both");
     }
     const auto timeout = cl.timeout("--timeout");
+    const std::uint64_t vertices_per_job = cl.count("--vertices", 1);
     const server_address server = server_address::parse(cl.get("--server"));
     const std::string token = read_token(cl);
     connection c = connection::open(server, std::chrono::seconds(10));
@@ -55,7 +56,7 @@ int verify_command(int argc, char** argv) {
     for (std::uint64_t k = 0; k < jobs; ++k) {
         std::mt19937_64 rng(seed + k);
         random_scene_options o;
-        o.vertices = cl.count("--vertices");
+        o.vertices = vertices_per_job;
         o.allow_unorm8 = true;
         const job j = random_job(rng, o);
         const bool binary = encoding == "binary" || (encoding == "both" && k % 2 == 1);

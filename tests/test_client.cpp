@@ -881,3 +881,45 @@ TEST_CASE("fflight usage errors exit 2 naming the culprit; --help exits 0", "[cl
     CHECK(both.status == 2);
     CHECK(contains(both.err, "--rate"));
 }
+
+TEST_CASE("fflight bench and verify refuse zero, negative and conflicting arguments, naming them",
+          "[client][usage_args]") {
+    // Nothing listens at `nowhere`: an argument that slipped through would end in a connection error (exit 1).
+    const std::string nowhere = "127.0.0.1:" + std::to_string(free_port());
+    struct refusal {
+        std::vector<std::string> args;
+        std::vector<std::string> named;  // what the message must name
+    };
+    const std::vector<refusal> refusals = {
+        {{"bench", "--duration", "0"}, {"--duration"}},
+        {{"bench", "--duration", "-1"}, {"--duration"}},
+        {{"bench", "--warmup", "-1"}, {"--warmup"}},
+        {{"bench", "--requests", "0"}, {"--requests"}},
+        {{"bench", "--requests", "-5"}, {"--requests"}},
+        {{"bench", "--rate", "0"}, {"--rate"}},
+        {{"bench", "--rate", "-10"}, {"--rate"}},
+        {{"bench", "--rate", "inf"}, {"--rate"}},
+        {{"bench", "--rate", "nan"}, {"--rate"}},
+        {{"bench", "--concurrency", "0"}, {"--concurrency"}},
+        {{"bench", "--rate", "10", "--connections", "0"}, {"--connections"}},
+        {{"bench", "--vertices", "0"}, {"--vertices"}},
+        {{"bench", "--timeout", "0"}, {"--timeout"}},
+        {{"bench", "--warmup-requests", "-1"}, {"--warmup-requests"}},
+        {{"bench", "--requests", "10", "--duration", "2"}, {"--requests", "--duration"}},
+        {{"bench", "--warmup", "1", "--warmup-requests", "10"}, {"--warmup", "--warmup-requests"}},
+        {{"bench", "--rate", "10", "--concurrency", "2"}, {"--rate", "--concurrency"}},
+        {{"bench", "--connections", "4"}, {"--connections", "--concurrency"}},
+        {{"verify", "--jobs", "0"}, {"--jobs"}},
+        {{"verify", "--vertices", "0"}, {"--vertices"}},
+        {{"verify", "--timeout", "0"}, {"--timeout"}},
+    };
+    for (const auto& [args, named] : refusals) {
+        std::vector<std::string> a = args;
+        a.insert(a.end(), {"--server", nowhere});
+        const run_result r = run_fflight(a, 30s);
+        INFO(r);
+        CHECK(r.status == 2);
+        CHECK(r.out.empty());
+        for (const auto& option : named) CHECK(contains(r.err, option));
+    }
+}
