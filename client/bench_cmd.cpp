@@ -1,5 +1,6 @@
 // fflight bench: load on one server or many (load_generator), reported as
 // text or JSON (bench_report).
+#include <cstdio>
 #include <iostream>
 
 #include "bench_report.hpp"
@@ -67,6 +68,18 @@ int verdict(const bench_report& report) {
         std::cerr << "fflight bench: " << n << " error" << (n == 1 ? "" : "s") << " (" << list(t.errors) << ")\n";
         status = 1;
     }
+    if (t.fell_behind()) {
+        char buf[256];
+        std::snprintf(buf, sizeof buf,
+                      "fflight bench: the open loop fell behind its rate: %llu of %llu jobs went out over %lld ms late "
+                      "(send lateness p99 %.1f ms, max %.1f ms)\n",
+                      static_cast<unsigned long long>(t.sent_late), static_cast<unsigned long long>(t.sent),
+                      static_cast<long long>(tally::late_after.count()),
+                      static_cast<double>(t.send_lateness.percentile(99)) / 1e6,
+                      static_cast<double>(t.send_lateness.max()) / 1e6);
+        std::cerr << buf;
+        status = 1;
+    }
     if (!t.warmup_errors.empty()) {
         std::cerr << "fflight bench: errors during the warm-up, not measured (" << list(t.warmup_errors) << ")\n";
         status = 1;
@@ -95,6 +108,11 @@ int bench_command(int argc, char** argv) {
          {"--timeout", "DURATION", "for answers still due at the end, and to reopen a failed connection", "30"},
          {"--json", "", "print the report as JSON", ""},
          token_file_option()});
+    cl.set_notes(
+        "Exit status: 0 when jobs were measured without any error; 1 when nothing was measured, when any\n"
+        "job or connection failed (connection_error counts connections refused or lost, at the start too;\n"
+        "failures during the warm-up count as well), or when an open loop fell behind its rate (over 1% of\n"
+        "its jobs sent more than 50 ms after their due time); each is said on stderr. 2 for a usage error.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string token = read_token(cl);
     bench_report report;

@@ -100,6 +100,14 @@ void bench_report::print_text() const {
             ms(u.min()), ms(u.percentile(50)), ms(u.percentile(90)), ms(u.percentile(99)), ms(u.percentile(99.9)),
             ms(u.max()));
     }
+    if (settings.open_loop) {
+        const histogram& l = t.send_lateness;
+        std::printf(
+            "  sent late (over %lld ms after due): %llu of %llu jobs, send lateness p99 %.3f ms, max %.3f ms%s\n",
+            static_cast<long long>(tally::late_after.count()), static_cast<unsigned long long>(t.sent_late),
+            static_cast<unsigned long long>(t.sent), ms(l.percentile(99)), ms(l.max()),
+            t.fell_behind() ? ": FELL BEHIND its rate" : "");
+    }
     std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n", t.queue_us / n_ok,
                 t.compute_us / n_ok, t.batch / n_ok);
     std::printf("  client: %.2f cores of CPU\n", cpu_cores);

@@ -119,6 +119,7 @@ std::string command_line::help() const {
         left.resize(std::max<std::size_t>(left.size() + 2, 28), ' ');
         h += left + o.help + (o.default_value.empty() ? "" : " (default " + o.default_value + ")") + "\n";
     }
+    if (!notes_.empty()) h += "\n" + notes_;
     return h;
 }
 

@@ -45,11 +45,13 @@ class command_line {
     std::chrono::milliseconds timeout(const std::string& name) const;
     const std::vector<std::string>& positional() const { return positional_; }
     std::string help() const;
+    // Text printed after the options in --help (exit codes, ...).
+    void set_notes(std::string text) { notes_ = std::move(text); }
 
   private:
     const option_spec* find(const std::string& name) const;
 
-    std::string command_, synopsis_;
+    std::string command_, synopsis_, notes_;
     std::vector<option_spec> options_;
     std::size_t max_positional_;
     std::map<std::string, std::string> values_;

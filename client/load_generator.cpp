@@ -277,9 +277,10 @@ class load_generator::impl {
             std::shared_ptr<tcp::socket> socket;
             const std::string error = co_await connect(*c, socket);
             if (!socket) {
-                if (!ever_connected) {  // nothing there at the start: give up at once
+                if (!ever_connected) {  // nothing there at the start: give up at once, counted
                     if (!reported_connect_error_) std::cerr << "fflight bench: " << error << "\n";
                     reported_connect_error_ = true;
+                    ++result_.errors["connection_error"];
                     retire(*c, "connection_error");
                     co_return;
                 }
@@ -341,6 +342,12 @@ class load_generator::impl {
                 }
                 std::tie(id, intended) = c.queue.front();
                 c.queue.pop_front();
+                if (measured(id, intended)) {
+                    const auto late = std::max(clock_type::now() - intended, clock_type::duration::zero());
+                    result_.send_lateness.record(static_cast<std::uint64_t>(late.count()));
+                    ++result_.sent;
+                    if (late > tally::late_after) ++result_.sent_late;
+                }
             } else {
                 if (!c.in_flight.empty()) {  // closed loop: one job at a time
                     // At the end, the answer still due is awaited by the caller, up to --timeout.

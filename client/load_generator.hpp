@@ -51,6 +51,14 @@ struct tally {
     std::uint64_t reconnects = 0;                        // connections reopened after one failed
     std::uint64_t warmup_jobs = 0;                       // answered ok during the warm-up, not measured
     std::map<std::string, std::uint64_t> warmup_errors;  // failed during the warm-up, not measured
+    // The open loop's send lateness (ns) of the measured jobs: from each one's due time to its
+    // send (the client's own delays, and a server's that does not take what was sent).
+    histogram send_lateness;
+    std::uint64_t sent = 0, sent_late = 0;  // late: over late_after
+
+    static constexpr std::chrono::milliseconds late_after{50};
+    // Whether the open loop could not keep its rate: over 1% of its jobs sent late.
+    bool fell_behind() const { return sent_late * 100 > sent; }
 
     std::uint64_t error_count() const;
 };

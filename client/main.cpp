@@ -27,7 +27,8 @@ const char* usage =
     "\n"
     "Exit status: 0 on success (light wrote its files, verify found every answer right, bench\n"
     "measured jobs without errors, health found the server ready); 1 when the command failed (an\n"
-    "error answer, a wrong color, a bench error, a server not ready, a file that cannot be read or\n"
+    "error answer, a wrong color, a bench error or connection failure, a bench that measured nothing\n"
+    "or whose open loop fell behind its rate, a server not ready, a file that cannot be read or\n"
     "written); 2 for a usage error (unknown command or option, a value refused), and for health\n"
     "when the server cannot be reached.\n";
 

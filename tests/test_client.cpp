@@ -604,6 +604,51 @@ TEST_CASE("fflight bench --requests N measures N jobs after the warm-up", "[clie
     }
 }
 
+TEST_CASE("fflight bench counts the connections it cannot open as connection_error, and fails",
+          "[client][bench_connect]") {
+    const std::string nowhere = "127.0.0.1:" + std::to_string(free_port());
+    SECTION("no server at all") {
+        for (const std::string mode : {"closed", "open"}) {
+            std::vector<std::string> args = {"bench", "--server", nowhere, "--duration",
+                                             "1",     "--warmup", "0",     "--json"};
+            const int connections = 3;
+            if (mode == "closed")
+                args.insert(args.end(), {"--concurrency", std::to_string(connections)});
+            else
+                args.insert(args.end(), {"--rate", "100", "--connections", std::to_string(connections)});
+            const run_result r = run_fflight(args, 30s);
+            INFO(r);
+            CHECK(r.status == 1);
+            CHECK(contains(r.err, "no job was measured"));
+            CHECK(contains(r.err, "connection_error"));
+            json report;
+            REQUIRE_NOTHROW(report = json::parse(r.out));
+            CHECK(report.at("jobs") == 0);
+            // One per connection; the open loop's first jobs, due before the connections failed, too.
+            const int errors = report.at("errors").value("connection_error", 0);
+            if (mode == "closed")
+                CHECK(errors == connections);
+            else
+                CHECK(errors >= connections);
+        }
+    }
+    SECTION("one of two servers down") {
+        server_process s = server_process::start();
+        const int concurrency = 4;
+        const run_result r =
+            run_fflight({"bench", "--server", s.address().to_string() + "," + nowhere, "--duration", "1", "--warmup",
+                         "0.2", "--concurrency", std::to_string(concurrency), "--vertices", "200", "--timeout", "10"},
+                        30s);
+        INFO(r);
+        CHECK(r.status == 1);
+        CHECK_FALSE(contains(r.out, " 0 errors"));
+        // Connections alternate over the servers: half of them go to the dead one.
+        CHECK(contains(r.out, "connection_error: " + std::to_string(concurrency / 2)));
+        CHECK(contains(r.err, "connection_error " + std::to_string(concurrency / 2)));
+        CHECK(contains(r.err, "connect " + nowhere));
+    }
+}
+
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
     // Closed loop: each connection waits for its job's answer; at the end it waits --timeout
     // more, then counts the job as timed out.
@@ -821,7 +866,13 @@ TEST_CASE("open-loop latency is corrected for the jobs a stalled server keeps fr
     s.signal(SIGSTOP);
     std::this_thread::sleep_for(stall);
     s.signal(SIGCONT);
-    const json report = bench_json(running.get());
+    const run_result r = running.get();
+    INFO(r);
+    // The jobs the stopped server kept from being sent went out late: the run says it fell behind.
+    CHECK(r.status == 1);
+    CHECK(contains(r.err, "fell behind its rate"));
+    json report;
+    REQUIRE_NOTHROW(report = json::parse(r.out));
     check_healthy_bench(report);
 
     INFO("corrected: " << report.at("latency_ms").dump()
