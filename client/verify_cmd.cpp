@@ -2,6 +2,7 @@
 // to a server and compared with the local CPU reference.
 #include <cstdio>
 #include <iostream>
+#include <map>
 #include <random>
 
 #include "command_line.hpp"
@@ -52,7 +53,9 @@ int verify_command(int argc, char** argv) {
     connection c = connection::open(server, std::chrono::seconds(10));
 
     float worst = 0.0f;
-    std::size_t vertices = 0, skipped = 0, failures = 0;
+    std::size_t vertices = 0, skipped = 0, checked = 0, wrong = 0, misrouted = 0;
+    // The jobs the server refused, by error code: how many, and the first one's field and message.
+    std::map<std::string, std::pair<std::size_t, std::string>> refused;
     for (std::uint64_t k = 0; k < jobs; ++k) {
         std::mt19937_64 rng(seed + k);
         random_scene_options o;
@@ -72,32 +75,46 @@ int verify_command(int argc, char** argv) {
         reference_light(j, expected, &ill);
         const float tolerance = j.scene.output.format == color_format::unorm8 ? 1.0f : color_tolerance;
         std::string verdict;
-        if (!r.ok || !r.colors || r.id != id) {
-            verdict = "FAILED: " + (r.ok ? std::string("response for another id ") + r.id
-                                         : std::string(to_string(r.code)) + " " + r.field + ": " + r.message);
-            ++failures;
+        if (!r.ok) {
+            const std::string why = (r.field.empty() ? "" : r.field + ": ") + r.message;
+            verdict = "FAILED: " + std::string(to_string(r.code)) + " " + why;
+            auto& [n, first] = refused[std::string(to_string(r.code))];
+            if (n++ == 0) first = why;
+        } else if (!r.colors || r.id != id) {
+            verdict = "FAILED: " + (r.colors ? "response for another id " + r.id : std::string("no colors"));
+            ++misrouted;
         } else {
             const color_difference d = compare(expected, *r.colors, &ill);
             const bool ok = d.within(tolerance);
-            failures += ok ? 0 : 1;
+            ++checked;
+            vertices += j.mesh.vertex_count;
+            wrong += ok ? 0 : 1;
             if (j.scene.output.format == color_format::float32) worst = std::max(worst, d.worst);
             skipped += d.skipped;
             char buf[64];
             std::snprintf(buf, sizeof buf, "%s worst %.3g", ok ? "ok" : "FAILED:", d.worst);
             verdict = buf + std::string(ok ? "" : " (" + d.describe() + ")");
         }
-        vertices += j.mesh.vertex_count;
         if (!cl.has("--quiet")) {
             std::printf("job %llu (seed %llu, %s, %s): %s\n", static_cast<unsigned long long>(k),
                         static_cast<unsigned long long>(seed + k), binary ? "binary" : "json",
                         describe(j.scene).c_str(), verdict.c_str());
         }
     }
+    // What failed, in the summary line itself (all that --quiet prints).
+    std::string failed;
+    const auto add = [&failed](const std::string& what) { failed += (failed.empty() ? "" : "; ") + what; };
+    if (wrong > 0) add(std::to_string(wrong) + " with wrong colors");
+    for (const auto& [code, refusal] : refused)
+        add(std::to_string(refusal.first) + " refused as " + code + " (" + refusal.second + ")");
+    if (misrouted > 0) add(std::to_string(misrouted) + " answered for another id or without colors");
+    if (checked == 0) add("no job checked");
     std::printf(
-        "verify %s: %llu jobs, %zu vertices (%zu ill-conditioned skipped), worst difference %.3g, tolerance %.0e: %s\n",
-        server.to_string().c_str(), static_cast<unsigned long long>(jobs), vertices, skipped, worst,
-        static_cast<double>(color_tolerance), failures == 0 ? "PASS" : "FAIL");
-    return failures == 0 ? 0 : 1;
+        "verify %s: %llu jobs, %zu checked, %zu vertices checked (%zu ill-conditioned skipped), worst difference %.3g, "
+        "tolerance %.0e: %s\n",
+        server.to_string().c_str(), static_cast<unsigned long long>(jobs), checked, vertices, skipped, worst,
+        static_cast<double>(color_tolerance), failed.empty() ? "PASS" : ("FAIL: " + failed).c_str());
+    return failed.empty() ? 0 : 1;
 }
 
 }  // namespace fflight::client
