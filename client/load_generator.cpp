@@ -174,6 +174,7 @@ class load_generator::impl {
         if (stopping_) return;
         stopping_ = true;
         for (auto& c : channels_) c->wakeup.cancel();
+        progress_timer_.cancel();  // not a second's idle before the run returns
     }
 
     // The connection `generation` of `c` has failed (or timed out): its jobs
@@ -405,7 +406,7 @@ class load_generator::impl {
     }
 
     asio::awaitable<void> report_progress() {
-        asio::steady_timer timer(io_);
+        asio::steady_timer& timer = progress_timer_;
         std::uint64_t last_jobs = 0;
         for (int second = 1; !stopping_; ++second) {
             timer.expires_at(start_ + std::chrono::seconds(second));
@@ -426,6 +427,7 @@ class load_generator::impl {
     load_settings s_;
     request_template t_;
     asio::io_context io_{1};
+    asio::steady_timer progress_timer_{io_};
     std::vector<std::shared_ptr<channel>> channels_;
     clock_type::time_point start_, measure_from_, stop_at_, measured_end_{};
     std::uint64_t next_id_ = 0, issued_ = 0;

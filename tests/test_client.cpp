@@ -681,6 +681,23 @@ TEST_CASE("fflight bench counts the connections it cannot open as connection_err
     }
 }
 
+TEST_CASE("fflight bench ends with its last answer, not idling to the next second", "[client][bench_prompt]") {
+    // The progress timer ticked each whole second from the start and the run waited for it: every
+    // run lasted at least a second. 20 jobs take some milliseconds; the best of three runs, process
+    // start included, well under a second leaves a loaded machine plenty of room.
+    server_process s = server_process::start();
+    auto best = std::chrono::steady_clock::duration::max();
+    for (int run = 0; run < 3; ++run) {
+        const auto start = std::chrono::steady_clock::now();
+        const run_result r = run_fflight({"bench", "--server", s.address().to_string(), "--requests", "20", "--warmup",
+                                          "0", "--concurrency", "2", "--vertices", "200", "--json"});
+        best = std::min(best, std::chrono::steady_clock::now() - start);
+        check_healthy_bench(bench_json(r));
+    }
+    INFO("the best of three runs took " << std::chrono::duration<double>(best).count() << " s");
+    CHECK(best < 900ms);
+}
+
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
     // Closed loop: each connection waits for its job's answer; at the end it waits --timeout
     // more, then counts the job as timed out.
