@@ -55,9 +55,13 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
 int verdict(const bench_report& report) {
     const tally& t = report.t;
     int status = 0;
-    const auto list = [](const std::map<std::string, std::uint64_t>& errors) {
+    // "code n", with the server's message for its error codes: "unauthorized 3: token: ...".
+    const auto list = [&t](const std::map<std::string, std::uint64_t>& errors) {
         std::string l;
-        for (const auto& [code, n] : errors) l += (l.empty() ? "" : ", ") + code + " " + std::to_string(n);
+        for (const auto& [code, n] : errors) {
+            l += (l.empty() ? "" : ", ") + code + " " + std::to_string(n);
+            if (const auto m = t.error_messages.find(code); m != t.error_messages.end()) l += ": " + m->second;
+        }
         return l;
     };
     if (t.jobs == 0) {

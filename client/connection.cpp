@@ -72,6 +72,7 @@ std::string server_address::to_string() const {
 
 connection::connection(connection&& other) noexcept
     : fd_(std::exchange(other.fd_, -1)),
+      peer_(std::move(other.peer_)),
       buffer_(std::move(other.buffer_)),
       begin_(std::exchange(other.begin_, 0)),
       end_(std::exchange(other.end_, 0)) {}
@@ -80,6 +81,7 @@ connection& connection::operator=(connection&& other) noexcept {
     if (this != &other) {
         close();
         fd_ = std::exchange(other.fd_, -1);
+        peer_ = std::move(other.peer_);
         buffer_ = std::move(other.buffer_);
         begin_ = std::exchange(other.begin_, 0);
         end_ = std::exchange(other.end_, 0);
@@ -128,6 +130,7 @@ connection connection::open(const server_address& address, std::chrono::millisec
             const int one = 1;
             ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
             connection c(fd);
+            c.peer_ = address.to_string();
             c.buffer_.resize(1 << 16);
             return c;
         }
@@ -287,8 +290,20 @@ raw_message connection::receive_raw(std::chrono::milliseconds timeout, const pro
 
 response connection::receive(std::chrono::milliseconds timeout, const progress& on_progress) {
     raw_message m = receive_raw(timeout, on_progress);
-    if (m.encoding == wire_encoding::json) return decode_json_response(m.text);
-    return decode_binary_response(m.text, std::move(m.colors));
+    try {
+        if (m.encoding == wire_encoding::json) return decode_json_response(m.text);
+        return decode_binary_response(m.text, std::move(m.colors));
+    } catch (const error& e) {
+        throw std::runtime_error(not_fflight(peer_.empty() ? "the server" : peer_, m.text) + ": " + e.what());
+    }
+}
+
+std::string not_fflight(const std::string& peer, std::string_view answer) {
+    std::string shown;
+    for (const char ch : answer.substr(0, 60)) shown += ch >= ' ' && ch < 127 ? ch : '?';
+    while (!shown.empty() && shown.back() == '?') shown.pop_back();  // a line's '\r'
+    return peer + " does not speak fflight's protocol (it answered \"" + shown +
+           (answer.size() > 60 ? "...\")" : "\")");
 }
 
 bool connection::closed_by_peer(std::chrono::milliseconds timeout) {

@@ -56,6 +56,8 @@ class connection {
 
     // Reads one message; throws std::runtime_error on timeout or a closed stream.
     raw_message receive_raw(std::chrono::milliseconds timeout, const progress& on_progress = {});
+    // The same, decoded; an answer that is not fflight's throws std::runtime_error saying
+    // "HOST:PORT does not speak fflight's protocol".
     response receive(std::chrono::milliseconds timeout, const progress& on_progress = {});
 
     // Whether the server closed the stream (a read returns end of file within `timeout`).
@@ -73,9 +75,13 @@ class connection {
                     std::size_t done = 0, std::size_t total = 0);
 
     int fd_ = -1;
+    std::string peer_;  // HOST:PORT, for messages
     std::vector<char> buffer_;
     std::size_t begin_ = 0, end_ = 0;
 };
+
+// "HOST:PORT does not speak fflight's protocol (it answered "...")", the answer's start shown.
+std::string not_fflight(const std::string& peer, std::string_view answer);
 
 // An id for request k, as JSON text.
 inline std::string request_id(std::uint64_t k) { return std::to_string(k); }

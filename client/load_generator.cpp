@@ -144,8 +144,11 @@ class load_generator::impl {
             if (!warming(id, p.intended)) return;
             if (r.ok)
                 ++result_.warmup_jobs;
-            else
-                ++result_.warmup_errors[std::string(to_string(r.code))];
+            else {
+                const std::string code(to_string(r.code));
+                ++result_.warmup_errors[code];
+                result_.error_messages.emplace(code, (r.field.empty() ? "" : r.field + ": ") + r.message);
+            }
             return;
         }
         ++outcomes_;
@@ -159,7 +162,9 @@ class load_generator::impl {
             result_.compute_us += static_cast<double>(r.stats.compute_us);
             result_.batch += static_cast<double>(r.stats.batch_size);
         } else {
-            ++result_.errors[std::string(to_string(r.code))];
+            const std::string code(to_string(r.code));
+            ++result_.errors[code];
+            result_.error_messages.emplace(code, (r.field.empty() ? "" : r.field + ": ") + r.message);
         }
         check_done();
     }
@@ -387,9 +392,15 @@ class load_generator::impl {
             if (!up()) break;
             const auto now = clock_type::now();
             ++c->answered;
-            if (!reply.readable) {
+            if (!reply.readable) {  // not fflight's protocol: no use going on with this address
                 ++result_.errors["unreadable_response"];
-                continue;
+                if (!reported_unreadable_) {
+                    reported_unreadable_ = true;
+                    if (live_) std::fputs("\r\033[K", stderr);
+                    std::cerr << "fflight bench: " << not_fflight(c->address.to_string(), reply.head) << "\n";
+                }
+                retire(*c, "unreadable_response");
+                break;
             }
             const auto it = c->in_flight.find(request_template::id_number(reply.r.id));
             if (it == c->in_flight.end()) {
@@ -433,7 +444,7 @@ class load_generator::impl {
     std::uint64_t next_id_ = 0, issued_ = 0;
     std::uint64_t measured_issued_ = 0, outcomes_ = 0;  // jobs of the measurement sent, and answered or failed
     bool stopping_ = false, stop_issuing_ = false, live_ = false, reported_connect_error_ = false,
-         reported_reconnect_ = false;
+         reported_reconnect_ = false, reported_unreadable_ = false;
     double cpu_seconds_ = 0, wall_seconds_ = 0;
     tally result_;
 };

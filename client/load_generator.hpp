@@ -47,6 +47,7 @@ struct tally {
     histogram corrected, uncorrected;  // nanoseconds
     std::uint64_t jobs = 0, bytes_out = 0, bytes_in = 0;
     std::map<std::string, std::uint64_t> errors;
+    std::map<std::string, std::string> error_messages;   // by code: the server's first message (field: text)
     double queue_us = 0, compute_us = 0, batch = 0;      // sums over ok jobs
     std::uint64_t reconnects = 0;                        // connections reopened after one failed
     std::uint64_t warmup_jobs = 0;                       // answered ok during the warm-up, not measured

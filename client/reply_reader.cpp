@@ -15,7 +15,8 @@ namespace fflight::client {
 namespace asio = boost::asio;
 namespace {
 constexpr auto use_tuple = asio::as_tuple(asio::use_awaitable);
-}
+constexpr std::size_t head_bytes = 64;
+}  // namespace
 
 reply_reader::reply_reader(std::shared_ptr<socket_type> socket)
     : socket_(std::move(socket)), buf_(new char[buffer_bytes]) {}
@@ -73,6 +74,7 @@ asio::awaitable<bool> reply_reader::next_frame(reply& out) {
     std::uint64_t payload = 0;
     for (const auto& sec : sections) payload += sec.bytes;
     const std::string_view envelope(frame + binary::header_bytes + table, h.envelope_bytes);
+    out.head.assign(envelope.substr(0, head_bytes));
     try {
         out.r = decode_binary_response(envelope, lit_colors{});
         out.readable = true;
@@ -91,6 +93,7 @@ asio::awaitable<bool> reply_reader::next_line(reply& out) {
         const char* nl = static_cast<const char*>(std::memchr(at, '\n', end_ - begin_));
         const std::size_t take = nl ? static_cast<std::size_t>(nl - at) : end_ - begin_;
         skimmer_.feed({at, take});
+        if (out.head.size() < head_bytes) out.head.append(at, std::min(take, head_bytes - out.head.size()));
         out.bytes += take;
         begin_ += take;
         if (nl) break;

@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include <boost/asio.hpp>
 
@@ -26,6 +27,7 @@ class reply_reader {
         response r;             // colors empty
         bool readable = false;  // false: the codec refused the answer (r is empty)
         std::size_t bytes = 0;  // on the wire
+        std::string head;       // the answer's first bytes, to show one that is not fflight's
     };
 
     // The next answer; false when the connection failed or ended.

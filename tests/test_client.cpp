@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -204,6 +205,62 @@ std::uint16_t free_port() {
     ::close(fd);
     return ntohs(a.sin_port);
 }
+
+// A listener on 127.0.0.1 that is not fflightd: to every connection's first bytes it answers
+// "HTTP/1.1 400 Bad Request", then reads on until the client closes. One connection at a time.
+class http_400_listener {
+  public:
+    http_400_listener() {
+        fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        REQUIRE(fd_ >= 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        REQUIRE(::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+        REQUIRE(::listen(fd_, 16) == 0);
+        socklen_t len = sizeof a;
+        REQUIRE(::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len) == 0);
+        port_ = ntohs(a.sin_port);
+        thread_ = std::thread([this] { serve(); });
+    }
+    ~http_400_listener() {
+        stop_ = true;
+        thread_.join();
+        ::close(fd_);
+    }
+    std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+
+  private:
+    // Waits up to 100 ms for `fd` to be readable.
+    static bool readable(int fd) {
+        pollfd p{fd, POLLIN, 0};
+        return ::poll(&p, 1, 100) > 0;
+    }
+    void serve() {
+        while (!stop_) {
+            if (!readable(fd_)) continue;
+            const int c = ::accept4(fd_, nullptr, nullptr, SOCK_CLOEXEC);
+            if (c < 0) continue;
+            bool answered = false;
+            char buf[65536];
+            while (!stop_) {
+                if (!readable(c)) continue;
+                const ssize_t n = ::read(c, buf, sizeof buf);
+                if (n <= 0) break;
+                if (!answered) {
+                    const char reply[] = "HTTP/1.1 400 Bad Request\r\n\r\n";
+                    answered = ::write(c, reply, sizeof reply - 1) == static_cast<ssize_t>(sizeof reply - 1);
+                }
+            }
+            ::close(c);
+        }
+    }
+
+    int fd_ = -1;
+    std::uint16_t port_ = 0;
+    std::atomic<bool> stop_{false};
+    std::thread thread_;
+};
 
 // ---- bench --------------------------------------------------------------------------------
 
@@ -696,6 +753,45 @@ TEST_CASE("fflight bench ends with its last answer, not idling to the next secon
     }
     INFO("the best of three runs took " << std::chrono::duration<double>(best).count() << " s");
     CHECK(best < 900ms);
+}
+
+TEST_CASE("fflight bench and verify name a server that does not speak fflight's protocol", "[client][not_fflight]") {
+    http_400_listener http;
+    const std::string said = http.address() + " does not speak fflight's protocol";
+    SECTION("bench") {
+        const run_result r = run_fflight({"bench", "--server", http.address(), "--requests", "5", "--warmup", "0",
+                                          "--concurrency", "1", "--vertices", "100", "--timeout", "20", "--json"},
+                                         60s);
+        INFO(r);
+        CHECK_FALSE(r.timed_out);
+        CHECK(r.status == 1);
+        CHECK(contains(r.err, said));
+        CHECK(contains(r.err, "HTTP/1.1 400 Bad Request"));
+        json report;
+        REQUIRE_NOTHROW(report = json::parse(r.out));
+        CHECK(report.at("jobs") == 0);
+        CHECK(report.at("errors").value("unreadable_response", 0) >= 1);
+    }
+    SECTION("verify") {
+        const run_result r = run_fflight(
+            {"verify", "--server", http.address(), "--jobs", "1", "--vertices", "100", "--encoding", "json"}, 60s);
+        INFO(r);
+        CHECK(r.status == 1);
+        CHECK(contains(r.err, said));
+        CHECK(contains(r.err, "HTTP/1.1 400 Bad Request"));
+    }
+}
+
+TEST_CASE("fflight bench prints the server's message with its error codes", "[client][bench_messages]") {
+    temp_dir dir("fflight_client");
+    const std::string token_file = dir.file("token");
+    write_file(token_file, "bench-token-0123456789abcdef\n");
+    server_process s = server_process::start({"--token-file", token_file});
+    const run_result r = run_fflight({"bench", "--server", s.address().to_string(), "--requests", "10", "--warmup", "0",
+                                      "--concurrency", "2", "--vertices", "100", "--timeout", "10"});
+    INFO(r);
+    CHECK(r.status == 1);
+    CHECK(contains(r.err, "unauthorized 10: token: this server requires a token"));
 }
 
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
