@@ -1,5 +1,8 @@
 // fflight bench: load on one server or many (load_generator), reported as
 // text or JSON (bench_report).
+#include <cstdio>
+#include <iostream>
+
 #include "bench_report.hpp"
 #include "command_line.hpp"
 #include "commands.hpp"
@@ -17,18 +20,26 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     load_settings s;
     s.servers = server_address::parse_list(cl.get("--server"));
     s.open_loop = cl.has("--rate");
-    if (s.open_loop && cl.has("--concurrency")) throw usage_error("bench: --rate and --concurrency exclude each other");
+    cl.exclusive("--rate", "--concurrency");
+    cl.exclusive("--requests", "--duration");
+    cl.exclusive("--warmup", "--warmup-requests");
     if (s.open_loop) {
         s.rate = cl.number("--rate");
-        if (!(s.rate > 0)) throw usage_error("bench: --rate must be positive");
-        s.connections = cl.count("--connections");
+        if (!(s.rate > 0)) throw usage_error("bench: --rate: '" + cl.get("--rate") + "' is not over zero");
+        s.connections = cl.count("--connections", 1);
     } else {
-        s.connections = cl.count("--concurrency");
+        // The closed loop keeps one job in flight per connection: --concurrency is its connections.
+        if (cl.has("--connections"))
+            throw usage_error("bench: --connections is for the open loop (--rate); the closed loop's is --concurrency");
+        s.connections = cl.count("--concurrency", 1);
     }
-    if (s.connections == 0) throw usage_error("bench: at least one connection");
-    s.duration_s = std::chrono::duration<double>(cl.duration("--duration")).count();
+    s.duration_s = std::chrono::duration<double>(cl.duration("--duration", true)).count();
     s.warmup_s = std::chrono::duration<double>(cl.duration("--warmup")).count();
-    if (cl.has("--requests")) s.requests = cl.count("--requests");
+    if (cl.has("--warmup-requests")) {
+        s.warmup_requests = cl.count("--warmup-requests");
+        s.warmup_s = 0;
+    }
+    if (cl.has("--requests")) s.requests = cl.count("--requests", 1);
     s.timeout = cl.timeout("--timeout");
     report.encoding = cl.get("--encoding");
     report.format = cl.get("--format");
@@ -38,6 +49,46 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     if (format != "float32" && format != "unorm8")
         throw usage_error("bench: --format: '" + format + "' is not float32 or unorm8");
     return s;
+}
+
+// What was wrong with the run, on stderr: 0 when nothing, else 1.
+int verdict(const bench_report& report) {
+    const tally& t = report.t;
+    int status = 0;
+    // "code n", with the server's message for its error codes: "unauthorized 3: token: ...".
+    const auto list = [&t](const std::map<std::string, std::uint64_t>& errors) {
+        std::string l;
+        for (const auto& [code, n] : errors) {
+            l += (l.empty() ? "" : ", ") + code + " " + std::to_string(n);
+            if (const auto m = t.error_messages.find(code); m != t.error_messages.end()) l += ": " + m->second;
+        }
+        return l;
+    };
+    if (t.jobs == 0) {
+        std::cerr << "fflight bench: no job was measured\n";  // a run that measured no job proves nothing
+        status = 1;
+    }
+    if (const std::uint64_t n = t.error_count(); n > 0) {
+        std::cerr << "fflight bench: " << n << " error" << (n == 1 ? "" : "s") << " (" << list(t.errors) << ")\n";
+        status = 1;
+    }
+    if (t.fell_behind()) {
+        char buf[256];
+        std::snprintf(buf, sizeof buf,
+                      "fflight bench: the open loop fell behind its rate: %llu of %llu jobs went out over %lld ms late "
+                      "(send lateness p99 %.1f ms, max %.1f ms)\n",
+                      static_cast<unsigned long long>(t.sent_late), static_cast<unsigned long long>(t.sent),
+                      static_cast<long long>(tally::late_after.count()),
+                      static_cast<double>(t.send_lateness.percentile(99)) / 1e6,
+                      static_cast<double>(t.send_lateness.max()) / 1e6);
+        std::cerr << buf;
+        status = 1;
+    }
+    if (!t.warmup_errors.empty()) {
+        std::cerr << "fflight bench: errors during the warm-up, not measured (" << list(t.warmup_errors) << ")\n";
+        status = 1;
+    }
+    return status;
 }
 
 }  // namespace
@@ -51,8 +102,9 @@ int bench_command(int argc, char** argv) {
           "open loop: R jobs per second (sent on a 0.25 ms clock, never early), latency from each job's due time", ""},
          {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
          {"--duration", "DURATION", "how long to measure", "10"},
-         {"--requests", "N", "measure N jobs instead of a duration", ""},
-         {"--warmup", "DURATION", "load before measuring, not counted", "1"},
+         {"--requests", "N", "measure N jobs (after the warm-up) instead of a duration", ""},
+         {"--warmup", "DURATION", "load before measuring, not counted (its errors are reported)", "1"},
+         {"--warmup-requests", "N", "warm up by N jobs instead of a duration", ""},
          {"--vertices", "N", "vertices per job (the benchmark scene)", "1000"},
          {"--lights", "L", "lights per job", "8"},
          {"--encoding", "json|binary", "the wire encoding", "binary"},
@@ -60,11 +112,16 @@ int bench_command(int argc, char** argv) {
          {"--timeout", "DURATION", "for answers still due at the end, and to reopen a failed connection", "30"},
          {"--json", "", "print the report as JSON", ""},
          token_file_option()});
+    cl.set_notes(
+        "Exit status: 0 when jobs were measured without any error; 1 when nothing was measured, when any\n"
+        "job or connection failed (connection_error counts connections refused or lost, at the start too;\n"
+        "failures during the warm-up count as well), or when an open loop fell behind its rate (over 1% of\n"
+        "its jobs sent more than 50 ms after their due time); each is said on stderr. 2 for a usage error.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string token = read_token(cl);
     bench_report report;
     report.settings = read_settings(cl, report);
-    report.vertices = cl.count("--vertices");
+    report.vertices = cl.count("--vertices", 1);
     report.lights = cl.count("--lights");
     job j = benchmark_job(report.vertices, report.lights);
     if (report.format == "unorm8") j.scene.output.format = color_format::unorm8;
@@ -77,7 +134,7 @@ int bench_command(int argc, char** argv) {
         report.print_json();
     else
         report.print_text();
-    return report.t.error_count() == 0 && report.t.jobs > 0 ? 0 : 1;  // a run that measured no job proves nothing
+    return verdict(report);
 }
 
 }  // namespace fflight::client

@@ -65,11 +65,25 @@ void bench_report::print_text() const {
                                          .c_str()
                                    : ("closed loop, concurrency " + std::to_string(settings.connections)).c_str(),
                 encoding.c_str(), vertices, lights);
-    std::printf("  %.1f s measured after %.1f s warm-up: %llu jobs, %llu errors, %llu reconnects\n", seconds,
-                settings.warmup_s, static_cast<unsigned long long>(t.jobs), static_cast<unsigned long long>(errors),
+    char warmup[64];
+    if (settings.warmup_requests)
+        std::snprintf(warmup, sizeof warmup, "%llu warm-up jobs",
+                      static_cast<unsigned long long>(settings.warmup_requests));
+    else
+        std::snprintf(warmup, sizeof warmup, "%.1f s warm-up", settings.warmup_s);
+    std::printf("  %.1f s measured after %s: %llu jobs, %llu errors, %llu reconnects\n", seconds, warmup,
+                static_cast<unsigned long long>(t.jobs), static_cast<unsigned long long>(errors),
                 static_cast<unsigned long long>(t.reconnects));
     for (const auto& [code, n] : t.errors)
         std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
+    std::uint64_t warmup_errors = 0;
+    for (const auto& [code, n] : t.warmup_errors) warmup_errors += n;
+    if (warmup_errors > 0) {
+        std::printf("  warm-up (not measured): %llu jobs, %llu errors\n",
+                    static_cast<unsigned long long>(t.warmup_jobs), static_cast<unsigned long long>(warmup_errors));
+        for (const auto& [code, n] : t.warmup_errors)
+            std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
+    }
     std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n", jobs_per_s,
                 jobs_per_s * static_cast<double>(vertices) / 1e6,
                 jobs_per_s * static_cast<double>(vertices * lights) / 1e6);
@@ -85,6 +99,14 @@ void bench_report::print_text() const {
             "p99.9 %.3f  max %.3f\n",
             ms(u.min()), ms(u.percentile(50)), ms(u.percentile(90)), ms(u.percentile(99)), ms(u.percentile(99.9)),
             ms(u.max()));
+    }
+    if (settings.open_loop) {
+        const histogram& l = t.send_lateness;
+        std::printf(
+            "  sent late (over %lld ms after due): %llu of %llu jobs, send lateness p99 %.3f ms, max %.3f ms%s\n",
+            static_cast<long long>(tally::late_after.count()), static_cast<unsigned long long>(t.sent_late),
+            static_cast<unsigned long long>(t.sent), ms(l.percentile(99)), ms(l.max()),
+            t.fell_behind() ? ": FELL BEHIND its rate" : "");
     }
     std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n", t.queue_us / n_ok,
                 t.compute_us / n_ok, t.batch / n_ok);

@@ -37,8 +37,10 @@ class load_generator::impl {
     tally run(bool live) {
         live_ = live;
         start_ = clock_type::now();
-        measure_from_ = start_ + to_duration(s_.warmup_s);
-        stop_at_ = s_.requests ? clock_type::time_point::max() : measure_from_ + to_duration(s_.duration_s);
+        // Warm-up by a count: the measurement starts with job number warmup_requests (issue()).
+        measure_from_ = start_ + (s_.warmup_requests ? clock_type::duration::zero() : to_duration(s_.warmup_s));
+        stop_at_ = s_.requests || s_.warmup_requests ? clock_type::time_point::max()
+                                                     : measure_from_ + to_duration(s_.duration_s);
         for (std::size_t c = 0; c < s_.connections; ++c) {
             auto conn = std::make_shared<channel>(io_, s_.servers[c % s_.servers.size()]);
             channels_.push_back(conn);
@@ -93,14 +95,41 @@ class load_generator::impl {
         return std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(seconds));
     }
 
+    // Whether a job due at `now` is to be sent: --requests counts the jobs after the warm-up.
     bool issuing(clock_type::time_point now) const {
         if (stopping_) return false;
-        if (s_.requests) return issued_ < s_.requests + warmup_requests();
+        if (s_.requests) return measured_issued_ < s_.requests;
         return now < stop_at_;
     }
-    std::uint64_t warmup_requests() const { return 0; }
 
-    bool measured(clock_type::time_point intended) const { return intended >= measure_from_ && intended < stop_at_; }
+    // A new job's id, due at `intended`; the job numbered warmup_requests starts the measurement.
+    std::uint64_t issue(clock_type::time_point intended) {
+        const std::uint64_t id = next_id_++;
+        if (s_.warmup_requests && id == s_.warmup_requests) {
+            measure_from_ = intended;
+            if (!s_.requests) stop_at_ = intended + to_duration(s_.duration_s);
+        }
+        if (measured(id, intended)) ++measured_issued_;
+        ++issued_;
+        return id;
+    }
+
+    bool warming(std::uint64_t id, clock_type::time_point intended) const {
+        return id < s_.warmup_requests || intended < measure_from_;
+    }
+    bool measured(std::uint64_t id, clock_type::time_point intended) const {
+        return !warming(id, intended) && intended < stop_at_;
+    }
+
+    // Job `id` failed as `why`: an error of the measurement, or of the warm-up.
+    void fail(std::uint64_t id, clock_type::time_point intended, const std::string& why) {
+        if (measured(id, intended)) {
+            ++result_.errors[why];
+            ++outcomes_;
+        } else if (warming(id, intended)) {
+            ++result_.warmup_errors[why];
+        }
+    }
 
     // Whether a channel has work that a new connection would carry.
     bool wants_connection(const channel& c) const {
@@ -109,9 +138,20 @@ class load_generator::impl {
         return issuing(clock_type::now());
     }
 
-    void record(const reply_reader::reply& reply, const pending& p, clock_type::time_point now) {
-        if (!measured(p.intended)) return;
+    void record(const reply_reader::reply& reply, std::uint64_t id, const pending& p, clock_type::time_point now) {
         const response& r = reply.r;
+        if (!measured(id, p.intended)) {
+            if (!warming(id, p.intended)) return;
+            if (r.ok)
+                ++result_.warmup_jobs;
+            else {
+                const std::string code(to_string(r.code));
+                ++result_.warmup_errors[code];
+                result_.error_messages.emplace(code, (r.field.empty() ? "" : r.field + ": ") + r.message);
+            }
+            return;
+        }
+        ++outcomes_;
         measured_end_ = std::max(measured_end_, now);
         result_.bytes_in += reply.bytes;
         if (r.ok) {
@@ -122,13 +162,15 @@ class load_generator::impl {
             result_.compute_us += static_cast<double>(r.stats.compute_us);
             result_.batch += static_cast<double>(r.stats.batch_size);
         } else {
-            ++result_.errors[std::string(to_string(r.code))];
+            const std::string code(to_string(r.code));
+            ++result_.errors[code];
+            result_.error_messages.emplace(code, (r.field.empty() ? "" : r.field + ": ") + r.message);
         }
         check_done();
     }
 
     void check_done() {
-        if (s_.requests && result_.jobs + error_count() >= s_.requests) stop();
+        if (s_.requests && outcomes_ >= s_.requests) stop();
     }
 
     std::uint64_t error_count() const { return result_.error_count(); }
@@ -137,6 +179,7 @@ class load_generator::impl {
         if (stopping_) return;
         stopping_ = true;
         for (auto& c : channels_) c->wakeup.cancel();
+        progress_timer_.cancel();  // not a second's idle before the run returns
     }
 
     // The connection `generation` of `c` has failed (or timed out): its jobs
@@ -145,9 +188,7 @@ class load_generator::impl {
     void lose(channel& c, std::uint64_t generation, const std::string& why) {
         if (!c.connected || c.generation != generation) return;
         c.connected = false;
-        for (const auto& [id, p] : c.in_flight) {
-            if (measured(p.intended)) ++result_.errors[why];
-        }
+        for (const auto& [id, p] : c.in_flight) fail(id, p.intended, why);
         c.in_flight.clear();
         boost::system::error_code ec;
         c.socket->close(ec);
@@ -161,9 +202,7 @@ class load_generator::impl {
         if (!c.alive) return;
         lose(c, c.generation, why);
         c.alive = false;
-        for (const auto& [id, intended] : c.queue) {
-            if (measured(intended)) ++result_.errors[why];
-        }
+        for (const auto& [id, intended] : c.queue) fail(id, intended, why);
         c.queue.clear();
         c.wakeup.cancel();
         check_done();
@@ -200,9 +239,8 @@ class load_generator::impl {
                 if (c.alive) to = &c;
             }
             if (!to) break;
-            to->queue.emplace_back(next_id_++, due);
+            to->queue.emplace_back(issue(due), due);
             to->wakeup.cancel();
-            ++issued_;
         }
         stop_issuing_ = true;
         for (auto& c : channels_) c->wakeup.cancel();
@@ -245,9 +283,10 @@ class load_generator::impl {
             std::shared_ptr<tcp::socket> socket;
             const std::string error = co_await connect(*c, socket);
             if (!socket) {
-                if (!ever_connected) {  // nothing there at the start: give up at once
+                if (!ever_connected) {  // nothing there at the start: give up at once, counted
                     if (!reported_connect_error_) std::cerr << "fflight bench: " << error << "\n";
                     reported_connect_error_ = true;
+                    ++result_.errors["connection_error"];
                     retire(*c, "connection_error");
                     co_return;
                 }
@@ -309,6 +348,12 @@ class load_generator::impl {
                 }
                 std::tie(id, intended) = c.queue.front();
                 c.queue.pop_front();
+                if (measured(id, intended)) {
+                    const auto late = std::max(clock_type::now() - intended, clock_type::duration::zero());
+                    result_.send_lateness.record(static_cast<std::uint64_t>(late.count()));
+                    ++result_.sent;
+                    if (late > tally::late_after) ++result_.sent_late;
+                }
             } else {
                 if (!c.in_flight.empty()) {  // closed loop: one job at a time
                     // At the end, the answer still due is awaited by the caller, up to --timeout.
@@ -318,8 +363,7 @@ class load_generator::impl {
                 }
                 intended = clock_type::now();
                 if (!issuing(intended)) co_return true;
-                id = next_id_++;
-                ++issued_;
+                id = issue(intended);
             }
             t_.stamp(request, id);
             buffers.clear();
@@ -331,7 +375,7 @@ class load_generator::impl {
                 lose(c, generation, "connection_error");
                 co_return false;
             }
-            if (measured(intended)) result_.bytes_out += n;
+            if (measured(id, intended)) result_.bytes_out += n;
         }
         co_return false;
     }
@@ -348,25 +392,32 @@ class load_generator::impl {
             if (!up()) break;
             const auto now = clock_type::now();
             ++c->answered;
-            if (!reply.readable) {
+            if (!reply.readable) {  // not fflight's protocol: no use going on with this address
                 ++result_.errors["unreadable_response"];
-                continue;
+                if (!reported_unreadable_) {
+                    reported_unreadable_ = true;
+                    if (live_) std::fputs("\r\033[K", stderr);
+                    std::cerr << "fflight bench: " << not_fflight(c->address.to_string(), reply.head) << "\n";
+                }
+                retire(*c, "unreadable_response");
+                break;
             }
             const auto it = c->in_flight.find(request_template::id_number(reply.r.id));
             if (it == c->in_flight.end()) {
                 ++result_.errors["unmatched_response"];
                 continue;
             }
+            const std::uint64_t id = it->first;
             const pending p = it->second;
             c->in_flight.erase(it);
-            record(reply, p, now);
+            record(reply, id, p, now);
             c->wakeup.cancel();
         }
         lose(*c, generation, "connection_error");
     }
 
     asio::awaitable<void> report_progress() {
-        asio::steady_timer timer(io_);
+        asio::steady_timer& timer = progress_timer_;
         std::uint64_t last_jobs = 0;
         for (int second = 1; !stopping_; ++second) {
             timer.expires_at(start_ + std::chrono::seconds(second));
@@ -387,11 +438,13 @@ class load_generator::impl {
     load_settings s_;
     request_template t_;
     asio::io_context io_{1};
+    asio::steady_timer progress_timer_{io_};
     std::vector<std::shared_ptr<channel>> channels_;
     clock_type::time_point start_, measure_from_, stop_at_, measured_end_{};
     std::uint64_t next_id_ = 0, issued_ = 0;
+    std::uint64_t measured_issued_ = 0, outcomes_ = 0;  // jobs of the measurement sent, and answered or failed
     bool stopping_ = false, stop_issuing_ = false, live_ = false, reported_connect_error_ = false,
-         reported_reconnect_ = false;
+         reported_reconnect_ = false, reported_unreadable_ = false;
     double cpu_seconds_ = 0, wall_seconds_ = 0;
     tally result_;
 };

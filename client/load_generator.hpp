@@ -37,7 +37,8 @@ struct load_settings {
     double rate = 0;
     std::size_t connections = 1;
     double duration_s = 10, warmup_s = 1;
-    std::uint64_t requests = 0;  // 0: by duration
+    std::uint64_t warmup_requests = 0;  // > 0: warm up by this many jobs instead of warmup_s
+    std::uint64_t requests = 0;         // 0: by duration; else this many jobs measured after the warm-up
     std::chrono::milliseconds timeout{30000};
 };
 
@@ -46,8 +47,19 @@ struct tally {
     histogram corrected, uncorrected;  // nanoseconds
     std::uint64_t jobs = 0, bytes_out = 0, bytes_in = 0;
     std::map<std::string, std::uint64_t> errors;
-    double queue_us = 0, compute_us = 0, batch = 0;  // sums over ok jobs
-    std::uint64_t reconnects = 0;                    // connections reopened after one failed
+    std::map<std::string, std::string> error_messages;   // by code: the server's first message (field: text)
+    double queue_us = 0, compute_us = 0, batch = 0;      // sums over ok jobs
+    std::uint64_t reconnects = 0;                        // connections reopened after one failed
+    std::uint64_t warmup_jobs = 0;                       // answered ok during the warm-up, not measured
+    std::map<std::string, std::uint64_t> warmup_errors;  // failed during the warm-up, not measured
+    // The open loop's send lateness (ns) of the measured jobs: from each one's due time to its
+    // send (the client's own delays, and a server's that does not take what was sent).
+    histogram send_lateness;
+    std::uint64_t sent = 0, sent_late = 0;  // late: over late_after
+
+    static constexpr std::chrono::milliseconds late_after{50};
+    // Whether the open loop could not keep its rate: over 1% of its jobs sent late.
+    bool fell_behind() const { return sent_late * 100 > sent; }
 
     std::uint64_t error_count() const;
 };

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -206,6 +207,62 @@ std::uint16_t free_port() {
     ::close(fd);
     return ntohs(a.sin_port);
 }
+
+// A listener on 127.0.0.1 that is not fflightd: to every connection's first bytes it answers
+// "HTTP/1.1 400 Bad Request", then reads on until the client closes. One connection at a time.
+class http_400_listener {
+  public:
+    http_400_listener() {
+        fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        REQUIRE(fd_ >= 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        REQUIRE(::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+        REQUIRE(::listen(fd_, 16) == 0);
+        socklen_t len = sizeof a;
+        REQUIRE(::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len) == 0);
+        port_ = ntohs(a.sin_port);
+        thread_ = std::thread([this] { serve(); });
+    }
+    ~http_400_listener() {
+        stop_ = true;
+        thread_.join();
+        ::close(fd_);
+    }
+    std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+
+  private:
+    // Waits up to 100 ms for `fd` to be readable.
+    static bool readable(int fd) {
+        pollfd p{fd, POLLIN, 0};
+        return ::poll(&p, 1, 100) > 0;
+    }
+    void serve() {
+        while (!stop_) {
+            if (!readable(fd_)) continue;
+            const int c = ::accept4(fd_, nullptr, nullptr, SOCK_CLOEXEC);
+            if (c < 0) continue;
+            bool answered = false;
+            char buf[65536];
+            while (!stop_) {
+                if (!readable(c)) continue;
+                const ssize_t n = ::read(c, buf, sizeof buf);
+                if (n <= 0) break;
+                if (!answered) {
+                    const char reply[] = "HTTP/1.1 400 Bad Request\r\n\r\n";
+                    answered = ::write(c, reply, sizeof reply - 1) == static_cast<ssize_t>(sizeof reply - 1);
+                }
+            }
+            ::close(c);
+        }
+    }
+
+    int fd_ = -1;
+    std::uint16_t port_ = 0;
+    std::atomic<bool> stop_{false};
+    std::thread thread_;
+};
 
 // ---- bench --------------------------------------------------------------------------------
 
@@ -634,6 +691,38 @@ TEST_CASE("fflight verify passes against a real server", "[client]") {
     CHECK(contains(r.out, "5 jobs"));
 }
 
+TEST_CASE("fflight verify: jobs refused by the server FAIL, saying by which code and why", "[client][verify_fail]") {
+    temp_dir dir("fflight_client");
+    const std::string token_file = dir.file("token");
+    write_file(token_file, "verify-token-0123456789abcdef\n");
+    server_process s = server_process::start({"--token-file", token_file});
+    const std::uint64_t jobs = 3;
+    const std::vector<std::string> args = {
+        "verify", "--server", s.address().to_string(), "--jobs", std::to_string(jobs), "--vertices", "100"};
+    SECTION("without the token, --quiet: the summary says every job was refused, and why") {
+        auto quiet = args;
+        quiet.push_back("--quiet");
+        const run_result r = run_fflight(quiet);
+        INFO(r);
+        CHECK(r.status == 1);
+        CHECK(contains(r.out, "FAIL"));
+        CHECK_FALSE(contains(r.out, "PASS"));
+        CHECK(contains(r.out, "0 checked"));
+        CHECK(contains(r.out, std::to_string(jobs) + " refused as unauthorized"));
+        CHECK(contains(r.out, "requires a token"));  // the server's message
+        CHECK(contains(r.out, "no job checked"));
+    }
+    SECTION("with it: PASS, every job checked") {
+        auto with = args;
+        with.insert(with.end(), {"--token-file", token_file});
+        const run_result r = run_fflight(with);
+        INFO(r);
+        CHECK(r.status == 0);
+        CHECK(contains(r.out, std::to_string(jobs) + " checked"));
+        CHECK(contains(r.out, "PASS"));
+    }
+}
+
 TEST_CASE("fflight bench against a healthy server: no errors, ordered percentiles", "[client]") {
     server_process s = server_process::start();
     const std::string server = s.address().to_string();
@@ -684,6 +773,142 @@ TEST_CASE("fflight bench against a healthy server: no errors, ordered percentile
         CHECK(contains(r.out, "throughput:"));
         CHECK(contains(r.out, "p99"));
     }
+}
+
+TEST_CASE("fflight bench --requests N measures N jobs after the warm-up", "[client][bench_requests]") {
+    server_process s = server_process::start();
+    const std::string server = s.address().to_string();
+    const double before = server_jobs(s);
+    SECTION("the default warm-up, by time") {
+        const std::uint64_t n = 50;
+        const json report = bench_json(run_fflight({"bench", "--server", server, "--requests", std::to_string(n),
+                                                    "--concurrency", "2", "--vertices", "200", "--json"}));
+        check_healthy_bench(report);
+        CHECK(report.at("jobs") == n);
+        CHECK(server_jobs(s) - before > static_cast<double>(n));  // the warm-up's jobs too
+    }
+    SECTION("a warm-up by a count") {
+        const std::uint64_t warmup = 30, n = 40;
+        const json report =
+            bench_json(run_fflight({"bench", "--server", server, "--requests", std::to_string(n), "--warmup-requests",
+                                    std::to_string(warmup), "--concurrency", "3", "--vertices", "200", "--json"}));
+        check_healthy_bench(report);
+        CHECK(report.at("jobs") == n);
+        CHECK(server_jobs(s) - before == static_cast<double>(warmup + n));
+    }
+    SECTION("a warm-up by a count before an open loop's duration") {
+        const std::uint64_t warmup = 20;
+        const double rate = 200, seconds = 1;
+        const json report =
+            bench_json(run_fflight({"bench", "--server", server, "--rate", "200", "--duration", "1",
+                                    "--warmup-requests", std::to_string(warmup), "--vertices", "200", "--json"}));
+        check_healthy_bench(report);
+        const double jobs = report.at("jobs").get<double>();
+        CHECK(jobs >= rate * seconds - 2);
+        CHECK(jobs <= rate * seconds + 2);
+        CHECK(server_jobs(s) - before == Approx(jobs + warmup).margin(2));
+    }
+}
+
+TEST_CASE("fflight bench counts the connections it cannot open as connection_error, and fails",
+          "[client][bench_connect]") {
+    const std::string nowhere = "127.0.0.1:" + std::to_string(free_port());
+    SECTION("no server at all") {
+        for (const std::string mode : {"closed", "open"}) {
+            std::vector<std::string> args = {"bench", "--server", nowhere, "--duration",
+                                             "1",     "--warmup", "0",     "--json"};
+            const int connections = 3;
+            if (mode == "closed")
+                args.insert(args.end(), {"--concurrency", std::to_string(connections)});
+            else
+                args.insert(args.end(), {"--rate", "100", "--connections", std::to_string(connections)});
+            const run_result r = run_fflight(args, 30s);
+            INFO(r);
+            CHECK(r.status == 1);
+            CHECK(contains(r.err, "no job was measured"));
+            CHECK(contains(r.err, "connection_error"));
+            json report;
+            REQUIRE_NOTHROW(report = json::parse(r.out));
+            CHECK(report.at("jobs") == 0);
+            // One per connection; the open loop's first jobs, due before the connections failed, too.
+            const int errors = report.at("errors").value("connection_error", 0);
+            if (mode == "closed")
+                CHECK(errors == connections);
+            else
+                CHECK(errors >= connections);
+        }
+    }
+    SECTION("one of two servers down") {
+        server_process s = server_process::start();
+        const int concurrency = 4;
+        const run_result r =
+            run_fflight({"bench", "--server", s.address().to_string() + "," + nowhere, "--duration", "1", "--warmup",
+                         "0.2", "--concurrency", std::to_string(concurrency), "--vertices", "200", "--timeout", "10"},
+                        30s);
+        INFO(r);
+        CHECK(r.status == 1);
+        CHECK_FALSE(contains(r.out, " 0 errors"));
+        // Connections alternate over the servers: half of them go to the dead one.
+        CHECK(contains(r.out, "connection_error: " + std::to_string(concurrency / 2)));
+        CHECK(contains(r.err, "connection_error " + std::to_string(concurrency / 2)));
+        CHECK(contains(r.err, "connect " + nowhere));
+    }
+}
+
+TEST_CASE("fflight bench ends with its last answer, not idling to the next second", "[client][bench_prompt]") {
+    // The progress timer ticked each whole second from the start and the run waited for it: every
+    // run lasted at least a second. 20 jobs take some milliseconds; the best of three runs, process
+    // start included, well under a second leaves a loaded machine plenty of room.
+    server_process s = server_process::start();
+    auto best = std::chrono::steady_clock::duration::max();
+    for (int run = 0; run < 3; ++run) {
+        const auto start = std::chrono::steady_clock::now();
+        const run_result r = run_fflight({"bench", "--server", s.address().to_string(), "--requests", "20", "--warmup",
+                                          "0", "--concurrency", "2", "--vertices", "200", "--json"});
+        best = std::min(best, std::chrono::steady_clock::now() - start);
+        check_healthy_bench(bench_json(r));
+    }
+    INFO("the best of three runs took " << std::chrono::duration<double>(best).count() << " s");
+    CHECK(best < 900ms);
+}
+
+TEST_CASE("fflight bench and verify name a server that does not speak fflight's protocol", "[client][not_fflight]") {
+    http_400_listener http;
+    const std::string said = http.address() + " does not speak fflight's protocol";
+    SECTION("bench") {
+        const run_result r = run_fflight({"bench", "--server", http.address(), "--requests", "5", "--warmup", "0",
+                                          "--concurrency", "1", "--vertices", "100", "--timeout", "20", "--json"},
+                                         60s);
+        INFO(r);
+        CHECK_FALSE(r.timed_out);
+        CHECK(r.status == 1);
+        CHECK(contains(r.err, said));
+        CHECK(contains(r.err, "HTTP/1.1 400 Bad Request"));
+        json report;
+        REQUIRE_NOTHROW(report = json::parse(r.out));
+        CHECK(report.at("jobs") == 0);
+        CHECK(report.at("errors").value("unreadable_response", 0) >= 1);
+    }
+    SECTION("verify") {
+        const run_result r = run_fflight(
+            {"verify", "--server", http.address(), "--jobs", "1", "--vertices", "100", "--encoding", "json"}, 60s);
+        INFO(r);
+        CHECK(r.status == 1);
+        CHECK(contains(r.err, said));
+        CHECK(contains(r.err, "HTTP/1.1 400 Bad Request"));
+    }
+}
+
+TEST_CASE("fflight bench prints the server's message with its error codes", "[client][bench_messages]") {
+    temp_dir dir("fflight_client");
+    const std::string token_file = dir.file("token");
+    write_file(token_file, "bench-token-0123456789abcdef\n");
+    server_process s = server_process::start({"--token-file", token_file});
+    const run_result r = run_fflight({"bench", "--server", s.address().to_string(), "--requests", "10", "--warmup", "0",
+                                      "--concurrency", "2", "--vertices", "100", "--timeout", "10"});
+    INFO(r);
+    CHECK(r.status == 1);
+    CHECK(contains(r.err, "unauthorized 10: token: this server requires a token"));
 }
 
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
@@ -903,7 +1128,13 @@ TEST_CASE("open-loop latency is corrected for the jobs a stalled server keeps fr
     s.signal(SIGSTOP);
     std::this_thread::sleep_for(stall);
     s.signal(SIGCONT);
-    const json report = bench_json(running.get());
+    const run_result r = running.get();
+    INFO(r);
+    // The jobs the stopped server kept from being sent went out late: the run says it fell behind.
+    CHECK(r.status == 1);
+    CHECK(contains(r.err, "fell behind its rate"));
+    json report;
+    REQUIRE_NOTHROW(report = json::parse(r.out));
     check_healthy_bench(report);
 
     INFO("corrected: " << report.at("latency_ms").dump()
@@ -962,4 +1193,46 @@ TEST_CASE("fflight usage errors exit 2 naming the culprit; --help exits 0", "[cl
     INFO(both);
     CHECK(both.status == 2);
     CHECK(contains(both.err, "--rate"));
+}
+
+TEST_CASE("fflight bench and verify refuse zero, negative and conflicting arguments, naming them",
+          "[client][usage_args]") {
+    // Nothing listens at `nowhere`: an argument that slipped through would end in a connection error (exit 1).
+    const std::string nowhere = "127.0.0.1:" + std::to_string(free_port());
+    struct refusal {
+        std::vector<std::string> args;
+        std::vector<std::string> named;  // what the message must name
+    };
+    const std::vector<refusal> refusals = {
+        {{"bench", "--duration", "0"}, {"--duration"}},
+        {{"bench", "--duration", "-1"}, {"--duration"}},
+        {{"bench", "--warmup", "-1"}, {"--warmup"}},
+        {{"bench", "--requests", "0"}, {"--requests"}},
+        {{"bench", "--requests", "-5"}, {"--requests"}},
+        {{"bench", "--rate", "0"}, {"--rate"}},
+        {{"bench", "--rate", "-10"}, {"--rate"}},
+        {{"bench", "--rate", "inf"}, {"--rate"}},
+        {{"bench", "--rate", "nan"}, {"--rate"}},
+        {{"bench", "--concurrency", "0"}, {"--concurrency"}},
+        {{"bench", "--rate", "10", "--connections", "0"}, {"--connections"}},
+        {{"bench", "--vertices", "0"}, {"--vertices"}},
+        {{"bench", "--timeout", "0"}, {"--timeout"}},
+        {{"bench", "--warmup-requests", "-1"}, {"--warmup-requests"}},
+        {{"bench", "--requests", "10", "--duration", "2"}, {"--requests", "--duration"}},
+        {{"bench", "--warmup", "1", "--warmup-requests", "10"}, {"--warmup", "--warmup-requests"}},
+        {{"bench", "--rate", "10", "--concurrency", "2"}, {"--rate", "--concurrency"}},
+        {{"bench", "--connections", "4"}, {"--connections", "--concurrency"}},
+        {{"verify", "--jobs", "0"}, {"--jobs"}},
+        {{"verify", "--vertices", "0"}, {"--vertices"}},
+        {{"verify", "--timeout", "0"}, {"--timeout"}},
+    };
+    for (const auto& [args, named] : refusals) {
+        std::vector<std::string> a = args;
+        a.insert(a.end(), {"--server", nowhere});
+        const run_result r = run_fflight(a, 30s);
+        INFO(r);
+        CHECK(r.status == 2);
+        CHECK(r.out.empty());
+        for (const auto& option : named) CHECK(contains(r.err, option));
+    }
 }
