@@ -34,7 +34,9 @@ for lib in libclang_rt.fuzzer-x86_64.a libclang_rt.asan-x86_64.a libclang_rt.ubs
   fi
 done
 
+# -g1 (line tables) for RelWithDebInfo's -g: the reports keep their lines.
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
   -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DFFLIGHT_FUZZ=ON -DFFLIGHT_BUILD_BENCH=OFF -DFFLIGHT_MESA_TESTS=OFF >/dev/null
 nice -n 10 cmake --build "$build" -j "$(nproc)" --target "${targets[@]}"

@@ -21,6 +21,8 @@ supp="$root/tests/sanitizers"
 # gcc's sanitizer runtimes come with build-essential; named to be sure.
 "$root/scripts/apt_install.sh" --with-project-packages libasan8 libubsan1 libtsan2
 
+# No test_mesa: Mesa is not instrumented, and the CPU reference it checks
+# runs here in test_reference and behind every other test.
 # FLAGS replace RelWithDebInfo's -O2 -g: GCC compiles the instrumented tree
 # at -O1 with line tables (-g1) in half the time or less, and the reports
 # keep their files and lines; -O1 is what ASan's documentation suggests.
@@ -29,7 +31,7 @@ configure_and_build() {  # DIR SANITIZERS FLAGS TARGET...
   shift 3
   cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_C_FLAGS_RELWITHDEBINFO="$flags -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags -DNDEBUG" \
-    -DFFLIGHT_SANITIZE="$sanitizers" -DFFLIGHT_BUILD_BENCH=OFF >/dev/null || return 1
+    -DFFLIGHT_SANITIZE="$sanitizers" -DFFLIGHT_BUILD_BENCH=OFF -DFFLIGHT_MESA_TESTS=OFF >/dev/null || return 1
   nice -n 10 cmake --build "$dir" -j "$(nproc)" "$@" || return 1
 }
 
@@ -59,12 +61,20 @@ check_logs() {  # DIR
 
 # test_client's cases whose timing assertions code 5-15x slower cannot meet
 # on a busy machine: an open loop held at 200 jobs/s; jobs done within 0.5 s
-# of the start; a latency below 500 ms without a stall; at most one failed job
+# of the start; a run of 20 jobs over in under 0.9 s, process start included;
+# a latency below 500 ms without a stall; at most one failed job
 # per connection when a server is killed and restarted (a reconnect that lands
 # in the dying server's accept queue fails once more). They run in the plain
 # build (scripts/test.sh); everything else runs here too.
 timing_cases=('~fflight bench against a healthy server*' '~fflight bench gives up on a server*'
-  '~open-loop latency grows by the time a server stalls' '~fflight bench reconnects past a server killed*')
+  '~open-loop latency grows by the time a server stalls' '~fflight bench reconnects past a server killed*'
+  '~fflight bench ends with its last answer*')
+
+# test_opencl's cases of millions of vertices and of 8-bit colors over every
+# channel value spend minutes in the instrumented CPU reference, not in the
+# engine's host code (which every fflightd of the server tests runs here
+# too); they run in the plain build.
+opencl_long_cases=('~OpenCL on big meshes and many lights' '~OpenCL matches the reference on 8-bit colors*')
 
 run_asan() {
   local dir="$root/build-asan" logs="$root/build-asan/sanitizer-logs"
@@ -80,9 +90,15 @@ run_asan() {
   export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_exe_name=1:log_path=$logs/ubsan"
   local status=0
-  (cd "$dir" && ctest -j "$(nproc)" --output-on-failure --timeout 1800 -E '^test_client$') || status=$?
-  FFLIGHTD="$dir/server/fflightd" FFLIGHT="$dir/client/fflight" FFLIGHT_TEST_SOURCE_DIR="$root/tests" \
-    "$dir/tests/test_client" --use-colour no "${timing_cases[@]}" || status=$?
+  (cd "$dir" && ctest -j "$(nproc)" --output-on-failure --timeout 1800 -E '^(test_client|test_opencl)$') || status=$?
+  # The two left out above, beside each other as ctest -j2 would run them.
+  export FFLIGHTD="$dir/server/fflightd" FFLIGHT="$dir/client/fflight" FFLIGHT_TEST_SOURCE_DIR="$root/tests"
+  "$dir/tests/test_opencl" --use-colour no "${opencl_long_cases[@]}" >"$logs/../test_opencl.out" 2>&1 &
+  local opencl_tests=$!
+  "$dir/tests/test_client" --use-colour no "${timing_cases[@]}" || status=$?
+  wait "$opencl_tests" || status=$?
+  cat "$logs/../test_opencl.out"
+  unset FFLIGHTD FFLIGHT FFLIGHT_TEST_SOURCE_DIR
   unset ASAN_OPTIONS LSAN_OPTIONS UBSAN_OPTIONS
   check_logs "$logs" || status=1
   echo "sanitize: asan+ubsan took $((SECONDS - start))s"
