@@ -21,6 +21,7 @@ add_library(fflight_client_lib STATIC
     progress.cpp
     reply_reader.cpp
     request_template.cpp
+    server_limits.cpp
     verify_cmd.cpp
     vertex_normals.cpp)
 target_include_directories(fflight_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -9,6 +9,7 @@
 #include "fflight/benchmark_scene.hpp"
 #include "load_generator.hpp"
 #include "progress.hpp"
+#include "server_limits.hpp"
 
 namespace fflight::client {
 
@@ -116,17 +117,33 @@ int bench_command(int argc, char** argv) {
         "Exit status: 0 when jobs were measured without any error; 1 when nothing was measured, when any\n"
         "job or connection failed (connection_error counts connections refused or lost, at the start too;\n"
         "failures during the warm-up count as well), or when an open loop fell behind its rate (over 1% of\n"
-        "its jobs sent more than 50 ms after their due time); each is said on stderr. 2 for a usage error.\n");
+        "its jobs sent more than 50 ms after their due time); each is said on stderr. 2 for a usage error.\n"
+        "Before building the job, bench asks each server's info for its limits and exits 1, with the\n"
+        "smallest server's numbers, when --vertices, --lights or the request's size is over one; a server\n"
+        "that does not answer info (a token required, an older server) is not checked, with a note.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string token = read_token(cl);
     bench_report report;
     report.settings = read_settings(cl, report);
     report.vertices = cl.count("--vertices", 1);
     report.lights = cl.count("--lights");
+    // What the servers would refuse is refused before the job is built (the smallest limit of all).
+    const bool binary = report.encoding == "binary";
+    const server_limits limits = ask_limits(report.settings.servers, token, report.settings.timeout, "bench");
+    const std::string vertices_option = "--vertices " + std::to_string(report.vertices);
+    limits.check_vertices(report.vertices, vertices_option);
+    limits.check_lights(report.lights, "--lights " + std::to_string(report.lights));
+    limits.check_message_bytes(request_floor_bytes(report.vertices, binary),
+                               vertices_option + " (at least " +
+                                   std::to_string(request_floor_bytes(report.vertices, binary)) + " bytes a request, " +
+                                   report.encoding + ")");
     job j = benchmark_job(report.vertices, report.lights);
     if (report.format == "unorm8") j.scene.output.format = color_format::unorm8;
 
-    load_generator load(report.settings, request_template::make(j, report.encoding == "binary", token));
+    request_template request = request_template::make(j, binary, token);
+    limits.check_message_bytes(request.bytes, vertices_option + " (" + std::to_string(request.bytes) +
+                                                  " bytes a request, " + report.encoding + ")");
+    load_generator load(report.settings, std::move(request));
     report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
     report.seconds = std::max(load.measured_seconds(), 1e-9);
     report.cpu_cores = load.cpu_cores();

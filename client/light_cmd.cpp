@@ -19,6 +19,7 @@
 #include "picture.hpp"
 #include "ply.hpp"
 #include "progress.hpp"
+#include "server_limits.hpp"
 
 namespace fflight::client {
 
@@ -73,18 +74,26 @@ std::vector<float> colors_of(const lit_colors& c, bool back, const std::string& 
     return rgba;
 }
 
-// Sends the job in its encoding, with a progress bar when `bar_shown`; the bytes sent.
+// Sends the job in its encoding, with a progress bar when `bar_shown`, unless its message is over
+// the server's limit (`what` names the job); the bytes sent.
 std::size_t send_job(connection& c, const job& j, bool binary, const std::string& token,
-                     std::chrono::milliseconds timeout, bool bar_shown) {
-    progress_bar bar("sending", bar_shown);
-    const auto on_progress = [&](std::size_t done, std::size_t total) { bar.update(done, total); };
+                     std::chrono::milliseconds timeout, bool bar_shown, const server_limits& limits,
+                     const std::string& what) {
+    const auto fits = [&](std::size_t bytes) {
+        limits.check_message_bytes(
+            bytes, what + " as a " + (binary ? "binary" : "JSON") + " request of " + std::to_string(bytes) + " bytes");
+    };
     if (binary) {
         const binary_message m = encode_binary_request("1", j, token);
-        c.send(m, timeout, on_progress);
+        fits(m.size());
+        progress_bar bar("sending", bar_shown);
+        c.send(m, timeout, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
         return m.size();
     }
     const std::string m = encode_json_request("1", j, token);
-    c.send(m, timeout, on_progress);
+    fits(m.size());
+    progress_bar bar("sending", bar_shown);
+    c.send(m, timeout, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
     return m.size();
 }
 
@@ -116,6 +125,13 @@ int light_command(int argc, char** argv) {
          {"--timeout", "DURATION", "for the whole exchange", "300"},
          token_file_option()},
         1);
+    cl.set_notes(
+        "Before the job is built, light asks the server's info for its limits: a mesh with more vertices\n"
+        "than its max_vertices, a scene with more lights than its max_lights, or a request over its\n"
+        "max_message_bytes exits 1 with the server's numbers. A server that does not answer info (a token\n"
+        "required, an older server) is not checked, with a note.\n"
+        "Exit status: 0 when the files were written; 1 when a file cannot be read or written, the server\n"
+        "cannot be reached or refused the job; 2 for a usage error.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string encoding = cl.get("--encoding");
     if (encoding != "auto" && encoding != "json" && encoding != "binary") {
@@ -139,15 +155,32 @@ int light_command(int argc, char** argv) {
     const std::string mesh_name = cl.positional().empty() ? "the demo mesh" : cl.positional()[0];
     const triangle_mesh geometry = cl.positional().empty() ? demo_mesh() : load_mesh(cl.positional()[0], crease);
     const scene s = cl.has("--scene") ? read_scene(cl.get("--scene")) : default_scene(geometry);
-    const job j = make_job(geometry, s);
     const double load_ms = ms_since(t0);
 
-    const bool binary = encoding == "binary" || (encoding == "auto" && j.mesh.vertex_count > binary_above_vertices);
     const server_address server = server_address::parse(cl.get("--server"));
     connection c = connection::open(server, std::chrono::seconds(10));
+    // The server's limits, before the job is built: a mesh or a scene it would refuse is refused
+    // here with its numbers.
+    server_limits limits;
+    std::string note;
+    if (const auto info = ask_info(c, token, timeout, note))
+        limits.merge(*info, server.to_string());
+    else
+        std::cerr << "fflight light: limits of " << server.to_string() << " not checked: " << note << "\n";
+    const std::size_t vertex_count = geometry.vertex_count();
+    const std::string mesh_what = mesh_name + " (" + std::to_string(vertex_count) + " vertices)";
+    limits.check_vertices(vertex_count, mesh_what);
+    limits.check_lights(s.lights.size(), (cl.has("--scene") ? cl.get("--scene") : std::string("the default scene")) +
+                                             " (" + std::to_string(s.lights.size()) + " lights)");
+    const bool binary = encoding == "binary" || (encoding == "auto" && vertex_count > binary_above_vertices);
+    limits.check_message_bytes(request_floor_bytes(vertex_count, binary),
+                               mesh_what + " as a " + (binary ? "binary" : "JSON") + " request of at least " +
+                                   std::to_string(request_floor_bytes(vertex_count, binary)) + " bytes");
+    const job j = make_job(geometry, s);
 
     const auto t1 = std::chrono::steady_clock::now();
-    const std::size_t sent = send_job(c, j, binary, token, timeout, tty && j.mesh.vertex_count > binary_above_vertices);
+    const std::size_t sent =
+        send_job(c, j, binary, token, timeout, tty && j.mesh.vertex_count > binary_above_vertices, limits, mesh_what);
     const double send_ms = ms_since(t1);
     const auto t2 = std::chrono::steady_clock::now();
     raw_message raw;

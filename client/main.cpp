@@ -3,6 +3,7 @@
 #include <cstring>
 #include <exception>
 #include <iostream>
+#include <new>
 #include <string>
 
 #include "command_line.hpp"
@@ -55,6 +56,9 @@ int main(int argc, char** argv) {
     } catch (const usage_error& e) {
         std::cerr << "fflight " << e.what() << "\n";
         return 2;
+    } catch (const std::bad_alloc&) {
+        std::cerr << "fflight " << command << ": out of memory (std::bad_alloc)\n";
+        return 1;
     } catch (const std::exception& e) {
         std::cerr << "fflight " << command << ": " << e.what() << "\n";
         return 1;

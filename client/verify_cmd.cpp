@@ -1,5 +1,6 @@
 // fflight verify: random scenes covering every feature of LIGHTING.md, sent
 // to a server and compared with the local CPU reference.
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -11,6 +12,7 @@
 #include "fflight/compare.hpp"
 #include "fflight/random_scene.hpp"
 #include "fflight/reference.hpp"
+#include "server_limits.hpp"
 
 namespace fflight::client {
 
@@ -40,6 +42,13 @@ int verify_command(int argc, char** argv) {
                      {"--timeout", "DURATION", "per job", "60"},
                      {"--quiet", "", "only the summary line", ""},
                      token_file_option()});
+    cl.set_notes(
+        "Before the first scene, verify asks the server's info for its limits: --vertices over its\n"
+        "max_vertices (or requests over its max_message_bytes) exit 1 with the server's numbers; the\n"
+        "scenes' lights are kept within its max_lights. A server that does not answer info (a token\n"
+        "required, an older server) is not checked, with a note.\n"
+        "Exit status: 0 when every job was checked and right; 1 when any was wrong or refused, when none\n"
+        "was checked, or when the server cannot be reached; 2 for a usage error.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::uint64_t seed = cl.count("--seed"), jobs = cl.count("--jobs", 1);
     const std::string encoding = cl.get("--encoding");
@@ -51,6 +60,28 @@ int verify_command(int argc, char** argv) {
     const server_address server = server_address::parse(cl.get("--server"));
     const std::string token = read_token(cl);
     connection c = connection::open(server, std::chrono::seconds(10));
+    // The server's limits, before any scene is built: too many vertices is refused with its numbers;
+    // the scenes' lights are kept within its limit.
+    server_limits limits;
+    std::string note;
+    if (const auto info = ask_info(c, token, timeout, note))
+        limits.merge(*info, server.to_string());
+    else
+        std::cerr << "fflight verify: limits of " << server.to_string() << " not checked: " << note << "\n";
+    const std::string vertices_option = "--vertices " + std::to_string(vertices_per_job);
+    limits.check_vertices(vertices_per_job, vertices_option);
+    const bool some_json = encoding != "binary";
+    limits.check_message_bytes(request_floor_bytes(vertices_per_job, !some_json),
+                               vertices_option + " (at least " +
+                                   std::to_string(request_floor_bytes(vertices_per_job, !some_json)) +
+                                   " bytes a request, " + (some_json ? "json" : "binary") + ")");
+    random_scene_options scene_options;
+    scene_options.vertices = vertices_per_job;
+    scene_options.allow_unorm8 = true;
+    if (limits.max_lights) {
+        scene_options.max_lights = std::min<std::uint64_t>(scene_options.max_lights, limits.max_lights->value);
+        scene_options.min_lights = std::min(scene_options.min_lights, scene_options.max_lights);
+    }
 
     float worst = 0.0f;
     std::size_t vertices = 0, skipped = 0, checked = 0, wrong = 0, misrouted = 0;
@@ -58,16 +89,22 @@ int verify_command(int argc, char** argv) {
     std::map<std::string, std::pair<std::size_t, std::string>> refused;
     for (std::uint64_t k = 0; k < jobs; ++k) {
         std::mt19937_64 rng(seed + k);
-        random_scene_options o;
-        o.vertices = vertices_per_job;
-        o.allow_unorm8 = true;
-        const job j = random_job(rng, o);
+        const job j = random_job(rng, scene_options);
         const bool binary = encoding == "binary" || (encoding == "both" && k % 2 == 1);
         const std::string id = std::to_string(seed + k);
-        if (binary)
-            c.send(encode_binary_request(id, j, token), timeout);
-        else
-            c.send(encode_json_request(id, j, token), timeout);
+        const auto fits = [&](std::size_t bytes) {
+            limits.check_message_bytes(bytes, "job " + std::to_string(k) + "'s request (" + std::to_string(bytes) +
+                                                  " bytes, " + (binary ? "binary" : "json") + ")");
+        };
+        if (binary) {
+            const binary_message m = encode_binary_request(id, j, token);
+            fits(m.size());
+            c.send(m, timeout);
+        } else {
+            const std::string m = encode_json_request(id, j, token);
+            fits(m.size());
+            c.send(m, timeout);
+        }
         const response r = c.receive(timeout);
 
         std::vector<std::uint8_t> ill;

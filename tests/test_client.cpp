@@ -26,6 +26,7 @@
 #include <optional>
 #include <random>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -36,12 +37,14 @@
 
 #include "connection.hpp"
 #include "demo_mesh.hpp"
+#include "fflight/benchmark_scene.hpp"
 #include "fflight/job_codec.hpp"
 #include "fflight/reference.hpp"
 #include "histogram.hpp"
 #include "job_builder.hpp"
 #include "mesh_io.hpp"
 #include "ply.hpp"
+#include "request_template.hpp"
 #include "server_process.hpp"
 #include "test_support.hpp"
 
@@ -1251,5 +1254,110 @@ TEST_CASE("fflight bench and verify refuse zero, negative and conflicting argume
         CHECK(r.status == 2);
         CHECK(r.out.empty());
         for (const auto& option : named) CHECK(contains(r.err, option));
+    }
+}
+
+// ---- the server's limits, asked before a job is built ------------------------------------------
+
+TEST_CASE("fflight bench, verify and light refuse a job over the server's info limits, with its numbers",
+          "[client][limits]") {
+    const std::uint64_t max_vertices = 1000, max_lights = 4;
+    server_process s = server_process::start(
+        {"--max-vertices", std::to_string(max_vertices), "--max-lights", std::to_string(max_lights)});
+    const std::string server = s.address().to_string();
+    const std::string over = std::to_string(2 * max_vertices);
+    const auto check_refused = [&](const run_result& r, const std::vector<std::string>& parts) {
+        INFO(r);
+        CHECK_FALSE(r.timed_out);
+        CHECK(r.status == 1);
+        for (const auto& part : parts) CHECK(contains(r.err, part));
+        CHECK(server_jobs(s) == 0);  // nothing was sent
+    };
+    const std::string vertex_limit = server + "'s limit of " + std::to_string(max_vertices) + " vertices per job";
+    SECTION("bench --vertices") {
+        check_refused(run_fflight({"bench", "--server", server, "--vertices", over, "--requests", "5", "--json"}, 60s),
+                      {"--vertices " + over, vertex_limit, "info: max_vertices"});
+    }
+    SECTION("bench over two servers: the smallest limit of all, named by its server") {
+        server_process roomy = server_process::start({"--max-vertices", std::to_string(10 * max_vertices)});
+        check_refused(run_fflight({"bench", "--server", roomy.address().to_string() + "," + server, "--vertices", over,
+                                   "--requests", "5"},
+                                  60s),
+                      {"--vertices " + over, vertex_limit});
+        CHECK(server_jobs(roomy) == 0);
+    }
+    SECTION("bench --lights") {
+        const std::string lights = std::to_string(max_lights + 1);
+        check_refused(run_fflight({"bench", "--server", server, "--vertices", "100", "--lights", lights}, 60s),
+                      {"--lights " + lights, server + "'s limit of " + std::to_string(max_lights) + " lights per job",
+                       "info: max_lights"});
+    }
+    SECTION("bench --encoding json: the built request's size over the message limit") {
+        // Within the vertex limit, and over the least bytes a request of that many vertices takes: only
+        // the built request's size tells; a server whose limit is one byte short of it.
+        const std::uint64_t vertices = max_vertices;
+        const std::uint64_t bytes = client::request_template::make(benchmark_job(vertices, 8), false, "").bytes;
+        server_process tight = server_process::start({"--max-message-bytes", std::to_string(bytes - 1)});
+        const run_result r = run_fflight({"bench", "--server", tight.address().to_string(), "--vertices",
+                                          std::to_string(vertices), "--encoding", "json", "--requests", "5"},
+                                         60s);
+        INFO(r);
+        CHECK(r.status == 1);
+        CHECK(contains(r.err, std::to_string(bytes) + " bytes a request, json"));
+        CHECK(contains(r.err, tight.address().to_string() + "'s limit of " + std::to_string(bytes - 1) +
+                                  " bytes per message (info: max_message_bytes)"));
+        CHECK(server_jobs(tight) == 0);
+    }
+    SECTION("verify --vertices") {
+        check_refused(run_fflight({"verify", "--server", server, "--vertices", over, "--jobs", "2"}, 60s),
+                      {"--vertices " + over, vertex_limit, "info: max_vertices"});
+    }
+    SECTION("verify keeps its random scenes within the server's lights") {
+        const run_result r = run_fflight({"verify", "--server", server, "--vertices", "100", "--jobs", "12"}, 60s);
+        INFO(r);
+        CHECK(r.status == 0);
+        CHECK(contains(r.out, "PASS"));
+        std::istringstream lines(r.out);
+        std::size_t jobs = 0;
+        for (std::string line; std::getline(lines, line);) {
+            const auto at = line.find(" lights");
+            if (line.rfind("job ", 0) != 0 || at == std::string::npos) continue;
+            const auto start = line.rfind(' ', at - 1) + 1;
+            CHECK(std::stoull(line.substr(start, at - start)) <= max_lights);
+            ++jobs;
+        }
+        CHECK(jobs == 12);
+    }
+    SECTION("light: the mesh file's vertices") {
+        temp_dir dir("fflight_client");
+        // A grid of (n+1)^2 vertices, over the limit.
+        const int n = 40;
+        std::string obj;
+        for (int y = 0; y <= n; ++y)
+            for (int x = 0; x <= n; ++x) obj += "v " + std::to_string(x) + " " + std::to_string(y) + " 0\n";
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                const int a = y * (n + 1) + x + 1, b = a + 1, c = a + n + 1, d = c + 1;
+                obj += "f " + std::to_string(a) + " " + std::to_string(b) + " " + std::to_string(d) + "\nf " +
+                       std::to_string(a) + " " + std::to_string(d) + " " + std::to_string(c) + "\n";
+            }
+        write_file(dir.file("grid.obj"), obj);
+        const std::size_t vertices = client::load_mesh(dir.file("grid.obj")).vertex_count();
+        REQUIRE(vertices > max_vertices);
+        check_refused(run_fflight({"light", dir.file("grid.obj"), "--server", server, "-o", dir.file("grid.ply")}, 60s),
+                      {dir.file("grid.obj") + " (" + std::to_string(vertices) + " vertices)", vertex_limit});
+        CHECK_FALSE(fs::exists(dir.file("grid.ply")));
+    }
+    SECTION("light: the scene file's lights") {
+        temp_dir dir("fflight_client");
+        std::string lights;
+        for (std::uint64_t k = 0; k <= max_lights; ++k) lights += std::string(k ? "," : "") + "{}";
+        write_file(dir.file("many.json"), R"({"lights": [)" + lights + "]}");
+        write_file(dir.file("cube.obj"), cube_obj());
+        check_refused(run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("many.json"), "--server", server,
+                                   "-o", dir.file("many.ply")},
+                                  60s),
+                      {dir.file("many.json") + " (" + std::to_string(max_lights + 1) + " lights)",
+                       server + "'s limit of " + std::to_string(max_lights) + " lights per job"});
     }
 }
