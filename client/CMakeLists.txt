@@ -10,6 +10,7 @@ add_library(fflight_client_lib STATIC
     connection.cpp
     default_scene.cpp
     demo_mesh.cpp
+    file_io.cpp
     health_cmd.cpp
     histogram.cpp
     job_builder.cpp

@@ -1,5 +1,7 @@
 #include "command_line.hpp"
 
+#include "file_io.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -134,6 +136,11 @@ std::string read_token(const command_line& cl) {
         if (env) path = env;
     }
     if (path.empty()) return {};
+    try {
+        check_readable(path);  // its reason (errno) told: "cannot read PATH: No such file or directory"
+    } catch (const std::exception& e) {
+        throw usage_error(cl.command() + ": --token-file: " + e.what());
+    }
     try {
         return access_token::from_file(path).value();
     } catch (const std::exception& e) {

@@ -44,6 +44,7 @@ class command_line {
     // The same, over zero and in milliseconds (a timeout of zero would fail every exchange at once).
     std::chrono::milliseconds timeout(const std::string& name) const;
     const std::vector<std::string>& positional() const { return positional_; }
+    const std::string& command() const { return command_; }
     std::string help() const;
     // Text printed after the options in --help (exit codes, ...).
     void set_notes(std::string text) { notes_ = std::move(text); }

@@ -3,9 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include "command_line.hpp"
 #include "commands.hpp"
@@ -14,6 +12,7 @@
 #include "demo_mesh.hpp"
 #include "fflight/error.hpp"
 #include "fflight/job_codec.hpp"
+#include "file_io.hpp"
 #include "job_builder.hpp"
 #include "mesh_io.hpp"
 #include "picture.hpp"
@@ -27,19 +26,17 @@ namespace {
 
 constexpr std::size_t binary_above_vertices = 10000;
 
-std::string read_file(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) throw std::runtime_error("cannot read " + path);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
-// A scene file; its errors name the file and the field.
+// A scene file; its errors name the file and the field, or the line and column of a JSON syntax
+// error ("scene.json:3:14: invalid JSON: ...").
 scene read_scene(const std::string& path) {
+    const std::string text = read_whole_file(path);
     try {
-        return decode_scene(read_file(path));
+        return decode_scene(text);
     } catch (const fflight::error& e) {
+        if (e.code() == error_code::parse_error) {
+            if (const auto at = json_syntax_error(text))
+                throw std::runtime_error(path + ":" + line_column(text, *at) + ": " + e.what());
+        }
         throw std::runtime_error(path + ": " + (e.field().empty() ? "" : e.field() + ": ") + e.what());
     }
 }

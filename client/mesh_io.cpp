@@ -1,9 +1,13 @@
 // Loading model files through assimp into one merged, world-space triangle mesh.
 #include "mesh_io.hpp"
 
+#include "file_io.hpp"
 #include "vertex_normals.hpp"
 
+#include <cctype>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -92,13 +96,49 @@ bool any(const aiScene& scene, taking what, bool (*test)(const aiMesh&)) {
     return false;
 }
 
+// What is wrong with a file assimp could not read, from its extension and first bytes: the
+// glTF binary's header (magic "glTF", version 2, the total length) checked against the file.
+std::string why_unreadable(const std::string& path) {
+    std::string head;
+    std::uintmax_t size = 0;
+    try {
+        size = std::filesystem::file_size(path);
+        std::ifstream in(path, std::ios::binary);
+        head.resize(12);
+        in.read(head.data(), 12);
+        head.resize(static_cast<std::size_t>(in.gcount()));
+    } catch (const std::exception&) {
+        return "unreadable";
+    }
+    if (size == 0) return "an empty file";
+    std::string ext = std::filesystem::path(path).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    const bool glb_magic = head.rfind("glTF", 0) == 0;
+    if (ext == ".glb" || glb_magic) {
+        if (!glb_magic) return "not a glTF binary (its first bytes are not \"glTF\")";
+        if (head.size() < 12)
+            return "truncated: a glTF binary of " + std::to_string(size) + " bytes, short of its header";
+        const auto u32 = [&](std::size_t at) {
+            std::uint32_t v = 0;
+            for (int k = 3; k >= 0; --k) v = (v << 8) | static_cast<unsigned char>(head[at + k]);
+            return v;
+        };
+        if (u32(4) != 2) return "a glTF binary of version " + std::to_string(u32(4)) + ", not 2";
+        if (u32(8) > size)
+            return "truncated: its glTF header says " + std::to_string(u32(8)) + " bytes, the file has " +
+                   std::to_string(size);
+        return "a glTF binary assimp cannot read";
+    }
+    if (ext == ".obj" || ext == ".ply" || ext == ".gltf") return "not a valid " + ext.substr(1) + " file";
+    return "not a mesh file assimp can read (OBJ, PLY, glTF 2.0)";
+}
+
 }  // namespace
 
 triangle_mesh load_mesh(const std::string& path, double crease_angle_deg) {
     const std::string context = "cannot read " + path;
     // Checked first: assimp's own message for a missing file is vaguer.
-    if (!std::filesystem::exists(path)) throw std::runtime_error(context + ": no such file");
-    if (std::filesystem::is_directory(path)) throw std::runtime_error(context + ": a directory");
+    check_readable(path);
     Assimp::Importer importer;
     // SortByPType splits off points and lines: lines are left out, points too unless the file has
     // no triangles (a point cloud). JoinIdenticalVertices merges the per-corner copies that OBJ and
@@ -107,7 +147,8 @@ triangle_mesh load_mesh(const std::string& path, double crease_angle_deg) {
     const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_JoinIdenticalVertices;
     const aiScene* scene = importer.ReadFile(path, flags);
     if (scene == nullptr || scene->mRootNode == nullptr)
-        throw std::runtime_error(context + ": " + importer.GetErrorString());
+        throw std::runtime_error(context + ": " + why_unreadable(path) + " (assimp: " + importer.GetErrorString() +
+                                 ")");
 
     const auto has_colors = [](const aiMesh& m) { return m.HasVertexColors(0); };
     const auto no_normals = [](const aiMesh& m) { return !m.HasNormals(); };

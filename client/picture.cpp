@@ -4,8 +4,11 @@
 #include "picture.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 
@@ -166,8 +169,15 @@ void save_png(const std::string& path, int width, int height, const std::vector<
     image.width = static_cast<png_uint_32>(width);
     image.height = static_cast<png_uint_32>(height);
     image.format = PNG_FORMAT_RGB;
-    if (!png_image_write_to_file(&image, path.c_str(), 0, rgb.data(), 0, nullptr))
-        throw std::runtime_error("cannot write " + path + ": " + image.message);
+    // Opened here, not by libpng, so that a file that cannot be created says why (errno).
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    if (f == nullptr) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+    const bool written = png_image_write_to_stdio(&image, f, 0, rgb.data(), 0, nullptr) != 0;
+    const int write_errno = std::ferror(f) ? errno : 0;
+    if (std::fclose(f) != 0 && written) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+    if (!written)
+        throw std::runtime_error("cannot write " + path + ": " +
+                                 (write_errno != 0 ? std::strerror(write_errno) : std::string(image.message)));
 }
 
 }  // namespace

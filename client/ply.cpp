@@ -2,6 +2,8 @@
 // binary little-endian, any property types) for reading such files back.
 #include "ply.hpp"
 
+#include "file_io.hpp"
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -291,16 +293,12 @@ void write_ply(const std::string& path, const triangle_mesh& mesh, const float* 
     if (mesh.vertex_count() > std::size_t{std::numeric_limits<std::int32_t>::max()})
         throw std::runtime_error(context + ": too many vertices for PLY");
     const std::vector<char> bytes = ply_bytes(mesh, rgba);
-    std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(context + ": cannot open for writing");
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.close();
-    if (!out) throw std::runtime_error(context + ": write failed");
+    write_whole_file(path, std::string_view(bytes.data(), bytes.size()));
 }
 
 triangle_mesh read_ply(const std::string& path) {
     const std::string context = "cannot read " + path;
-    if (!std::filesystem::exists(path)) throw std::runtime_error(context + ": no such file");
+    check_readable(path);
     std::ifstream in(path, std::ios::binary);
     if (!in) throw std::runtime_error(context + ": cannot open");
     triangle_mesh mesh;

@@ -1,6 +1,7 @@
 // The client's mesh input and output: loading OBJ, PLY and glTF through assimp, the demo mesh,
 // the PLY round trip and the PNG picture. The model files are written by the tests themselves.
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -490,7 +491,7 @@ TEST_CASE("load_mesh names the file in its errors", "[client]") {
     SECTION("missing file") {
         const std::string path = dir.file("missing.obj");
         check_error_names([&] { load_mesh(path); }, path);
-        CHECK_THROWS_WITH(load_mesh(path), Catch::Contains("no such file"));
+        CHECK_THROWS_WITH(load_mesh(path), Catch::Contains(path + ": " + std::strerror(ENOENT)));
     }
     SECTION("unreadable format") {
         const std::string path = dir.file("noise.xyz");
@@ -813,4 +814,70 @@ TEST_CASE("write_png takes the picture from the scene's eye: a light there makes
     INFO("brightest at " << sum.x / count << ", " << sum.y / count << "; outline centre " << centre.x << ", "
                          << centre.y << "; outline " << hi.x - lo.x << " pixels wide");
     CHECK(glm::distance(sum / double(count), centre) < 0.03 * (hi.x - lo.x));
+}
+
+// The text of the error `f` throws.
+template <class F>
+std::string error_of(F&& f) {
+    try {
+        f();
+    } catch (const std::runtime_error& e) {
+        return e.what();
+    }
+    FAIL("no exception");
+    return {};
+}
+
+TEST_CASE("file errors give the reason, the errno's text", "[client][file_errors]") {
+    temp_dir dir("fflight_mesh_io");
+    const std::string missing = dir.file("missing.obj"), nowhere = dir.file("no/such/dir/out");
+    const std::string enoent = std::strerror(ENOENT), eisdir = std::strerror(EISDIR);
+    CHECK(error_of([&] { load_mesh(missing); }) == "cannot read " + missing + ": " + enoent);
+    CHECK(error_of([&] { load_mesh(dir.path.string()); }) == "cannot read " + dir.path.string() + ": " + eisdir);
+    CHECK(error_of([&] { read_ply(missing); }) == "cannot read " + missing + ": " + enoent);
+    CHECK(error_of([&] { write_ply(nowhere + ".ply", demo_mesh(), nullptr); }) ==
+          "cannot write " + nowhere + ".ply: " + enoent);
+    const triangle_mesh mesh = demo_mesh();
+    const std::vector<float> white(4 * mesh.vertex_count(), 1.0f);
+    CHECK(error_of([&] { write_png(nowhere + ".png", mesh, white.data(), glm::mat4(1.0f)); }) ==
+          "cannot write " + nowhere + ".png: " + enoent);
+}
+
+TEST_CASE("a truncated or foreign .glb says what is wrong with it, and assimp's word", "[client][file_errors]") {
+    temp_dir dir("fflight_mesh_io");
+    gltf_asset a;
+    a.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    a.normals.assign(3, glm::vec3(0, 0, 1));
+    a.indices = {0, 1, 2};
+    a.nodes_json = R"([{"mesh":0}])";
+    const std::string whole = dir.file("whole.glb");
+    a.write_glb(whole);
+    REQUIRE(load_mesh(whole).vertex_count() == 3);
+    const auto size = fs::file_size(whole);
+    SECTION("cut short") {
+        const std::string cut = dir.file("cut.glb");
+        fs::copy_file(whole, cut);
+        fs::resize_file(cut, size / 2);
+        const std::string e = error_of([&] { load_mesh(cut); });
+        INFO(e);
+        CHECK(e.find(cut) != std::string::npos);
+        CHECK(e.find("truncated: its glTF header says " + std::to_string(size) + " bytes, the file has " +
+                     std::to_string(size / 2)) != std::string::npos);
+        CHECK(e.find("(assimp: ") != std::string::npos);
+    }
+    SECTION("not a glTF binary") {
+        const std::string other = dir.file("other.glb");
+        write_file(other, "PK\x03\x04 a zip file, not glTF");
+        const std::string e = error_of([&] { load_mesh(other); });
+        INFO(e);
+        CHECK(e.find(other + ": not a glTF binary") != std::string::npos);
+        CHECK(e.find("(assimp: ") != std::string::npos);
+    }
+    SECTION("empty") {
+        const std::string empty = dir.file("empty.glb");
+        write_file(empty, "");
+        const std::string e = error_of([&] { load_mesh(empty); });
+        INFO(e);
+        CHECK(e.find(empty + ": an empty file") != std::string::npos);
+    }
 }
