@@ -1,5 +1,6 @@
 #include "command_line.hpp"
 
+#include "connection.hpp"
 #include "file_io.hpp"
 
 #include <cmath>
@@ -127,6 +128,14 @@ std::string command_line::help() const {
 
 option_spec token_file_option() {
     return {"--token-file", "FILE", "the server's shared secret, when it requires one (or FFLIGHT_TOKEN_FILE)", ""};
+}
+
+server_address one_server(const command_line& cl) {
+    try {
+        return server_address::parse(cl.get("--server"));
+    } catch (const std::invalid_argument& e) {
+        throw usage_error(cl.command() + ": --server: " + e.what());
+    }
 }
 
 std::string read_token(const command_line& cl) {

@@ -59,6 +59,11 @@ class command_line {
     std::vector<std::string> positional_;
 };
 
+struct server_address;
+// The one server of --server (health, light, verify); a usage_error naming the option when it is
+// not one HOST:PORT.
+server_address one_server(const command_line& cl);
+
 // --token-file FILE: the server's shared secret (fflightd --token-file),
 // also taken from FFLIGHT_TOKEN_FILE. Every subcommand that talks to a
 // server declares it.

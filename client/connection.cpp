@@ -35,6 +35,8 @@ void wait_for(int fd, short events, connection::clock::time_point deadline, cons
 }  // namespace
 
 server_address server_address::parse(const std::string& text) {
+    if (text.find(',') != std::string::npos)
+        throw std::invalid_argument("server '" + text + "': one HOST:PORT expected, not a list");
     const auto colon = text.rfind(':');
     if (colon == std::string::npos) throw std::invalid_argument("server '" + text + "': expected HOST:PORT");
     server_address a;

@@ -19,7 +19,7 @@ struct server_address {
     std::string host = "127.0.0.1";
     std::uint16_t port = 7878;
 
-    // "HOST:PORT", "[v6]:PORT" or ":PORT"; throws std::invalid_argument.
+    // "HOST:PORT", "[v6]:PORT" or ":PORT"; throws std::invalid_argument (for a list, "a:1,b:2", too).
     static server_address parse(const std::string& text);
     // "a:1,b:2": for load spread over several servers.
     static std::vector<server_address> parse_list(const std::string& text);

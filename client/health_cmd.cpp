@@ -16,7 +16,7 @@ int health_command(int argc, char** argv) {
                      token_file_option()});
     if (!cl.parse(argc, argv, 2)) return 0;
     const auto timeout = cl.timeout("--timeout");
-    const server_address server = server_address::parse(cl.get("--server"));
+    const server_address server = one_server(cl);
     const std::string token = read_token(cl);
     try {
         connection c = connection::open(server, timeout);

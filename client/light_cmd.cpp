@@ -145,6 +145,7 @@ int light_command(int argc, char** argv) {
         throw usage_error("light: --crease-angle: '" + cl.get("--crease-angle") + "' is not in [0, 180] degrees");
     }
     const auto timeout = cl.timeout("--timeout");
+    const server_address server = one_server(cl);
     const bool tty = progress_bar::stderr_is_terminal();
     const std::string token = read_token(cl);
 
@@ -154,7 +155,6 @@ int light_command(int argc, char** argv) {
     const scene s = cl.has("--scene") ? read_scene(cl.get("--scene")) : default_scene(geometry);
     const double load_ms = ms_since(t0);
 
-    const server_address server = server_address::parse(cl.get("--server"));
     connection c = connection::open(server, std::chrono::seconds(10));
     // The server's limits, before the job is built: a mesh or a scene it would refuse is refused
     // here with its numbers.

@@ -57,7 +57,7 @@ int verify_command(int argc, char** argv) {
     }
     const auto timeout = cl.timeout("--timeout");
     const std::uint64_t vertices_per_job = cl.count("--vertices", 1);
-    const server_address server = server_address::parse(cl.get("--server"));
+    const server_address server = one_server(cl);
     const std::string token = read_token(cl);
     connection c = connection::open(server, std::chrono::seconds(10));
     // The server's limits, before any scene is built: too many vertices is refused with its numbers;

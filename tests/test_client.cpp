@@ -1443,3 +1443,17 @@ TEST_CASE("fflight: a file that cannot be read or written says why (the errno's 
         CHECK(contains(png.err, "cannot write " + missing_dir + "/lit.png: " + enoent));
     }
 }
+
+TEST_CASE("fflight health, light and verify take one --server: a list is a usage error naming it",
+          "[client][one_server]") {
+    const std::string list = "127.0.0.1:1,127.0.0.1:1";
+    for (const std::string command : {"health", "light", "verify"}) {
+        const run_result r = run_fflight({command, "--server", list});
+        INFO(r);
+        CHECK(r.status == 2);
+        CHECK(contains(r.err, "--server"));
+        CHECK(contains(r.err, "'" + list + "'"));
+        CHECK(contains(r.err, "not a list"));
+        CHECK(r.out.empty());  // no mangled address printed
+    }
+}
