@@ -190,8 +190,9 @@ int light_command(int argc, char** argv) {
     const response r = raw.encoding == wire_encoding::json ? decode_json_response(raw.text)
                                                            : decode_binary_response(raw.text, std::move(raw.colors));
     if (!r.ok) {
-        std::cerr << "fflight light: the server refused the job: " << to_string(r.code)
-                  << (r.field.empty() ? "" : " at " + r.field) << ": " << r.message << "\n";
+        // As bench and verify print the server's errors: "code: field: message".
+        std::cerr << "fflight light: " << server.to_string() << " refused the job: " << to_string(r.code) << ": "
+                  << (r.field.empty() ? "" : r.field + ": ") << r.message << "\n";
         return 1;
     }
     const std::vector<float> rgba = colors_of(*r.colors, face == "back", which);

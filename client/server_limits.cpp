@@ -50,7 +50,7 @@ std::optional<server_info> ask_info(connection& c, const std::string& token, std
     c.send(encode_simple_request("\"info\"", op_kind::info, token), timeout);
     const response r = c.receive(timeout);
     if (!r.ok) {
-        note = "it answered info with " + std::string(to_string(r.code)) + " " +
+        note = "it answered info with " + std::string(to_string(r.code)) + ": " +
                (r.field.empty() ? "" : r.field + ": ") + r.message;
         return std::nullopt;
     }

@@ -114,7 +114,7 @@ int verify_command(int argc, char** argv) {
         std::string verdict;
         if (!r.ok) {
             const std::string why = (r.field.empty() ? "" : r.field + ": ") + r.message;
-            verdict = "FAILED: " + std::string(to_string(r.code)) + " " + why;
+            verdict = "FAILED: " + std::string(to_string(r.code)) + ": " + why;
             auto& [n, first] = refused[std::string(to_string(r.code))];
             if (n++ == 0) first = why;
         } else if (!r.colors || r.id != id) {
@@ -142,8 +142,16 @@ int verify_command(int argc, char** argv) {
     std::string failed;
     const auto add = [&failed](const std::string& what) { failed += (failed.empty() ? "" : "; ") + what; };
     if (wrong > 0) add(std::to_string(wrong) + " with wrong colors");
-    for (const auto& [code, refusal] : refused)
-        add(std::to_string(refusal.first) + " refused as " + code + " (" + refusal.second + ")");
+    // As bench lists the server's errors: "code n: field: message" (the first job's), by code.
+    if (!refused.empty()) {
+        std::size_t n = 0;
+        std::string codes;
+        for (const auto& [code, refusal] : refused) {
+            n += refusal.first;
+            codes += (codes.empty() ? "" : ", ") + code + " " + std::to_string(refusal.first) + ": " + refusal.second;
+        }
+        add(std::to_string(n) + " refused (" + codes + ")");
+    }
     if (misrouted > 0) add(std::to_string(misrouted) + " answered for another id or without colors");
     if (checked == 0) add("no job checked");
     std::printf(

@@ -723,8 +723,9 @@ TEST_CASE("fflight verify: jobs refused by the server FAIL, saying by which code
         CHECK(contains(r.out, "FAIL"));
         CHECK_FALSE(contains(r.out, "PASS"));
         CHECK(contains(r.out, "0 checked"));
-        CHECK(contains(r.out, std::to_string(jobs) + " refused as unauthorized"));
-        CHECK(contains(r.out, "requires a token"));  // the server's message
+        // As bench says the server's errors: code, count, field and the server's message.
+        CHECK(contains(r.out, std::to_string(jobs) + " refused (unauthorized " + std::to_string(jobs) +
+                                  ": token: this server requires a token"));
         CHECK(contains(r.out, "no job checked"));
     }
     SECTION("with it: PASS, every job checked") {
@@ -1456,4 +1457,23 @@ TEST_CASE("fflight health, light and verify take one --server: a list is a usage
         CHECK(contains(r.err, "not a list"));
         CHECK(r.out.empty());  // no mangled address printed
     }
+}
+
+TEST_CASE("fflight light prints the server's refusal as bench does: code, field and message",
+          "[client][light_refused]") {
+    temp_dir dir("fflight_client");
+    const std::string token_file = dir.file("token");
+    write_file(token_file, "light-token-0123456789abcdef\n");
+    server_process s = server_process::start({"--token-file", token_file});
+    write_file(dir.file("cube.obj"), cube_obj());
+    const run_result r =
+        run_fflight({"light", dir.file("cube.obj"), "--server", s.address().to_string(), "-o", dir.file("lit.ply")});
+    INFO(r);
+    CHECK(r.status == 1);
+    // The info asked first is refused too: its limits are not checked, and the note says why.
+    CHECK(contains(r.err, "limits of " + s.address().to_string() +
+                              " not checked: it answered info with unauthorized: token: this server requires a token"));
+    CHECK(contains(r.err,
+                   s.address().to_string() + " refused the job: unauthorized: token: this server requires a token"));
+    CHECK_FALSE(fs::exists(dir.file("lit.ply")));
 }
