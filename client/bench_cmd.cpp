@@ -133,10 +133,26 @@ int bench_command(int argc, char** argv) {
     const std::string vertices_option = "--vertices " + std::to_string(report.vertices);
     limits.check_vertices(report.vertices, vertices_option);
     limits.check_lights(report.lights, "--lights " + std::to_string(report.lights));
-    limits.check_message_bytes(request_floor_bytes(report.vertices, binary),
-                               vertices_option + " (at least " +
-                                   std::to_string(request_floor_bytes(report.vertices, binary)) + " bytes a request, " +
-                                   report.encoding + ")");
+    const auto request_bytes = [&](std::uint64_t vertices) {
+        job sample = benchmark_job(vertices, report.lights);
+        if (report.format == "unorm8") sample.scene.output.format = color_format::unorm8;
+        return request_template::make(sample, binary, token).bytes;
+    };
+    // A request clearly over the message limit is not built: its size estimated from two small
+    // ones (the benchmark scene's numbers take as many digits on average), with 5% to spare.
+    constexpr std::uint64_t sample = 4096;
+    if (limits.max_message_bytes && report.vertices > 2 * sample) {
+        const std::uint64_t small = request_bytes(sample), large = request_bytes(2 * sample);
+        const auto estimate =
+            static_cast<std::uint64_t>(static_cast<double>(small) + static_cast<double>(large - small) / sample *
+                                                                        static_cast<double>(report.vertices - sample));
+        if (static_cast<double>(estimate) > 1.05 * static_cast<double>(limits.max_message_bytes->value)) {
+            limits.check_message_bytes(estimate, vertices_option + " (about " + std::to_string(estimate) +
+                                                     " bytes a request, " + report.encoding + ", estimated from " +
+                                                     std::to_string(sample) + " and " + std::to_string(2 * sample) +
+                                                     " vertices)");
+        }
+    }
     job j = benchmark_job(report.vertices, report.lights);
     if (report.format == "unorm8") j.scene.output.format = color_format::unorm8;
 

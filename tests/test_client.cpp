@@ -1309,6 +1309,22 @@ TEST_CASE("fflight bench, verify and light refuse a job over the server's info l
                                   " bytes per message (info: max_message_bytes)"));
         CHECK(server_jobs(tight) == 0);
     }
+    SECTION("bench: a request clearly over the message limit is refused, estimated, before it is built") {
+        server_process tight = server_process::start({"--max-message-bytes", "1M"});
+        const std::uint64_t vertices = std::uint64_t{1} << 20;  // over 24 MiB in either encoding
+        for (const std::string encoding : {"json", "binary"}) {
+            const run_result r = run_fflight({"bench", "--server", tight.address().to_string(), "--vertices",
+                                              std::to_string(vertices), "--encoding", encoding, "--requests", "5"},
+                                             60s);
+            INFO(r);
+            CHECK(r.status == 1);
+            CHECK(contains(r.err, "--vertices " + std::to_string(vertices) + " (about "));
+            CHECK(contains(r.err, "bytes a request, " + encoding + ", estimated"));
+            CHECK(contains(r.err, tight.address().to_string() + "'s limit of " + std::to_string(1 << 20) +
+                                      " bytes per message (info: max_message_bytes)"));
+        }
+        CHECK(server_jobs(tight) == 0);
+    }
     SECTION("verify --vertices") {
         check_refused(run_fflight({"verify", "--server", server, "--vertices", over, "--jobs", "2"}, 60s),
                       {"--vertices " + over, vertex_limit, "info: max_vertices"});
