@@ -1,5 +1,8 @@
 #include "command_line.hpp"
 
+#include "connection.hpp"
+#include "file_io.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -127,6 +130,14 @@ option_spec token_file_option() {
     return {"--token-file", "FILE", "the server's shared secret, when it requires one (or FFLIGHT_TOKEN_FILE)", ""};
 }
 
+server_address one_server(const command_line& cl) {
+    try {
+        return server_address::parse(cl.get("--server"));
+    } catch (const std::invalid_argument& e) {
+        throw usage_error(cl.command() + ": --server: " + e.what());
+    }
+}
+
 std::string read_token(const command_line& cl) {
     std::string path = cl.get("--token-file");
     if (path.empty()) {
@@ -134,6 +145,11 @@ std::string read_token(const command_line& cl) {
         if (env) path = env;
     }
     if (path.empty()) return {};
+    try {
+        check_readable(path);  // its reason (errno) told: "cannot read PATH: No such file or directory"
+    } catch (const std::exception& e) {
+        throw usage_error(cl.command() + ": --token-file: " + e.what());
+    }
     try {
         return access_token::from_file(path).value();
     } catch (const std::exception& e) {

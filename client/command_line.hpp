@@ -44,6 +44,7 @@ class command_line {
     // The same, over zero and in milliseconds (a timeout of zero would fail every exchange at once).
     std::chrono::milliseconds timeout(const std::string& name) const;
     const std::vector<std::string>& positional() const { return positional_; }
+    const std::string& command() const { return command_; }
     std::string help() const;
     // Text printed after the options in --help (exit codes, ...).
     void set_notes(std::string text) { notes_ = std::move(text); }
@@ -57,6 +58,11 @@ class command_line {
     std::map<std::string, std::string> values_;
     std::vector<std::string> positional_;
 };
+
+struct server_address;
+// The one server of --server (health, light, verify); a usage_error naming the option when it is
+// not one HOST:PORT.
+server_address one_server(const command_line& cl);
 
 // --token-file FILE: the server's shared secret (fflightd --token-file),
 // also taken from FFLIGHT_TOKEN_FILE. Every subcommand that talks to a

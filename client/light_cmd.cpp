@@ -3,9 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include "command_line.hpp"
 #include "commands.hpp"
@@ -14,11 +12,13 @@
 #include "demo_mesh.hpp"
 #include "fflight/error.hpp"
 #include "fflight/job_codec.hpp"
+#include "file_io.hpp"
 #include "job_builder.hpp"
 #include "mesh_io.hpp"
 #include "picture.hpp"
 #include "ply.hpp"
 #include "progress.hpp"
+#include "server_limits.hpp"
 
 namespace fflight::client {
 
@@ -26,19 +26,17 @@ namespace {
 
 constexpr std::size_t binary_above_vertices = 10000;
 
-std::string read_file(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) throw std::runtime_error("cannot read " + path);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
-// A scene file; its errors name the file and the field.
+// A scene file; its errors name the file and the field, or the line and column of a JSON syntax
+// error ("scene.json:3:14: invalid JSON: ...").
 scene read_scene(const std::string& path) {
+    const std::string text = read_whole_file(path);
     try {
-        return decode_scene(read_file(path));
+        return decode_scene(text);
     } catch (const fflight::error& e) {
+        if (e.code() == error_code::parse_error) {
+            if (const auto at = json_syntax_error(text))
+                throw std::runtime_error(path + ":" + line_column(text, *at) + ": " + e.what());
+        }
         throw std::runtime_error(path + ": " + (e.field().empty() ? "" : e.field() + ": ") + e.what());
     }
 }
@@ -73,18 +71,26 @@ std::vector<float> colors_of(const lit_colors& c, bool back, const std::string& 
     return rgba;
 }
 
-// Sends the job in its encoding, with a progress bar when `bar_shown`; the bytes sent.
+// Sends the job in its encoding, with a progress bar when `bar_shown`, unless its message is over
+// the server's limit (`what` names the job); the bytes sent.
 std::size_t send_job(connection& c, const job& j, bool binary, const std::string& token,
-                     std::chrono::milliseconds timeout, bool bar_shown) {
-    progress_bar bar("sending", bar_shown);
-    const auto on_progress = [&](std::size_t done, std::size_t total) { bar.update(done, total); };
+                     std::chrono::milliseconds timeout, bool bar_shown, const server_limits& limits,
+                     const std::string& what) {
+    const auto fits = [&](std::size_t bytes) {
+        limits.check_message_bytes(
+            bytes, what + " as a " + (binary ? "binary" : "JSON") + " request of " + std::to_string(bytes) + " bytes");
+    };
     if (binary) {
         const binary_message m = encode_binary_request("1", j, token);
-        c.send(m, timeout, on_progress);
+        fits(m.size());
+        progress_bar bar("sending", bar_shown);
+        c.send(m, timeout, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
         return m.size();
     }
     const std::string m = encode_json_request("1", j, token);
-    c.send(m, timeout, on_progress);
+    fits(m.size());
+    progress_bar bar("sending", bar_shown);
+    c.send(m, timeout, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
     return m.size();
 }
 
@@ -116,6 +122,13 @@ int light_command(int argc, char** argv) {
          {"--timeout", "DURATION", "for the whole exchange", "300"},
          token_file_option()},
         1);
+    cl.set_notes(
+        "Before the job is built, light asks the server's info for its limits: a mesh with more vertices\n"
+        "than its max_vertices, a scene with more lights than its max_lights, or a request over its\n"
+        "max_message_bytes exits 1 with the server's numbers. A server that does not answer info (a token\n"
+        "required, an older server) is not checked, with a note.\n"
+        "Exit status: 0 when the files were written; 1 when a file cannot be read or written, the server\n"
+        "cannot be reached or refused the job; 2 for a usage error.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string encoding = cl.get("--encoding");
     if (encoding != "auto" && encoding != "json" && encoding != "binary") {
@@ -132,6 +145,7 @@ int light_command(int argc, char** argv) {
         throw usage_error("light: --crease-angle: '" + cl.get("--crease-angle") + "' is not in [0, 180] degrees");
     }
     const auto timeout = cl.timeout("--timeout");
+    const server_address server = one_server(cl);
     const bool tty = progress_bar::stderr_is_terminal();
     const std::string token = read_token(cl);
 
@@ -139,15 +153,31 @@ int light_command(int argc, char** argv) {
     const std::string mesh_name = cl.positional().empty() ? "the demo mesh" : cl.positional()[0];
     const triangle_mesh geometry = cl.positional().empty() ? demo_mesh() : load_mesh(cl.positional()[0], crease);
     const scene s = cl.has("--scene") ? read_scene(cl.get("--scene")) : default_scene(geometry);
-    const job j = make_job(geometry, s);
     const double load_ms = ms_since(t0);
 
-    const bool binary = encoding == "binary" || (encoding == "auto" && j.mesh.vertex_count > binary_above_vertices);
-    const server_address server = server_address::parse(cl.get("--server"));
     connection c = connection::open(server, std::chrono::seconds(10));
+    // The server's limits, before the job is built: a mesh or a scene it would refuse is refused
+    // here with its numbers.
+    server_limits limits;
+    std::string note;
+    if (const auto info = ask_info(c, token, timeout, note))
+        limits.merge(*info, server.to_string());
+    else
+        std::cerr << "fflight light: limits of " << server.to_string() << " not checked: " << note << "\n";
+    const std::size_t vertex_count = geometry.vertex_count();
+    const std::string mesh_what = mesh_name + " (" + std::to_string(vertex_count) + " vertices)";
+    limits.check_vertices(vertex_count, mesh_what);
+    limits.check_lights(s.lights.size(), (cl.has("--scene") ? cl.get("--scene") : std::string("the default scene")) +
+                                             " (" + std::to_string(s.lights.size()) + " lights)");
+    const bool binary = encoding == "binary" || (encoding == "auto" && vertex_count > binary_above_vertices);
+    limits.check_message_bytes(request_floor_bytes(vertex_count, binary),
+                               mesh_what + " as a " + (binary ? "binary" : "JSON") + " request of at least " +
+                                   std::to_string(request_floor_bytes(vertex_count, binary)) + " bytes");
+    const job j = make_job(geometry, s);
 
     const auto t1 = std::chrono::steady_clock::now();
-    const std::size_t sent = send_job(c, j, binary, token, timeout, tty && j.mesh.vertex_count > binary_above_vertices);
+    const std::size_t sent =
+        send_job(c, j, binary, token, timeout, tty && j.mesh.vertex_count > binary_above_vertices, limits, mesh_what);
     const double send_ms = ms_since(t1);
     const auto t2 = std::chrono::steady_clock::now();
     raw_message raw;
@@ -160,8 +190,9 @@ int light_command(int argc, char** argv) {
     const response r = raw.encoding == wire_encoding::json ? decode_json_response(raw.text)
                                                            : decode_binary_response(raw.text, std::move(raw.colors));
     if (!r.ok) {
-        std::cerr << "fflight light: the server refused the job: " << to_string(r.code)
-                  << (r.field.empty() ? "" : " at " + r.field) << ": " << r.message << "\n";
+        // As bench and verify print the server's errors: "code: field: message".
+        std::cerr << "fflight light: " << server.to_string() << " refused the job: " << to_string(r.code) << ": "
+                  << (r.field.empty() ? "" : r.field + ": ") << r.message << "\n";
         return 1;
     }
     const std::vector<float> rgba = colors_of(*r.colors, face == "back", which);

@@ -26,6 +26,7 @@
 #include <optional>
 #include <random>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -36,12 +37,14 @@
 
 #include "connection.hpp"
 #include "demo_mesh.hpp"
+#include "fflight/benchmark_scene.hpp"
 #include "fflight/job_codec.hpp"
 #include "fflight/reference.hpp"
 #include "histogram.hpp"
 #include "job_builder.hpp"
 #include "mesh_io.hpp"
 #include "ply.hpp"
+#include "request_template.hpp"
 #include "server_process.hpp"
 #include "test_support.hpp"
 
@@ -720,8 +723,9 @@ TEST_CASE("fflight verify: jobs refused by the server FAIL, saying by which code
         CHECK(contains(r.out, "FAIL"));
         CHECK_FALSE(contains(r.out, "PASS"));
         CHECK(contains(r.out, "0 checked"));
-        CHECK(contains(r.out, std::to_string(jobs) + " refused as unauthorized"));
-        CHECK(contains(r.out, "requires a token"));  // the server's message
+        // As bench says the server's errors: code, count, field and the server's message.
+        CHECK(contains(r.out, std::to_string(jobs) + " refused (unauthorized " + std::to_string(jobs) +
+                                  ": token: this server requires a token"));
         CHECK(contains(r.out, "no job checked"));
     }
     SECTION("with it: PASS, every job checked") {
@@ -1252,4 +1256,240 @@ TEST_CASE("fflight bench and verify refuse zero, negative and conflicting argume
         CHECK(r.out.empty());
         for (const auto& option : named) CHECK(contains(r.err, option));
     }
+}
+
+// ---- the server's limits, asked before a job is built ------------------------------------------
+
+TEST_CASE("fflight bench, verify and light refuse a job over the server's info limits, with its numbers",
+          "[client][limits]") {
+    const std::uint64_t max_vertices = 1000, max_lights = 4;
+    server_process s = server_process::start(
+        {"--max-vertices", std::to_string(max_vertices), "--max-lights", std::to_string(max_lights)});
+    const std::string server = s.address().to_string();
+    const std::string over = std::to_string(2 * max_vertices);
+    const auto check_refused = [&](const run_result& r, const std::vector<std::string>& parts) {
+        INFO(r);
+        CHECK_FALSE(r.timed_out);
+        CHECK(r.status == 1);
+        for (const auto& part : parts) CHECK(contains(r.err, part));
+        CHECK(server_jobs(s) == 0);  // nothing was sent
+    };
+    const std::string vertex_limit = server + "'s limit of " + std::to_string(max_vertices) + " vertices per job";
+    SECTION("bench --vertices") {
+        check_refused(run_fflight({"bench", "--server", server, "--vertices", over, "--requests", "5", "--json"}, 60s),
+                      {"--vertices " + over, vertex_limit, "info: max_vertices"});
+    }
+    SECTION("bench over two servers: the smallest limit of all, named by its server") {
+        server_process roomy = server_process::start({"--max-vertices", std::to_string(10 * max_vertices)});
+        check_refused(run_fflight({"bench", "--server", roomy.address().to_string() + "," + server, "--vertices", over,
+                                   "--requests", "5"},
+                                  60s),
+                      {"--vertices " + over, vertex_limit});
+        CHECK(server_jobs(roomy) == 0);
+    }
+    SECTION("bench --lights") {
+        const std::string lights = std::to_string(max_lights + 1);
+        check_refused(run_fflight({"bench", "--server", server, "--vertices", "100", "--lights", lights}, 60s),
+                      {"--lights " + lights, server + "'s limit of " + std::to_string(max_lights) + " lights per job",
+                       "info: max_lights"});
+    }
+    SECTION("bench --encoding json: the built request's size over the message limit") {
+        // Within the vertex limit, and over the least bytes a request of that many vertices takes: only
+        // the built request's size tells; a server whose limit is one byte short of it.
+        const std::uint64_t vertices = max_vertices;
+        const std::uint64_t bytes = client::request_template::make(benchmark_job(vertices, 8), false, "").bytes;
+        server_process tight = server_process::start({"--max-message-bytes", std::to_string(bytes - 1)});
+        const run_result r = run_fflight({"bench", "--server", tight.address().to_string(), "--vertices",
+                                          std::to_string(vertices), "--encoding", "json", "--requests", "5"},
+                                         60s);
+        INFO(r);
+        CHECK(r.status == 1);
+        CHECK(contains(r.err, std::to_string(bytes) + " bytes a request, json"));
+        CHECK(contains(r.err, tight.address().to_string() + "'s limit of " + std::to_string(bytes - 1) +
+                                  " bytes per message (info: max_message_bytes)"));
+        CHECK(server_jobs(tight) == 0);
+    }
+    SECTION("bench: a request clearly over the message limit is refused, estimated, before it is built") {
+        server_process tight = server_process::start({"--max-message-bytes", "1M"});
+        const std::uint64_t vertices = std::uint64_t{1} << 20;  // over 24 MiB in either encoding
+        for (const std::string encoding : {"json", "binary"}) {
+            const run_result r = run_fflight({"bench", "--server", tight.address().to_string(), "--vertices",
+                                              std::to_string(vertices), "--encoding", encoding, "--requests", "5"},
+                                             60s);
+            INFO(r);
+            CHECK(r.status == 1);
+            CHECK(contains(r.err, "--vertices " + std::to_string(vertices) + " (about "));
+            CHECK(contains(r.err, "bytes a request, " + encoding + ", estimated"));
+            CHECK(contains(r.err, tight.address().to_string() + "'s limit of " + std::to_string(1 << 20) +
+                                      " bytes per message (info: max_message_bytes)"));
+        }
+        CHECK(server_jobs(tight) == 0);
+    }
+    SECTION("verify --vertices") {
+        check_refused(run_fflight({"verify", "--server", server, "--vertices", over, "--jobs", "2"}, 60s),
+                      {"--vertices " + over, vertex_limit, "info: max_vertices"});
+    }
+    SECTION("verify keeps its random scenes within the server's lights") {
+        const run_result r = run_fflight({"verify", "--server", server, "--vertices", "100", "--jobs", "12"}, 60s);
+        INFO(r);
+        CHECK(r.status == 0);
+        CHECK(contains(r.out, "PASS"));
+        std::istringstream lines(r.out);
+        std::size_t jobs = 0;
+        for (std::string line; std::getline(lines, line);) {
+            const auto at = line.find(" lights");
+            if (line.rfind("job ", 0) != 0 || at == std::string::npos) continue;
+            const auto start = line.rfind(' ', at - 1) + 1;
+            CHECK(std::stoull(line.substr(start, at - start)) <= max_lights);
+            ++jobs;
+        }
+        CHECK(jobs == 12);
+    }
+    SECTION("light: the mesh file's vertices") {
+        temp_dir dir("fflight_client");
+        // A grid of (n+1)^2 vertices, over the limit.
+        const int n = 40;
+        std::string obj;
+        for (int y = 0; y <= n; ++y)
+            for (int x = 0; x <= n; ++x) obj += "v " + std::to_string(x) + " " + std::to_string(y) + " 0\n";
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                const int a = y * (n + 1) + x + 1, b = a + 1, c = a + n + 1, d = c + 1;
+                obj += "f " + std::to_string(a) + " " + std::to_string(b) + " " + std::to_string(d) + "\nf " +
+                       std::to_string(a) + " " + std::to_string(d) + " " + std::to_string(c) + "\n";
+            }
+        write_file(dir.file("grid.obj"), obj);
+        const std::size_t vertices = client::load_mesh(dir.file("grid.obj")).vertex_count();
+        REQUIRE(vertices > max_vertices);
+        check_refused(run_fflight({"light", dir.file("grid.obj"), "--server", server, "-o", dir.file("grid.ply")}, 60s),
+                      {dir.file("grid.obj") + " (" + std::to_string(vertices) + " vertices)", vertex_limit});
+        CHECK_FALSE(fs::exists(dir.file("grid.ply")));
+    }
+    SECTION("light: the scene file's lights") {
+        temp_dir dir("fflight_client");
+        std::string lights;
+        for (std::uint64_t k = 0; k <= max_lights; ++k) lights += std::string(k ? "," : "") + "{}";
+        write_file(dir.file("many.json"), R"({"lights": [)" + lights + "]}");
+        write_file(dir.file("cube.obj"), cube_obj());
+        check_refused(run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("many.json"), "--server", server,
+                                   "-o", dir.file("many.ply")},
+                                  60s),
+                      {dir.file("many.json") + " (" + std::to_string(max_lights + 1) + " lights)",
+                       server + "'s limit of " + std::to_string(max_lights) + " lights per job"});
+    }
+}
+
+// ---- errors the user can act on ------------------------------------------------------------
+
+namespace {
+
+// "LINE:COLUMN" of byte `offset`, counted independently of the client's line_column.
+std::string position_of(const std::string& text, std::size_t offset) {
+    const std::string before = text.substr(0, offset);
+    const std::size_t line = static_cast<std::size_t>(std::count(before.begin(), before.end(), '\n')) + 1;
+    const auto last_newline = before.rfind('\n');
+    const std::size_t column = last_newline == std::string::npos ? offset + 1 : offset - last_newline;
+    return std::to_string(line) + ":" + std::to_string(column);
+}
+
+}  // namespace
+
+TEST_CASE("fflight light: a scene file's JSON syntax error gives its line and column", "[client][file_errors]") {
+    temp_dir dir("fflight_client");
+    write_file(dir.file("cube.obj"), cube_obj());
+    // Each: the text up to the first wrong byte, and what follows it.
+    const std::pair<std::string, std::string> cases[] = {
+        {"{\n  \"lights\": [\n    {\"position\": [1, 2,", ", 3]}\n  ]\n}\n"},
+        {"{\"material\": {\"front\": {\"shininess\": 20}}\n", ""},  // never closed: the end of the text
+        {"{\n\t\"lights\": [{}]\n\t", "\"normalize\": true\n}"},    // a missing comma
+        {"{\"lights\": [{\"spot_cutoff\": ", "1e999}]}"},           // beyond double's range
+        {"", "]"},
+    };
+    for (const auto& [good, bad] : cases) {
+        const std::string text = good + bad;
+        write_file(dir.file("bad.json"), text);
+        const std::string expected = dir.file("bad.json") + ":" + position_of(text, good.size()) + ": invalid JSON";
+        // Refused while reading the scene: before any server is asked.
+        const run_result r = run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("bad.json"), "--server",
+                                          "127.0.0.1:" + std::to_string(free_port()), "-o", dir.file("bad.ply")});
+        INFO(text << "\n" << r);
+        CHECK(r.status == 1);
+        CHECK(contains(r.err, expected));
+        CHECK_FALSE(fs::exists(dir.file("bad.ply")));
+    }
+}
+
+TEST_CASE("fflight: a file that cannot be read or written says why (the errno's text)", "[client][file_errors]") {
+    temp_dir dir("fflight_client");
+    write_file(dir.file("cube.obj"), cube_obj());
+    const std::string enoent = std::strerror(ENOENT);
+    const std::string nowhere = "127.0.0.1:" + std::to_string(free_port());
+    SECTION("the scene file") {
+        const run_result r = run_fflight({"light", dir.file("cube.obj"), "--scene", dir.file("nope.json"), "--server",
+                                          nowhere, "-o", dir.file("out.ply")});
+        INFO(r);
+        CHECK(r.status == 1);
+        CHECK(contains(r.err, "cannot read " + dir.file("nope.json") + ": " + enoent));
+    }
+    SECTION("the mesh file") {
+        const run_result r = run_fflight({"light", dir.file("nope.obj"), "--server", nowhere, "-o", dir.file("o.ply")});
+        INFO(r);
+        CHECK(r.status == 1);
+        CHECK(contains(r.err, "cannot read " + dir.file("nope.obj") + ": " + enoent));
+    }
+    SECTION("the token file, for every subcommand") {
+        for (const std::string command : {"light", "verify", "bench", "health"}) {
+            const run_result r = run_fflight({command, "--server", nowhere, "--token-file", dir.file("no-token")});
+            INFO(r);
+            CHECK(r.status == 2);
+            CHECK(contains(r.err, "cannot read " + dir.file("no-token") + ": " + enoent));
+        }
+    }
+    SECTION("the output files") {
+        server_process s = server_process::start();
+        const std::string missing_dir = dir.file("no/such/dir");
+        const run_result ply = run_fflight(
+            {"light", dir.file("cube.obj"), "--server", s.address().to_string(), "-o", missing_dir + "/lit.ply"});
+        INFO(ply);
+        CHECK(ply.status == 1);
+        CHECK(contains(ply.err, "cannot write " + missing_dir + "/lit.ply: " + enoent));
+        const run_result png = run_fflight({"light", dir.file("cube.obj"), "--server", s.address().to_string(), "-o",
+                                            dir.file("lit.ply"), "--png", missing_dir + "/lit.png"});
+        INFO(png);
+        CHECK(png.status == 1);
+        CHECK(contains(png.err, "cannot write " + missing_dir + "/lit.png: " + enoent));
+    }
+}
+
+TEST_CASE("fflight health, light and verify take one --server: a list is a usage error naming it",
+          "[client][one_server]") {
+    const std::string list = "127.0.0.1:1,127.0.0.1:1";
+    for (const std::string command : {"health", "light", "verify"}) {
+        const run_result r = run_fflight({command, "--server", list});
+        INFO(r);
+        CHECK(r.status == 2);
+        CHECK(contains(r.err, "--server"));
+        CHECK(contains(r.err, "'" + list + "'"));
+        CHECK(contains(r.err, "not a list"));
+        CHECK(r.out.empty());  // no mangled address printed
+    }
+}
+
+TEST_CASE("fflight light prints the server's refusal as bench does: code, field and message",
+          "[client][light_refused]") {
+    temp_dir dir("fflight_client");
+    const std::string token_file = dir.file("token");
+    write_file(token_file, "light-token-0123456789abcdef\n");
+    server_process s = server_process::start({"--token-file", token_file});
+    write_file(dir.file("cube.obj"), cube_obj());
+    const run_result r =
+        run_fflight({"light", dir.file("cube.obj"), "--server", s.address().to_string(), "-o", dir.file("lit.ply")});
+    INFO(r);
+    CHECK(r.status == 1);
+    // The info asked first is refused too: its limits are not checked, and the note says why.
+    CHECK(contains(r.err, "limits of " + s.address().to_string() +
+                              " not checked: it answered info with unauthorized: token: this server requires a token"));
+    CHECK(contains(r.err,
+                   s.address().to_string() + " refused the job: unauthorized: token: this server requires a token"));
+    CHECK_FALSE(fs::exists(dir.file("lit.ply")));
 }
