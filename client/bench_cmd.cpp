@@ -51,46 +51,6 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     return s;
 }
 
-// What was wrong with the run, on stderr: 0 when nothing, else 1.
-int verdict(const bench_report& report) {
-    const tally& t = report.t;
-    int status = 0;
-    // "code n", with the server's message for its error codes: "unauthorized 3: token: ...".
-    const auto list = [&t](const std::map<std::string, std::uint64_t>& errors) {
-        std::string l;
-        for (const auto& [code, n] : errors) {
-            l += (l.empty() ? "" : ", ") + code + " " + std::to_string(n);
-            if (const auto m = t.error_messages.find(code); m != t.error_messages.end()) l += ": " + m->second;
-        }
-        return l;
-    };
-    if (t.jobs == 0) {
-        std::cerr << "fflight bench: no job was measured\n";  // a run that measured no job proves nothing
-        status = 1;
-    }
-    if (const std::uint64_t n = t.error_count(); n > 0) {
-        std::cerr << "fflight bench: " << n << " error" << (n == 1 ? "" : "s") << " (" << list(t.errors) << ")\n";
-        status = 1;
-    }
-    if (t.fell_behind()) {
-        char buf[256];
-        std::snprintf(buf, sizeof buf,
-                      "fflight bench: the open loop fell behind its rate: %llu of %llu jobs went out over %lld ms late "
-                      "(send lateness p99 %.1f ms, max %.1f ms)\n",
-                      static_cast<unsigned long long>(t.sent_late), static_cast<unsigned long long>(t.sent),
-                      static_cast<long long>(tally::late_after.count()),
-                      static_cast<double>(t.send_lateness.percentile(99)) / 1e6,
-                      static_cast<double>(t.send_lateness.max()) / 1e6);
-        std::cerr << buf;
-        status = 1;
-    }
-    if (!t.warmup_errors.empty()) {
-        std::cerr << "fflight bench: errors during the warm-up, not measured (" << list(t.warmup_errors) << ")\n";
-        status = 1;
-    }
-    return status;
-}
-
 }  // namespace
 
 int bench_command(int argc, char** argv) {
@@ -130,11 +90,13 @@ int bench_command(int argc, char** argv) {
     report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
     report.seconds = std::max(load.measured_seconds(), 1e-9);
     report.cpu_cores = load.cpu_cores();
+    report.verdict = judge(report.t, {});
     if (cl.has("--json"))
         report.print_json();
     else
         report.print_text();
-    return verdict(report);
+    for (const auto& reason : report.verdict.reasons) std::cerr << "fflight bench: " << reason << "\n";
+    return report.verdict.exit_status;
 }
 
 }  // namespace fflight::client

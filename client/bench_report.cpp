@@ -46,6 +46,20 @@ bench_summary bench_report::summary() const {
     r.server_mean_compute_us = t.compute_us / n_ok;
     r.server_mean_batch = t.batch / n_ok;
     r.client_cpu_cores = cpu_cores;
+    r.arrival = settings.open_loop ? "constant" : "";
+    r.warmup_jobs = t.warmup_jobs;
+    r.warmup_errors = t.warmup_errors;
+    r.late_after_ms = static_cast<double>(tally::late_after.count());
+    r.sent = t.sent;
+    r.sent_late = t.sent_late;
+    r.send_lateness_p99_ms = ms(t.send_lateness.percentile(99));
+    r.send_lateness_max_ms = ms(t.send_lateness.max());
+    r.fell_behind = t.fell_behind();
+    for (const auto& c : verdict.checks)
+        r.thresholds.push_back({c.limit.name(), c.limit.what == threshold::kind::latency ? "ms" : "", c.limit.limit,
+                                c.measured, c.passed});
+    r.exit_status = verdict.exit_status;
+    r.reasons = verdict.reasons;
     return r;
 }
 
@@ -111,6 +125,12 @@ void bench_report::print_text() const {
     std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n", t.queue_us / n_ok,
                 t.compute_us / n_ok, t.batch / n_ok);
     std::printf("  client: %.2f cores of CPU\n", cpu_cores);
+    for (const auto& c : verdict.checks) {
+        const bool ms_unit = c.limit.what == threshold::kind::latency;
+        std::printf("  threshold %s: %s %.6g%s, limit %.6g%s: %s\n", c.limit.option().c_str(), c.limit.name().c_str(),
+                    c.measured, ms_unit ? " ms" : "", c.limit.limit, ms_unit ? " ms" : "",
+                    c.passed ? "passed" : "FAILED");
+    }
 }
 
 }  // namespace fflight::client

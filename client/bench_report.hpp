@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <string>
 
+#include "bench_verdict.hpp"
 #include "fflight/report_codec.hpp"
 #include "load_generator.hpp"
 
@@ -17,6 +18,7 @@ struct bench_report {
     tally t;
     double seconds = 0;    // measured
     double cpu_cores = 0;  // the client's
+    bench_verdict verdict;
 
     // The figures of the JSON report: rates per second, latencies in ms.
     bench_summary summary() const;

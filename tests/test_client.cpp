@@ -928,6 +928,86 @@ TEST_CASE("fflight bench prints the server's message with its error codes", "[cl
     CHECK(contains(r.err, "unauthorized 10: token: this server requires a token"));
 }
 
+// The verdict in the JSON report is the one stderr says and the exit status is.
+void check_verdict_as_said(const run_result& r, const json& report) {
+    INFO(r);
+    INFO(report.dump(2));
+    const json& verdict = report.at("verdict");
+    CHECK(verdict.at("exit_status") == r.status);
+    CHECK(verdict.at("reasons").empty() == (r.status == 0));
+    for (const auto& reason : verdict.at("reasons"))
+        CHECK(contains(r.err, "fflight bench: " + reason.get<std::string>()));
+    const json& late = report.at("send_lateness");
+    CHECK(late.at("late_after_ms") == 50.0);
+    CHECK(late.at("sent_late").get<std::uint64_t>() <= late.at("sent").get<std::uint64_t>());
+    CHECK(late.at("p99_ms").get<double>() <= late.at("max_ms").get<double>());
+    CHECK(report.at("fell_behind") ==
+          (late.at("sent_late").get<std::uint64_t>() * 100 > late.at("sent").get<std::uint64_t>()));
+    CHECK(report.at("fell_behind") == contains(r.err, "fell behind its rate"));
+}
+
+TEST_CASE("fflight bench --json carries the warm-up's errors, the send lateness and the verdict",
+          "[client][bench_json]") {
+    temp_dir dir("fflight_client");
+    const std::string token_file = dir.file("token");
+    write_file(token_file, "bench-token-0123456789abcdef\n");
+    server_process s = server_process::start({"--token-file", token_file});
+    const std::uint64_t warmup = 10, requests = 40;
+    const std::vector<std::string> args = {"bench",
+                                           "--server",
+                                           s.address().to_string(),
+                                           "--rate",
+                                           "200",
+                                           "--requests",
+                                           std::to_string(requests),
+                                           "--warmup-requests",
+                                           std::to_string(warmup),
+                                           "--vertices",
+                                           "100",
+                                           "--timeout",
+                                           "10"};
+    SECTION("without the token: every job refused, in the warm-up too") {
+        auto with_json = args;
+        with_json.push_back("--json");
+        const run_result r = run_fflight(with_json);
+        INFO(r);
+        CHECK(r.status == 1);
+        json report;
+        REQUIRE_NOTHROW(report = json::parse(r.out));
+        check_verdict_as_said(r, report);
+        CHECK(report.at("warmup").at("jobs") == 0);
+        CHECK(report.at("warmup").at("errors").size() == 1);
+        CHECK(report.at("warmup").at("errors").value("unauthorized", 0) == warmup);
+        CHECK(report.at("errors").value("unauthorized", 0) == requests);
+        CHECK(report.at("send_lateness").at("sent") == requests);
+        bool says_warmup = false;
+        for (const auto& reason : report.at("verdict").at("reasons"))
+            says_warmup |= contains(reason.get<std::string>(), "errors during the warm-up");
+        CHECK(says_warmup);
+        CHECK(report.at("arrival") == "constant");
+        CHECK(report.at("thresholds").empty());
+
+        // The text report of the same load says the same counts.
+        const run_result text = run_fflight(args);
+        INFO(text);
+        CHECK(text.status == 1);
+        CHECK(contains(text.out, "warm-up (not measured): 0 jobs, " + std::to_string(warmup) + " errors"));
+        CHECK(contains(text.out, "unauthorized: " + std::to_string(warmup)));
+        CHECK(contains(text.out, " of " + std::to_string(requests) + " jobs, send lateness p99"));
+    }
+    SECTION("with the token: the warm-up's jobs counted, no reasons when it exits 0") {
+        auto with = args;
+        with.insert(with.end(), {"--token-file", token_file, "--json"});
+        const run_result r = run_fflight(with);
+        const json report = open_loop_json(r);
+        check_verdict_as_said(r, report);
+        CHECK(report.at("warmup").at("jobs") == warmup);
+        CHECK(report.at("warmup").at("errors").empty());
+        CHECK(report.at("send_lateness").at("sent") == requests);
+        CHECK(report.at("jobs") == requests);
+    }
+}
+
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
     // Closed loop: each connection waits for its job's answer; at the end it waits --timeout
     // more, then counts the job as timed out.

@@ -16,11 +16,24 @@ nlohmann::json latency_json(const latency_summary& x) {
             {"p999", x.p999}, {"max", x.max}, {"mean", x.mean}};
 }
 
+nlohmann::json counts_json(const std::map<std::string, std::uint64_t>& counts) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& [code, n] : counts) j[code] = n;
+    return j;
+}
+
+nlohmann::json thresholds_json(const std::vector<threshold_summary>& thresholds) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const auto& t : thresholds)
+        j.push_back(
+            {{"name", t.name}, {"unit", t.unit}, {"limit", t.limit}, {"measured", t.measured}, {"passed", t.passed}});
+    return j;
+}
+
 }  // namespace
 
 std::string encode_bench_report(const bench_summary& r) {
-    nlohmann::json errors = nlohmann::json::object();
-    for (const auto& [code, n] : r.errors) errors[code] = n;
+    const bool poisson = r.arrival == "poisson";
     const nlohmann::json report = {{"servers", r.servers},
                                    {"mode", r.open_loop ? "open" : "closed"},
                                    {"rate", r.rate},
@@ -38,12 +51,24 @@ std::string encode_bench_report(const bench_summary& r) {
                                    {"mb_per_s_in", r.mb_per_s_in},
                                    {"latency_ms", latency_json(r.latency_ms)},
                                    {"latency_uncorrected_ms", latency_json(r.latency_uncorrected_ms)},
-                                   {"errors", errors},
+                                   {"errors", counts_json(r.errors)},
                                    {"reconnects", r.reconnects},
                                    {"server_mean_queue_us", r.server_mean_queue_us},
                                    {"server_mean_compute_us", r.server_mean_compute_us},
                                    {"server_mean_batch", r.server_mean_batch},
-                                   {"client_cpu_cores", r.client_cpu_cores}};
+                                   {"client_cpu_cores", r.client_cpu_cores},
+                                   {"arrival", r.arrival.empty() ? nlohmann::json() : nlohmann::json(r.arrival)},
+                                   {"seed", poisson ? nlohmann::json(r.seed) : nlohmann::json()},
+                                   {"warmup", {{"jobs", r.warmup_jobs}, {"errors", counts_json(r.warmup_errors)}}},
+                                   {"send_lateness",
+                                    {{"late_after_ms", r.late_after_ms},
+                                     {"sent", r.sent},
+                                     {"sent_late", r.sent_late},
+                                     {"p99_ms", r.send_lateness_p99_ms},
+                                     {"max_ms", r.send_lateness_max_ms}}},
+                                   {"fell_behind", r.fell_behind},
+                                   {"thresholds", thresholds_json(r.thresholds)},
+                                   {"verdict", {{"exit_status", r.exit_status}, {"reasons", r.reasons}}}};
     return report.dump(2);
 }
 

@@ -13,6 +13,15 @@
 
 namespace fflight {
 
+// A limit of --max-p99, --max-latency or --max-error-rate, and how the run did against it.
+struct threshold_summary {
+    std::string name;     // "p99.9" (the corrected latency's percentile), "error_rate"
+    std::string unit;     // "ms", or "" for a fraction
+    double limit = 0;     // the largest value that passes
+    double measured = 0;  // not finite (null) when nothing was measured
+    bool passed = false;
+};
+
 // A latency distribution, in milliseconds.
 struct latency_summary {
     double min = 0, p50 = 0, p90 = 0, p99 = 0, p999 = 0, max = 0, mean = 0;
@@ -36,6 +45,18 @@ struct bench_summary {
     std::uint64_t reconnects = 0;
     double server_mean_queue_us = 0, server_mean_compute_us = 0, server_mean_batch = 0;  // over ok jobs
     double client_cpu_cores = 0;
+    std::string arrival;            // the open loop's "constant" or "poisson"; "" (null) for the closed loop
+    std::uint64_t seed = 0;         // poisson's generator's; null otherwise
+    std::uint64_t warmup_jobs = 0;  // answered ok during the warm-up, not measured
+    std::map<std::string, std::uint64_t> warmup_errors;  // failed during the warm-up, by error code
+    // The open loop's send lateness: from each measured job's due time to its send.
+    double late_after_ms = 0;               // a job sent later than this after its due time is late
+    std::uint64_t sent = 0, sent_late = 0;  // measured jobs sent, and of them late
+    double send_lateness_p99_ms = 0, send_lateness_max_ms = 0;
+    bool fell_behind = false;  // over 1% sent late
+    std::vector<threshold_summary> thresholds;
+    int exit_status = 0;               // the verdict: fflight bench's exit status
+    std::vector<std::string> reasons;  // the verdict's reasons, as stderr says them
 };
 
 // The report as JSON indented by two spaces, without a final newline.
