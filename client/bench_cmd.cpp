@@ -51,6 +51,26 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     return s;
 }
 
+// --max-p99, --max-latency, --max-error-rate, in that order.
+std::vector<threshold> read_thresholds(const command_line& cl) {
+    std::vector<threshold> out;
+    if (cl.has("--max-p99")) {
+        const double limit = cl.number("--max-p99");
+        if (!(limit > 0)) throw usage_error("bench: --max-p99: '" + cl.get("--max-p99") + "' is not over zero");
+        out.push_back({threshold::kind::latency, 99, limit, "--max-p99"});
+    }
+    if (cl.has("--max-latency")) {
+        for (const auto& th : parse_latency_thresholds(cl.get("--max-latency"), "--max-latency")) out.push_back(th);
+    }
+    if (cl.has("--max-error-rate")) {
+        const double limit = cl.number("--max-error-rate");
+        if (!(limit >= 0 && limit <= 1))
+            throw usage_error("bench: --max-error-rate: '" + cl.get("--max-error-rate") + "' is not in [0, 1]");
+        out.push_back({threshold::kind::error_rate, 0, limit, "--max-error-rate"});
+    }
+    return out;
+}
+
 }  // namespace
 
 int bench_command(int argc, char** argv) {
@@ -70,15 +90,26 @@ int bench_command(int argc, char** argv) {
          {"--encoding", "json|binary", "the wire encoding", "binary"},
          {"--format", "float32|unorm8", "the color format asked for", "float32"},
          {"--timeout", "DURATION", "for answers still due at the end, and to reopen a failed connection", "30"},
+         {"--max-p99", "MS", "threshold: exit 3 when the p99 latency is over MS milliseconds", ""},
+         {"--max-latency", "P:MS,...", "threshold: exit 3 when the latency's percentile P is over MS (99.9:20)", ""},
+         {"--max-error-rate", "F",
+          "threshold: errors up to F of the jobs attempted are tolerated, over it exit 3 (0 to 1)", ""},
          {"--json", "", "print the report as JSON", ""},
          token_file_option()});
     cl.set_notes(
         "Exit status: 0 when jobs were measured without any error; 1 when nothing was measured, when any\n"
         "job or connection failed (connection_error counts connections refused or lost, at the start too;\n"
         "failures during the warm-up count as well), or when an open loop fell behind its rate (over 1% of\n"
-        "its jobs sent more than 50 ms after their due time); each is said on stderr. 2 for a usage error.\n");
+        "its jobs sent more than 50 ms after their due time); each is said on stderr. 2 for a usage error.\n"
+        "3 when the run did not fail but a threshold did (--max-p99, --max-latency, --max-error-rate; the\n"
+        "latency is the corrected one, from each job's due time): stderr names each, its measured value and\n"
+        "its limit, and --json lists them all with pass or fail. A failed run exits 1 even when a threshold\n"
+        "failed too (its figures measure no server). --max-error-rate takes the measured jobs' errors from\n"
+        "exit 1 and judges them by their share of the jobs attempted (ok jobs and errors); the warm-up's\n"
+        "errors still exit 1.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string token = read_token(cl);
+    const std::vector<threshold> thresholds = read_thresholds(cl);
     bench_report report;
     report.settings = read_settings(cl, report);
     report.vertices = cl.count("--vertices", 1);
@@ -90,7 +121,7 @@ int bench_command(int argc, char** argv) {
     report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
     report.seconds = std::max(load.measured_seconds(), 1e-9);
     report.cpu_cores = load.cpu_cores();
-    report.verdict = judge(report.t, {});
+    report.verdict = judge(report.t, thresholds);
     if (cl.has("--json"))
         report.print_json();
     else

@@ -91,8 +91,8 @@ std::string failure(const tally& t, const bench_verdict::check& c) {
 std::string threshold::name() const { return what == kind::error_rate ? "error_rate" : "p" + number(percentile); }
 
 std::string threshold::option() const {
-    if (what == kind::error_rate) return "--max-error-rate " + number(limit);
-    return "--max-latency " + number(percentile) + ":" + number(limit);
+    if (what == kind::error_rate || given_by == "--max-p99") return given_by + " " + number(limit);
+    return given_by + " " + number(percentile) + ":" + number(limit);
 }
 
 std::vector<threshold> parse_latency_thresholds(const std::string& text, const std::string& option) {
@@ -103,6 +103,7 @@ std::vector<threshold> parse_latency_thresholds(const std::string& text, const s
         const std::string item = text.substr(from, comma == std::string::npos ? std::string::npos : comma - from);
         const std::size_t colon = item.find(':');
         threshold th;
+        th.given_by = option;
         if (colon == std::string::npos || !read_number(item.substr(0, colon), th.percentile) ||
             !read_number(item.substr(colon + 1), th.limit))
             throw usage_error("bench: " + option + ": '" + item + "' is not PERCENTILE:MS (e.g. 99.9:20)");

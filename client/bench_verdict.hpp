@@ -23,9 +23,10 @@ struct threshold {
     kind what = kind::latency;
     double percentile = 0;  // latency: in (0, 100], of the corrected latency
     double limit = 0;       // latency: ms, over zero; error_rate: a fraction in [0, 1]
+    std::string given_by;   // the option: "--max-p99", "--max-latency", "--max-error-rate"
 
     std::string name() const;    // "p99.9", "error_rate"
-    std::string option() const;  // the option that sets it, for messages: "--max-latency 99.9:20"
+    std::string option() const;  // the option and value that set it, for messages: "--max-latency 99.9:20"
 };
 
 // --max-latency's value, "P:MS" or several comma-separated ("99:10,99.9:20"); `option` names the

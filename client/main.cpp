@@ -30,7 +30,7 @@ const char* usage =
     "error answer, a wrong color, a bench error or connection failure, a bench that measured nothing\n"
     "or whose open loop fell behind its rate, a server not ready, a file that cannot be read or\n"
     "written); 2 for a usage error (unknown command or option, a value refused), and for health\n"
-    "when the server cannot be reached.\n";
+    "when the server cannot be reached; 3 for a bench whose threshold failed (--max-p99, ...).\n";
 
 }  // namespace
 

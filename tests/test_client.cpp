@@ -1008,6 +1008,72 @@ TEST_CASE("fflight bench --json carries the warm-up's errors, the send lateness 
     }
 }
 
+TEST_CASE("fflight bench thresholds: met exits 0, failed exits 3 naming it, both listed in --json",
+          "[client][bench_thresholds]") {
+    server_process s = server_process::start();
+    const std::vector<std::string> args = {"bench",
+                                           "--server",
+                                           s.address().to_string(),
+                                           "--requests",
+                                           "50",
+                                           "--warmup",
+                                           "0",
+                                           "--concurrency",
+                                           "2",
+                                           "--vertices",
+                                           "100",
+                                           "--timeout",
+                                           "10",
+                                           "--json",
+                                           "--max-p99",
+                                           "10000"};
+    SECTION("a limit a healthy run surely meets") {
+        const run_result r = run_fflight(args);
+        const json report = bench_json(r);
+        check_healthy_bench(report);
+        check_verdict_as_said(r, report);
+        REQUIRE(report.at("thresholds").size() == 1);
+        const json& th = report.at("thresholds")[0];
+        CHECK(th.at("name") == "p99");
+        CHECK(th.at("unit") == "ms");
+        CHECK(th.at("limit") == 10000.0);
+        CHECK(th.at("passed") == true);
+        CHECK(th.at("measured").get<double>() == report.at("latency_ms").at("p99").get<double>());
+    }
+    SECTION("a limit no run can meet") {
+        auto failing = args;
+        failing.insert(failing.end(), {"--max-latency", "50:0.000001"});
+        const run_result r = run_fflight(failing);
+        INFO(r);
+        CHECK(r.status == 3);
+        CHECK(contains(r.err, "threshold --max-latency 50:1e-06 failed: latency p50 "));
+        CHECK(contains(r.err, "over the limit 1e-06 ms"));
+        json report;
+        REQUIRE_NOTHROW(report = json::parse(r.out));
+        check_verdict_as_said(r, report);
+        CHECK(report.at("errors").empty());
+        REQUIRE(report.at("thresholds").size() == 2);
+        CHECK(report.at("thresholds")[0].at("name") == "p99");
+        CHECK(report.at("thresholds")[0].at("passed") == true);
+        CHECK(report.at("thresholds")[1].at("name") == "p50");
+        CHECK(report.at("thresholds")[1].at("passed") == false);
+        CHECK(report.at("thresholds")[1].at("measured").get<double>() ==
+              report.at("latency_ms").at("p50").get<double>());
+    }
+    SECTION("the text report says them too") {
+        auto text = args;
+        text.erase(std::find(text.begin(), text.end(), "--json"));
+        text.insert(text.end(), {"--max-latency", "50:0.000001"});
+        const run_result r = run_fflight(text);
+        INFO(r);
+        CHECK(r.status == 3);
+        CHECK(contains(r.out, "threshold --max-p99 10000: p99 "));
+        CHECK(contains(r.out, "limit 10000 ms: passed"));
+        CHECK(contains(r.out, "threshold --max-latency 50:1e-06: p50 "));
+        CHECK(contains(r.out, "limit 1e-06 ms: FAILED"));
+    }
+}
+
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
     // Closed loop: each connection waits for its job's answer; at the end it waits --timeout
     // more, then counts the job as timed out.
@@ -1319,6 +1385,16 @@ TEST_CASE("fflight bench and verify refuse zero, negative and conflicting argume
         {{"bench", "--warmup", "1", "--warmup-requests", "10"}, {"--warmup", "--warmup-requests"}},
         {{"bench", "--rate", "10", "--concurrency", "2"}, {"--rate", "--concurrency"}},
         {{"bench", "--connections", "4"}, {"--connections", "--concurrency"}},
+        {{"bench", "--max-p99", "0"}, {"--max-p99"}},
+        {{"bench", "--max-p99", "-1"}, {"--max-p99"}},
+        {{"bench", "--max-p99", "soon"}, {"--max-p99"}},
+        {{"bench", "--max-latency", "0:5"}, {"--max-latency"}},
+        {{"bench", "--max-latency", "100.5:5"}, {"--max-latency"}},
+        {{"bench", "--max-latency", "50:0"}, {"--max-latency"}},
+        {{"bench", "--max-latency", "50"}, {"--max-latency"}},
+        {{"bench", "--max-latency", "99:10,"}, {"--max-latency"}},
+        {{"bench", "--max-error-rate", "1.5"}, {"--max-error-rate"}},
+        {{"bench", "--max-error-rate", "-0.1"}, {"--max-error-rate"}},
         {{"verify", "--jobs", "0"}, {"--jobs"}},
         {{"verify", "--vertices", "0"}, {"--vertices"}},
         {{"verify", "--timeout", "0"}, {"--timeout"}},
