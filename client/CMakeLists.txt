@@ -4,6 +4,7 @@ find_package(assimp REQUIRED)
 find_package(PNG REQUIRED)
 
 add_library(fflight_client_lib STATIC
+    arrival_schedule.cpp
     bench_cmd.cpp
     bench_report.cpp
     bench_verdict.cpp

@@ -27,10 +27,19 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
         s.rate = cl.number("--rate");
         if (!(s.rate > 0)) throw usage_error("bench: --rate: '" + cl.get("--rate") + "' is not over zero");
         s.connections = cl.count("--connections", 1);
+        try {
+            s.arrival = arrival_schedule::parse(cl.get("--arrival"));
+        } catch (const std::invalid_argument& e) {
+            throw usage_error(std::string("bench: --arrival: ") + e.what());
+        }
+        if (cl.has("--seed")) s.seed = cl.count("--seed");
     } else {
         // The closed loop keeps one job in flight per connection: --concurrency is its connections.
         if (cl.has("--connections"))
             throw usage_error("bench: --connections is for the open loop (--rate); the closed loop's is --concurrency");
+        for (const char* open_only : {"--arrival", "--seed"})
+            if (cl.has(open_only))
+                throw usage_error(std::string("bench: ") + open_only + " is for the open loop (--rate)");
         s.connections = cl.count("--concurrency", 1);
     }
     s.duration_s = std::chrono::duration<double>(cl.duration("--duration", true)).count();
@@ -81,6 +90,9 @@ int bench_command(int argc, char** argv) {
          {"--rate", "R",
           "open loop: R jobs per second (sent on a 0.25 ms clock, never early), latency from each job's due time", ""},
          {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
+         {"--arrival", "constant|poisson",
+          "open loop: jobs due every 1/R s, or at exponential gaps of mean 1/R s (Poisson arrivals)", "constant"},
+         {"--seed", "N", "open loop: the seed of poisson's gaps (the same seed, the same schedule)", "1"},
          {"--duration", "DURATION", "how long to measure", "10"},
          {"--requests", "N", "measure N jobs (after the warm-up) instead of a duration", ""},
          {"--warmup", "DURATION", "load before measuring, not counted (its errors are reported)", "1"},

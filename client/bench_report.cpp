@@ -46,7 +46,8 @@ bench_summary bench_report::summary() const {
     r.server_mean_compute_us = t.compute_us / n_ok;
     r.server_mean_batch = t.batch / n_ok;
     r.client_cpu_cores = cpu_cores;
-    r.arrival = settings.open_loop ? "constant" : "";
+    r.arrival = settings.open_loop ? arrival_schedule::name(settings.arrival) : "";
+    r.seed = settings.seed;
     r.warmup_jobs = t.warmup_jobs;
     r.warmup_errors = t.warmup_errors;
     r.late_after_ms = static_cast<double>(tally::late_after.count());
@@ -74,10 +75,14 @@ void bench_report::print_text() const {
     std::string servers;
     for (const auto& a : settings.servers) servers += (servers.empty() ? "" : ",") + a.to_string();
     std::printf("fflight bench: %s, %s, %s, %zu vertices x %zu lights\n", servers.c_str(),
-                settings.open_loop ? ("open loop at " + std::to_string(static_cast<long long>(settings.rate)) +
-                                      " jobs/s over " + std::to_string(settings.connections) + " connections")
-                                         .c_str()
-                                   : ("closed loop, concurrency " + std::to_string(settings.connections)).c_str(),
+                settings.open_loop
+                    ? ("open loop at " + std::to_string(static_cast<long long>(settings.rate)) + " jobs/s" +
+                       (settings.arrival == arrival_schedule::kind::poisson
+                            ? " (poisson arrivals, seed " + std::to_string(settings.seed) + ")"
+                            : "") +
+                       " over " + std::to_string(settings.connections) + " connections")
+                          .c_str()
+                    : ("closed loop, concurrency " + std::to_string(settings.connections)).c_str(),
                 encoding.c_str(), vertices, lights);
     char warmup[64];
     if (settings.warmup_requests)

@@ -209,7 +209,7 @@ class load_generator::impl {
         if (std::all_of(channels_.begin(), channels_.end(), [](const auto& ch) { return !ch->alive; })) stop();
     }
 
-    // The open loop's clock: job k is due at start + k / rate. It ticks at
+    // The open loop's clock: job k is due at start + its arrival_schedule time. It ticks at
     // most every pacing_tick: a job due between two ticks goes out at the
     // next one, never early, its latency counted from its due time all the
     // same. (A timer per job at 10,000 jobs/s cost the client more than its
@@ -217,10 +217,10 @@ class load_generator::impl {
     // clock ticks by the millisecond.)
     asio::awaitable<void> schedule() {
         asio::steady_timer timer(io_);
-        const double interval = 1.0 / s_.rate;
+        arrival_schedule arrivals(s_.arrival, s_.rate, s_.seed);
         auto tick = clock_type::time_point::min();
         for (std::uint64_t k = 0;; ++k) {
-            const auto due = start_ + to_duration(static_cast<double>(k) * interval);
+            const auto due = start_ + to_duration(arrivals.next());
             if (!issuing(due)) break;
             if (due > tick) {
                 tick = std::max(due, clock_type::now() + pacing_tick);

@@ -1,9 +1,10 @@
 // fflight bench's load loop, in the manner of wrk2 and Triton's
 // perf_analyzer. Closed loop (each connection keeps one job in flight) or
-// open loop at a constant rate (job k is due at start + k/R, and its latency
-// counts from then, so a stalling server shows instead of hiding behind a
-// slower send rate: wrk2's correction of coordinated omission; the
-// uncorrected figure is kept too).
+// open loop at a rate (job k is due at start + k/R, or at Poisson arrivals
+// of mean rate R: arrival_schedule), each job's latency counted from its due
+// time, so a stalling server shows instead of hiding behind a slower send
+// rate: wrk2's correction of coordinated omission; the uncorrected figure is
+// kept too.
 //
 // One I/O thread, requests encoded once and only their id patched, answers
 // read without their colors: the client shares the machine with the server
@@ -25,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "arrival_schedule.hpp"
 #include "connection.hpp"
 #include "histogram.hpp"
 #include "request_template.hpp"
@@ -35,6 +37,8 @@ struct load_settings {
     std::vector<server_address> servers;
     bool open_loop = false;
     double rate = 0;
+    arrival_schedule::kind arrival = arrival_schedule::kind::constant;  // the open loop's
+    std::uint64_t seed = arrival_schedule::default_seed;                // of poisson arrivals
     std::size_t connections = 1;
     double duration_s = 10, warmup_s = 1;
     std::uint64_t warmup_requests = 0;  // > 0: warm up by this many jobs instead of warmup_s

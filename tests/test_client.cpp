@@ -34,6 +34,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "arrival_schedule.hpp"
 #include "connection.hpp"
 #include "demo_mesh.hpp"
 #include "fflight/job_codec.hpp"
@@ -49,6 +50,7 @@ extern char** environ;
 
 using namespace fflight;
 using namespace std::chrono_literals;
+using client::arrival_schedule;
 using client::histogram;
 using fflight::test::temp_dir;
 using fflight::test::write_file;
@@ -1074,6 +1076,36 @@ TEST_CASE("fflight bench thresholds: met exits 0, failed exits 3 naming it, both
     }
 }
 
+TEST_CASE("fflight bench --arrival poisson: the jobs of its seeded schedule, the seed in the report",
+          "[client][bench_arrivals]") {
+    server_process s = server_process::start();
+    const double rate = 200, seconds = 1.5;
+    const std::uint64_t seed = 7;
+    const std::vector<std::string> args = {"bench",      "--server", s.address().to_string(),
+                                           "--rate",     "200",      "--duration",
+                                           "1.5",        "--warmup", "0",
+                                           "--vertices", "100",      "--arrival",
+                                           "poisson",    "--seed",   std::to_string(seed)};
+    // The jobs measured are those due within the duration (no warm-up: from the start).
+    arrival_schedule schedule(arrival_schedule::kind::poisson, rate, seed);
+    std::uint64_t due = 0;
+    while (schedule.next() < seconds) ++due;
+    REQUIRE(due != static_cast<std::uint64_t>(rate * seconds));  // not the constant schedule's count
+    auto with_json = args;
+    with_json.push_back("--json");
+    const run_result r = run_fflight(with_json);
+    const json report = open_loop_json(r);
+    check_healthy_bench(report);
+    CHECK(report.at("arrival") == "poisson");
+    CHECK(report.at("seed") == seed);
+    CHECK(report.at("jobs") == due);
+    CHECK(report.at("send_lateness").at("sent") == due);
+
+    const run_result text = run_fflight(args);
+    INFO(text);
+    CHECK(contains(text.out, "(poisson arrivals, seed 7)"));
+}
+
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
     // Closed loop: each connection waits for its job's answer; at the end it waits --timeout
     // more, then counts the job as timed out.
@@ -1395,6 +1427,10 @@ TEST_CASE("fflight bench and verify refuse zero, negative and conflicting argume
         {{"bench", "--max-latency", "99:10,"}, {"--max-latency"}},
         {{"bench", "--max-error-rate", "1.5"}, {"--max-error-rate"}},
         {{"bench", "--max-error-rate", "-0.1"}, {"--max-error-rate"}},
+        {{"bench", "--rate", "10", "--arrival", "uniform"}, {"--arrival"}},
+        {{"bench", "--arrival", "poisson"}, {"--arrival", "--rate"}},
+        {{"bench", "--seed", "3"}, {"--seed", "--rate"}},
+        {{"bench", "--rate", "10", "--arrival", "poisson", "--seed", "-1"}, {"--seed"}},
         {{"verify", "--jobs", "0"}, {"--jobs"}},
         {{"verify", "--vertices", "0"}, {"--vertices"}},
         {{"verify", "--timeout", "0"}, {"--timeout"}},
