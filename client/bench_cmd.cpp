@@ -50,6 +50,7 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     }
     if (cl.has("--requests")) s.requests = cl.count("--requests", 1);
     s.timeout = cl.timeout("--timeout");
+    if (cl.has("--interval")) s.interval_s = std::chrono::duration<double>(cl.duration("--interval", true)).count();
     report.encoding = cl.get("--encoding");
     report.format = cl.get("--format");
     const std::string &encoding = report.encoding, &format = report.format;
@@ -106,6 +107,8 @@ int bench_command(int argc, char** argv) {
          {"--max-latency", "P:MS,...", "threshold: exit 3 when the latency's percentile P is over MS (99.9:20)", ""},
          {"--max-error-rate", "F",
           "threshold: errors up to F of the jobs attempted are tolerated, over it exit 3 (0 to 1)", ""},
+         {"--interval", "DURATION",
+          "a time series: each interval's jobs/s, failures and latency, a line on stderr (and in --json)", ""},
          {"--json", "", "print the report as JSON", ""},
          token_file_option()});
     cl.set_notes(

@@ -59,6 +59,7 @@ bench_summary bench_report::summary() const {
     for (const auto& c : verdict.checks)
         r.thresholds.push_back({c.limit.name(), c.limit.what == threshold::kind::latency ? "ms" : "", c.limit.limit,
                                 c.measured, c.passed});
+    r.intervals = t.intervals;
     r.exit_status = verdict.exit_status;
     r.reasons = verdict.reasons;
     return r;

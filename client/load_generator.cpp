@@ -47,6 +47,7 @@ class load_generator::impl {
             asio::co_spawn(io_, run_channel(conn), asio::detached);
         }
         if (s_.open_loop) asio::co_spawn(io_, schedule(), asio::detached);
+        if (s_.interval_s > 0 && !s_.warmup_requests) asio::co_spawn(io_, report_intervals(), asio::detached);
         asio::co_spawn(io_, report_progress(), asio::detached);
         rusage before{};
         getrusage(RUSAGE_SELF, &before);
@@ -60,6 +61,10 @@ class load_generator::impl {
         cpu_seconds_ = cpu(after) - cpu(before);
         wall_seconds_ = std::chrono::duration<double>(clock_type::now() - start_).count();
         if (live_) std::fputs("\r\033[K", stderr);
+        // The last interval: the answers after the last full one (none when the run ended on its edge).
+        if (intervals_on_ &&
+            (result_.intervals.empty() || result_.jobs > interval_jobs_ || result_.error_count() > interval_errors_))
+            close_interval(std::max(measured_end_, interval_start_));
         return result_;
     }
 
@@ -108,6 +113,7 @@ class load_generator::impl {
         if (s_.warmup_requests && id == s_.warmup_requests) {
             measure_from_ = intended;
             if (!s_.requests) stop_at_ = intended + to_duration(s_.duration_s);
+            if (s_.interval_s > 0) asio::co_spawn(io_, report_intervals(), asio::detached);
         }
         if (measured(id, intended)) ++measured_issued_;
         ++issued_;
@@ -157,6 +163,7 @@ class load_generator::impl {
         if (r.ok) {
             ++result_.jobs;
             result_.corrected.record(static_cast<std::uint64_t>((now - p.intended).count()));
+            if (s_.interval_s > 0) interval_latency_.record(static_cast<std::uint64_t>((now - p.intended).count()));
             result_.uncorrected.record(static_cast<std::uint64_t>((now - p.sent).count()));
             result_.queue_us += static_cast<double>(r.stats.queue_us);
             result_.compute_us += static_cast<double>(r.stats.compute_us);
@@ -180,6 +187,7 @@ class load_generator::impl {
         stopping_ = true;
         for (auto& c : channels_) c->wakeup.cancel();
         progress_timer_.cancel();  // not a second's idle before the run returns
+        interval_timer_.cancel();
     }
 
     // The connection `generation` of `c` has failed (or timed out): its jobs
@@ -435,10 +443,52 @@ class load_generator::impl {
         }
     }
 
+    // The time series: an interval closes every interval_s after the measurement's start, and
+    // once more at the end for the answers after the last.
+    asio::awaitable<void> report_intervals() {
+        intervals_on_ = true;
+        interval_start_ = measure_from_;
+        for (std::uint64_t i = 1; !stopping_; ++i) {
+            interval_timer_.expires_at(measure_from_ + to_duration(static_cast<double>(i) * s_.interval_s));
+            co_await interval_timer_.async_wait(use_tuple);
+            if (stopping_) break;
+            close_interval(clock_type::now());
+        }
+    }
+
+    // The interval from interval_start_ to `end`: into the tally, and a line on stderr.
+    void close_interval(clock_type::time_point end) {
+        bench_interval i;
+        i.start_s = std::chrono::duration<double>(interval_start_ - measure_from_).count();
+        i.seconds = std::chrono::duration<double>(end - interval_start_).count();
+        i.jobs = result_.jobs - interval_jobs_;
+        i.errors = result_.error_count() - interval_errors_;
+        i.jobs_per_s = i.seconds > 0 ? static_cast<double>(i.jobs) / i.seconds : 0.0;
+        i.p50_ms = static_cast<double>(interval_latency_.percentile(50)) / 1e6;
+        i.p99_ms = static_cast<double>(interval_latency_.percentile(99)) / 1e6;
+        i.max_ms = static_cast<double>(interval_latency_.max()) / 1e6;
+        result_.intervals.push_back(i);
+        interval_start_ = end;
+        interval_jobs_ = result_.jobs;
+        interval_errors_ = result_.error_count();
+        interval_latency_ = histogram();
+        if (live_) std::fputs("\r\033[K", stderr);
+        std::fprintf(stderr,
+                     "fflight bench: %.2f s +%.2f s: %.0f jobs/s, %llu jobs ok, %llu failed, p50 %.3f ms, p99 %.3f ms, "
+                     "max %.3f ms\n",
+                     i.start_s, i.seconds, i.jobs_per_s, static_cast<unsigned long long>(i.jobs),
+                     static_cast<unsigned long long>(i.errors), i.p50_ms, i.p99_ms, i.max_ms);
+    }
+
     load_settings s_;
     request_template t_;
     asio::io_context io_{1};
     asio::steady_timer progress_timer_{io_};
+    asio::steady_timer interval_timer_{io_};
+    bool intervals_on_ = false;
+    clock_type::time_point interval_start_;
+    std::uint64_t interval_jobs_ = 0, interval_errors_ = 0;  // the tally's counts when the interval began
+    histogram interval_latency_;
     std::vector<std::shared_ptr<channel>> channels_;
     clock_type::time_point start_, measure_from_, stop_at_, measured_end_{};
     std::uint64_t next_id_ = 0, issued_ = 0;

@@ -28,6 +28,7 @@
 
 #include "arrival_schedule.hpp"
 #include "connection.hpp"
+#include "fflight/report_codec.hpp"
 #include "histogram.hpp"
 #include "request_template.hpp"
 
@@ -44,6 +45,7 @@ struct load_settings {
     std::uint64_t warmup_requests = 0;  // > 0: warm up by this many jobs instead of warmup_s
     std::uint64_t requests = 0;         // 0: by duration; else this many jobs measured after the warm-up
     std::chrono::milliseconds timeout{30000};
+    double interval_s = 0;  // > 0: a time series by intervals this long, each a line on stderr
 };
 
 // What the report is made of.
@@ -60,6 +62,7 @@ struct tally {
     // send (the client's own delays, and a server's that does not take what was sent).
     histogram send_lateness;
     std::uint64_t sent = 0, sent_late = 0;  // late: over late_after
+    std::vector<bench_interval> intervals;  // the time series (interval_s), by the answers' arrival
 
     static constexpr std::chrono::milliseconds late_after{50};
     // Whether the open loop could not keep its rate: over 1% of its jobs sent late.

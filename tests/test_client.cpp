@@ -1106,6 +1106,55 @@ TEST_CASE("fflight bench --arrival poisson: the jobs of its seeded schedule, the
     CHECK(contains(text.out, "(poisson arrivals, seed 7)"));
 }
 
+TEST_CASE("fflight bench --interval: a time series whose intervals add up to the run", "[client][bench_interval]") {
+    server_process s = server_process::start();
+    const double seconds = 2, interval = 0.5;
+    const std::vector<std::string> args = {"bench",
+                                           "--server",
+                                           s.address().to_string(),
+                                           "--duration",
+                                           "2",
+                                           "--warmup",
+                                           "0.2",
+                                           "--concurrency",
+                                           "2",
+                                           "--vertices",
+                                           "100",
+                                           "--timeout",
+                                           "10",
+                                           "--interval",
+                                           "0.5",
+                                           "--json"};
+    const run_result r = run_fflight(args);
+    const json report = bench_json(r);
+    check_healthy_bench(report);
+    const json& series = report.at("intervals");
+    INFO(report.dump(2));
+    // Four full intervals, and perhaps one more for the answers after the last.
+    const double expected = seconds / interval;
+    CHECK(static_cast<double>(series.size()) >= expected - 1);
+    CHECK(static_cast<double>(series.size()) <= expected + 1);
+    std::uint64_t jobs = 0, errors = 0;
+    double at = 0;
+    for (const auto& i : series) {
+        jobs += i.at("jobs").get<std::uint64_t>();
+        errors += i.at("errors").get<std::uint64_t>();
+        CHECK(i.at("start_s").get<double>() == Approx(at).margin(1e-6));
+        at = i.at("start_s").get<double>() + i.at("seconds").get<double>();
+        if (i.at("jobs").get<std::uint64_t>() > 0) {
+            CHECK(i.at("p50_ms").get<double>() <= i.at("p99_ms").get<double>());
+            CHECK(i.at("p99_ms").get<double>() <= i.at("max_ms").get<double>());
+            CHECK(i.at("max_ms").get<double>() <= report.at("latency_ms").at("max").get<double>());
+        }
+    }
+    CHECK(jobs == report.at("jobs").get<std::uint64_t>());
+    CHECK(errors == 0);
+    // One line on stderr for each.
+    std::size_t lines = 0;
+    for (std::size_t p = r.err.find(" jobs ok, "); p != std::string::npos; p = r.err.find(" jobs ok, ", p + 1)) ++lines;
+    CHECK(lines == series.size());
+}
+
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
     // Closed loop: each connection waits for its job's answer; at the end it waits --timeout
     // more, then counts the job as timed out.
@@ -1430,6 +1479,8 @@ TEST_CASE("fflight bench and verify refuse zero, negative and conflicting argume
         {{"bench", "--rate", "10", "--arrival", "uniform"}, {"--arrival"}},
         {{"bench", "--arrival", "poisson"}, {"--arrival", "--rate"}},
         {{"bench", "--seed", "3"}, {"--seed", "--rate"}},
+        {{"bench", "--interval", "0"}, {"--interval"}},
+        {{"bench", "--interval", "-1"}, {"--interval"}},
         {{"bench", "--rate", "10", "--arrival", "poisson", "--seed", "-1"}, {"--seed"}},
         {{"verify", "--jobs", "0"}, {"--jobs"}},
         {{"verify", "--vertices", "0"}, {"--vertices"}},

@@ -30,6 +30,20 @@ nlohmann::json thresholds_json(const std::vector<threshold_summary>& thresholds)
     return j;
 }
 
+nlohmann::json intervals_json(const std::vector<bench_interval>& intervals) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const auto& i : intervals)
+        j.push_back({{"start_s", i.start_s},
+                     {"seconds", i.seconds},
+                     {"jobs", i.jobs},
+                     {"errors", i.errors},
+                     {"jobs_per_s", i.jobs_per_s},
+                     {"p50_ms", i.p50_ms},
+                     {"p99_ms", i.p99_ms},
+                     {"max_ms", i.max_ms}});
+    return j;
+}
+
 }  // namespace
 
 std::string encode_bench_report(const bench_summary& r) {
@@ -68,6 +82,7 @@ std::string encode_bench_report(const bench_summary& r) {
                                      {"max_ms", r.send_lateness_max_ms}}},
                                    {"fell_behind", r.fell_behind},
                                    {"thresholds", thresholds_json(r.thresholds)},
+                                   {"intervals", intervals_json(r.intervals)},
                                    {"verdict", {{"exit_status", r.exit_status}, {"reasons", r.reasons}}}};
     return report.dump(2);
 }

@@ -22,6 +22,14 @@ struct threshold_summary {
     bool passed = false;
 };
 
+// One interval of the time series (--interval): what was answered in it.
+struct bench_interval {
+    double start_s = 0, seconds = 0;  // after the measurement's start; its length
+    std::uint64_t jobs = 0, errors = 0;
+    double jobs_per_s = 0;
+    double p50_ms = 0, p99_ms = 0, max_ms = 0;  // of its jobs' latency (corrected)
+};
+
 // A latency distribution, in milliseconds.
 struct latency_summary {
     double min = 0, p50 = 0, p90 = 0, p99 = 0, p999 = 0, max = 0, mean = 0;
@@ -55,8 +63,9 @@ struct bench_summary {
     double send_lateness_p99_ms = 0, send_lateness_max_ms = 0;
     bool fell_behind = false;  // over 1% sent late
     std::vector<threshold_summary> thresholds;
-    int exit_status = 0;               // the verdict: fflight bench's exit status
-    std::vector<std::string> reasons;  // the verdict's reasons, as stderr says them
+    std::vector<bench_interval> intervals;  // --interval's time series, in order; empty without it
+    int exit_status = 0;                    // the verdict: fflight bench's exit status
+    std::vector<std::string> reasons;       // the verdict's reasons, as stderr says them
 };
 
 // The report as JSON indented by two spaces, without a final newline.
