@@ -69,9 +69,8 @@ std::vector<threshold> read_thresholds(const command_line& cl) {
         if (!(limit > 0)) throw usage_error("bench: --max-p99: '" + cl.get("--max-p99") + "' is not over zero");
         out.push_back({threshold::kind::latency, 99, limit, "--max-p99"});
     }
-    if (cl.has("--max-latency")) {
-        for (const auto& th : parse_latency_thresholds(cl.get("--max-latency"), "--max-latency")) out.push_back(th);
-    }
+    for (const auto& value : cl.all("--max-latency"))  // repeatable, and comma-separated
+        for (const auto& th : parse_latency_thresholds(value, "--max-latency")) out.push_back(th);
     if (cl.has("--max-error-rate")) {
         const double limit = cl.number("--max-error-rate");
         if (!(limit >= 0 && limit <= 1))
@@ -104,7 +103,8 @@ int bench_command(int argc, char** argv) {
          {"--format", "float32|unorm8", "the color format asked for", "float32"},
          {"--timeout", "DURATION", "for answers still due at the end, and to reopen a failed connection", "30"},
          {"--max-p99", "MS", "threshold: exit 3 when the p99 latency is over MS milliseconds", ""},
-         {"--max-latency", "P:MS,...", "threshold: exit 3 when the latency's percentile P is over MS (99.9:20)", ""},
+         {"--max-latency", "P:MS,...",
+          "threshold: exit 3 when the latency's percentile P is over MS (99.9:20; repeatable)", ""},
          {"--max-error-rate", "F",
           "threshold: errors up to F of the jobs attempted are tolerated, over it exit 3 (0 to 1)", ""},
          {"--interval", "DURATION",

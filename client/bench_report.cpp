@@ -3,6 +3,7 @@
 #include "bench_report.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -133,9 +134,11 @@ void bench_report::print_text() const {
     std::printf("  client: %.2f cores of CPU\n", cpu_cores);
     for (const auto& c : verdict.checks) {
         const bool ms_unit = c.limit.what == threshold::kind::latency;
-        std::printf("  threshold %s: %s %.6g%s, limit %.6g%s: %s\n", c.limit.option().c_str(), c.limit.name().c_str(),
-                    c.measured, ms_unit ? " ms" : "", c.limit.limit, ms_unit ? " ms" : "",
-                    c.passed ? "passed" : "FAILED");
+        char measured[64] = "nothing measured";
+        if (!std::isnan(c.measured))
+            std::snprintf(measured, sizeof measured, "%.6g%s", c.measured, ms_unit ? " ms" : "");
+        std::printf("  threshold %s: %s %s, limit %.6g%s: %s\n", c.limit.option().c_str(), c.limit.name().c_str(),
+                    measured, c.limit.limit, ms_unit ? " ms" : "", c.passed ? "passed" : "FAILED");
     }
 }
 

@@ -51,6 +51,7 @@ bool command_line::parse(int argc, char** argv, int first) {
                     value = argv[++i];
                 }
                 values_[arg] = value;
+                given_.emplace_back(arg, value);
             }
         } else {
             if (positional_.size() >= max_positional_)
@@ -67,6 +68,13 @@ std::string command_line::get(const std::string& name) const {
     if (auto it = values_.find(name); it != values_.end()) return it->second;
     const option_spec* o = find(name);
     return o ? o->default_value : std::string();
+}
+
+std::vector<std::string> command_line::all(const std::string& name) const {
+    std::vector<std::string> out;
+    for (const auto& [option, value] : given_)
+        if (option == name) out.push_back(value);
+    return out;
 }
 
 double command_line::number(const std::string& name) const {

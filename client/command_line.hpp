@@ -33,7 +33,9 @@ class command_line {
 
     bool has(const std::string& name) const;
     std::string get(const std::string& name) const;  // the value or the default
-    double number(const std::string& name) const;    // finite
+    // Every value given to an option, in order (an option given twice keeps both here; get() has the last).
+    std::vector<std::string> all(const std::string& name) const;
+    double number(const std::string& name) const;  // finite
     // A count of at least `at_least` (a usage_error naming the option when below).
     std::uint64_t count(const std::string& name, std::uint64_t at_least = 0) const;
     // A duration as fflightd reads one ("1.5", "500ms", "30s"; fflight/units.hpp), never negative;
@@ -55,6 +57,7 @@ class command_line {
     std::vector<option_spec> options_;
     std::size_t max_positional_;
     std::map<std::string, std::string> values_;
+    std::vector<std::pair<std::string, std::string>> given_;  // every option and value, in order
     std::vector<std::string> positional_;
 };
 

@@ -1065,7 +1065,7 @@ TEST_CASE("fflight bench thresholds: met exits 0, failed exits 3 naming it, both
     SECTION("the text report says them too") {
         auto text = args;
         text.erase(std::find(text.begin(), text.end(), "--json"));
-        text.insert(text.end(), {"--max-latency", "50:0.000001"});
+        text.insert(text.end(), {"--max-latency", "50:0.000001", "--max-latency", "99.9:10000,90:10000"});
         const run_result r = run_fflight(text);
         INFO(r);
         CHECK(r.status == 3);
@@ -1073,6 +1073,9 @@ TEST_CASE("fflight bench thresholds: met exits 0, failed exits 3 naming it, both
         CHECK(contains(r.out, "limit 10000 ms: passed"));
         CHECK(contains(r.out, "threshold --max-latency 50:1e-06: p50 "));
         CHECK(contains(r.out, "limit 1e-06 ms: FAILED"));
+        // --max-latency repeated and comma-separated: every one judged.
+        CHECK(contains(r.out, "threshold --max-latency 99.9:10000: p99.9 "));
+        CHECK(contains(r.out, "threshold --max-latency 90:10000: p90 "));
     }
 }
 
