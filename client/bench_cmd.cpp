@@ -28,10 +28,19 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
         s.rate = cl.number("--rate");
         if (!(s.rate > 0)) throw usage_error("bench: --rate: '" + cl.get("--rate") + "' is not over zero");
         s.connections = cl.count("--connections", 1);
+        try {
+            s.arrival = arrival_schedule::parse(cl.get("--arrival"));
+        } catch (const std::invalid_argument& e) {
+            throw usage_error(std::string("bench: --arrival: ") + e.what());
+        }
+        if (cl.has("--seed")) s.seed = cl.count("--seed");
     } else {
         // The closed loop keeps one job in flight per connection: --concurrency is its connections.
         if (cl.has("--connections"))
             throw usage_error("bench: --connections is for the open loop (--rate); the closed loop's is --concurrency");
+        for (const char* open_only : {"--arrival", "--seed"})
+            if (cl.has(open_only))
+                throw usage_error(std::string("bench: ") + open_only + " is for the open loop (--rate)");
         s.connections = cl.count("--concurrency", 1);
     }
     s.duration_s = std::chrono::duration<double>(cl.duration("--duration", true)).count();
@@ -42,6 +51,7 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     }
     if (cl.has("--requests")) s.requests = cl.count("--requests", 1);
     s.timeout = cl.timeout("--timeout");
+    if (cl.has("--interval")) s.interval_s = std::chrono::duration<double>(cl.duration("--interval", true)).count();
     report.encoding = cl.get("--encoding");
     report.format = cl.get("--format");
     const std::string &encoding = report.encoding, &format = report.format;
@@ -52,44 +62,23 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
     return s;
 }
 
-// What was wrong with the run, on stderr: 0 when nothing, else 1.
-int verdict(const bench_report& report) {
-    const tally& t = report.t;
-    int status = 0;
-    // "code n", with the server's message for its error codes: "unauthorized 3: token: ...".
-    const auto list = [&t](const std::map<std::string, std::uint64_t>& errors) {
-        std::string l;
-        for (const auto& [code, n] : errors) {
-            l += (l.empty() ? "" : ", ") + code + " " + std::to_string(n);
-            if (const auto m = t.error_messages.find(code); m != t.error_messages.end()) l += ": " + m->second;
-        }
-        return l;
-    };
-    if (t.jobs == 0) {
-        std::cerr << "fflight bench: no job was measured\n";  // a run that measured no job proves nothing
-        status = 1;
+// --max-p99, --max-latency, --max-error-rate, in that order.
+std::vector<threshold> read_thresholds(const command_line& cl) {
+    std::vector<threshold> out;
+    if (cl.has("--max-p99")) {
+        const double limit = cl.number("--max-p99");
+        if (!(limit > 0)) throw usage_error("bench: --max-p99: '" + cl.get("--max-p99") + "' is not over zero");
+        out.push_back({threshold::kind::latency, 99, limit, "--max-p99"});
     }
-    if (const std::uint64_t n = t.error_count(); n > 0) {
-        std::cerr << "fflight bench: " << n << " error" << (n == 1 ? "" : "s") << " (" << list(t.errors) << ")\n";
-        status = 1;
+    for (const auto& value : cl.all("--max-latency"))  // repeatable, and comma-separated
+        for (const auto& th : parse_latency_thresholds(value, "--max-latency")) out.push_back(th);
+    if (cl.has("--max-error-rate")) {
+        const double limit = cl.number("--max-error-rate");
+        if (!(limit >= 0 && limit <= 1))
+            throw usage_error("bench: --max-error-rate: '" + cl.get("--max-error-rate") + "' is not in [0, 1]");
+        out.push_back({threshold::kind::error_rate, 0, limit, "--max-error-rate"});
     }
-    if (t.fell_behind()) {
-        char buf[256];
-        std::snprintf(buf, sizeof buf,
-                      "fflight bench: the open loop fell behind its rate: %llu of %llu jobs went out over %lld ms late "
-                      "(send lateness p99 %.1f ms, max %.1f ms)\n",
-                      static_cast<unsigned long long>(t.sent_late), static_cast<unsigned long long>(t.sent),
-                      static_cast<long long>(tally::late_after.count()),
-                      static_cast<double>(t.send_lateness.percentile(99)) / 1e6,
-                      static_cast<double>(t.send_lateness.max()) / 1e6);
-        std::cerr << buf;
-        status = 1;
-    }
-    if (!t.warmup_errors.empty()) {
-        std::cerr << "fflight bench: errors during the warm-up, not measured (" << list(t.warmup_errors) << ")\n";
-        status = 1;
-    }
-    return status;
+    return out;
 }
 
 }  // namespace
@@ -102,6 +91,9 @@ int bench_command(int argc, char** argv) {
          {"--rate", "R",
           "open loop: R jobs per second (sent on a 0.25 ms clock, never early), latency from each job's due time", ""},
          {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
+         {"--arrival", "constant|poisson",
+          "open loop: jobs due every 1/R s, or at exponential gaps of mean 1/R s (Poisson arrivals)", "constant"},
+         {"--seed", "N", "open loop: the seed of poisson's gaps (the same seed, the same schedule)", "1"},
          {"--duration", "DURATION", "how long to measure", "10"},
          {"--requests", "N", "measure N jobs (after the warm-up) instead of a duration", ""},
          {"--warmup", "DURATION", "load before measuring, not counted (its errors are reported)", "1"},
@@ -111,6 +103,13 @@ int bench_command(int argc, char** argv) {
          {"--encoding", "json|binary", "the wire encoding", "binary"},
          {"--format", "float32|unorm8", "the color format asked for", "float32"},
          {"--timeout", "DURATION", "for answers still due at the end, and to reopen a failed connection", "30"},
+         {"--max-p99", "MS", "threshold: exit 3 when the p99 latency is over MS milliseconds", ""},
+         {"--max-latency", "P:MS,...",
+          "threshold: exit 3 when the latency's percentile P is over MS (99.9:20; repeatable)", ""},
+         {"--max-error-rate", "F",
+          "threshold: errors up to F of the jobs attempted are tolerated, over it exit 3 (0 to 1)", ""},
+         {"--interval", "DURATION",
+          "a time series: each interval's jobs/s, failures and latency, a line on stderr (and in --json)", ""},
          {"--json", "", "print the report as JSON", ""},
          token_file_option()});
     cl.set_notes(
@@ -118,11 +117,18 @@ int bench_command(int argc, char** argv) {
         "job or connection failed (connection_error counts connections refused or lost, at the start too;\n"
         "failures during the warm-up count as well), or when an open loop fell behind its rate (over 1% of\n"
         "its jobs sent more than 50 ms after their due time); each is said on stderr. 2 for a usage error.\n"
+        "3 when the run did not fail but a threshold did (--max-p99, --max-latency, --max-error-rate; the\n"
+        "latency is the corrected one, from each job's due time): stderr names each, its measured value and\n"
+        "its limit, and --json lists them all with pass or fail. A failed run exits 1 even when a threshold\n"
+        "failed too (its figures measure no server). --max-error-rate takes the measured jobs' errors from\n"
+        "exit 1 and judges them by their share of the jobs attempted (ok jobs and errors); the warm-up's\n"
+        "errors still exit 1.\n"
         "Before building the job, bench asks each server's info for its limits and exits 1, with the\n"
         "smallest server's numbers, when --vertices, --lights or the request's size is over one; a server\n"
         "that does not answer info (a token required, an older server) is not checked, with a note.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string token = read_token(cl);
+    const std::vector<threshold> thresholds = read_thresholds(cl);
     bench_report report;
     report.settings = read_settings(cl, report);
     report.vertices = cl.count("--vertices", 1);
@@ -163,11 +169,13 @@ int bench_command(int argc, char** argv) {
     report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
     report.seconds = std::max(load.measured_seconds(), 1e-9);
     report.cpu_cores = load.cpu_cores();
+    report.verdict = judge(report.t, thresholds);
     if (cl.has("--json"))
         report.print_json();
     else
         report.print_text();
-    return verdict(report);
+    for (const auto& reason : report.verdict.reasons) std::cerr << "fflight bench: " << reason << "\n";
+    return report.verdict.exit_status;
 }
 
 }  // namespace fflight::client

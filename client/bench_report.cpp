@@ -3,6 +3,7 @@
 #include "bench_report.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -46,6 +47,22 @@ bench_summary bench_report::summary() const {
     r.server_mean_compute_us = t.compute_us / n_ok;
     r.server_mean_batch = t.batch / n_ok;
     r.client_cpu_cores = cpu_cores;
+    r.arrival = settings.open_loop ? arrival_schedule::name(settings.arrival) : "";
+    r.seed = settings.seed;
+    r.warmup_jobs = t.warmup_jobs;
+    r.warmup_errors = t.warmup_errors;
+    r.late_after_ms = static_cast<double>(tally::late_after.count());
+    r.sent = t.sent;
+    r.sent_late = t.sent_late;
+    r.send_lateness_p99_ms = ms(t.send_lateness.percentile(99));
+    r.send_lateness_max_ms = ms(t.send_lateness.max());
+    r.fell_behind = t.fell_behind();
+    for (const auto& c : verdict.checks)
+        r.thresholds.push_back({c.limit.name(), c.limit.what == threshold::kind::latency ? "ms" : "", c.limit.limit,
+                                c.measured, c.passed});
+    r.intervals = t.intervals;
+    r.exit_status = verdict.exit_status;
+    r.reasons = verdict.reasons;
     return r;
 }
 
@@ -60,10 +77,14 @@ void bench_report::print_text() const {
     std::string servers;
     for (const auto& a : settings.servers) servers += (servers.empty() ? "" : ",") + a.to_string();
     std::printf("fflight bench: %s, %s, %s, %zu vertices x %zu lights\n", servers.c_str(),
-                settings.open_loop ? ("open loop at " + std::to_string(static_cast<long long>(settings.rate)) +
-                                      " jobs/s over " + std::to_string(settings.connections) + " connections")
-                                         .c_str()
-                                   : ("closed loop, concurrency " + std::to_string(settings.connections)).c_str(),
+                settings.open_loop
+                    ? ("open loop at " + std::to_string(static_cast<long long>(settings.rate)) + " jobs/s" +
+                       (settings.arrival == arrival_schedule::kind::poisson
+                            ? " (poisson arrivals, seed " + std::to_string(settings.seed) + ")"
+                            : "") +
+                       " over " + std::to_string(settings.connections) + " connections")
+                          .c_str()
+                    : ("closed loop, concurrency " + std::to_string(settings.connections)).c_str(),
                 encoding.c_str(), vertices, lights);
     char warmup[64];
     if (settings.warmup_requests)
@@ -111,6 +132,14 @@ void bench_report::print_text() const {
     std::printf("  server: mean queue %.0f us, mean compute %.0f us, mean batch %.1f jobs\n", t.queue_us / n_ok,
                 t.compute_us / n_ok, t.batch / n_ok);
     std::printf("  client: %.2f cores of CPU\n", cpu_cores);
+    for (const auto& c : verdict.checks) {
+        const bool ms_unit = c.limit.what == threshold::kind::latency;
+        char measured[64] = "nothing measured";
+        if (!std::isnan(c.measured))
+            std::snprintf(measured, sizeof measured, "%.6g%s", c.measured, ms_unit ? " ms" : "");
+        std::printf("  threshold %s: %s %s, limit %.6g%s: %s\n", c.limit.option().c_str(), c.limit.name().c_str(),
+                    measured, c.limit.limit, ms_unit ? " ms" : "", c.passed ? "passed" : "FAILED");
+    }
 }
 
 }  // namespace fflight::client

@@ -35,6 +35,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "arrival_schedule.hpp"
 #include "connection.hpp"
 #include "demo_mesh.hpp"
 #include "fflight/benchmark_scene.hpp"
@@ -52,6 +53,7 @@ extern char** environ;
 
 using namespace fflight;
 using namespace std::chrono_literals;
+using client::arrival_schedule;
 using client::histogram;
 using fflight::test::temp_dir;
 using fflight::test::write_file;
@@ -932,6 +934,234 @@ TEST_CASE("fflight bench prints the server's message with its error codes", "[cl
     CHECK(contains(r.err, "unauthorized 10: token: this server requires a token"));
 }
 
+// The verdict in the JSON report is the one stderr says and the exit status is.
+void check_verdict_as_said(const run_result& r, const json& report) {
+    INFO(r);
+    INFO(report.dump(2));
+    const json& verdict = report.at("verdict");
+    CHECK(verdict.at("exit_status") == r.status);
+    CHECK(verdict.at("reasons").empty() == (r.status == 0));
+    for (const auto& reason : verdict.at("reasons"))
+        CHECK(contains(r.err, "fflight bench: " + reason.get<std::string>()));
+    const json& late = report.at("send_lateness");
+    CHECK(late.at("late_after_ms") == 50.0);
+    CHECK(late.at("sent_late").get<std::uint64_t>() <= late.at("sent").get<std::uint64_t>());
+    CHECK(late.at("p99_ms").get<double>() <= late.at("max_ms").get<double>());
+    CHECK(report.at("fell_behind") ==
+          (late.at("sent_late").get<std::uint64_t>() * 100 > late.at("sent").get<std::uint64_t>()));
+    CHECK(report.at("fell_behind") == contains(r.err, "fell behind its rate"));
+}
+
+TEST_CASE("fflight bench --json carries the warm-up's errors, the send lateness and the verdict",
+          "[client][bench_json]") {
+    temp_dir dir("fflight_client");
+    const std::string token_file = dir.file("token");
+    write_file(token_file, "bench-token-0123456789abcdef\n");
+    server_process s = server_process::start({"--token-file", token_file});
+    const std::uint64_t warmup = 10, requests = 40;
+    const std::vector<std::string> args = {"bench",
+                                           "--server",
+                                           s.address().to_string(),
+                                           "--rate",
+                                           "200",
+                                           "--requests",
+                                           std::to_string(requests),
+                                           "--warmup-requests",
+                                           std::to_string(warmup),
+                                           "--vertices",
+                                           "100",
+                                           "--timeout",
+                                           "10"};
+    SECTION("without the token: every job refused, in the warm-up too") {
+        auto with_json = args;
+        with_json.push_back("--json");
+        const run_result r = run_fflight(with_json);
+        INFO(r);
+        CHECK(r.status == 1);
+        json report;
+        REQUIRE_NOTHROW(report = json::parse(r.out));
+        check_verdict_as_said(r, report);
+        CHECK(report.at("warmup").at("jobs") == 0);
+        CHECK(report.at("warmup").at("errors").size() == 1);
+        CHECK(report.at("warmup").at("errors").value("unauthorized", 0) == warmup);
+        CHECK(report.at("errors").value("unauthorized", 0) == requests);
+        CHECK(report.at("send_lateness").at("sent") == requests);
+        bool says_warmup = false;
+        for (const auto& reason : report.at("verdict").at("reasons"))
+            says_warmup |= contains(reason.get<std::string>(), "errors during the warm-up");
+        CHECK(says_warmup);
+        CHECK(report.at("arrival") == "constant");
+        CHECK(report.at("thresholds").empty());
+
+        // The text report of the same load says the same counts.
+        const run_result text = run_fflight(args);
+        INFO(text);
+        CHECK(text.status == 1);
+        CHECK(contains(text.out, "warm-up (not measured): 0 jobs, " + std::to_string(warmup) + " errors"));
+        CHECK(contains(text.out, "unauthorized: " + std::to_string(warmup)));
+        CHECK(contains(text.out, " of " + std::to_string(requests) + " jobs, send lateness p99"));
+    }
+    SECTION("with the token: the warm-up's jobs counted, no reasons when it exits 0") {
+        auto with = args;
+        with.insert(with.end(), {"--token-file", token_file, "--json"});
+        const run_result r = run_fflight(with);
+        const json report = open_loop_json(r);
+        check_verdict_as_said(r, report);
+        CHECK(report.at("warmup").at("jobs") == warmup);
+        CHECK(report.at("warmup").at("errors").empty());
+        CHECK(report.at("send_lateness").at("sent") == requests);
+        CHECK(report.at("jobs") == requests);
+    }
+}
+
+TEST_CASE("fflight bench thresholds: met exits 0, failed exits 3 naming it, both listed in --json",
+          "[client][bench_thresholds]") {
+    server_process s = server_process::start();
+    const std::vector<std::string> args = {"bench",
+                                           "--server",
+                                           s.address().to_string(),
+                                           "--requests",
+                                           "50",
+                                           "--warmup",
+                                           "0",
+                                           "--concurrency",
+                                           "2",
+                                           "--vertices",
+                                           "100",
+                                           "--timeout",
+                                           "10",
+                                           "--json",
+                                           "--max-p99",
+                                           "10000"};
+    SECTION("a limit a healthy run surely meets") {
+        const run_result r = run_fflight(args);
+        const json report = bench_json(r);
+        check_healthy_bench(report);
+        check_verdict_as_said(r, report);
+        REQUIRE(report.at("thresholds").size() == 1);
+        const json& th = report.at("thresholds")[0];
+        CHECK(th.at("name") == "p99");
+        CHECK(th.at("unit") == "ms");
+        CHECK(th.at("limit") == 10000.0);
+        CHECK(th.at("passed") == true);
+        CHECK(th.at("measured").get<double>() == report.at("latency_ms").at("p99").get<double>());
+    }
+    SECTION("a limit no run can meet") {
+        auto failing = args;
+        failing.insert(failing.end(), {"--max-latency", "50:0.000001"});
+        const run_result r = run_fflight(failing);
+        INFO(r);
+        CHECK(r.status == 3);
+        CHECK(contains(r.err, "threshold --max-latency 50:1e-06 failed: latency p50 "));
+        CHECK(contains(r.err, "over the limit 1e-06 ms"));
+        json report;
+        REQUIRE_NOTHROW(report = json::parse(r.out));
+        check_verdict_as_said(r, report);
+        CHECK(report.at("errors").empty());
+        REQUIRE(report.at("thresholds").size() == 2);
+        CHECK(report.at("thresholds")[0].at("name") == "p99");
+        CHECK(report.at("thresholds")[0].at("passed") == true);
+        CHECK(report.at("thresholds")[1].at("name") == "p50");
+        CHECK(report.at("thresholds")[1].at("passed") == false);
+        CHECK(report.at("thresholds")[1].at("measured").get<double>() ==
+              report.at("latency_ms").at("p50").get<double>());
+    }
+    SECTION("the text report says them too") {
+        auto text = args;
+        text.erase(std::find(text.begin(), text.end(), "--json"));
+        text.insert(text.end(), {"--max-latency", "50:0.000001", "--max-latency", "99.9:10000,90:10000"});
+        const run_result r = run_fflight(text);
+        INFO(r);
+        CHECK(r.status == 3);
+        CHECK(contains(r.out, "threshold --max-p99 10000: p99 "));
+        CHECK(contains(r.out, "limit 10000 ms: passed"));
+        CHECK(contains(r.out, "threshold --max-latency 50:1e-06: p50 "));
+        CHECK(contains(r.out, "limit 1e-06 ms: FAILED"));
+        // --max-latency repeated and comma-separated: every one judged.
+        CHECK(contains(r.out, "threshold --max-latency 99.9:10000: p99.9 "));
+        CHECK(contains(r.out, "threshold --max-latency 90:10000: p90 "));
+    }
+}
+
+TEST_CASE("fflight bench --arrival poisson: the jobs of its seeded schedule, the seed in the report",
+          "[client][bench_arrivals]") {
+    server_process s = server_process::start();
+    const double rate = 200, seconds = 1.5;
+    const std::uint64_t seed = 7;
+    const std::vector<std::string> args = {"bench",      "--server", s.address().to_string(),
+                                           "--rate",     "200",      "--duration",
+                                           "1.5",        "--warmup", "0",
+                                           "--vertices", "100",      "--arrival",
+                                           "poisson",    "--seed",   std::to_string(seed)};
+    // The jobs measured are those due within the duration (no warm-up: from the start).
+    arrival_schedule schedule(arrival_schedule::kind::poisson, rate, seed);
+    std::uint64_t due = 0;
+    while (schedule.next() < seconds) ++due;
+    REQUIRE(due != static_cast<std::uint64_t>(rate * seconds));  // not the constant schedule's count
+    auto with_json = args;
+    with_json.push_back("--json");
+    const run_result r = run_fflight(with_json);
+    const json report = open_loop_json(r);
+    check_healthy_bench(report);
+    CHECK(report.at("arrival") == "poisson");
+    CHECK(report.at("seed") == seed);
+    CHECK(report.at("jobs") == due);
+    CHECK(report.at("send_lateness").at("sent") == due);
+
+    const run_result text = run_fflight(args);
+    INFO(text);
+    CHECK(contains(text.out, "(poisson arrivals, seed 7)"));
+}
+
+TEST_CASE("fflight bench --interval: a time series whose intervals add up to the run", "[client][bench_interval]") {
+    server_process s = server_process::start();
+    const double seconds = 2, interval = 0.5;
+    const std::vector<std::string> args = {"bench",
+                                           "--server",
+                                           s.address().to_string(),
+                                           "--duration",
+                                           "2",
+                                           "--warmup",
+                                           "0.2",
+                                           "--concurrency",
+                                           "2",
+                                           "--vertices",
+                                           "100",
+                                           "--timeout",
+                                           "10",
+                                           "--interval",
+                                           "0.5",
+                                           "--json"};
+    const run_result r = run_fflight(args);
+    const json report = bench_json(r);
+    check_healthy_bench(report);
+    const json& series = report.at("intervals");
+    INFO(report.dump(2));
+    // Four full intervals, and perhaps one more for the answers after the last.
+    const double expected = seconds / interval;
+    CHECK(static_cast<double>(series.size()) >= expected - 1);
+    CHECK(static_cast<double>(series.size()) <= expected + 1);
+    std::uint64_t jobs = 0, errors = 0;
+    double at = 0;
+    for (const auto& i : series) {
+        jobs += i.at("jobs").get<std::uint64_t>();
+        errors += i.at("errors").get<std::uint64_t>();
+        CHECK(i.at("start_s").get<double>() == Approx(at).margin(1e-6));
+        at = i.at("start_s").get<double>() + i.at("seconds").get<double>();
+        if (i.at("jobs").get<std::uint64_t>() > 0) {
+            CHECK(i.at("p50_ms").get<double>() <= i.at("p99_ms").get<double>());
+            CHECK(i.at("p99_ms").get<double>() <= i.at("max_ms").get<double>());
+            CHECK(i.at("max_ms").get<double>() <= report.at("latency_ms").at("max").get<double>());
+        }
+    }
+    CHECK(jobs == report.at("jobs").get<std::uint64_t>());
+    CHECK(errors == 0);
+    // One line on stderr for each.
+    std::size_t lines = 0;
+    for (std::size_t p = r.err.find(" jobs ok, "); p != std::string::npos; p = r.err.find(" jobs ok, ", p + 1)) ++lines;
+    CHECK(lines == series.size());
+}
+
 TEST_CASE("fflight bench gives up on a server that stops answering after --timeout", "[client]") {
     // Closed loop: each connection waits for its job's answer; at the end it waits --timeout
     // more, then counts the job as timed out.
@@ -1243,6 +1473,22 @@ TEST_CASE("fflight bench and verify refuse zero, negative and conflicting argume
         {{"bench", "--warmup", "1", "--warmup-requests", "10"}, {"--warmup", "--warmup-requests"}},
         {{"bench", "--rate", "10", "--concurrency", "2"}, {"--rate", "--concurrency"}},
         {{"bench", "--connections", "4"}, {"--connections", "--concurrency"}},
+        {{"bench", "--max-p99", "0"}, {"--max-p99"}},
+        {{"bench", "--max-p99", "-1"}, {"--max-p99"}},
+        {{"bench", "--max-p99", "soon"}, {"--max-p99"}},
+        {{"bench", "--max-latency", "0:5"}, {"--max-latency"}},
+        {{"bench", "--max-latency", "100.5:5"}, {"--max-latency"}},
+        {{"bench", "--max-latency", "50:0"}, {"--max-latency"}},
+        {{"bench", "--max-latency", "50"}, {"--max-latency"}},
+        {{"bench", "--max-latency", "99:10,"}, {"--max-latency"}},
+        {{"bench", "--max-error-rate", "1.5"}, {"--max-error-rate"}},
+        {{"bench", "--max-error-rate", "-0.1"}, {"--max-error-rate"}},
+        {{"bench", "--rate", "10", "--arrival", "uniform"}, {"--arrival"}},
+        {{"bench", "--arrival", "poisson"}, {"--arrival", "--rate"}},
+        {{"bench", "--seed", "3"}, {"--seed", "--rate"}},
+        {{"bench", "--interval", "0"}, {"--interval"}},
+        {{"bench", "--interval", "-1"}, {"--interval"}},
+        {{"bench", "--rate", "10", "--arrival", "poisson", "--seed", "-1"}, {"--seed"}},
         {{"verify", "--jobs", "0"}, {"--jobs"}},
         {{"verify", "--vertices", "0"}, {"--vertices"}},
         {{"verify", "--timeout", "0"}, {"--timeout"}},
