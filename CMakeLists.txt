@@ -12,6 +12,7 @@ endif()
 option(FFLIGHT_BUILD_TESTS "Build the Catch2 tests" ON)
 option(FFLIGHT_BUILD_BENCH "Build the benchmarks (Google Benchmark)" ON)
 option(FFLIGHT_MESA_TESTS "Build the test against Mesa's OpenGL (OSMesa)" ON)
+option(FFLIGHT_FUZZ_REPLAYS "Build the tests that replay the fuzz corpora (test_fuzz_*)" ON)
 option(FFLIGHT_WERROR "Treat warnings as errors" OFF)
 # Instrumented builds (scripts/sanitize.sh, scripts/fuzz.sh), each in its own
 # build directory: sanitizers for every target, e.g. "address,undefined" or

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test suite under the sanitizers, each build in its own directory:
 #   build-asan/  AddressSanitizer + UndefinedBehaviorSanitizer (and
-#                LeakSanitizer): the whole ctest suite;
+#                LeakSanitizer): the ctest suite but for what is said
+#                below (test_mesa, the fuzz replays, long and timing cases);
 #   build-tsan/  ThreadSanitizer: the tests that drive a real fflightd with
 #                many connections and threads (test_server, test_client).
 # Every instrumented process, the fflightd servers the tests start included,
@@ -22,16 +23,19 @@ supp="$root/tests/sanitizers"
 "$root/scripts/apt_install.sh" --with-project-packages libasan8 libubsan1 libtsan2
 
 # No test_mesa: Mesa is not instrumented, and the CPU reference it checks
-# runs here in test_reference and behind every other test.
+# runs here in test_reference and behind every other test. No test_fuzz_*:
+# scripts/fuzz.sh replays the same corpora (and fuzzes on) under ASan+UBSan.
 # FLAGS replace RelWithDebInfo's -O2 -g: GCC compiles the instrumented tree
 # at -O1 with line tables (-g1) in half the time or less, and the reports
 # keep their files and lines; -O1 is what ASan's documentation suggests.
+# The tests' own code (assertions, not the code under test) at -O0.
 configure_and_build() {  # DIR SANITIZERS FLAGS TARGET...
   local dir="$1" sanitizers="$2" flags="$3"
   shift 3
   cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_C_FLAGS_RELWITHDEBINFO="$flags -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags -DNDEBUG" \
-    -DFFLIGHT_SANITIZE="$sanitizers" -DFFLIGHT_BUILD_BENCH=OFF -DFFLIGHT_MESA_TESTS=OFF >/dev/null || return 1
+    -DFFLIGHT_SANITIZE="$sanitizers" -DFFLIGHT_BUILD_BENCH=OFF -DFFLIGHT_MESA_TESTS=OFF -DFFLIGHT_FUZZ_REPLAYS=OFF \
+    -DFFLIGHT_TEST_CODE_FLAGS="-O0;-g1" >/dev/null || return 1
   nice -n 10 cmake --build "$dir" -j "$(nproc)" "$@" || return 1
 }
 

@@ -7,8 +7,11 @@ find_package(Catch2 2 REQUIRED)
 # compile it than at RelWithDebInfo's -O2 -g, and more still under the
 # sanitizers; stack traces keep their file and line. The libraries the tests
 # link keep the build type's flags.
+# The sanitizer trees take -O0 (scripts/sanitize.sh: GCC compiles an
+# instrumented test_codec_json.cpp in 39 s at -O0 -g1, 65 s at -O1 -g1).
+set(FFLIGHT_TEST_CODE_FLAGS "-O1;-g1" CACHE STRING "Compile flags of the tests' own code in optimized builds")
 add_library(fflight_test_code INTERFACE)
-target_compile_options(fflight_test_code INTERFACE "$<$<CONFIG:RelWithDebInfo,Release>:-O1;-g1>")
+target_compile_options(fflight_test_code INTERFACE "$<$<CONFIG:RelWithDebInfo,Release>:${FFLIGHT_TEST_CODE_FLAGS}>")
 
 add_library(fflight_test_main OBJECT catch_main.cpp)
 target_link_libraries(fflight_test_main PUBLIC Catch2::Catch2 PRIVATE fflight_test_code)
