@@ -772,8 +772,8 @@ TEST_CASE("fflight bench against a healthy server: no errors, ordered percentile
     }
     SECTION("open loop at 200 jobs/s") {
         const json report =
-            bench_json(run_fflight({"bench", "--server", server, "--rate", "200", "--duration", "2", "--warmup", "0.5",
-                                    "--vertices", "500", "--timeout", "10", "--json"}));
+            open_loop_json(run_fflight({"bench", "--server", server, "--rate", "200", "--duration", "2", "--warmup",
+                                        "0.5", "--vertices", "500", "--timeout", "10", "--json"}));
         check_healthy_bench(report);
         CHECK(report.at("mode") == "open");
         CHECK(report.at("rate") == 200.0);
