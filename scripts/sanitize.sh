@@ -3,8 +3,8 @@
 #   build-asan/  AddressSanitizer + UndefinedBehaviorSanitizer (and
 #                LeakSanitizer): the ctest suite but for what is said
 #                below (test_mesa, the fuzz replays, long and timing cases);
-#   build-tsan/  ThreadSanitizer: the tests that drive a real fflightd with
-#                many connections and threads (test_server, test_client).
+#   build-tsan/  ThreadSanitizer: test_server, which drives a real fflightd
+#                with many connections and threads.
 # Every instrumented process, the fflightd servers the tests start included,
 # writes its reports to build-*/sanitizer-logs/; the run fails on any test
 # failure and on any report there, so "passed" means zero reports.
@@ -112,20 +112,17 @@ run_asan() {
 run_tsan() {
   local dir="$root/build-tsan" logs="$root/build-tsan/sanitizer-logs"
   local start=$SECONDS
-  configure_and_build "$dir" thread "-O2 -g1" --target test_server test_client fflightd fflight || return 1
+  configure_and_build "$dir" thread "-O2 -g1" --target test_server fflightd || return 1
   rm -rf "$logs" && mkdir -p "$logs"
   export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4:suppressions=$supp/tsan.supp:log_exe_name=1:log_path=$logs/tsan"
   local status=0
-  # Run directly rather than through ctest, to leave out test_client's
-  # timing_cases; everything else of both files runs.
-  export FFLIGHTD="$dir/server/fflightd" FFLIGHT="$dir/client/fflight" FFLIGHT_TEST_SOURCE_DIR="$root/tests"
-  # The two at once, as ctest -j2 would; test_server's output after.
-  "$dir/tests/test_server" --use-colour no >"$logs/../test_server.out" 2>&1 &
-  local server_tests=$!
-  "$dir/tests/test_client" --use-colour no "${timing_cases[@]}" || status=$?
-  wait "$server_tests" || status=$?
-  cat "$logs/../test_server.out"
-  unset TSAN_OPTIONS FFLIGHTD FFLIGHT FFLIGHT_TEST_SOURCE_DIR
+  # test_server only: its fflightd takes many connections, pipelined jobs,
+  # batches, stats and a drain at once. fflight is single-threaded (one I/O
+  # thread), so test_client under TSan would check the same server again, at
+  # the cost of another 5 minutes of CI.
+  export FFLIGHTD="$dir/server/fflightd" FFLIGHT_TEST_SOURCE_DIR="$root/tests"
+  "$dir/tests/test_server" --use-colour no || status=$?
+  unset TSAN_OPTIONS FFLIGHTD FFLIGHT_TEST_SOURCE_DIR
   check_logs "$logs" || status=1
   echo "sanitize: tsan took $((SECONDS - start))s"
   return "$status"
