@@ -432,10 +432,24 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
     b.server_mean_compute_us = 80.25;
     b.server_mean_batch = 1.5;
     b.client_cpu_cores = 0.75;
+    b.arrival = "poisson";
+    b.seed = 7;
+    b.warmup_jobs = 20;
+    b.warmup_errors = {{"busy", 2}};
+    b.late_after_ms = 50;
+    b.sent = 50007;
+    b.sent_late = 3;
+    b.send_lateness_p99_ms = 1.25;
+    b.send_lateness_max_ms = 60.5;
+    b.fell_behind = false;
+    b.thresholds = {{"p99.9", "ms", 20, 2.25, true}, {"error_rate", "", 0, 0.00016, false}};
+    b.intervals = {{0, 5, 25000, 3, 5000, 0.5, 1.5, 3.5}, {5, 5, 24999, 5, 4999.8, 0.5, 1.25, 3.25}};
+    b.exit_status = 3;
+    b.reasons = {"threshold error_rate failed"};
     const std::string text = encode_bench_report(b);
     INFO(text);
     const nlohmann::json j = nlohmann::json::parse(text);
-    CHECK(j.size() == 23);
+    CHECK(j.size() == 31);
     CHECK(j.at("servers") == nlohmann::json::array({"127.0.0.1:7878", "[::1]:7879"}));
     CHECK(j.at("mode") == "open");
     CHECK(j.at("encoding") == "binary");
@@ -479,15 +493,42 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
     CHECK(j.at("server_mean_compute_us") == 80.25);
     CHECK(j.at("server_mean_batch") == 1.5);
     CHECK(j.at("client_cpu_cores") == 0.75);
+    CHECK(j.at("arrival") == "poisson");
+    CHECK(j.at("seed").is_number_integer());
+    CHECK(j.at("seed") == 7);
+    CHECK(j.at("warmup") == nlohmann::json{{"jobs", 20}, {"errors", {{"busy", 2}}}});
+    CHECK(
+        j.at("send_lateness") ==
+        nlohmann::json{{"late_after_ms", 50.0}, {"sent", 50007}, {"sent_late", 3}, {"p99_ms", 1.25}, {"max_ms", 60.5}});
+    CHECK(j.at("send_lateness").at("sent_late").is_number_integer());
+    CHECK(j.at("fell_behind") == false);
+    REQUIRE(j.at("thresholds").size() == 2);
+    CHECK(j.at("thresholds")[0] ==
+          nlohmann::json{{"name", "p99.9"}, {"unit", "ms"}, {"limit", 20.0}, {"measured", 2.25}, {"passed", true}});
+    CHECK(j.at("thresholds")[1].at("name") == "error_rate");
+    CHECK(j.at("thresholds")[1].at("measured") == 0.00016);
+    CHECK(j.at("thresholds")[1].at("passed") == false);
+    REQUIRE(j.at("intervals").size() == 2);
+    CHECK(j.at("intervals")[1] == nlohmann::json{{"start_s", 5.0},
+                                                 {"seconds", 5.0},
+                                                 {"jobs", 24999},
+                                                 {"errors", 5},
+                                                 {"jobs_per_s", 4999.8},
+                                                 {"p50_ms", 0.5},
+                                                 {"p99_ms", 1.25},
+                                                 {"max_ms", 3.25}});
+    CHECK(j.at("verdict") ==
+          nlohmann::json{{"exit_status", 3}, {"reasons", nlohmann::json::array({"threshold error_rate failed"})}});
     // Indented by two, keys in the order they have always come (by name),
     // no final newline (fflight prints one).
-    CHECK(text.rfind("{\n  \"client_cpu_cores\": 0.75,\n  \"connections\": 64,\n", 0) == 0);
+    CHECK(text.rfind("{\n  \"arrival\": \"poisson\",\n  \"client_cpu_cores\": 0.75,\n  \"connections\": 64,\n", 0) ==
+          0);
     CHECK(text.find("\"latency_ms\": {\n    \"max\": 3.5,\n    \"mean\": 0.625,\n") != std::string::npos);
     CHECK(text.back() == '}');
     std::vector<std::string> keys;
     for (std::size_t at = text.find("\n  \""); at != std::string::npos; at = text.find("\n  \"", at + 1))
         keys.push_back(text.substr(at + 4, text.find('"', at + 4) - at - 4));
-    CHECK(keys.size() == 23);
+    CHECK(keys.size() == 31);
     CHECK(std::is_sorted(keys.begin(), keys.end()));
 
     SECTION("a closed loop without errors or servers: mode closed, an empty object and array") {
@@ -496,6 +537,11 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
         CHECK(k.at("mode") == "closed");
         CHECK(k.at("servers") == nlohmann::json::array());
         CHECK(k.at("errors") == nlohmann::json::object());
+        CHECK(k.at("arrival").is_null());
+        CHECK(k.at("seed").is_null());
+        CHECK(k.at("thresholds") == nlohmann::json::array());
+        CHECK(k.at("intervals") == nlohmann::json::array());
+        CHECK(k.at("warmup").at("errors") == nlohmann::json::object());
     }
     SECTION("a value that is not finite is null") {
         b.jobs_per_s = std::numeric_limits<double>::quiet_NaN();
