@@ -230,6 +230,7 @@ done
 sleep 3
 # HAProxy's connections to it: at most one job in flight on each.
 victim_sessions=$(connections_to "$victim_port")
+victim_total_before=$(server_field "$victim_server" 8)
 docker kill "$victim" >/dev/null
 log "killed replica $victim_server (${victim:0:12}) with $victim_sessions of the bench's $concurrency connections"
 status=0
@@ -243,7 +244,14 @@ reconnects=$(json "$tmp/kill.json" 'r["reconnects"]')
 other=$(json "$tmp/kill.json" '",".join(k for k in r["errors"] if k != "connection_error")')
 ((jobs > 0)) || fail "the bench did no job"
 [[ -z $other ]] || fail "errors other than the killed connections': $other"
-((errors <= victim_sessions)) || fail "$errors errors, more than the $victim_sessions jobs at most in flight on the killed replica"
+# A connection the bench reopens in the few milliseconds between the kill and HAProxy
+# marking the replica down can still be sent to it (the dying process's listening socket
+# accepts it, so it is no connect failure to redispatch) and loses its one job. Every
+# error must be one of those or one of the connections the kill broke.
+late_sessions=$(($(server_field "$victim_server" 8) - victim_total_before))
+((errors <= victim_sessions + late_sessions)) ||
+  fail "$errors errors, more than the $victim_sessions jobs at most in flight on the killed replica and the $late_sessions connections HAProxy sent it after the kill"
+((late_sessions == 0)) || log "HAProxy sent the killed replica $late_sessions connection(s) before it marked it down"
 ((reconnects >= 1)) || fail "the bench did not reconnect"
 ((reconnects <= concurrency)) || fail "$reconnects reconnects for $concurrency connections"
 
