@@ -3,11 +3,14 @@
 # build/bench/fflight_bench (machine limits, reference, kernel resident and
 # with copies, engine.run; Google Benchmark JSON), then the daemon end to end
 # over 127.0.0.1 with `fflight bench` (JSON and binary encodings), and
-# formats it all into docs/PERFORMANCE.md and docs/performance.png
-# (scripts/perf_report.py; gnuplot-nox is installed with apt-get if missing).
+# the load-latency curve (open loop at 25, 50, 80, 90% of the small jobs'
+# closed-loop capacity), and formats it all into docs/PERFORMANCE.md,
+# docs/performance.png and docs/latency-load.png (scripts/perf_report.py;
+# gnuplot-nox is installed with apt-get if missing).
 #
 # Environment:
 #   BENCH_DURATION=S     seconds measured per end-to-end run (default 5; plus 1 s warm-up)
+#   BENCH_CURVE_DURATION=S  seconds at each load of the load-latency curve (default 20, quick 1)
 #   BENCH_TIMEOUT=S      how long a run waits at its end for answers still due (default 30, quick 5)
 #   BENCH_QUICK=1        smoke test: 1k and 64k vertices only, 1 s runs; writes
 #                        out/perf-quick/ (report included) and leaves docs/ alone
@@ -32,6 +35,7 @@ if [[ $quick == 1 ]]; then
   warmup=0.3
   timeout=${BENCH_TIMEOUT:-5}
   sizes=(1024 65536)
+  curve_duration=${BENCH_CURVE_DURATION:-1}
   gbench_args=(--benchmark_filter="${BENCH_FILTER:-/(1024|65536)/(1|8)/}" --benchmark_min_time=0.05
                --probe_seconds=0.2)
 else
@@ -42,6 +46,7 @@ else
   warmup=1
   timeout=${BENCH_TIMEOUT:-30}
   sizes=(1024 65536 1048576 4194304)
+  curve_duration=${BENCH_CURVE_DURATION:-20}
   gbench_args=()
   [[ -z ${BENCH_FILTER:-} ]] || gbench_args+=(--benchmark_filter="$BENCH_FILTER")
 fi
@@ -62,7 +67,7 @@ for b in "$bench_bin" "$server_bin" "$client_bin"; do
 done
 
 mkdir -p "$out"
-rm -f "$out"/*.json "$out/commands.txt"
+rm -f "$out"/*.json "$out"/*.server "$out/commands.txt"
 # Every command that produces a figure, as run, for the report.
 record() {
   local line="" a
@@ -104,6 +109,9 @@ done
 [[ $ready == 1 ]] || { echo "bench: fflightd at $address never became healthy" >&2; exit 1; }
 echo "bench: fflightd is listening on $address" >&2
 
+# The server's CPU time so far, in seconds (utime + stime from /proc).
+server_cpu_s() { awk -v hz="$(getconf CLK_TCK)" '{ print ($14 + $15) / hz }' "/proc/$server/stat"; }
+
 # e2e NAME ENCODING VERTICES LIGHTS CONCURRENCY [RATE]: one `fflight bench`
 # run, closed loop (CONCURRENCY connections, a job in flight on each) or, with
 # RATE, open loop (RATE jobs/s over CONCURRENCY connections, latency from each
@@ -121,7 +129,14 @@ e2e() {
              --warmup "$warm" --timeout "$timeout" --vertices "$vertices" --lights "$lights" --encoding "$encoding")
   record "${cmd[@]/#$address/127.0.0.1:PORT}"
   echo "bench: end to end, $encoding, $vertices vertices x $lights lights, ${rate:+$rate jobs/s over }$concurrency connections, ${duration} s" >&2
+  local cpu_before wall_before
+  cpu_before=$(server_cpu_s)
+  wall_before=${EPOCHREALTIME/,/.}
   "${cmd[@]}" >"$out/$name.json" || status=$?
+  # The server's CPU over the whole run (warm-up and drain included), beside the
+  # report's client_cpu_cores: which of the two the 2 cores went to.
+  python3 -c 'import json, sys, time; json.dump({"server_cpu_cores": (float(sys.argv[2]) - float(sys.argv[1])) / (time.time() - float(sys.argv[3]))}, open(sys.argv[4], "w"))' \
+    "$cpu_before" "$(server_cpu_s)" "$wall_before" "$out/$name.server"
   if ((status != 0)); then
     echo "bench: fflight bench exited with $status (errors are counted in $out/$name.json)" >&2
     [[ -s $out/$name.json ]] || rm -f "$out/$name.json"
@@ -142,6 +157,22 @@ done
 # (open loop, as wrk2 measures it).
 e2e small_binary_1024x8_c64 binary 1024 8 64
 e2e small_binary_1024x8_c64_r10000 binary 1024 8 64 10000
+# The load-latency curve: the same small jobs in an open loop at 25, 50, 80 and
+# 90% of the closed loop's capacity just measured (latency from each job's due
+# time, so a backlog shows), each held for BENCH_CURVE_DURATION seconds.
+capacity=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["jobs_per_s"])' \
+             "$out/small_binary_1024x8_c64.json" 2>/dev/null || echo 0)
+if python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) > 0 else 1)' "$capacity"; then
+  saved_duration=$duration
+  duration=$curve_duration
+  for pct in 25 50 80 90; do
+    rate=$(python3 -c 'import sys; print(max(1, round(float(sys.argv[1]) * int(sys.argv[2]) / 100)))' "$capacity" "$pct")
+    e2e "curve_binary_1024x8_p$pct" binary 1024 8 64 "$rate"
+  done
+  duration=$saved_duration
+else
+  echo "bench: no closed-loop capacity for the small jobs: no load-latency curve" >&2
+fi
 
 kill -TERM $server
 wait $server || echo "bench: fflightd exited with $? (its log: $log)" >&2

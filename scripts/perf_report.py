@@ -4,10 +4,12 @@
 Reads PERF_DIR/*.json: Google Benchmark's --benchmark_out JSON of
 fflight_bench (recognized by its "context" and "benchmarks"; the machine
 limits are in its context) and the reports of `fflight bench --json`
-(e2e_*.json: the end-to-end rows; small_*.json: the small-jobs target).
+(e2e_*.json: the end-to-end rows; small_*.json: the small-jobs target;
+curve_*.json: the load-latency curve) with bench.sh's NAME.server beside
+each (the server's CPU).
 Rewrites only what lies between <!-- generated:begin --> and
-<!-- generated:end --> in the document, and draws the plot with gnuplot
-(a script and its data are left in PERF_DIR/performance.gp).
+<!-- generated:end --> in the document, and draws the plots with gnuplot
+(scripts and data are left in PERF_DIR/performance.gp and latency-load.gp).
 
 Standard library only.
 """
@@ -57,8 +59,9 @@ def size_label(v):
 
 
 def load(perf_dir):
-    """Returns (gbench documents, e2e reports by (path, vertices, lights), small-jobs reports)."""
-    gbench, e2e, small = [], {}, []
+    """Returns (gbench documents, e2e reports by (path, vertices, lights), small-jobs reports,
+    load-latency curve reports)."""
+    gbench, e2e, small, curve = [], {}, [], []
     for path in sorted(glob.glob(os.path.join(perf_dir, "*.json"))):
         try:
             with open(path, encoding="utf-8") as f:
@@ -71,7 +74,16 @@ def load(perf_dir):
             gbench.append(doc)
         elif isinstance(doc, dict) and "vertices_per_s" in doc and "encoding" in doc:
             doc["_file"] = name
-            if name.startswith("small_"):
+            server = path[: -len(".json")] + ".server"  # bench.sh's measure of the server's CPU
+            if os.path.exists(server):
+                try:
+                    with open(server, encoding="utf-8") as f:
+                        doc["server_cpu_cores"] = float(json.load(f)["server_cpu_cores"])
+                except (OSError, ValueError, KeyError) as e:
+                    print(f"perf_report: {server}: {e}", file=sys.stderr)
+            if name.startswith("curve_"):
+                curve.append(doc)
+            elif name.startswith("small_"):
                 small.append(doc)
             else:
                 e2e[("e2e_" + doc["encoding"], int(doc["vertices"]), int(doc["lights"]))] = doc
@@ -79,7 +91,7 @@ def load(perf_dir):
             pass  # a fflight_probe --json report: the limits come from the benchmark's own context
         else:
             print(f"perf_report: {name}: not a benchmark report, skipped", file=sys.stderr)
-    return gbench, e2e, small
+    return gbench, e2e, small, curve
 
 
 NAME = re.compile(r"^(BM_\w+)/(\d+)/(\d+)(/|$)")
@@ -151,7 +163,7 @@ def pct(x):
 
 
 def build(perf_dir, doc_path, png_path, mode):
-    gdocs, e2e, small = load(perf_dir)
+    gdocs, e2e, small, curve = load(perf_dir)
     results, errors = gbench_results(gdocs)
     limits = limits_of(gdocs)
     rows = dict(results)
@@ -325,10 +337,14 @@ def build(perf_dir, doc_path, png_path, mode):
                      + "; ".join(parts) + f" | {verdict(met)} |")
     else:
         lines.append("| small jobs 1k × 8, 64 clients, binary: ≥ 10,000 jobs/s with p99 < 5 ms | not measured | — |")
+    lines.extend(curve_targets(curve))
     lines.append("")
     lines.append("The end-to-end figures include the load generator: `fflight bench` runs on the same 2 cores as "
                  "fflightd (its own CPU use is in the table below).")
     lines.append("")
+
+    # -- the load-latency curve
+    lines.extend(curve_section(curve, doc_path, png_path))
 
     # -- end-to-end details
     runs = sorted(list(e2e.values()) + small, key=lambda x: (x["_file"].startswith("small_"), x["encoding"],
@@ -376,6 +392,123 @@ def build(perf_dir, doc_path, png_path, mode):
     write_doc(doc_path, "\n".join(lines))
 
 
+def curve_points(curve):
+    """[(percent of capacity, report)] of the load-latency curve, by load."""
+    points = []
+    for x in curve:
+        m = re.search(r"_p(\d+)\.json$", x["_file"])
+        if m and int(x.get("jobs", 0)) > 0:
+            points.append((int(m.group(1)), x))
+    return sorted(points, key=lambda p: p[0])
+
+
+# The load-latency targets (the tail-latency issue): ratios within one run, to
+# the p50 at 25% of the closed-loop capacity. bench.sh holds each load for
+# BENCH_CURVE_DURATION seconds; the 80% target's "for at least 4 minutes" is
+# scripts/soak.sh's (its verdict applies the same ratio).
+CURVE_TARGETS = [(50, 4.0), (80, 10.0)]
+
+
+def curve_targets(curve):
+    points = dict(curve_points(curve))
+    base = points.get(25)
+    rows = []
+    for pct_, ratio in CURVE_TARGETS:
+        label = f"open loop at {pct_}% of capacity: p99 ≤ {ratio:g}× the p50 at 25%"
+        x = points.get(pct_)
+        if not base or not x:
+            rows.append(f"| {label} | not measured | — |")
+            continue
+        p50 = float(base["latency_ms"]["p50"])
+        p99 = float(x["latency_ms"]["p99"])
+        errs = sum(x.get("errors", {}).values())
+        ok = p50 > 0 and p99 <= ratio * p50 and not errs
+        rows.append(f"| {label} | p99 {p99:.2f} ms = {p99 / p50 if p50 > 0 else float('inf'):.1f}× "
+                    f"(p50 at 25%: {p50:.2f} ms), {float(x['seconds']):.0f} s"
+                    f"{f', {errs} errors' if errs else ''} | {'**PASS**' if ok else '**FAIL**'} |")
+    return rows
+
+
+def curve_section(curve, doc_path, png_path):
+    points = curve_points(curve)
+    if not points:
+        return []
+    lines = ["### Latency against offered load (small jobs, open loop)", ""]
+    first = points[0][1]
+    capacity = float(first["rate"]) * 100 / points[0][0]
+    lines.append(f"1k vertices × 8 lights, binary, {first['connections']} connections; the offered rate a fraction "
+                 f"of the closed loop's capacity measured just before ({capacity:,.0f} jobs/s); latency from each "
+                 "job's due time (corrected for coordinated omission). CPU: cores used by the bench client "
+                 "and by fflightd, which share the machine.")
+    lines.append("")
+    lines.append("| load | offered jobs/s | answered jobs/s | p50 ms | p99 ms | p99.9 ms | max ms | sent late | "
+                 "client cores | server cores | errors |")
+    lines.append("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for pct_, x in points:
+        lat = x["latency_ms"]
+        errs = sum(x.get("errors", {}).values())
+        server = x.get("server_cpu_cores")
+        sl = x.get("send_lateness") or {}
+        late = (f"{int(sl['sent_late']):,} (p99 {float(sl['p99_ms']):.1f} ms)" if "sent_late" in sl else "—")
+        lines.append(f"| {pct_}% | {float(x['rate']):,.0f} | {float(x['jobs_per_s']):,.0f} | {float(lat['p50']):.2f} | "
+                     f"{float(lat['p99']):.2f} | {float(lat['p999']):.2f} | {float(lat['max']):.2f} | {late} | "
+                     f"{float(x['client_cpu_cores']):.2f} | {f'{server:.2f}' if server is not None else '—'} | "
+                     f"{errs} |")
+    lines.append("")
+    curve_png = os.path.join(os.path.dirname(os.path.abspath(png_path)), "latency-load.png")
+    if plot_curve(points, os.path.dirname(os.path.abspath(png_path)), curve_png):
+        rel = os.path.relpath(curve_png, os.path.dirname(os.path.abspath(doc_path)))
+        lines.append(f"![Latency against offered load]({rel})")
+        lines.append("")
+        lines.append("p50, p99 and p99.9 (log scale) against the offered load in percent of the closed-loop capacity.")
+        lines.append("")
+    return lines
+
+
+def gnuplot_terminal(gnuplot, size):
+    try:
+        listed = subprocess.run([gnuplot, "-e", "set terminal"], capture_output=True, text=True, timeout=30)
+        terms = listed.stdout + listed.stderr  # gnuplot lists its terminals on stderr
+    except (OSError, subprocess.SubprocessError):
+        terms = ""
+    if "pngcairo" in terms:
+        return f"pngcairo size {size} font 'DejaVu Sans,10'"
+    return f"png size {size}"
+
+
+def plot_curve(points, out_dir, png_path):
+    gnuplot = shutil.which("gnuplot")
+    if not gnuplot:
+        return os.path.exists(png_path)
+    gp = [
+        "# Generated by scripts/perf_report.py: latency against offered load.",
+        f"set terminal {gnuplot_terminal(gnuplot, '900,600')}",
+        f"set output '{png_path}'",
+        "set title 'fflight: latency against offered load (1k vertices x 8 lights, binary, open loop)'",
+        "set logscale y",
+        "set xlabel 'offered load (% of the closed-loop capacity)'",
+        "set ylabel 'latency from due time (ms)'",
+        "set grid xtics ytics mytics",
+        "set key top left",
+        "set xrange [0:100]",
+        "$d << EOD",
+    ]
+    gp.extend(f"{p} {max(float(x['latency_ms']['p50']), 1e-3):.6g} {max(float(x['latency_ms']['p99']), 1e-3):.6g} "
+              f"{max(float(x['latency_ms']['p999']), 1e-3):.6g}" for p, x in points)
+    gp.append("EOD")
+    gp.append("plot $d using 1:2 with linespoints lw 2 pt 5 title 'p50', "
+              "$d using 1:3 with linespoints lw 2 pt 7 title 'p99', "
+              "$d using 1:4 with linespoints lw 2 pt 9 title 'p99.9'")
+    script = os.path.join(out_dir, "latency-load.gp")
+    with open(script, "w", encoding="utf-8") as f:
+        f.write("\n".join(gp) + "\n")
+    done = subprocess.run([gnuplot, script], capture_output=True, text=True)
+    if done.returncode != 0:
+        print(f"perf_report: gnuplot failed:\n{done.stderr}", file=sys.stderr)
+        return False
+    return True
+
+
 def plot(rows, limits, perf_dir, png_path):
     """Writes PERF_DIR/performance.gp (data inline) and runs gnuplot on it; whether a PNG was made."""
     series = []
@@ -386,15 +519,7 @@ def plot(rows, limits, perf_dir, png_path):
     if not series:
         return False
     gnuplot = shutil.which("gnuplot")
-    terminal = "png size 900,700"
-    if gnuplot:
-        try:
-            listed = subprocess.run([gnuplot, "-e", "set terminal"], capture_output=True, text=True, timeout=30)
-            terms = listed.stdout + listed.stderr  # gnuplot lists its terminals on stderr
-        except (OSError, subprocess.SubprocessError):
-            terms = ""
-        if "pngcairo" in terms:
-            terminal = "pngcairo size 900,700 font 'DejaVu Sans,10'"
+    terminal = gnuplot_terminal(gnuplot, "900,700") if gnuplot else "png size 900,700"
     all_v = sorted({v for _, pts in series for v, _ in pts})
     gp = [
         "# Generated by scripts/perf_report.py: throughput against mesh size, 8 lights.",

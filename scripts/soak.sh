@@ -23,6 +23,9 @@
 #                                      and open-loop connections for the soak
 #   SOAK_CAPACITY_S=20                 seconds measured for the capacity
 #   SOAK_FRACTION=0.8                  of the capacity
+#   SOAK_BASELINE_S=20                 seconds of the baseline: open loop at 25% of the capacity
+#   SOAK_P99_RATIO=10                  the soak fails when its p99 is above this many times
+#                                      the baseline's p50 (the tail-latency issue's bound)
 #   SOAK_ENCODING=binary               or json
 #   SOAK_SAMPLE_S=10                   RSS sampling period
 #   SOAK_WARMUP_S=60                   samples ignored by the flatness check
@@ -39,6 +42,8 @@ vertices=${SOAK_VERTICES:-1000}
 lights=${SOAK_LIGHTS:-8}
 concurrency=${SOAK_CONCURRENCY:-32}
 capacity_s=${SOAK_CAPACITY_S:-20}
+baseline_s=${SOAK_BASELINE_S:-20}
+p99_ratio=${SOAK_P99_RATIO:-10}
 fraction=${SOAK_FRACTION:-0.8}
 encoding=${SOAK_ENCODING:-binary}
 sample_s=${SOAK_SAMPLE_S:-10}
@@ -59,7 +64,7 @@ for b in "$server_bin" "$client_bin"; do
   [[ -x $b ]] || { echo "soak: $b is missing (build it, or run without SOAK_SKIP_SETUP)" >&2; exit 1; }
 done
 mkdir -p "$out"
-rm -f "$out/capacity.json" "$out/soak.json" "$out/rss.csv" "$out/summary.json"
+rm -f "$out/capacity.json" "$out/baseline.json" "$out/soak.json" "$out/rss.csv" "$out/summary.json"
 
 # ---- the server ---------------------------------------------------------------
 log="$out/fflightd.log"
@@ -96,6 +101,12 @@ rate=$(python3 -c 'import sys; print(max(1, round(float(sys.argv[1]) * float(sys
 seconds=$(python3 -c 'import sys; print(round(float(sys.argv[1]) * 60))' "$minutes")
 echo "soak: capacity $(printf '%.0f' "$capacity") jobs/s; soaking at $rate jobs/s for $seconds s" >&2
 
+# ---- the baseline: the latency at a light load ---------------------------------------
+baseline_rate=$(python3 -c 'import sys; print(max(1, round(float(sys.argv[1]) * 0.25)))' "$capacity")
+echo "soak: baseline: open loop at 25% of the capacity, $baseline_rate jobs/s, ${baseline_s} s" >&2
+bench --rate "$baseline_rate" --connections "$concurrency" --duration "$baseline_s" --warmup 2 >"$out/baseline.json" ||
+  { echo "soak: the baseline run failed (see $out/baseline.json)" >&2; exit 1; }
+
 # ---- the soak, with the RSS sampled -----------------------------------------------
 sample() {
   local start=$1 k=0
@@ -131,12 +142,15 @@ trap 'rm -f "$listen_out"' EXIT
 
 # ---- the report ---------------------------------------------------------------------
 python3 - "$out" "$capacity" "$rate" "$status" "$server_status" "$warmup_s" "$flat_pct" "$flat_slack" \
-  "$vertices" "$lights" "$concurrency" "$encoding" <<'EOF'
+  "$vertices" "$lights" "$concurrency" "$encoding" "$p99_ratio" <<'EOF'
 import csv, json, os, sys
 out, capacity, rate, status, server_status = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
 warmup_s, flat_pct, flat_slack = float(sys.argv[6]), float(sys.argv[7]), float(sys.argv[8])
 vertices, lights, concurrency, encoding = int(sys.argv[9]), int(sys.argv[10]), int(sys.argv[11]), sys.argv[12]
+p99_ratio = float(sys.argv[13])
 failures = []
+baseline = json.load(open(os.path.join(out, "baseline.json")))
+base_p50 = float(baseline["latency_ms"]["p50"])
 try:
     soak = json.load(open(os.path.join(out, "soak.json")))
 except (OSError, ValueError) as e:
@@ -162,6 +176,12 @@ if soak:
     print(f"  {'kept up with' if kept_up else 'FELL BEHIND'} the offered rate: {soak['jobs_per_s']:.0f} of {rate} jobs/s"
           + ("" if kept_up else " (not counted as a failure: the machine had less to give than during the capacity"
                                  " run; rerun with a lower SOAK_FRACTION or on a quieter machine)"))
+    bound = p99_ratio * base_p50
+    print(f"  p99 {lat['p99']:.3f} ms = {lat['p99'] / base_p50 if base_p50 > 0 else float('inf'):.1f}x the p50 at 25% of"
+          f" capacity ({base_p50:.3f} ms at {baseline['rate']:.0f} jobs/s): {'within' if lat['p99'] <= bound else 'ABOVE'}"
+          f" the bound of {p99_ratio:g}x ({bound:.3f} ms)")
+    if lat["p99"] > bound:
+        failures.append(f"p99 {lat['p99']:.1f} ms above {p99_ratio:g}x the baseline's p50 ({bound:.2f} ms)")
     if errors:
         failures.append(f"{errors} errors")
     if soak["jobs"] == 0:
@@ -189,7 +209,8 @@ if len(steady) >= 4:
 else:
     failures.append(f"only {len(steady)} RSS samples after the warm-up: run longer")
 
-summary = {"capacity_jobs_per_s": capacity, "rate_jobs_per_s": rate, "errors": errors, "kept_up": kept_up,
+summary = {"capacity_jobs_per_s": capacity, "rate_jobs_per_s": rate, "baseline_p50_ms": base_p50,
+           "p99_bound_ms": p99_ratio * base_p50, "errors": errors, "kept_up": kept_up,
            "latency_ms": soak["latency_ms"] if soak else None, "jobs": soak["jobs"] if soak else 0,
            "seconds": soak["seconds"] if soak else 0, "rss": [{"s": t, "rss_mib": r, "hwm_mib": h, "threads": th, "fds": f}
                                                              for t, r, h, th, f in samples],
