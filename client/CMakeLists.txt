@@ -20,6 +20,7 @@ add_library(fflight_client_lib STATIC
     load_generator.cpp
     mesh_io.cpp
     picture.cpp
+    plot.cpp
     ply.cpp
     progress.cpp
     reply_reader.cpp

@@ -163,6 +163,8 @@ std::vector<std::uint8_t> downsample(const raster& r, int factor) {
     return rgb;
 }
 
+}  // namespace
+
 void save_png(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
     png_image image{};
     image.version = PNG_IMAGE_VERSION;
@@ -179,8 +181,6 @@ void save_png(const std::string& path, int width, int height, const std::vector<
         throw std::runtime_error("cannot write " + path + ": " +
                                  (write_errno != 0 ? std::strerror(write_errno) : std::string(image.message)));
 }
-
-}  // namespace
 
 void write_png(const std::string& path, const triangle_mesh& mesh, const float* rgba, const glm::mat4& modelview,
                int width, int height) {

@@ -1,7 +1,9 @@
 // A quick look at a lit mesh without OpenGL: a small software rasterizer writing a PNG.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include <glm/glm.hpp>
 
@@ -18,5 +20,9 @@ namespace fflight::client {
 // (mid grey when it has none).
 void write_png(const std::string& path, const triangle_mesh& mesh, const float* rgba, const glm::mat4& modelview,
                int width = 1024, int height = 768);
+
+// Writes 8-bit RGB pixels (`rgb`: width x height x 3, rows from the top) as a PNG with libpng;
+// throws std::runtime_error "cannot write PATH: <reason>" (errno's text when there is one).
+void save_png(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb);
 
 }  // namespace fflight::client
