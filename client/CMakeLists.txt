@@ -23,6 +23,7 @@ add_library(fflight_client_lib STATIC
     plot.cpp
     ply.cpp
     progress.cpp
+    rate_sweep.cpp
     reply_reader.cpp
     request_template.cpp
     server_limits.cpp
@@ -31,7 +32,7 @@ add_library(fflight_client_lib STATIC
 target_include_directories(fflight_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fflight_client_lib
     PUBLIC fflight_core Boost::headers
-    PRIVATE assimp::assimp PNG::PNG fflight_warnings)
+    PRIVATE assimp::assimp PNG::PNG nlohmann_json::nlohmann_json fflight_warnings)
 target_compile_definitions(fflight_client_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)
 
 add_executable(fflight main.cpp)

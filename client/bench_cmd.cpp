@@ -8,7 +8,9 @@
 #include "commands.hpp"
 #include "fflight/benchmark_scene.hpp"
 #include "load_generator.hpp"
+#include "plot.hpp"
 #include "progress.hpp"
+#include "rate_sweep.hpp"
 #include "server_limits.hpp"
 
 namespace fflight::client {
@@ -20,13 +22,15 @@ namespace {
 load_settings read_settings(const command_line& cl, bench_report& report) {
     load_settings s;
     s.servers = server_address::parse_list(cl.get("--server"));
-    s.open_loop = cl.has("--rate");
+    s.open_loop = cl.has("--rate") || cl.has("--rate-sweep");  // a sweep sets its steps' rates
     cl.exclusive("--rate", "--concurrency");
     cl.exclusive("--requests", "--duration");
     cl.exclusive("--warmup", "--warmup-requests");
     if (s.open_loop) {
-        s.rate = cl.number("--rate");
-        if (!(s.rate > 0)) throw usage_error("bench: --rate: '" + cl.get("--rate") + "' is not over zero");
+        if (cl.has("--rate")) {
+            s.rate = cl.number("--rate");
+            if (!(s.rate > 0)) throw usage_error("bench: --rate: '" + cl.get("--rate") + "' is not over zero");
+        }
         s.connections = cl.count("--connections", 1);
         try {
             s.arrival = arrival_schedule::parse(cl.get("--arrival"));
@@ -110,6 +114,13 @@ int bench_command(int argc, char** argv) {
           "threshold: errors up to F of the jobs attempted are tolerated, over it exit 3 (0 to 1)", ""},
          {"--interval", "DURATION",
           "a time series: each interval's jobs/s, failures and latency, a line on stderr (and in --json)", ""},
+         {"--rate-sweep", "FROM:TO:STEP",
+          "open loop at FROM, FROM+STEP, ... up to TO jobs/s, a step each; prints the table and the knee", ""},
+         {"--step-duration", "DURATION", "--rate-sweep: how long each step measures", "5"},
+         {"--plot", "FILE.png",
+          "a PNG: latency over time (by --interval, else a fiftieth of the run) and by percentile; "
+          "for a sweep, latency against throughput",
+          ""},
          {"--json", "", "print the report as JSON", ""},
          token_file_option()});
     cl.set_notes(
@@ -125,12 +136,25 @@ int bench_command(int argc, char** argv) {
         "errors still exit 1.\n"
         "Before building the job, bench asks each server's info for its limits and exits 1, with the\n"
         "smallest server's numbers, when --vertices, --lights or the request's size is over one; a server\n"
-        "that does not answer info (a token required, an older server) is not checked, with a note.\n");
+        "that does not answer info (a token required, an older server) is not checked, with a note.\n"
+        "--rate-sweep: the open loop at each rate for --step-duration (the first step after --warmup, each\n"
+        "later one after a tenth of its duration, at most --warmup), judged as a run is: its thresholds\n"
+        "(none given: no error), not fallen behind, and kept the rate (answers at 90% of it or more). The\n"
+        "sweep stops after the first step that fails; the knee is the highest rate that passed. Exit\n"
+        "status: 0 when a knee was found, 3 when even the first step failed, 1 when it measured no job.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string token = read_token(cl);
     const std::vector<threshold> thresholds = read_thresholds(cl);
+    const std::optional<sweep_plan> sweep = read_sweep(cl);
+    const std::string plot = cl.get("--plot");
+    if (!plot.empty()) check_plot_path(plot);
     bench_report report;
     report.settings = read_settings(cl, report);
+    if (!plot.empty() && !sweep && report.settings.interval_s == 0) {  // the plot's time series, quietly
+        report.settings.interval_s = default_plot_interval(report.settings.duration_s,
+                                                           report.settings.requests || report.settings.warmup_requests);
+        report.settings.interval_lines = false;
+    }
     report.vertices = cl.count("--vertices", 1);
     report.lights = cl.count("--lights");
     // What the servers would refuse is refused before the job is built (the smallest limit of all).
@@ -165,6 +189,7 @@ int bench_command(int argc, char** argv) {
     request_template request = request_template::make(j, binary, token);
     limits.check_message_bytes(request.bytes, vertices_option + " (" + std::to_string(request.bytes) +
                                                   " bytes a request, " + report.encoding + ")");
+    if (sweep) return run_sweep(*sweep, report, request, thresholds, cl.has("--json"), plot);
     load_generator load(report.settings, std::move(request));
     report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
     report.seconds = std::max(load.measured_seconds(), 1e-9);
@@ -174,6 +199,7 @@ int bench_command(int argc, char** argv) {
         report.print_json();
     else
         report.print_text();
+    if (!plot.empty()) write_run_plot(plot, report);
     for (const auto& reason : report.verdict.reasons) std::cerr << "fflight bench: " << reason << "\n";
     return report.verdict.exit_status;
 }

@@ -472,6 +472,7 @@ class load_generator::impl {
         interval_jobs_ = result_.jobs;
         interval_errors_ = result_.error_count();
         interval_latency_ = histogram();
+        if (!s_.interval_lines) return;
         if (live_) std::fputs("\r\033[K", stderr);
         std::fprintf(stderr,
                      "fflight bench: %.2f s +%.2f s: %.0f jobs/s, %llu jobs ok, %llu failed, p50 %.3f ms, p99 %.3f ms, "

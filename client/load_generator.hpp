@@ -45,7 +45,8 @@ struct load_settings {
     std::uint64_t warmup_requests = 0;  // > 0: warm up by this many jobs instead of warmup_s
     std::uint64_t requests = 0;         // 0: by duration; else this many jobs measured after the warm-up
     std::chrono::milliseconds timeout{30000};
-    double interval_s = 0;  // > 0: a time series by intervals this long, each a line on stderr
+    double interval_s = 0;       // > 0: a time series by intervals this long, each a line on stderr
+    bool interval_lines = true;  // false: the time series kept without its lines (--plot's own)
 };
 
 // What the report is made of.

@@ -18,7 +18,7 @@ const char* usage =
     "commands:\n"
     "  light   light a mesh file (OBJ, PLY, glTF) or the demo mesh; write PLY and PNG\n"
     "  verify  check a server against the local CPU reference on random scenes\n"
-    "  bench   load-test one server or several (closed loop or constant rate)\n"
+    "  bench   load-test one server or several (closed loop, open loop at a rate, or a rate sweep)\n"
     "  health  exit 0 when the server is ready\n"
     "\n"
     "  --version  print the version and exit\n"
@@ -31,7 +31,8 @@ const char* usage =
     "error answer, a wrong color, a bench error or connection failure, a bench that measured nothing\n"
     "or whose open loop fell behind its rate, a server not ready, a file that cannot be read or\n"
     "written); 2 for a usage error (unknown command or option, a value refused), and for health\n"
-    "when the server cannot be reached; 3 for a bench whose threshold failed (--max-p99, ...).\n";
+    "when the server cannot be reached; 3 for a bench whose threshold failed (--max-p99, ...), or a\n"
+    "bench --rate-sweep whose first step failed (no knee).\n";
 
 }  // namespace
 

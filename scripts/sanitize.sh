@@ -68,11 +68,13 @@ check_logs() {  # DIR
 # of the start; a run of 20 jobs over in under 0.9 s, process start included;
 # a latency below 500 ms without a stall; at most one failed job
 # per connection when a server is killed and restarted (a reconnect that lands
-# in the dying server's accept queue fails once more). They run in the plain
-# build (scripts/test.sh); everything else runs here too.
+# in the dying server's accept queue fails once more); a rate sweep whose first
+# step must keep 20 jobs/s on an instrumented reference device, no job sent
+# 50 ms late. They run in the plain build (scripts/test.sh); everything else
+# runs here too.
 timing_cases=('~fflight bench against a healthy server*' '~fflight bench gives up on a server*'
   '~open-loop latency grows by the time a server stalls' '~fflight bench reconnects past a server killed*'
-  '~fflight bench ends with its last answer*')
+  '~fflight bench ends with its last answer*' '~fflight bench --rate-sweep finds the knee*')
 
 # test_opencl's cases of millions of vertices and of 8-bit colors over every
 # channel value spend minutes in the instrumented CPU reference, not in the

@@ -79,9 +79,9 @@ add_dependencies(test_hostile_input fflightd)
 fflight_test(test_hostile_faults test_hostile_faults.cpp LIBS fflight_test_server)
 add_dependencies(test_hostile_faults fflightd)
 fflight_test(test_mesh_io test_mesh_io.cpp LIBS fflight_client_lib)
-# test_plot reads the plots back with libpng.
+# test_plot reads the plots back with libpng; test_rate_sweep's JSON with nlohmann-json.
 find_package(PNG REQUIRED)
-fflight_test(test_client test_client.cpp test_bench_verdict.cpp test_arrival_schedule.cpp test_plot.cpp LIBS fflight_test_server PNG::PNG ENV "FFLIGHT=$<TARGET_FILE:fflight>")
+fflight_test(test_client test_client.cpp test_bench_verdict.cpp test_arrival_schedule.cpp test_plot.cpp test_rate_sweep.cpp LIBS fflight_test_server PNG::PNG nlohmann_json::nlohmann_json ENV "FFLIGHT=$<TARGET_FILE:fflight>")
 add_dependencies(test_client fflightd fflight)
 # The options tables of both programs and the dispatcher, without a server.
 fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_lib)
