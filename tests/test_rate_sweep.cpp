@@ -357,4 +357,19 @@ TEST_CASE("fflight bench --rate-sweep finds the knee of a server slowed on purpo
     CHECK(image.width == static_cast<png_uint_32>(expected.image.width()));
     CHECK(image.height == static_cast<png_uint_32>(expected.image.height()));
     png_image_free(&image);
+
+    // A single run's plot on the same server: its intervals by default, without their stderr lines.
+    const fflight_run single =
+        run_fflight({"bench", "--server", s.address().to_string(), "--rate", "20", "--requests", "10", "--warmup",
+                     "0.1", "--vertices", "1024", "--plot", dir.file("run.png")});
+    INFO(single);
+    CHECK(single.status == 0);
+    CHECK(single.err.find(" s +") == std::string::npos);  // no interval line ("0.25 s +0.25 s: ...")
+    png_image run{};
+    run.version = PNG_IMAGE_VERSION;
+    REQUIRE(png_image_begin_read_from_file(&run, dir.file("run.png").c_str()) != 0);
+    const figure run_expected = run_figure("", {}, histogram());
+    CHECK(run.width == static_cast<png_uint_32>(run_expected.image.width()));
+    CHECK(run.height == static_cast<png_uint_32>(run_expected.image.height()));
+    png_image_free(&run);
 }
