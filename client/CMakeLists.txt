@@ -16,6 +16,7 @@ add_library(fflight_client_lib STATIC
     health_cmd.cpp
     histogram.cpp
     job_builder.cpp
+    job_mix.cpp
     light_cmd.cpp
     load_generator.cpp
     mesh_io.cpp

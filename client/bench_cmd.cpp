@@ -7,6 +7,7 @@
 #include "command_line.hpp"
 #include "commands.hpp"
 #include "fflight/benchmark_scene.hpp"
+#include "job_mix.hpp"
 #include "load_generator.hpp"
 #include "progress.hpp"
 #include "server_limits.hpp"
@@ -16,8 +17,8 @@ namespace fflight::client {
 namespace {
 
 // The load's settings from the command line; the encoding and the format
-// into `report`.
-load_settings read_settings(const command_line& cl, bench_report& report) {
+// into `report`. `mixed`: --vertices or --lights is a list of sizes, drawn by --seed.
+load_settings read_settings(const command_line& cl, bench_report& report, bool mixed) {
     load_settings s;
     s.servers = server_address::parse_list(cl.get("--server"));
     s.open_loop = cl.has("--rate");
@@ -38,9 +39,11 @@ load_settings read_settings(const command_line& cl, bench_report& report) {
         // The closed loop keeps one job in flight per connection: --concurrency is its connections.
         if (cl.has("--connections"))
             throw usage_error("bench: --connections is for the open loop (--rate); the closed loop's is --concurrency");
-        for (const char* open_only : {"--arrival", "--seed"})
-            if (cl.has(open_only))
-                throw usage_error(std::string("bench: ") + open_only + " is for the open loop (--rate)");
+        if (cl.has("--arrival")) throw usage_error("bench: --arrival is for the open loop (--rate)");
+        if (cl.has("--seed") && !mixed)
+            throw usage_error(
+                "bench: --seed is for the open loop (--rate) or mixed jobs (a --vertices or --lights list)");
+        if (cl.has("--seed")) s.seed = cl.count("--seed");
         s.connections = cl.count("--concurrency", 1);
     }
     s.duration_s = std::chrono::duration<double>(cl.duration("--duration", true)).count();
@@ -93,13 +96,15 @@ int bench_command(int argc, char** argv) {
          {"--connections", "N", "open loop: connections the jobs are spread over", "16"},
          {"--arrival", "constant|poisson",
           "open loop: jobs due every 1/R s, or at exponential gaps of mean 1/R s (Poisson arrivals)", "constant"},
-         {"--seed", "N", "open loop: the seed of poisson's gaps (the same seed, the same schedule)", "1"},
+         {"--seed", "N",
+          "the seed of poisson's gaps and of mixed jobs' draw (the same seed, the same schedule and mix)", "1"},
          {"--duration", "DURATION", "how long to measure", "10"},
          {"--requests", "N", "measure N jobs (after the warm-up) instead of a duration", ""},
          {"--warmup", "DURATION", "load before measuring, not counted (its errors are reported)", "1"},
          {"--warmup-requests", "N", "warm up by N jobs instead of a duration", ""},
-         {"--vertices", "N", "vertices per job (the benchmark scene)", "1000"},
-         {"--lights", "L", "lights per job", "8"},
+         {"--vertices", "N|N:W,...",
+          "vertices per job (the benchmark scene); mixed jobs: sizes with weights, 1000:0.9,1M:0.1", "1000"},
+         {"--lights", "L|L:W,...", "lights per job; mixed jobs: counts with weights, 1:0.5,8:0.5", "8"},
          {"--encoding", "json|binary", "the wire encoding", "binary"},
          {"--format", "float32|unorm8", "the color format asked for", "float32"},
          {"--timeout", "DURATION", "for answers still due at the end, and to reopen a failed connection", "30"},
@@ -125,15 +130,26 @@ int bench_command(int argc, char** argv) {
         "errors still exit 1.\n"
         "Before building the job, bench asks each server's info for its limits and exits 1, with the\n"
         "smallest server's numbers, when --vertices, --lights or the request's size is over one; a server\n"
-        "that does not answer info (a token required, an older server) is not checked, with a note.\n");
+        "that does not answer info (a token required, an older server) is not checked, with a note.\n"
+        "Mixed jobs: --vertices 1000:0.9,1M:0.1 (and --lights likewise) draw each job's size from the\n"
+        "weights (normalized; an entry without one weighs 1), seeded by --seed; a job's class is its\n"
+        "vertices x lights, each built once, the largest checked against the servers' limits. The report\n"
+        "is split by class: jobs, jobs/s, p50/p99/max and errors of each (--json: \"classes\"); errors of\n"
+        "no job (a connection that never opened) are in no class.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string token = read_token(cl);
     const std::vector<threshold> thresholds = read_thresholds(cl);
     bench_report report;
-    report.settings = read_settings(cl, report);
-    report.vertices = cl.count("--vertices", 1);
-    report.lights = cl.count("--lights");
-    // What the servers would refuse is refused before the job is built (the smallest limit of all).
+    const std::vector<weighted_size> vertex_sizes = parse_weighted_sizes(cl.get("--vertices"), "--vertices", 1);
+    const std::vector<weighted_size> light_sizes = parse_weighted_sizes(cl.get("--lights"), "--lights", 0);
+    const bool mixed = vertex_sizes.size() > 1 || light_sizes.size() > 1;
+    report.settings = read_settings(cl, report, mixed);
+    const job_mix mix(vertex_sizes, light_sizes, report.settings.seed);
+    report.vertices = mix.max_vertices();
+    report.lights = mix.max_lights();
+    if (mixed) report.classes = mix.classes();
+    // What the servers would refuse is refused before the job is built (the smallest limit of all;
+    // of a mix, its largest sizes).
     const bool binary = report.encoding == "binary";
     const server_limits limits = ask_limits(report.settings.servers, token, report.settings.timeout, "bench");
     const std::string vertices_option = "--vertices " + std::to_string(report.vertices);
@@ -159,15 +175,23 @@ int bench_command(int argc, char** argv) {
                                                      " vertices)");
         }
     }
-    job j = benchmark_job(report.vertices, report.lights);
-    if (report.format == "unorm8") j.scene.output.format = color_format::unorm8;
-
-    request_template request = request_template::make(j, binary, token);
-    limits.check_message_bytes(request.bytes, vertices_option + " (" + std::to_string(request.bytes) +
-                                                  " bytes a request, " + report.encoding + ")");
-    load_generator load(report.settings, std::move(request));
+    // One job and its request per class, built once (the templates point into the jobs).
+    std::vector<job> jobs;
+    jobs.reserve(mix.classes().size());
+    std::vector<request_template> requests;
+    for (const job_class& c : mix.classes()) {
+        job& j = jobs.emplace_back(benchmark_job(c.vertices, c.lights));
+        if (report.format == "unorm8") j.scene.output.format = color_format::unorm8;
+        request_template request = request_template::make(j, binary, token);
+        limits.check_message_bytes(request.bytes, "--vertices " + std::to_string(c.vertices) + " (" +
+                                                      std::to_string(request.bytes) + " bytes a request, " +
+                                                      report.encoding + ")");
+        requests.push_back(std::move(request));
+    }
+    load_generator load(report.settings, std::move(requests), [&mix](std::uint64_t id) { return mix.class_of(id); });
     report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
-    report.seconds = std::max(load.measured_seconds(), 1e-9);
+    // No answer in the measured time: no time to divide by (the report prints no rates).
+    report.seconds = std::max(load.measured_seconds(), 0.0);
     report.cpu_cores = load.cpu_cores();
     report.verdict = judge(report.t, thresholds);
     if (cl.has("--json"))

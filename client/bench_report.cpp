@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 
 namespace fflight::client {
 
@@ -18,10 +19,55 @@ latency_summary latency_of(const histogram& x) {
             ms(x.max()), x.mean() / 1e6};
 }
 
+// `amount` per measured second: 0 of nothing; not a number (JSON's null) when there is an amount
+// but no measured time to divide it by (bytes sent to a server that never answered).
+double per_second(double amount, double seconds) {
+    if (amount == 0) return 0;
+    return seconds > 0 ? amount / seconds : std::numeric_limits<double>::quiet_NaN();
+}
+
 }  // namespace
 
+std::vector<bench_class_summary> bench_report::class_summaries() const {
+    std::vector<bench_class_summary> out;
+    for (std::size_t k = 0; k < t.classes.size(); ++k) {
+        const class_tally& c = t.classes[k];
+        bench_class_summary b;
+        const job_class of = k < classes.size() ? classes[k] : job_class{vertices, lights, 1.0};
+        b.vertices = of.vertices;
+        b.lights = of.lights;
+        b.weight = of.weight;
+        b.jobs = c.jobs;
+        b.jobs_per_s = per_second(static_cast<double>(c.jobs), seconds);
+        b.p50_ms = ms(c.corrected.percentile(50));
+        b.p99_ms = ms(c.corrected.percentile(99));
+        b.max_ms = ms(c.corrected.max());
+        b.errors = c.errors;
+        out.push_back(b);
+    }
+    return out;
+}
+
+double bench_report::measured_vertices() const {
+    if (t.classes.size() != classes.size()) return static_cast<double>(t.jobs) * static_cast<double>(vertices);
+    double n = 0;
+    for (std::size_t k = 0; k < classes.size(); ++k)
+        n += static_cast<double>(t.classes[k].jobs) * static_cast<double>(classes[k].vertices);
+    return n;
+}
+
+double bench_report::measured_vertex_lights() const {
+    if (t.classes.size() != classes.size())
+        return static_cast<double>(t.jobs) * static_cast<double>(vertices) * static_cast<double>(lights);
+    double n = 0;
+    for (std::size_t k = 0; k < classes.size(); ++k)
+        n += static_cast<double>(t.classes[k].jobs) * static_cast<double>(classes[k].vertices) *
+             static_cast<double>(classes[k].lights);
+    return n;
+}
+
 bench_summary bench_report::summary() const {
-    const double jobs_per_s = static_cast<double>(t.jobs) / seconds;
+    const double jobs_per_s = per_second(static_cast<double>(t.jobs), seconds);
     const double n_ok = std::max<double>(1.0, static_cast<double>(t.jobs));
     bench_summary r;
     for (const auto& a : settings.servers) r.servers.push_back(a.to_string());
@@ -35,10 +81,10 @@ bench_summary bench_report::summary() const {
     r.seconds = seconds;
     r.jobs = t.jobs;
     r.jobs_per_s = jobs_per_s;
-    r.vertices_per_s = jobs_per_s * static_cast<double>(vertices);
-    r.vertex_lights_per_s = jobs_per_s * static_cast<double>(vertices * lights);
-    r.mb_per_s_out = static_cast<double>(t.bytes_out) / seconds / 1e6;
-    r.mb_per_s_in = static_cast<double>(t.bytes_in) / seconds / 1e6;
+    r.vertices_per_s = per_second(measured_vertices(), seconds);
+    r.vertex_lights_per_s = per_second(measured_vertex_lights(), seconds);
+    r.mb_per_s_out = per_second(static_cast<double>(t.bytes_out), seconds) / 1e6;
+    r.mb_per_s_in = per_second(static_cast<double>(t.bytes_in), seconds) / 1e6;
     r.latency_ms = latency_of(t.corrected);
     r.latency_uncorrected_ms = latency_of(t.uncorrected);
     r.errors = t.errors;
@@ -61,6 +107,7 @@ bench_summary bench_report::summary() const {
         r.thresholds.push_back({c.limit.name(), c.limit.what == threshold::kind::latency ? "ms" : "", c.limit.limit,
                                 c.measured, c.passed});
     r.intervals = t.intervals;
+    r.classes = class_summaries();
     r.exit_status = verdict.exit_status;
     r.reasons = verdict.reasons;
     return r;
@@ -69,14 +116,18 @@ bench_summary bench_report::summary() const {
 void bench_report::print_json() const { std::cout << encode_bench_report(summary()) << "\n"; }
 
 void bench_report::print_text() const {
-    const double jobs_per_s = static_cast<double>(t.jobs) / seconds;
+    const double jobs_per_s = per_second(static_cast<double>(t.jobs), seconds);
     const double n_ok = std::max<double>(1.0, static_cast<double>(t.jobs));
     const std::uint64_t errors = t.error_count();
     const histogram& h = t.corrected;
     const histogram& u = t.uncorrected;
     std::string servers;
     for (const auto& a : settings.servers) servers += (servers.empty() ? "" : ",") + a.to_string();
-    std::printf("fflight bench: %s, %s, %s, %zu vertices x %zu lights\n", servers.c_str(),
+    std::string sizes = std::to_string(vertices) + " vertices x " + std::to_string(lights) + " lights";
+    if (classes.size() > 1)
+        sizes = "mixed jobs: " + std::to_string(classes.size()) + " classes of vertices x lights (seed " +
+                std::to_string(settings.seed) + ")";
+    std::printf("fflight bench: %s, %s, %s, %s\n", servers.c_str(),
                 settings.open_loop
                     ? ("open loop at " + std::to_string(static_cast<long long>(settings.rate)) + " jobs/s" +
                        (settings.arrival == arrival_schedule::kind::poisson
@@ -85,7 +136,7 @@ void bench_report::print_text() const {
                        " over " + std::to_string(settings.connections) + " connections")
                           .c_str()
                     : ("closed loop, concurrency " + std::to_string(settings.connections)).c_str(),
-                encoding.c_str(), vertices, lights);
+                encoding.c_str(), sizes.c_str());
     char warmup[64];
     if (settings.warmup_requests)
         std::snprintf(warmup, sizeof warmup, "%llu warm-up jobs",
@@ -105,11 +156,30 @@ void bench_report::print_text() const {
         for (const auto& [code, n] : t.warmup_errors)
             std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
     }
-    std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n", jobs_per_s,
-                jobs_per_s * static_cast<double>(vertices) / 1e6,
-                jobs_per_s * static_cast<double>(vertices * lights) / 1e6);
-    std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n", static_cast<double>(t.bytes_out) / seconds / 1e6,
-                static_cast<double>(t.bytes_in) / seconds / 1e6);
+    if (seconds > 0) {
+        std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n", jobs_per_s,
+                    measured_vertices() / seconds / 1e6, measured_vertex_lights() / seconds / 1e6);
+        std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n", static_cast<double>(t.bytes_out) / seconds / 1e6,
+                    static_cast<double>(t.bytes_in) / seconds / 1e6);
+    } else {
+        // No answer in the measured time: no time to divide by (bytes sent to a server that never
+        // answered are not a rate).
+        std::printf("  throughput and wire: nothing measured (no answer in the measured time)\n");
+    }
+    if (classes.size() > 1) {
+        std::printf("  by class (vertices x lights, share of the jobs drawn):\n");
+        for (const auto& c : class_summaries()) {
+            std::printf(
+                "    %zu x %zu (%.1f%%): %llu jobs, %.0f jobs/s, p50 %.3f ms, p99 %.3f ms, max %.3f ms, %llu errors\n",
+                c.vertices, c.lights, 100.0 * c.weight, static_cast<unsigned long long>(c.jobs),
+                std::isnan(c.jobs_per_s) ? 0.0 : c.jobs_per_s, c.p50_ms, c.p99_ms, c.max_ms,
+                static_cast<unsigned long long>([&] {
+                    std::uint64_t n = 0;
+                    for (const auto& [code, k] : c.errors) n += k;
+                    return n;
+                }()));
+        }
+    }
     std::printf("  latency ms%s: min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n",
                 settings.open_loop ? " (from each job's due time)" : "", ms(h.min()), ms(h.percentile(50)),
                 ms(h.percentile(90)), ms(h.percentile(99)), ms(h.percentile(99.9)), ms(h.max()));

@@ -30,9 +30,18 @@ std::uint64_t tally::error_count() const {
     return n;
 }
 
+std::uint64_t class_tally::error_count() const {
+    std::uint64_t n = 0;
+    for (const auto& [code, count] : errors) n += count;
+    return n;
+}
+
 class load_generator::impl {
   public:
-    impl(load_settings s, request_template t) : s_(std::move(s)), t_(std::move(t)) {}
+    impl(load_settings s, std::vector<request_template> t, std::function<std::size_t(std::uint64_t)> class_of)
+        : s_(std::move(s)), t_(std::move(t)), class_of_(std::move(class_of)) {
+        result_.classes.resize(t_.size());
+    }
 
     tally run(bool live) {
         live_ = live;
@@ -131,6 +140,7 @@ class load_generator::impl {
     void fail(std::uint64_t id, clock_type::time_point intended, const std::string& why) {
         if (measured(id, intended)) {
             ++result_.errors[why];
+            ++result_.classes[class_of(id)].errors[why];
             ++outcomes_;
         } else if (warming(id, intended)) {
             ++result_.warmup_errors[why];
@@ -160,8 +170,11 @@ class load_generator::impl {
         ++outcomes_;
         measured_end_ = std::max(measured_end_, now);
         result_.bytes_in += reply.bytes;
+        class_tally& by_class = result_.classes[class_of(id)];
         if (r.ok) {
             ++result_.jobs;
+            ++by_class.jobs;
+            by_class.corrected.record(static_cast<std::uint64_t>((now - p.intended).count()));
             result_.corrected.record(static_cast<std::uint64_t>((now - p.intended).count()));
             if (s_.interval_s > 0) interval_latency_.record(static_cast<std::uint64_t>((now - p.intended).count()));
             result_.uncorrected.record(static_cast<std::uint64_t>((now - p.sent).count()));
@@ -171,6 +184,7 @@ class load_generator::impl {
         } else {
             const std::string code(to_string(r.code));
             ++result_.errors[code];
+            ++by_class.errors[code];
             result_.error_messages.emplace(code, (r.field.empty() ? "" : r.field + ": ") + r.message);
         }
         check_done();
@@ -181,6 +195,8 @@ class load_generator::impl {
     }
 
     std::uint64_t error_count() const { return result_.error_count(); }
+
+    std::size_t class_of(std::uint64_t id) const { return t_.size() == 1 ? 0 : class_of_(id); }
 
     void stop() {
         if (stopping_) return;
@@ -373,10 +389,11 @@ class load_generator::impl {
                 if (!issuing(intended)) co_return true;
                 id = issue(intended);
             }
-            t_.stamp(request, id);
+            const request_template& t = t_[class_of(id)];
+            t.stamp(request, id);
             buffers.clear();
             buffers.push_back(asio::buffer(request));
-            for (const auto& s : t_.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
+            for (const auto& s : t.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
             c.in_flight[id] = {intended, clock_type::now()};
             auto [ec, n] = co_await asio::async_write(socket, buffers, use_tuple);
             if (ec) {
@@ -481,7 +498,8 @@ class load_generator::impl {
     }
 
     load_settings s_;
-    request_template t_;
+    std::vector<request_template> t_;  // by class
+    std::function<std::size_t(std::uint64_t)> class_of_;
     asio::io_context io_{1};
     asio::steady_timer progress_timer_{io_};
     asio::steady_timer interval_timer_{io_};
@@ -499,8 +517,14 @@ class load_generator::impl {
     tally result_;
 };
 
-load_generator::load_generator(load_settings s, request_template t)
-    : impl_(std::make_unique<impl>(std::move(s), std::move(t))) {}
+load_generator::load_generator(load_settings s, request_template t) {
+    std::vector<request_template> one;
+    one.push_back(std::move(t));
+    impl_ = std::make_unique<impl>(std::move(s), std::move(one), [](std::uint64_t) { return std::size_t{0}; });
+}
+load_generator::load_generator(load_settings s, std::vector<request_template> templates,
+                               std::function<std::size_t(std::uint64_t)> class_of)
+    : impl_(std::make_unique<impl>(std::move(s), std::move(templates), std::move(class_of))) {}
 load_generator::~load_generator() = default;
 tally load_generator::run(bool live) { return impl_->run(live); }
 double load_generator::measured_seconds() const { return impl_->measured_seconds(); }

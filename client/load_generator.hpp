@@ -21,6 +21,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -48,6 +49,15 @@ struct load_settings {
     double interval_s = 0;  // > 0: a time series by intervals this long, each a line on stderr
 };
 
+// One class of a mixed run (job_mix; the only one otherwise): its measured jobs, their latency
+// (corrected, ns) and their errors.
+struct class_tally {
+    std::uint64_t jobs = 0;
+    histogram corrected;
+    std::map<std::string, std::uint64_t> errors;
+    std::uint64_t error_count() const;
+};
+
 // What the report is made of.
 struct tally {
     histogram corrected, uncorrected;  // nanoseconds
@@ -63,6 +73,9 @@ struct tally {
     histogram send_lateness;
     std::uint64_t sent = 0, sent_late = 0;  // late: over late_after
     std::vector<bench_interval> intervals;  // the time series (interval_s), by the answers' arrival
+    // By request template: the jobs add up to `jobs`; errors of no job (a connection that never
+    // opened, an answer of no job or not fflight's) are in none.
+    std::vector<class_tally> classes;
 
     static constexpr std::chrono::milliseconds late_after{50};
     // Whether the open loop could not keep its rate: over 1% of its jobs sent late.
@@ -74,6 +87,9 @@ struct tally {
 class load_generator {
   public:
     load_generator(load_settings s, request_template t);
+    // Mixed jobs: job number `id` sends templates[class_of(id)].
+    load_generator(load_settings s, std::vector<request_template> templates,
+                   std::function<std::size_t(std::uint64_t)> class_of);
     ~load_generator();
 
     // Runs the load to its end; `live`: a progress line on stderr each second.

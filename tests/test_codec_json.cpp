@@ -444,12 +444,14 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
     b.fell_behind = false;
     b.thresholds = {{"p99.9", "ms", 20, 2.25, true}, {"error_rate", "", 0, 0.00016, false}};
     b.intervals = {{0, 5, 25000, 3, 5000, 0.5, 1.5, 3.5}, {5, 5, 24999, 5, 4999.8, 0.5, 1.25, 3.25}};
+    b.classes = {{1000, 3, 0.9, 45000, 4500, 0.5, 1.25, 3, {}},
+                 {1000000, 3, 0.1, 4999, 499.9, 40, 80.5, 90.25, {{"busy", 7}}}};
     b.exit_status = 3;
     b.reasons = {"threshold error_rate failed"};
     const std::string text = encode_bench_report(b);
     INFO(text);
     const nlohmann::json j = nlohmann::json::parse(text);
-    CHECK(j.size() == 31);
+    CHECK(j.size() == 32);
     CHECK(j.at("servers") == nlohmann::json::array({"127.0.0.1:7878", "[::1]:7879"}));
     CHECK(j.at("mode") == "open");
     CHECK(j.at("encoding") == "binary");
@@ -517,18 +519,29 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
                                                  {"p50_ms", 0.5},
                                                  {"p99_ms", 1.25},
                                                  {"max_ms", 3.25}});
+    REQUIRE(j.at("classes").size() == 2);
+    CHECK(j.at("classes").at(1) == nlohmann::json{{"vertices", 1000000},
+                                                  {"lights", 3},
+                                                  {"weight", 0.1},
+                                                  {"jobs", 4999},
+                                                  {"jobs_per_s", 499.9},
+                                                  {"p50_ms", 40},
+                                                  {"p99_ms", 80.5},
+                                                  {"max_ms", 90.25},
+                                                  {"errors", {{"busy", 7}}}});
+    CHECK(j.at("classes").at(0).at("errors") == nlohmann::json::object());
     CHECK(j.at("verdict") ==
           nlohmann::json{{"exit_status", 3}, {"reasons", nlohmann::json::array({"threshold error_rate failed"})}});
     // Indented by two, keys in the order they have always come (by name),
     // no final newline (fflight prints one).
-    CHECK(text.rfind("{\n  \"arrival\": \"poisson\",\n  \"client_cpu_cores\": 0.75,\n  \"connections\": 64,\n", 0) ==
-          0);
+    CHECK(text.rfind("{\n  \"arrival\": \"poisson\",\n  \"classes\": [\n", 0) == 0);
+    CHECK(text.find("\n  ],\n  \"client_cpu_cores\": 0.75,\n  \"connections\": 64,\n") != std::string::npos);
     CHECK(text.find("\"latency_ms\": {\n    \"max\": 3.5,\n    \"mean\": 0.625,\n") != std::string::npos);
     CHECK(text.back() == '}');
     std::vector<std::string> keys;
     for (std::size_t at = text.find("\n  \""); at != std::string::npos; at = text.find("\n  \"", at + 1))
         keys.push_back(text.substr(at + 4, text.find('"', at + 4) - at - 4));
-    CHECK(keys.size() == 31);
+    CHECK(keys.size() == 32);
     CHECK(std::is_sorted(keys.begin(), keys.end()));
 
     SECTION("a closed loop without errors or servers: mode closed, an empty object and array") {
@@ -541,6 +554,7 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
         CHECK(k.at("seed").is_null());
         CHECK(k.at("thresholds") == nlohmann::json::array());
         CHECK(k.at("intervals") == nlohmann::json::array());
+        CHECK(k.at("classes") == nlohmann::json::array());
         CHECK(k.at("warmup").at("errors") == nlohmann::json::object());
     }
     SECTION("a value that is not finite is null") {

@@ -44,10 +44,25 @@ nlohmann::json intervals_json(const std::vector<bench_interval>& intervals) {
     return j;
 }
 
+nlohmann::json classes_json(const std::vector<bench_class_summary>& classes) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const auto& c : classes)
+        j.push_back({{"vertices", c.vertices},
+                     {"lights", c.lights},
+                     {"weight", c.weight},
+                     {"jobs", c.jobs},
+                     {"jobs_per_s", c.jobs_per_s},
+                     {"p50_ms", c.p50_ms},
+                     {"p99_ms", c.p99_ms},
+                     {"max_ms", c.max_ms},
+                     {"errors", counts_json(c.errors)}});
+    return j;
+}
+
 }  // namespace
 
 std::string encode_bench_report(const bench_summary& r) {
-    const bool poisson = r.arrival == "poisson";
+    const bool seeded = r.arrival == "poisson" || r.classes.size() > 1;  // poisson's gaps, a mix's draw
     const nlohmann::json report = {{"servers", r.servers},
                                    {"mode", r.open_loop ? "open" : "closed"},
                                    {"rate", r.rate},
@@ -72,7 +87,7 @@ std::string encode_bench_report(const bench_summary& r) {
                                    {"server_mean_batch", r.server_mean_batch},
                                    {"client_cpu_cores", r.client_cpu_cores},
                                    {"arrival", r.arrival.empty() ? nlohmann::json() : nlohmann::json(r.arrival)},
-                                   {"seed", poisson ? nlohmann::json(r.seed) : nlohmann::json()},
+                                   {"seed", seeded ? nlohmann::json(r.seed) : nlohmann::json()},
                                    {"warmup", {{"jobs", r.warmup_jobs}, {"errors", counts_json(r.warmup_errors)}}},
                                    {"send_lateness",
                                     {{"late_after_ms", r.late_after_ms},
@@ -83,6 +98,7 @@ std::string encode_bench_report(const bench_summary& r) {
                                    {"fell_behind", r.fell_behind},
                                    {"thresholds", thresholds_json(r.thresholds)},
                                    {"intervals", intervals_json(r.intervals)},
+                                   {"classes", classes_json(r.classes)},
                                    {"verdict", {{"exit_status", r.exit_status}, {"reasons", r.reasons}}}};
     return report.dump(2);
 }

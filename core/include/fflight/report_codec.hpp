@@ -30,6 +30,17 @@ struct bench_interval {
     double p50_ms = 0, p99_ms = 0, max_ms = 0;  // of its jobs' latency (corrected)
 };
 
+// One class of a run's jobs (--vertices and --lights as sizes with weights): its size, its share,
+// and what its measured jobs did.
+struct bench_class_summary {
+    std::size_t vertices = 0, lights = 0;
+    double weight = 1;  // the share of the jobs drawn for it
+    std::uint64_t jobs = 0;
+    double jobs_per_s = 0;
+    double p50_ms = 0, p99_ms = 0, max_ms = 0;    // of its jobs' latency (corrected)
+    std::map<std::string, std::uint64_t> errors;  // its failed jobs by error code
+};
+
 // A latency distribution, in milliseconds.
 struct latency_summary {
     double min = 0, p50 = 0, p90 = 0, p99 = 0, p999 = 0, max = 0, mean = 0;
@@ -42,7 +53,7 @@ struct bench_summary {
     double rate = 0;                   // jobs/s, of an open loop
     std::size_t connections = 0;
     std::string encoding, format;
-    std::size_t vertices = 0, lights = 0;  // a job's
+    std::size_t vertices = 0, lights = 0;  // a job's (for mixed jobs, the largest class's: see classes)
     double seconds = 0;                    // measured, after the warm-up
     std::uint64_t jobs = 0;
     double jobs_per_s = 0, vertices_per_s = 0, vertex_lights_per_s = 0;
@@ -54,7 +65,7 @@ struct bench_summary {
     double server_mean_queue_us = 0, server_mean_compute_us = 0, server_mean_batch = 0;  // over ok jobs
     double client_cpu_cores = 0;
     std::string arrival;            // the open loop's "constant" or "poisson"; "" (null) for the closed loop
-    std::uint64_t seed = 0;         // poisson's generator's; null otherwise
+    std::uint64_t seed = 0;         // poisson's generator's and a mix's draw's; null otherwise
     std::uint64_t warmup_jobs = 0;  // answered ok during the warm-up, not measured
     std::map<std::string, std::uint64_t> warmup_errors;  // failed during the warm-up, by error code
     // The open loop's send lateness: from each measured job's due time to its send.
@@ -63,9 +74,10 @@ struct bench_summary {
     double send_lateness_p99_ms = 0, send_lateness_max_ms = 0;
     bool fell_behind = false;  // over 1% sent late
     std::vector<threshold_summary> thresholds;
-    std::vector<bench_interval> intervals;  // --interval's time series, in order; empty without it
-    int exit_status = 0;                    // the verdict: fflight bench's exit status
-    std::vector<std::string> reasons;       // the verdict's reasons, as stderr says them
+    std::vector<bench_interval> intervals;     // --interval's time series, in order; empty without it
+    std::vector<bench_class_summary> classes;  // by class of job (one without a mix); their jobs add up to jobs
+    int exit_status = 0;                       // the verdict: fflight bench's exit status
+    std::vector<std::string> reasons;          // the verdict's reasons, as stderr says them
 };
 
 // The report as JSON indented by two spaces, without a final newline.
