@@ -6,6 +6,7 @@ find_package(PNG REQUIRED)
 add_library(fflight_client_lib STATIC
     arrival_schedule.cpp
     bench_cmd.cpp
+    bench_progress.cpp
     bench_report.cpp
     bench_verdict.cpp
     command_line.cpp

@@ -116,6 +116,8 @@ int bench_command(int argc, char** argv) {
          {"--interval", "DURATION",
           "a time series: each interval's jobs/s, failures and latency, a line on stderr (and in --json)", ""},
          {"--json", "", "print the report as JSON", ""},
+         {"--no-progress", "", "no live progress line (drawn on stderr only when it is a terminal, not with --json)",
+          ""},
          token_file_option()});
     cl.set_notes(
         "Exit status: 0 when jobs were measured without any error; 1 when nothing was measured, when any\n"
@@ -189,7 +191,7 @@ int bench_command(int argc, char** argv) {
         requests.push_back(std::move(request));
     }
     load_generator load(report.settings, std::move(requests), [&mix](std::uint64_t id) { return mix.class_of(id); });
-    report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
+    report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json") && !cl.has("--no-progress"));
     // No answer in the measured time: no time to divide by (the report prints no rates).
     report.seconds = std::max(load.measured_seconds(), 0.0);
     report.cpu_cores = load.cpu_cores();

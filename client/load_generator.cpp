@@ -11,6 +11,7 @@
 
 #include <boost/asio.hpp>
 
+#include "bench_progress.hpp"
 #include "reply_reader.hpp"
 
 namespace fflight::client {
@@ -104,6 +105,7 @@ class load_generator::impl {
     static constexpr auto first_backoff = std::chrono::milliseconds(10);
     static constexpr auto pacing_tick = std::chrono::microseconds(250);  // the open loop's clock
     static constexpr auto max_backoff = std::chrono::milliseconds(500);
+    static constexpr auto progress_tick = std::chrono::milliseconds(250);  // the live line's redraws
 
     static clock_type::duration to_duration(double seconds) {
         return std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(seconds));
@@ -441,22 +443,31 @@ class load_generator::impl {
         lose(*c, generation, "connection_error");
     }
 
+    // The live line (bench_progress), redrawn every progress_tick while `live_`.
     asio::awaitable<void> report_progress() {
         asio::steady_timer& timer = progress_timer_;
         std::uint64_t last_jobs = 0;
-        for (int second = 1; !stopping_; ++second) {
-            timer.expires_at(start_ + std::chrono::seconds(second));
+        auto last = start_;
+        const double total_s = s_.requests || s_.warmup_requests ? 0.0 : s_.warmup_s + s_.duration_s;
+        for (std::uint64_t tick = 1; !stopping_; ++tick) {
+            timer.expires_at(start_ + tick * progress_tick);
             co_await timer.async_wait(use_tuple);
             if (!live_ || stopping_) continue;
-            const std::uint64_t jobs = result_.jobs;
-            const bool warming = clock_type::now() < measure_from_;
-            std::fprintf(stderr, "\r\033[K[%3ds]%s %llu jobs/s, p50 %.2f ms, p99 %.2f ms, errors %llu", second,
-                         warming ? " warming up," : "", static_cast<unsigned long long>(jobs - last_jobs),
-                         static_cast<double>(result_.corrected.percentile(50)) / 1e6,
-                         static_cast<double>(result_.corrected.percentile(99)) / 1e6,
-                         static_cast<unsigned long long>(error_count()));
+            const auto now = clock_type::now();
+            bench_progress p;
+            p.elapsed_s = std::chrono::duration<double>(now - start_).count();
+            p.total_s = total_s;
+            p.jobs = result_.jobs;
+            p.requests = s_.requests;
+            const double span = std::chrono::duration<double>(now - last).count();
+            p.rate = span > 0 ? static_cast<double>(result_.jobs - last_jobs) / span : 0.0;
+            p.p99_ms = static_cast<double>(result_.corrected.percentile(99)) / 1e6;
+            p.errors = error_count();
+            p.warming = now < measure_from_;
+            std::fprintf(stderr, "\r\033[K%s", format_progress(p).c_str());
             std::fflush(stderr);
-            last_jobs = jobs;
+            last_jobs = result_.jobs;
+            last = now;
         }
     }
 

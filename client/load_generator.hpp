@@ -92,7 +92,7 @@ class load_generator {
                    std::function<std::size_t(std::uint64_t)> class_of);
     ~load_generator();
 
-    // Runs the load to its end; `live`: a progress line on stderr each second.
+    // Runs the load to its end; `live`: a progress line on stderr four times a second (bench_progress).
     tally run(bool live);
 
     double measured_seconds() const;

@@ -1,6 +1,6 @@
-// fflight bench's mixed jobs (job_mix), its report split by class and its text without rates when
-// nothing was measured: pure logic without a server; then one short mixed run against fflightd
-// whose classes add up to the run.
+// fflight bench's mixed jobs (job_mix), its report split by class, its text without rates when
+// nothing was measured, and its live progress line: pure logic without a server; then one short
+// mixed run against fflightd whose classes add up to the run.
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -14,6 +14,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "bench_progress.hpp"
 #include "bench_report.hpp"
 #include "client_test_support.hpp"
 #include "command_line.hpp"
@@ -277,6 +278,30 @@ TEST_CASE("bench report: a run with no answer in its measured time prints no wir
     CHECK(j.at("mb_per_s_out").is_null());
 }
 
+// ---- the live progress line --------------------------------------------------------------------
+
+TEST_CASE("bench progress: elapsed and total, jobs, current rate, p99 so far, errors", "[client][job_mix]") {
+    client::bench_progress p;
+    p.elapsed_s = 3.25;
+    p.total_s = 11;
+    p.jobs = 1234;
+    p.rate = 401.6;
+    p.p99_ms = 1.2345;
+    p.errors = 2;
+    CHECK(client::format_progress(p) == "[  3.2/11.0 s] 1234 jobs, 402 jobs/s, p99 1.234 ms, 2 errors");
+    p.errors = 1;
+    p.warming = true;
+    CHECK(client::format_progress(p) == "[  3.2/11.0 s] warming up, 1234 jobs, 402 jobs/s, p99 1.234 ms, 1 error");
+    // By a count: no total time, the jobs out of --requests; before the first job no p99.
+    client::bench_progress q;
+    q.elapsed_s = 0.5;
+    q.requests = 5000;
+    q.p99_ms = 0;
+    CHECK(client::format_progress(q) == "[  0.5 s] 0/5000 jobs, 0 jobs/s, p99 -, 0 errors");
+    // One line: no newline or carriage return of its own (the caller redraws it with "\r").
+    CHECK(client::format_progress(p).find_first_of("\r\n") == std::string::npos);
+}
+
 // ---- end to end --------------------------------------------------------------------------------
 
 TEST_CASE("fflight bench --vertices and --lights lists: classes adding up to the run, the limits of the largest",
@@ -293,6 +318,9 @@ TEST_CASE("fflight bench --vertices and --lights lists: classes adding up to the
     const json report = bench_json(r);
     check_healthy_bench(report);
     INFO(report.dump(2));
+    // Piped: no live line on stderr.
+    CHECK(r.err.find('\r') == std::string::npos);
+    CHECK_FALSE(contains(r.err, "\033[K"));
 
     // Jobs 0..199 measured, each of the class its id draws.
     const job_mix mix(parse_weighted_sizes(vertices, "--vertices", 1), parse_weighted_sizes(lights, "--lights", 0),
@@ -317,7 +345,7 @@ TEST_CASE("fflight bench --vertices and --lights lists: classes adding up to the
 
     // The text report: a line per class.
     const run_result text = run_fflight({"bench", "--server", server, "--vertices", vertices, "--lights", lights,
-                                         "--requests", "20", "--warmup", "0", "--concurrency", "1"});
+                                         "--requests", "20", "--warmup", "0", "--concurrency", "1", "--no-progress"});
     INFO(text);
     CHECK(text.status == 0);
     CHECK(contains(text.out, "by class"));
