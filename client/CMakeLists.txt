@@ -6,6 +6,7 @@ find_package(PNG REQUIRED)
 add_library(fflight_client_lib STATIC
     arrival_schedule.cpp
     bench_cmd.cpp
+    bench_progress.cpp
     bench_report.cpp
     bench_verdict.cpp
     command_line.cpp
@@ -16,6 +17,7 @@ add_library(fflight_client_lib STATIC
     health_cmd.cpp
     histogram.cpp
     job_builder.cpp
+    job_mix.cpp
     light_cmd.cpp
     load_generator.cpp
     mesh_io.cpp

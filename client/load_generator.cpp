@@ -11,6 +11,7 @@
 
 #include <boost/asio.hpp>
 
+#include "bench_progress.hpp"
 #include "reply_reader.hpp"
 
 namespace fflight::client {
@@ -30,9 +31,18 @@ std::uint64_t tally::error_count() const {
     return n;
 }
 
+std::uint64_t class_tally::error_count() const {
+    std::uint64_t n = 0;
+    for (const auto& [code, count] : errors) n += count;
+    return n;
+}
+
 class load_generator::impl {
   public:
-    impl(load_settings s, request_template t) : s_(std::move(s)), t_(std::move(t)) {}
+    impl(load_settings s, std::vector<request_template> t, std::function<std::size_t(std::uint64_t)> class_of)
+        : s_(std::move(s)), t_(std::move(t)), class_of_(std::move(class_of)) {
+        result_.classes.resize(t_.size());
+    }
 
     tally run(bool live) {
         live_ = live;
@@ -95,6 +105,7 @@ class load_generator::impl {
     static constexpr auto first_backoff = std::chrono::milliseconds(10);
     static constexpr auto pacing_tick = std::chrono::microseconds(250);  // the open loop's clock
     static constexpr auto max_backoff = std::chrono::milliseconds(500);
+    static constexpr auto progress_tick = std::chrono::milliseconds(250);  // the live line's redraws
 
     static clock_type::duration to_duration(double seconds) {
         return std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(seconds));
@@ -131,6 +142,7 @@ class load_generator::impl {
     void fail(std::uint64_t id, clock_type::time_point intended, const std::string& why) {
         if (measured(id, intended)) {
             ++result_.errors[why];
+            ++result_.classes[class_of(id)].errors[why];
             ++outcomes_;
         } else if (warming(id, intended)) {
             ++result_.warmup_errors[why];
@@ -160,8 +172,11 @@ class load_generator::impl {
         ++outcomes_;
         measured_end_ = std::max(measured_end_, now);
         result_.bytes_in += reply.bytes;
+        class_tally& by_class = result_.classes[class_of(id)];
         if (r.ok) {
             ++result_.jobs;
+            ++by_class.jobs;
+            by_class.corrected.record(static_cast<std::uint64_t>((now - p.intended).count()));
             result_.corrected.record(static_cast<std::uint64_t>((now - p.intended).count()));
             if (s_.interval_s > 0) interval_latency_.record(static_cast<std::uint64_t>((now - p.intended).count()));
             result_.uncorrected.record(static_cast<std::uint64_t>((now - p.sent).count()));
@@ -171,6 +186,7 @@ class load_generator::impl {
         } else {
             const std::string code(to_string(r.code));
             ++result_.errors[code];
+            ++by_class.errors[code];
             result_.error_messages.emplace(code, (r.field.empty() ? "" : r.field + ": ") + r.message);
         }
         check_done();
@@ -181,6 +197,8 @@ class load_generator::impl {
     }
 
     std::uint64_t error_count() const { return result_.error_count(); }
+
+    std::size_t class_of(std::uint64_t id) const { return t_.size() == 1 ? 0 : class_of_(id); }
 
     void stop() {
         if (stopping_) return;
@@ -373,10 +391,11 @@ class load_generator::impl {
                 if (!issuing(intended)) co_return true;
                 id = issue(intended);
             }
-            t_.stamp(request, id);
+            const request_template& t = t_[class_of(id)];
+            t.stamp(request, id);
             buffers.clear();
             buffers.push_back(asio::buffer(request));
-            for (const auto& s : t_.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
+            for (const auto& s : t.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
             c.in_flight[id] = {intended, clock_type::now()};
             auto [ec, n] = co_await asio::async_write(socket, buffers, use_tuple);
             if (ec) {
@@ -424,22 +443,31 @@ class load_generator::impl {
         lose(*c, generation, "connection_error");
     }
 
+    // The live line (bench_progress), redrawn every progress_tick while `live_`.
     asio::awaitable<void> report_progress() {
         asio::steady_timer& timer = progress_timer_;
         std::uint64_t last_jobs = 0;
-        for (int second = 1; !stopping_; ++second) {
-            timer.expires_at(start_ + std::chrono::seconds(second));
+        auto last = start_;
+        const double total_s = s_.requests || s_.warmup_requests ? 0.0 : s_.warmup_s + s_.duration_s;
+        for (std::uint64_t tick = 1; !stopping_; ++tick) {
+            timer.expires_at(start_ + tick * progress_tick);
             co_await timer.async_wait(use_tuple);
             if (!live_ || stopping_) continue;
-            const std::uint64_t jobs = result_.jobs;
-            const bool warming = clock_type::now() < measure_from_;
-            std::fprintf(stderr, "\r\033[K[%3ds]%s %llu jobs/s, p50 %.2f ms, p99 %.2f ms, errors %llu", second,
-                         warming ? " warming up," : "", static_cast<unsigned long long>(jobs - last_jobs),
-                         static_cast<double>(result_.corrected.percentile(50)) / 1e6,
-                         static_cast<double>(result_.corrected.percentile(99)) / 1e6,
-                         static_cast<unsigned long long>(error_count()));
+            const auto now = clock_type::now();
+            bench_progress p;
+            p.elapsed_s = std::chrono::duration<double>(now - start_).count();
+            p.total_s = total_s;
+            p.jobs = result_.jobs;
+            p.requests = s_.requests;
+            const double span = std::chrono::duration<double>(now - last).count();
+            p.rate = span > 0 ? static_cast<double>(result_.jobs - last_jobs) / span : 0.0;
+            p.p99_ms = static_cast<double>(result_.corrected.percentile(99)) / 1e6;
+            p.errors = error_count();
+            p.warming = now < measure_from_;
+            std::fprintf(stderr, "\r\033[K%s", format_progress(p).c_str());
             std::fflush(stderr);
-            last_jobs = jobs;
+            last_jobs = result_.jobs;
+            last = now;
         }
     }
 
@@ -482,7 +510,8 @@ class load_generator::impl {
     }
 
     load_settings s_;
-    request_template t_;
+    std::vector<request_template> t_;  // by class
+    std::function<std::size_t(std::uint64_t)> class_of_;
     asio::io_context io_{1};
     asio::steady_timer progress_timer_{io_};
     asio::steady_timer interval_timer_{io_};
@@ -500,8 +529,14 @@ class load_generator::impl {
     tally result_;
 };
 
-load_generator::load_generator(load_settings s, request_template t)
-    : impl_(std::make_unique<impl>(std::move(s), std::move(t))) {}
+load_generator::load_generator(load_settings s, request_template t) {
+    std::vector<request_template> one;
+    one.push_back(std::move(t));
+    impl_ = std::make_unique<impl>(std::move(s), std::move(one), [](std::uint64_t) { return std::size_t{0}; });
+}
+load_generator::load_generator(load_settings s, std::vector<request_template> templates,
+                               std::function<std::size_t(std::uint64_t)> class_of)
+    : impl_(std::make_unique<impl>(std::move(s), std::move(templates), std::move(class_of))) {}
 load_generator::~load_generator() = default;
 tally load_generator::run(bool live) { return impl_->run(live); }
 double load_generator::measured_seconds() const { return impl_->measured_seconds(); }

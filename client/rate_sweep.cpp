@@ -245,8 +245,9 @@ std::string sweep_json(const sweep_result& r, const bench_report& base, const st
     return report.dump(2);
 }
 
-int run_sweep(const sweep_plan& plan, const bench_report& base, const request_template& request,
-              const std::vector<threshold>& thresholds, bool json, const std::string& plot) {
+int run_sweep(const sweep_plan& plan, const bench_report& base, const std::vector<request_template>& requests,
+              const std::function<std::size_t(std::uint64_t)>& class_of, const std::vector<threshold>& thresholds,
+              bool json, bool live, const std::string& plot) {
     const std::vector<double> rates = plan.rates();
     std::vector<sweep_step> steps;
     for (std::size_t k = 0; k < rates.size(); ++k) {
@@ -254,9 +255,9 @@ int run_sweep(const sweep_plan& plan, const bench_report& base, const request_te
         step.settings.rate = rates[k];
         step.settings.duration_s = plan.step_seconds;
         step.settings.warmup_s = k == 0 ? plan.first_warmup_s : plan.warmup_s;
-        load_generator load(step.settings, request);
-        step.t = load.run(progress_bar::stderr_is_terminal() && !json);
-        step.seconds = std::max(load.measured_seconds(), 1e-9);
+        load_generator load(step.settings, requests, class_of);
+        step.t = load.run(live);
+        step.seconds = std::max(load.measured_seconds(), 0.0);
         step.cpu_cores = load.cpu_cores();
         sweep_step s = judge_step(rates[k], step.t, load.measured_seconds(), plan.step_seconds, thresholds);
         step.seconds = s.seconds;  // its jobs_per_s the achieved rate

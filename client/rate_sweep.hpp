@@ -16,6 +16,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -95,9 +96,12 @@ std::string sweep_table(const sweep_result& r, const bench_report& base, const s
 // "kept_up"), the knee (null without one), the exit status and the reasons.
 std::string sweep_json(const sweep_result& r, const bench_report& base, const std::vector<threshold>& thresholds);
 
-// Runs the sweep over `base`'s servers with `request`, prints its table or (json) its JSON report
-// and the reasons on stderr, and writes the plot to `plot` (empty: none); its exit status.
-int run_sweep(const sweep_plan& plan, const bench_report& base, const request_template& request,
-              const std::vector<threshold>& thresholds, bool json, const std::string& plot);
+// Runs the sweep over `base`'s servers with `requests` (job number `id` sends
+// requests[class_of(id)]: a mix, or one request), prints its table or (json) its JSON report and
+// the reasons on stderr, and writes the plot to `plot` (empty: none); `live`: a progress line a
+// step. Its exit status.
+int run_sweep(const sweep_plan& plan, const bench_report& base, const std::vector<request_template>& requests,
+              const std::function<std::size_t(std::uint64_t)>& class_of, const std::vector<threshold>& thresholds,
+              bool json, bool live, const std::string& plot);
 
 }  // namespace fflight::client
