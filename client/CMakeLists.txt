@@ -2,6 +2,7 @@
 # the tests can link them.
 find_package(assimp REQUIRED)
 find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
 
 add_library(fflight_client_lib STATIC
     arrival_schedule.cpp
@@ -13,6 +14,7 @@ add_library(fflight_client_lib STATIC
     default_scene.cpp
     demo_mesh.cpp
     file_io.cpp
+    hdr_log.cpp
     health_cmd.cpp
     histogram.cpp
     job_builder.cpp
@@ -23,6 +25,7 @@ add_library(fflight_client_lib STATIC
     ply.cpp
     progress.cpp
     reply_reader.cpp
+    report_cmd.cpp
     request_template.cpp
     server_limits.cpp
     verify_cmd.cpp
@@ -30,7 +33,7 @@ add_library(fflight_client_lib STATIC
 target_include_directories(fflight_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fflight_client_lib
     PUBLIC fflight_core Boost::headers
-    PRIVATE assimp::assimp PNG::PNG fflight_warnings)
+    PRIVATE assimp::assimp PNG::PNG ZLIB::ZLIB fflight_warnings)
 target_compile_definitions(fflight_client_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)
 
 add_executable(fflight main.cpp)

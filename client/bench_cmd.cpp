@@ -1,6 +1,8 @@
 // fflight bench: load on one server or many (load_generator), reported as
 // text or JSON (bench_report).
+#include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 
 #include "bench_report.hpp"
@@ -9,6 +11,7 @@
 #include "fflight/benchmark_scene.hpp"
 #include "load_generator.hpp"
 #include "progress.hpp"
+#include "report_cmd.hpp"
 #include "server_limits.hpp"
 
 namespace fflight::client {
@@ -111,6 +114,8 @@ int bench_command(int argc, char** argv) {
          {"--interval", "DURATION",
           "a time series: each interval's jobs/s, failures and latency, a line on stderr (and in --json)", ""},
          {"--json", "", "print the report as JSON", ""},
+         {"--hdr-out", "FILE",
+          "write the latency histograms as an HdrHistogram interval log (ns; fflight report merges them)", ""},
          token_file_option()});
     cl.set_notes(
         "Exit status: 0 when jobs were measured without any error; 1 when nothing was measured, when any\n"
@@ -166,10 +171,19 @@ int bench_command(int argc, char** argv) {
     limits.check_message_bytes(request.bytes, vertices_option + " (" + std::to_string(request.bytes) +
                                                   " bytes a request, " + report.encoding + ")");
     load_generator load(report.settings, std::move(request));
+    // The measurement's start, for fflight report's union of spans (a warm-up by requests not counted).
+    const double start_time =
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count() +
+        report.settings.warmup_s;
     report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
     report.seconds = std::max(load.measured_seconds(), 1e-9);
     report.cpu_cores = load.cpu_cores();
     report.verdict = judge(report.t, thresholds);
+    if (cl.has("--hdr-out")) {
+        std::ofstream out(cl.get("--hdr-out"), std::ios::binary);
+        write_hlog(out, to_hlog({report, start_time}));
+        if (!out.flush()) throw std::runtime_error("cannot write " + cl.get("--hdr-out"));
+    }
     if (cl.has("--json"))
         report.print_json();
     else

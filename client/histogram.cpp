@@ -16,12 +16,33 @@ std::size_t histogram::index_of(std::uint64_t value) {
     return (static_cast<std::size_t>(shift + 1) << sub_bits) + static_cast<std::size_t>(sub);
 }
 
-std::uint64_t histogram::highest_of(std::size_t index) {
+std::uint64_t histogram::lowest_of(std::size_t index) {
     if (index < (std::size_t{1} << sub_bits)) return index;
     const int shift = static_cast<int>(index >> sub_bits) - 1;
     const std::uint64_t sub = index & ((std::size_t{1} << sub_bits) - 1);
-    const std::uint64_t lowest = ((std::uint64_t{1} << sub_bits) | sub) << shift;
-    return lowest + ((std::uint64_t{1} << shift) - 1);
+    return ((std::uint64_t{1} << sub_bits) | sub) << shift;
+}
+
+std::uint64_t histogram::highest_of(std::size_t index) {
+    if (index < (std::size_t{1} << sub_bits)) return index;
+    const int shift = static_cast<int>(index >> sub_bits) - 1;
+    return lowest_of(index) + ((std::uint64_t{1} << shift) - 1);
+}
+
+void histogram::add_at(std::size_t index, std::uint64_t n) {
+    if (n == 0) return;
+    counts_.at(index) += n;
+    count_ += n;
+    const std::uint64_t low = lowest_of(index), high = highest_of(index);
+    sum_ += n * (low + (high - low) / 2);
+    min_ = std::min(min_, low);
+    max_ = std::max(max_, high);
+}
+
+void histogram::set_exact(std::uint64_t min, std::uint64_t max, std::uint64_t sum) {
+    min_ = min;
+    max_ = max;
+    sum_ = sum;
 }
 
 void histogram::record(std::uint64_t value) {

@@ -20,6 +20,7 @@ const char* usage =
     "  verify  check a server against the local CPU reference on random scenes\n"
     "  bench   load-test one server or several (closed loop or constant rate)\n"
     "  health  exit 0 when the server is ready\n"
+    "  report  merge the histogram logs of bench runs (bench --hdr-out) into one report\n"
     "\n"
     "  --version  print the version and exit\n"
     "\n"
@@ -51,6 +52,7 @@ int main(int argc, char** argv) {
         if (command == "verify") return verify_command(argc, argv);
         if (command == "bench") return bench_command(argc, argv);
         if (command == "health") return health_command(argc, argv);
+        if (command == "report") return report_command(argc, argv);
         std::cerr << "fflight: unknown command '" << command << "'\n\n" << usage;
         return 2;
     } catch (const usage_error& e) {

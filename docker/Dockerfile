@@ -17,7 +17,7 @@ RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       build-essential cmake ninja-build pkg-config \
       ocl-icd-opencl-dev opencl-c-headers libglm-dev libboost1.81-dev nlohmann-json3-dev \
-      libsimdjson-dev libassimp-dev libpng-dev \
+      libsimdjson-dev libassimp-dev libpng-dev zlib1g-dev \
  && rm -rf /var/lib/apt/lists/*
 COPY . /src
 # RelWithDebInfo's -O2 without its -g: the install strips the binaries, and
@@ -56,7 +56,7 @@ ENTRYPOINT ["fflightd-entrypoint"]
 # translations.
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      pocl-opencl-icd ocl-icd-libopencl1 libsimdjson14 libassimp5 libpng16-16 \
+      pocl-opencl-icd ocl-icd-libopencl1 libsimdjson14 libassimp5 libpng16-16 zlib1g \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb /var/log/apt /var/log/dpkg.log \
  && find /usr/lib/llvm-*/lib/clang -name 'libclang_rt.*' -delete \
  && rm -rf /usr/lib/llvm-*/lib/*.a /usr/lib/x86_64-linux-gnu/lib*san.so* \

@@ -79,7 +79,7 @@ add_dependencies(test_hostile_input fflightd)
 fflight_test(test_hostile_faults test_hostile_faults.cpp LIBS fflight_test_server)
 add_dependencies(test_hostile_faults fflightd)
 fflight_test(test_mesh_io test_mesh_io.cpp LIBS fflight_client_lib)
-fflight_test(test_client test_client.cpp test_bench_verdict.cpp test_arrival_schedule.cpp LIBS fflight_test_server ENV "FFLIGHT=$<TARGET_FILE:fflight>")
+fflight_test(test_client test_client.cpp test_bench_verdict.cpp test_arrival_schedule.cpp test_hdr_log.cpp LIBS fflight_test_server ENV "FFLIGHT=$<TARGET_FILE:fflight>")
 add_dependencies(test_client fflightd fflight)
 # The options tables of both programs and the dispatcher, without a server.
 fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_lib)
