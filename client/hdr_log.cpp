@@ -197,6 +197,16 @@ std::vector<std::uint8_t> base64_decode(std::string_view text) {
     return out;
 }
 
+packed_histogram packed_histogram::pack(const histogram& h) {
+    return {hdr_encode_compressed_base64(h), h.count(), h.min(), h.max(), h.sum()};
+}
+
+histogram packed_histogram::unpack() const {
+    histogram h = hdr_decode_compressed_base64(encoded);
+    if (h.count()) h.set_exact(min, max, sum);
+    return h;
+}
+
 void write_hlog(std::ostream& out, const hlog& log) {
     const auto seconds = static_cast<std::time_t>(log.start_time);
     std::tm tm{};
@@ -211,14 +221,14 @@ void write_hlog(std::ostream& out, const hlog& log) {
     out << "#[fflight: values in nanoseconds; Interval_Max in milliseconds (max value unit ratio 1e6)]\n";
     for (const auto& [key, value] : log.fields) out << "#[fflight " << key << ": " << value << "]\n";
     for (std::size_t i = 0; i < log.entries.size(); ++i) {
-        const histogram& h = log.entries[i].h;
-        out << "#[fflight exact " << i << ": min " << h.min() << " max " << h.max() << " sum " << h.sum() << "]\n";
+        const packed_histogram& h = log.entries[i].h;
+        out << "#[fflight exact " << i << ": min " << h.min << " max " << h.max << " sum " << h.sum << "]\n";
     }
     out << "\"StartTimestamp\",\"Interval_Length\",\"Interval_Max\",\"Interval_Compressed_Histogram\"\n";
     for (const auto& e : log.entries) {
         std::snprintf(line, sizeof line, "Tag=%s,%.3f,%.3f,%.6f,", e.tag.c_str(), e.start_s, e.length_s,
-                      static_cast<double>(e.h.max()) / 1e6);
-        out << line << hdr_encode_compressed_base64(e.h) << "\n";
+                      static_cast<double>(e.h.max) / 1e6);
+        out << line << e.h.encoded << "\n";
     }
 }
 
@@ -271,7 +281,8 @@ hlog read_hlog(std::istream& in) {
                 throw std::runtime_error("not StartTimestamp,Interval_Length,Interval_Max,histogram");
             e.start_s = std::stod(start);
             e.length_s = std::stod(length);
-            e.h = hdr_decode_compressed_base64(encoded);
+            e.h = packed_histogram::pack(hdr_decode_compressed_base64(encoded));  // checked here, to name the line
+            e.h.encoded = encoded;
             log.entries.push_back(std::move(e));
         } catch (const std::exception& e) {
             throw std::runtime_error("line " + std::to_string(number) + ": " + e.what());
@@ -281,8 +292,8 @@ hlog read_hlog(std::istream& in) {
         unsigned long long min = 0, max = 0, sum = 0;
         if (i >= log.entries.size() || std::sscanf(value.c_str(), "min %llu max %llu sum %llu", &min, &max, &sum) != 3)
             throw std::runtime_error("a bad '#[fflight exact " + std::to_string(i) + ": ...]' line");
-        histogram& h = log.entries[i].h;
-        if (h.count()) h.set_exact(min, max, sum);
+        packed_histogram& h = log.entries[i].h;
+        if (h.count) h.min = min, h.max = max, h.sum = sum;
     }
     return log;
 }

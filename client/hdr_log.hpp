@@ -40,12 +40,22 @@ histogram hdr_decode_compressed_base64(std::string_view text);
 std::string base64_encode(const std::vector<std::uint8_t>& bytes);
 std::vector<std::uint8_t> base64_decode(std::string_view text);  // throws std::runtime_error
 
+// A histogram kept small (a time series has one an interval): its compressed encoding, as
+// base64, and its exact count, min, max and sum.
+struct packed_histogram {
+    std::string encoded;
+    std::uint64_t count = 0, min = 0, max = 0, sum = 0;
+
+    static packed_histogram pack(const histogram& h);
+    histogram unpack() const;
+};
+
 // One line of the log: a tagged histogram over an interval.
 struct hlog_entry {
     std::string tag;      // "corrected", "uncorrected", "send_lateness"
     double start_s = 0;   // after the log's base time
     double length_s = 0;  // the interval's length
-    histogram h;          // nanoseconds
+    packed_histogram h;   // nanoseconds
 };
 
 struct hlog {

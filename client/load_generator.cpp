@@ -163,7 +163,10 @@ class load_generator::impl {
         if (r.ok) {
             ++result_.jobs;
             result_.corrected.record(static_cast<std::uint64_t>((now - p.intended).count()));
-            if (s_.interval_s > 0) interval_latency_.record(static_cast<std::uint64_t>((now - p.intended).count()));
+            if (s_.interval_s > 0) {
+                interval_latency_.record(static_cast<std::uint64_t>((now - p.intended).count()));
+                interval_uncorrected_.record(static_cast<std::uint64_t>((now - p.sent).count()));
+            }
             result_.uncorrected.record(static_cast<std::uint64_t>((now - p.sent).count()));
             result_.queue_us += static_cast<double>(r.stats.queue_us);
             result_.compute_us += static_cast<double>(r.stats.compute_us);
@@ -468,10 +471,13 @@ class load_generator::impl {
         i.p99_ms = static_cast<double>(interval_latency_.percentile(99)) / 1e6;
         i.max_ms = static_cast<double>(interval_latency_.max()) / 1e6;
         result_.intervals.push_back(i);
+        result_.interval_histograms.push_back(
+            {packed_histogram::pack(interval_latency_), packed_histogram::pack(interval_uncorrected_)});
         interval_start_ = end;
         interval_jobs_ = result_.jobs;
         interval_errors_ = result_.error_count();
         interval_latency_ = histogram();
+        interval_uncorrected_ = histogram();
         if (live_) std::fputs("\r\033[K", stderr);
         std::fprintf(stderr,
                      "fflight bench: %.2f s +%.2f s: %.0f jobs/s, %llu jobs ok, %llu failed, p50 %.3f ms, p99 %.3f ms, "
@@ -488,7 +494,7 @@ class load_generator::impl {
     bool intervals_on_ = false;
     clock_type::time_point interval_start_;
     std::uint64_t interval_jobs_ = 0, interval_errors_ = 0;  // the tally's counts when the interval began
-    histogram interval_latency_;
+    histogram interval_latency_, interval_uncorrected_;
     std::vector<std::shared_ptr<channel>> channels_;
     clock_type::time_point start_, measure_from_, stop_at_, measured_end_{};
     std::uint64_t next_id_ = 0, issued_ = 0;

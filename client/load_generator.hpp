@@ -18,6 +18,7 @@
 // reopened within the timeout, is given up.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -29,6 +30,7 @@
 #include "arrival_schedule.hpp"
 #include "connection.hpp"
 #include "fflight/report_codec.hpp"
+#include "hdr_log.hpp"
 #include "histogram.hpp"
 #include "request_template.hpp"
 
@@ -63,6 +65,8 @@ struct tally {
     histogram send_lateness;
     std::uint64_t sent = 0, sent_late = 0;  // late: over late_after
     std::vector<bench_interval> intervals;  // the time series (interval_s), by the answers' arrival
+    // Each interval's corrected and uncorrected latency, as HdrHistogram encodes them (--hdr-out).
+    std::vector<std::array<packed_histogram, 2>> interval_histograms;
 
     static constexpr std::chrono::milliseconds late_after{50};
     // Whether the open loop could not keep its rate: over 1% of its jobs sent late.

@@ -82,8 +82,22 @@ hlog to_hlog(const logged_run& run) {
     f["warmup_errors"] = counts(t.warmup_errors);
     f["sent"] = std::to_string(t.sent);
     f["sent_late"] = std::to_string(t.sent_late);
-    for (const histogram* h : {&t.corrected, &t.uncorrected, &t.send_lateness})
-        log.entries.push_back({tags[log.entries.size()], 0.0, r.seconds, *h});
+    // With --interval, HdrHistogram's way: a line an interval a tag (its tools add them up), when
+    // the intervals hold every measured job; else one line for the run.
+    std::uint64_t in_intervals[2] = {};
+    for (const auto& pair : t.interval_histograms)
+        for (int k = 0; k < 2; ++k) in_intervals[k] += pair[static_cast<std::size_t>(k)].count;
+    if (!t.interval_histograms.empty() && t.interval_histograms.size() == t.intervals.size() &&
+        in_intervals[0] == t.corrected.count() && in_intervals[1] == t.uncorrected.count()) {
+        for (std::size_t i = 0; i < t.intervals.size(); ++i)
+            for (std::size_t k = 0; k < 2; ++k)
+                log.entries.push_back(
+                    {tags[k], t.intervals[i].start_s, t.intervals[i].seconds, t.interval_histograms[i][k]});
+    } else {
+        log.entries.push_back({tags[0], 0.0, r.seconds, packed_histogram::pack(t.corrected)});
+        log.entries.push_back({tags[1], 0.0, r.seconds, packed_histogram::pack(t.uncorrected)});
+    }
+    log.entries.push_back({tags[2], 0.0, r.seconds, packed_histogram::pack(t.send_lateness)});
     return log;
 }
 
@@ -132,7 +146,7 @@ logged_run from_hlog(const hlog& log) {
     bool found[3] = {};
     for (const auto& e : log.entries)  // interval lines of one tag add up to the run's
         for (int i = 0; i < 3; ++i)
-            if (e.tag == tags[i]) into[i]->merge(e.h), found[i] = true;
+            if (e.tag == tags[i]) into[i]->merge(e.h.unpack()), found[i] = true;
     if (!found[0] || !found[1]) throw std::runtime_error("a log without its corrected and uncorrected histograms");
     if (t.corrected.count() != t.jobs)
         throw std::runtime_error("its corrected histogram counts " + std::to_string(t.corrected.count()) +

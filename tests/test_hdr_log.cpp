@@ -181,10 +181,10 @@ TEST_CASE("hdr_log: a log written and read back has every count, min, max and pe
     hlog log;
     log.start_time = 1766023396.25;
     log.fields["note"] = "x y";
+    std::vector<histogram> recorded(2);
     for (int tag = 0; tag < 2; ++tag) {
-        hlog_entry e{tag ? "uncorrected" : "corrected", 0, 2.5, {}};
-        for (const auto v : latencies(20000, 7u + static_cast<unsigned>(tag))) e.h.record(v);
-        log.entries.push_back(e);
+        for (const auto v : latencies(20000, 7u + static_cast<unsigned>(tag))) recorded[tag].record(v);
+        log.entries.push_back({tag ? "uncorrected" : "corrected", 0, 2.5, packed_histogram::pack(recorded[tag])});
     }
     std::stringstream text;
     write_hlog(text, log);
@@ -204,7 +204,7 @@ TEST_CASE("hdr_log: a log written and read back has every count, min, max and pe
         if (line.rfind("Tag=", 0) == 0) {
             REQUIRE(legend);
             char max[32];
-            std::snprintf(max, sizeof max, "%.6f", static_cast<double>(log.entries[entries].h.max()) / 1e6);
+            std::snprintf(max, sizeof max, "%.6f", static_cast<double>(recorded[entries].max()) / 1e6);
             REQUIRE(line.rfind("Tag=" + log.entries[entries].tag + ",0.000,2.500," + max + ",HISTF", 0) == 0);
             ++entries;
         }
@@ -219,7 +219,7 @@ TEST_CASE("hdr_log: a log written and read back has every count, min, max and pe
     for (int i = 0; i < 2; ++i) {
         REQUIRE(back.entries[i].tag == log.entries[i].tag);
         REQUIRE(back.entries[i].length_s == 2.5);
-        require_same(back.entries[i].h, log.entries[i].h);
+        require_same(back.entries[i].h.unpack(), recorded[i]);
     }
 }
 
@@ -269,6 +269,41 @@ TEST_CASE("fflight report: two runs merged equal one run of all their jobs", "[c
     REQUIRE(seconds_of(1001.0) == Approx(3.0));
 }
 
+TEST_CASE("fflight bench --hdr-out with --interval: a line an interval a tag, adding up to the run", "[client][hdr]") {
+    const std::vector<std::uint64_t> all = latencies(5000, 5);
+    bench_report r = a_run(all, 3.0);
+    histogram parts[3][2];
+    for (std::size_t i = 0; i < all.size(); ++i) {
+        parts[i % 3][0].record(all[i]);
+        parts[i % 3][1].record(all[i] / 2 + 1);
+    }
+    for (std::size_t k = 0; k < 3; ++k) {
+        bench_interval in;
+        in.start_s = static_cast<double>(k);
+        in.seconds = 1.0;
+        r.t.intervals.push_back(in);
+        r.t.interval_histograms.push_back({packed_histogram::pack(parts[k][0]), packed_histogram::pack(parts[k][1])});
+    }
+    const hlog log = to_hlog({r, 50.0});
+    REQUIRE(log.entries.size() == 3 * 2 + 1);  // and send_lateness's one line
+    for (std::size_t k = 0; k < 3; ++k) {
+        REQUIRE(log.entries[2 * k].tag == "corrected");
+        REQUIRE(log.entries[2 * k + 1].tag == "uncorrected");
+        REQUIRE(log.entries[2 * k].start_s == static_cast<double>(k));
+        REQUIRE(log.entries[2 * k].h.count == parts[k][0].count());
+    }
+    const logged_run back = through_log(r, 50.0);
+    require_same(back.report.t.corrected, r.t.corrected);
+    require_same(back.report.t.uncorrected, r.t.uncorrected);
+
+    // Intervals that miss jobs (a warm-up by requests has none): the run's line alone.
+    r.t.interval_histograms.pop_back();
+    r.t.intervals.pop_back();
+    const hlog whole = to_hlog({r, 50.0});
+    REQUIRE(whole.entries.size() == 3);
+    REQUIRE(whole.entries[0].h.count == all.size());
+}
+
 TEST_CASE("fflight report: a log of another job, unit or writer is refused, saying why", "[client][hdr]") {
     const std::vector<std::uint64_t> values = latencies(100, 3);
     bench_report other = a_run(values, 1.0);
@@ -315,7 +350,8 @@ TEST_CASE("fflight report merges two bench runs' --hdr-out logs: jobs the sum", 
                               " --concurrency 2 --requests 40 --warmup 0 --vertices 100 --lights 1 --json";
     std::uint64_t jobs = 0;
     for (const char* name : {"a", "b"}) {
-        const ran r = run_fflight_here(bench + " --hdr-out " + dir.file(std::string(name) + ".hlog"), dir);
+        const std::string interval = name[0] == 'a' ? " --interval 0.05" : "";
+        const ran r = run_fflight_here(bench + interval + " --hdr-out " + dir.file(std::string(name) + ".hlog"), dir);
         INFO(r.err);
         REQUIRE(r.status == 0);
         fflight::test::write_file(dir.file(std::string(name) + ".json"), r.out);
