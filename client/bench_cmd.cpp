@@ -1,7 +1,9 @@
 // fflight bench: load on one server or many (load_generator), reported as
 // text or JSON (bench_report).
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 
@@ -170,19 +172,22 @@ int bench_command(int argc, char** argv) {
     request_template request = request_template::make(j, binary, token);
     limits.check_message_bytes(request.bytes, vertices_option + " (" + std::to_string(request.bytes) +
                                                   " bytes a request, " + report.encoding + ")");
+    std::ofstream hdr_out;  // opened before the run, so that a path it cannot write costs no run
+    if (cl.has("--hdr-out")) {
+        hdr_out.open(cl.get("--hdr-out"), std::ios::binary);
+        if (!hdr_out) throw std::runtime_error("cannot write " + cl.get("--hdr-out") + ": " + std::strerror(errno));
+    }
     load_generator load(report.settings, std::move(request));
     // The measurement's start, for fflight report's union of spans (a warm-up by requests not counted).
-    const double start_time =
-        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count() +
-        report.settings.warmup_s;
+    report.start_time = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count() +
+                        report.settings.warmup_s;
     report.t = load.run(progress_bar::stderr_is_terminal() && !cl.has("--json"));
     report.seconds = std::max(load.measured_seconds(), 1e-9);
     report.cpu_cores = load.cpu_cores();
     report.verdict = judge(report.t, thresholds);
     if (cl.has("--hdr-out")) {
-        std::ofstream out(cl.get("--hdr-out"), std::ios::binary);
-        write_hlog(out, to_hlog({report, start_time}));
-        if (!out.flush()) throw std::runtime_error("cannot write " + cl.get("--hdr-out"));
+        write_hlog(hdr_out, to_hlog({report, report.start_time}));
+        if (!hdr_out.flush()) throw std::runtime_error("cannot write " + cl.get("--hdr-out"));
     }
     if (cl.has("--json"))
         report.print_json();

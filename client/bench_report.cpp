@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <iostream>
 
+#include "hdr_log.hpp"
+
 namespace fflight::client {
 
 namespace {
@@ -63,6 +65,13 @@ bench_summary bench_report::summary() const {
     r.intervals = t.intervals;
     r.exit_status = verdict.exit_status;
     r.reasons = verdict.reasons;
+    r.start_unix_s = start_time;
+    const std::pair<const char*, const histogram*> tagged[] = {
+        {"corrected", &t.corrected}, {"uncorrected", &t.uncorrected}, {"send_lateness", &t.send_lateness}};
+    for (const auto& [tag, h] : tagged) {
+        const packed_histogram p = packed_histogram::pack(*h);
+        r.histograms[tag] = {p.encoded, p.count, p.min, p.max, p.sum};
+    }
     return r;
 }
 

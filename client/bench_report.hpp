@@ -16,11 +16,13 @@ struct bench_report {
     std::string encoding, format;
     std::size_t vertices = 0, lights = 0;
     tally t;
-    double seconds = 0;    // measured
-    double cpu_cores = 0;  // the client's
+    double seconds = 0;     // measured
+    double cpu_cores = 0;   // the client's
+    double start_time = 0;  // the measurement's start, seconds since the epoch
     bench_verdict verdict;
 
-    // The figures of the JSON report: rates per second, latencies in ms.
+    // The figures of the JSON report: rates per second, latencies in ms; the histograms as
+    // HdrHistogram encodes them (hdr_log).
     bench_summary summary() const;
     void print_json() const;
     void print_text() const;

@@ -20,7 +20,7 @@ const char* usage =
     "  verify  check a server against the local CPU reference on random scenes\n"
     "  bench   load-test one server or several (closed loop or constant rate)\n"
     "  health  exit 0 when the server is ready\n"
-    "  report  merge the histogram logs of bench runs (bench --hdr-out) into one report\n"
+    "  report  merge bench runs (their --json reports or --hdr-out logs) into one report\n"
     "\n"
     "  --version  print the version and exit\n"
     "\n"

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -13,6 +14,8 @@
 
 #include "command_line.hpp"
 #include "commands.hpp"
+
+#include <nlohmann/json.hpp>
 
 namespace fflight::client {
 
@@ -155,6 +158,89 @@ logged_run from_hlog(const hlog& log) {
     return run;
 }
 
+logged_run from_json(const std::string& text) {
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+        throw std::runtime_error(std::string("not a report: ") + e.what());
+    }
+    if (!j.is_object() || !j.contains("jobs") || !j.contains("latency_ms"))
+        throw std::runtime_error("not a report of fflight bench --json");
+    const auto number = [&](const nlohmann::json& at, const char* key) {
+        const auto it = at.find(key);
+        return it == at.end() || !it->is_number() ? 0.0 : it->get<double>();
+    };
+    const auto count = [&](const nlohmann::json& at, const char* key) {
+        const auto it = at.find(key);
+        return it == at.end() || !it->is_number_unsigned() ? std::uint64_t{0} : it->get<std::uint64_t>();
+    };
+    const auto codes = [](const nlohmann::json& at) {
+        std::map<std::string, std::uint64_t> out;
+        if (at.is_object())
+            for (const auto& [code, n] : at.items()) out[code] = n.get<std::uint64_t>();
+        return out;
+    };
+    if (!j.contains("histograms") || !j["histograms"].contains("corrected") || !j["histograms"].contains("uncorrected"))
+        throw std::runtime_error("a report without its histograms (an older fflight bench?)");
+    logged_run run;
+    bench_report& r = run.report;
+    load_settings& s = r.settings;
+    std::string servers;
+    for (const auto& a : j.value("servers", nlohmann::json::array()))
+        servers += (servers.empty() ? "" : ",") + a.get<std::string>();
+    s.servers = server_address::parse_list(servers);
+    s.open_loop = j.value("mode", "") == "open";
+    s.rate = number(j, "rate");
+    if (j.contains("arrival") && j["arrival"].is_string()) s.arrival = arrival_schedule::parse(j["arrival"]);
+    if (count(j, "seed")) s.seed = count(j, "seed");
+    s.connections = count(j, "connections");
+    s.warmup_s = 0;  // not in the report
+    r.encoding = j.value("encoding", "");
+    r.format = j.value("format", "");
+    r.vertices = count(j, "vertices");
+    r.lights = count(j, "lights");
+    r.seconds = number(j, "seconds");
+    r.cpu_cores = number(j, "client_cpu_cores");
+    run.start_time = number(j, "start_unix_s");
+    tally& t = r.t;
+    t.jobs = count(j, "jobs");
+    const double n_ok = std::max<double>(1.0, static_cast<double>(t.jobs));
+    t.bytes_out = static_cast<std::uint64_t>(std::llround(number(j, "mb_per_s_out") * r.seconds * 1e6));
+    t.bytes_in = static_cast<std::uint64_t>(std::llround(number(j, "mb_per_s_in") * r.seconds * 1e6));
+    t.errors = codes(j.value("errors", nlohmann::json::object()));
+    t.reconnects = count(j, "reconnects");
+    t.queue_us = number(j, "server_mean_queue_us") * n_ok;
+    t.compute_us = number(j, "server_mean_compute_us") * n_ok;
+    t.batch = number(j, "server_mean_batch") * n_ok;
+    const nlohmann::json warmup = j.value("warmup", nlohmann::json::object());
+    t.warmup_jobs = count(warmup, "jobs");
+    t.warmup_errors = codes(warmup.value("errors", nlohmann::json::object()));
+    const nlohmann::json late = j.value("send_lateness", nlohmann::json::object());
+    t.sent = count(late, "sent");
+    t.sent_late = count(late, "sent_late");
+    histogram* into[] = {&t.corrected, &t.uncorrected, &t.send_lateness};
+    for (int i = 0; i < 3; ++i) {
+        const auto it = j["histograms"].find(tags[i]);
+        if (it == j["histograms"].end()) continue;
+        const packed_histogram p{it->value("hdr", ""), count(*it, "count"), count(*it, "min_ns"), count(*it, "max_ns"),
+                                 count(*it, "sum_ns")};
+        try {
+            *into[i] = p.unpack();
+        } catch (const std::exception& e) {
+            throw std::runtime_error("histograms." + tags[i] + ": " + e.what());
+        }
+        if (into[i]->count() != p.count)
+            throw std::runtime_error("histograms." + tags[i] + " counts " + std::to_string(into[i]->count()) +
+                                     " values, its count says " + std::to_string(p.count));
+    }
+    if (t.corrected.count() != t.jobs)
+        throw std::runtime_error("its corrected histogram counts " + std::to_string(t.corrected.count()) +
+                                 " jobs, its jobs " + std::to_string(t.jobs));
+    r.verdict = judge(t, {});
+    return run;
+}
+
 namespace {
 
 // The length of the union of the runs' spans.
@@ -237,16 +323,17 @@ bench_report merge_runs(const std::vector<logged_run>& runs, const std::vector<s
 }
 
 int report_command(int argc, char** argv) {
-    command_line cl("report", "FILE.hlog... [--json]",
+    command_line cl("report", "FILE... [--json]",
                     {{"--json", "", "print the merged report as JSON (as fflight bench --json)", ""}}, 1u << 20);
     cl.set_notes(
-        "Merges the logs of fflight bench --hdr-out FILE (one run each: several machines at once, or\n"
-        "one after the other) into one report, printed as bench prints its own. Jobs, bytes, errors\n"
+        "Merges runs of fflight bench (several machines at once, or one after the other) into one\n"
+        "report, printed as bench prints its own. Each FILE is a run's --json report or its --hdr-out\n"
+        "log (the log's figures are exact; the report's bytes come from its MB/s). Jobs, bytes, errors\n"
         "and connections are summed; the latency percentiles are the merged histograms' (not averages);\n"
         "the measured seconds are the length of the union of the runs' spans, so runs at once give the\n"
         "sum of their rates. The runs must have the same loop (open or closed) and job. The exit status\n"
         "is the merged run's verdict without thresholds (1 when any run had an error), 2 for a usage\n"
-        "error, 1 for a file that is not such a log.\n");
+        "error, 1 for a file that is neither (or a report without its histograms), naming it.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::vector<std::string>& files = cl.positional();
     if (files.empty()) throw usage_error("report: no FILE given (the logs of fflight bench --hdr-out)");
@@ -255,10 +342,13 @@ int report_command(int argc, char** argv) {
         std::ifstream in(name, std::ios::binary);
         if (!in) throw std::runtime_error("cannot read " + name + ": " + std::strerror(errno));
         try {
-            if (in.peek() == '{')
-                throw std::runtime_error(
-                    "a --json report, which carries no histograms: give fflight report the log of --hdr-out");
-            runs.push_back(from_hlog(read_hlog(in)));
+            if (in.peek() == '{') {
+                std::stringstream text;
+                text << in.rdbuf();
+                runs.push_back(from_json(text.str()));
+            } else {
+                runs.push_back(from_hlog(read_hlog(in)));
+            }
         } catch (const std::exception& e) {
             throw std::runtime_error(name + ": " + e.what());
         }

@@ -22,6 +22,10 @@ hlog to_hlog(const logged_run& run);
 // The reverse; throws std::runtime_error when the log is not one fflight bench wrote.
 logged_run from_hlog(const hlog& log);
 
+// The same from a report of fflight bench --json (its "histograms" and "start_unix_s"); its byte
+// counts from its MB/s, its server sums from its means, its warm-up's seconds unknown (0).
+logged_run from_json(const std::string& text);
+
 // Runs merged: counts, bytes and errors summed, the histograms merged (the percentiles are the
 // merged histograms', not averages), connections and rates summed, and the seconds the length of
 // the union of the runs' spans [start, start + seconds]: runs at once (several machines on one

@@ -446,10 +446,19 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
     b.intervals = {{0, 5, 25000, 3, 5000, 0.5, 1.5, 3.5}, {5, 5, 24999, 5, 4999.8, 0.5, 1.25, 3.25}};
     b.exit_status = 3;
     b.reasons = {"threshold error_rate failed"};
+    b.start_unix_s = 1766023396.25;
+    b.histograms["corrected"] = {"HISTFAAAACl4nJNpmSzMwMDAzAABzFCakYGB2dGSQUfFisUVoK5WbsEEALAHB+A=", 4, 1, 300, 305};
     const std::string text = encode_bench_report(b);
     INFO(text);
     const nlohmann::json j = nlohmann::json::parse(text);
-    CHECK(j.size() == 31);
+    CHECK(j.size() == 33);
+    CHECK(j.at("start_unix_s") == 1766023396.25);
+    CHECK(
+        j.at("histograms") ==
+        nlohmann::json{
+            {"corrected",
+             {{"hdr", b.histograms["corrected"].hdr}, {"count", 4}, {"min_ns", 1}, {"max_ns", 300}, {"sum_ns", 305}}}});
+    CHECK(j.at("histograms").at("corrected").at("sum_ns").is_number_integer());
     CHECK(j.at("servers") == nlohmann::json::array({"127.0.0.1:7878", "[::1]:7879"}));
     CHECK(j.at("mode") == "open");
     CHECK(j.at("encoding") == "binary");
@@ -528,7 +537,7 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
     std::vector<std::string> keys;
     for (std::size_t at = text.find("\n  \""); at != std::string::npos; at = text.find("\n  \"", at + 1))
         keys.push_back(text.substr(at + 4, text.find('"', at + 4) - at - 4));
-    CHECK(keys.size() == 31);
+    CHECK(keys.size() == 33);
     CHECK(std::is_sorted(keys.begin(), keys.end()));
 
     SECTION("a closed loop without errors or servers: mode closed, an empty object and array") {

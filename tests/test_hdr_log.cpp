@@ -14,6 +14,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "fflight/report_codec.hpp"
 #include "hdr_log.hpp"
 #include "report_cmd.hpp"
 #include "server_process.hpp"
@@ -304,6 +305,43 @@ TEST_CASE("fflight bench --hdr-out with --interval: a line an interval a tag, ad
     REQUIRE(whole.entries[0].h.count == all.size());
 }
 
+TEST_CASE("fflight report: a --json report read back has its histograms exact and its counts", "[client][hdr]") {
+    bench_report r = a_run(latencies(3000, 9), 2.0);
+    r.start_time = 1766023396.5;
+    r.t.warmup_errors["busy"] = 3;
+    r.t.sent_late = 7;
+    const logged_run back = from_json(encode_bench_report(r.summary()));
+    REQUIRE(back.start_time == r.start_time);
+    require_same(back.report.t.corrected, r.t.corrected);
+    require_same(back.report.t.uncorrected, r.t.uncorrected);
+    require_same(back.report.t.send_lateness, r.t.send_lateness);
+    REQUIRE(back.report.t.jobs == r.t.jobs);
+    REQUIRE(back.report.t.errors == r.t.errors);
+    REQUIRE(back.report.t.warmup_errors == r.t.warmup_errors);
+    REQUIRE(back.report.t.sent_late == 7);
+    REQUIRE(back.report.t.bytes_out == r.t.bytes_out);
+    REQUIRE(back.report.t.queue_us == Approx(r.t.queue_us));
+    REQUIRE(back.report.seconds == r.seconds);
+    REQUIRE(back.report.settings.rate == r.settings.rate);
+    REQUIRE(back.report.settings.open_loop);
+    REQUIRE(back.report.vertices == r.vertices);
+    // A report merged with a log of the same jobs: the same as two logs.
+    const bench_report from_both = merge_runs({back, through_log(r, r.start_time)}, {"a.json", "b.hlog"});
+    const bench_report from_logs =
+        merge_runs({through_log(r, r.start_time), through_log(r, r.start_time)}, {"a.hlog", "b.hlog"});
+    require_same(from_both.t.corrected, from_logs.t.corrected);
+    REQUIRE(from_both.t.jobs == from_logs.t.jobs);
+
+    nlohmann::json j = nlohmann::json::parse(encode_bench_report(r.summary()));
+    j.erase("histograms");
+    REQUIRE_THROWS_WITH(from_json(j.dump()), Catch::Contains("without its histograms"));
+    j = nlohmann::json::parse(encode_bench_report(r.summary()));
+    j["histograms"]["corrected"]["count"] = 1;
+    REQUIRE_THROWS_WITH(from_json(j.dump()), Catch::Contains("histograms.corrected counts 3000"));
+    REQUIRE_THROWS_WITH(from_json("{\"x\": 1}"), Catch::Contains("not a report of fflight bench"));
+    REQUIRE_THROWS_WITH(from_json("{\"x\""), Catch::Contains("not a report"));
+}
+
 TEST_CASE("fflight report: a log of another job, unit or writer is refused, saying why", "[client][hdr]") {
     const std::vector<std::uint64_t> values = latencies(100, 3);
     bench_report other = a_run(values, 1.0);
@@ -369,7 +407,28 @@ TEST_CASE("fflight report merges two bench runs' --hdr-out logs: jobs the sum", 
     REQUIRE(text.status == 0);
     REQUIRE(text.out.find(": 80 jobs, 0 errors") != std::string::npos);
 
-    const ran wrong = run_fflight_here("report " + dir.file("a.json"), dir);
+    // The --json reports merge as the logs do.
+    const ran reports = run_fflight_here("report " + dir.file("a.json") + " " + dir.file("b.json") + " --json", dir);
+    INFO(reports.err);
+    REQUIRE(reports.status == 0);
+    const nlohmann::json from_reports = nlohmann::json::parse(reports.out);
+    REQUIRE(from_reports.at("jobs").get<std::uint64_t>() == jobs);
+    REQUIRE(from_reports.at("latency_ms") == report.at("latency_ms"));
+    REQUIRE(from_reports.at("histograms") == report.at("histograms"));
+
+    fflight::test::write_file(dir.file("c.json"), "{\"jobs\": 3}\n");
+    const ran wrong = run_fflight_here("report " + dir.file("a.json") + " " + dir.file("c.json"), dir);
     REQUIRE(wrong.status == 1);
-    REQUIRE(wrong.err.find(dir.file("a.json") + ": a --json report") != std::string::npos);
+    REQUIRE(wrong.err.find(dir.file("c.json") + ": not a report of fflight bench") != std::string::npos);
+}
+
+TEST_CASE("fflight bench --hdr-out: a path it cannot write fails before the run, naming it", "[client][hdr]") {
+    fflight::test::temp_dir dir("fflight_hdr");
+    // Nothing listens on port 1: the run would count connection errors, had it started.
+    const ran r = run_fflight_here(
+        "bench --server 127.0.0.1:1 --requests 1 --warmup 0 --hdr-out " + dir.file("no/such/dir/x.hlog"), dir);
+    REQUIRE(r.status == 1);
+    REQUIRE(r.err.find("cannot write " + dir.file("no/such/dir/x.hlog") + ": No such file or directory") !=
+            std::string::npos);
+    REQUIRE(r.err.find("connection_error") == std::string::npos);
 }

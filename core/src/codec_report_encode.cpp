@@ -44,6 +44,13 @@ nlohmann::json intervals_json(const std::vector<bench_interval>& intervals) {
     return j;
 }
 
+nlohmann::json histograms_json(const std::map<std::string, histogram_summary>& histograms) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& [tag, h] : histograms)
+        j[tag] = {{"hdr", h.hdr}, {"count", h.count}, {"min_ns", h.min_ns}, {"max_ns", h.max_ns}, {"sum_ns", h.sum_ns}};
+    return j;
+}
+
 }  // namespace
 
 std::string encode_bench_report(const bench_summary& r) {
@@ -83,7 +90,9 @@ std::string encode_bench_report(const bench_summary& r) {
                                    {"fell_behind", r.fell_behind},
                                    {"thresholds", thresholds_json(r.thresholds)},
                                    {"intervals", intervals_json(r.intervals)},
-                                   {"verdict", {{"exit_status", r.exit_status}, {"reasons", r.reasons}}}};
+                                   {"verdict", {{"exit_status", r.exit_status}, {"reasons", r.reasons}}},
+                                   {"start_unix_s", r.start_unix_s},
+                                   {"histograms", histograms_json(r.histograms)}};
     return report.dump(2);
 }
 

@@ -35,6 +35,13 @@ struct latency_summary {
     double min = 0, p50 = 0, p90 = 0, p99 = 0, p999 = 0, max = 0, mean = 0;
 };
 
+// A latency histogram as HdrHistogram encodes it (the client's hdr_log: the V2 compressed
+// encoding as base64, values in nanoseconds), with its exact count, min, max and sum.
+struct histogram_summary {
+    std::string hdr;
+    std::uint64_t count = 0, min_ns = 0, max_ns = 0, sum_ns = 0;
+};
+
 // One run of fflight bench: its settings, then what it measured.
 struct bench_summary {
     std::vector<std::string> servers;  // host:port
@@ -66,6 +73,8 @@ struct bench_summary {
     std::vector<bench_interval> intervals;  // --interval's time series, in order; empty without it
     int exit_status = 0;                    // the verdict: fflight bench's exit status
     std::vector<std::string> reasons;       // the verdict's reasons, as stderr says them
+    double start_unix_s = 0;                // the measurement's start, seconds since the epoch (fflight report's spans)
+    std::map<std::string, histogram_summary> histograms;  // "corrected", "uncorrected", "send_lateness"
 };
 
 // The report as JSON indented by two spaces, without a final newline.
