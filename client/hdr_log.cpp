@@ -244,8 +244,11 @@ void read_comment(const std::string& line, hlog& log, std::map<std::size_t, std:
     if (colon == std::string::npos) return;
     const std::string key = line.substr(prefix.size(), colon - prefix.size());
     const std::string value = line.substr(colon + 2, line.size() - colon - 3);
-    if (key.rfind("exact ", 0) == 0)
-        exact[std::stoul(key.substr(6))] = value;
+    if (key.rfind("exact ", 0) == 0) try {
+            exact[std::stoul(key.substr(6))] = value;
+        } catch (const std::logic_error&) {
+            throw std::runtime_error("a bad '" + line + "' line");
+        }
     else
         log.fields[key] = value;
 }

@@ -40,7 +40,10 @@ std::map<std::string, std::uint64_t> parse_counts(const std::string& text) {
     while (in >> item) {
         const std::size_t eq = item.find('=');
         if (eq == std::string::npos) throw std::runtime_error("a bad error count '" + item + "'");
-        out[item.substr(0, eq)] += std::stoull(item.substr(eq + 1));
+        const std::string n = item.substr(eq + 1);
+        if (n.empty() || n.find_first_not_of("0123456789") != std::string::npos)
+            throw std::runtime_error("a bad error count '" + item + "'");
+        out[item.substr(0, eq)] += std::stoull(n);
     }
     return out;
 }
@@ -114,37 +117,63 @@ logged_run from_hlog(const hlog& log) {
     };
     if (field("unit") != "ns")
         throw std::runtime_error("its values are in '" + field("unit") + "', fflight's in nanoseconds (ns)");
+    const auto count = [&](const std::string& key) -> std::uint64_t {
+        const std::string& v = field(key);
+        std::size_t used = 0;
+        unsigned long long n = 0;
+        try {
+            n = std::stoull(v, &used);
+        } catch (const std::logic_error&) {
+            used = 0;
+        }
+        if (v.empty() || v[0] == '-' || used != v.size())
+            throw std::runtime_error("'#[fflight " + key + ": " + v + "]' is not a count");
+        return n;
+    };
+    const auto number = [&](const std::string& key) {
+        const std::string& v = field(key);
+        std::size_t used = 0;
+        double x = 0;
+        try {
+            x = std::stod(v, &used);
+        } catch (const std::logic_error&) {
+            used = 0;
+        }
+        if (v.empty() || used != v.size() || !std::isfinite(x))
+            throw std::runtime_error("'#[fflight " + key + ": " + v + "]' is not a number");
+        return x;
+    };
     logged_run run;
     run.start_time = log.start_time;
     bench_report& r = run.report;
     load_settings& s = r.settings;
     s.servers = server_address::parse_list(field("servers"));
     s.open_loop = field("mode") == "open";
-    s.rate = std::stod(field("rate"));
+    s.rate = number("rate");
     s.arrival = arrival_schedule::parse(field("arrival"));
-    s.seed = std::stoull(field("seed"));
-    s.connections = std::stoull(field("connections"));
-    s.warmup_s = std::stod(field("warmup_s"));
-    s.warmup_requests = std::stoull(field("warmup_requests"));
+    s.seed = count("seed");
+    s.connections = count("connections");
+    s.warmup_s = number("warmup_s");
+    s.warmup_requests = count("warmup_requests");
     r.encoding = field("encoding");
     r.format = field("format");
-    r.vertices = std::stoull(field("vertices"));
-    r.lights = std::stoull(field("lights"));
-    r.seconds = std::stod(field("seconds"));
-    r.cpu_cores = std::stod(field("cpu_cores"));
+    r.vertices = count("vertices");
+    r.lights = count("lights");
+    r.seconds = number("seconds");
+    r.cpu_cores = number("cpu_cores");
     tally& t = r.t;
-    t.jobs = std::stoull(field("jobs"));
-    t.bytes_out = std::stoull(field("bytes_out"));
-    t.bytes_in = std::stoull(field("bytes_in"));
+    t.jobs = count("jobs");
+    t.bytes_out = count("bytes_out");
+    t.bytes_in = count("bytes_in");
     t.errors = parse_counts(field("errors"));
-    t.queue_us = std::stod(field("queue_us_sum"));
-    t.compute_us = std::stod(field("compute_us_sum"));
-    t.batch = std::stod(field("batch_sum"));
-    t.reconnects = std::stoull(field("reconnects"));
-    t.warmup_jobs = std::stoull(field("warmup_jobs"));
+    t.queue_us = number("queue_us_sum");
+    t.compute_us = number("compute_us_sum");
+    t.batch = number("batch_sum");
+    t.reconnects = count("reconnects");
+    t.warmup_jobs = count("warmup_jobs");
     t.warmup_errors = parse_counts(field("warmup_errors"));
-    t.sent = std::stoull(field("sent"));
-    t.sent_late = std::stoull(field("sent_late"));
+    t.sent = count("sent");
+    t.sent_late = count("sent_late");
     histogram* into[] = {&t.corrected, &t.uncorrected, &t.send_lateness};
     bool found[3] = {};
     for (const auto& e : log.entries)  // interval lines of one tag add up to the run's

@@ -349,6 +349,13 @@ TEST_CASE("fflight report: a log of another job, unit or writer is refused, sayi
     REQUIRE_THROWS_WITH(merge_runs({through_log(a_run(values, 1.0), 0), through_log(other, 0)}, {"a.hlog", "b.hlog"}),
                         Catch::Contains("b.hlog") && Catch::Contains("job"));
     hlog log = to_hlog({a_run(values, 1.0), 0});
+    log.fields["jobs"] = "12x";
+    REQUIRE_THROWS_WITH(from_hlog(log), Catch::Contains("'#[fflight jobs: 12x]' is not a count"));
+    log.fields["jobs"] = "100";
+    log.fields["seconds"] = "soon";
+    REQUIRE_THROWS_WITH(from_hlog(log), Catch::Contains("'#[fflight seconds: soon]' is not a number"));
+    log.fields["seconds"] = "1";
+    REQUIRE_NOTHROW(from_hlog(log));
     log.fields["unit"] = "us";
     REQUIRE_THROWS_WITH(from_hlog(log), Catch::Contains("'us'"));
     log.fields.clear();
