@@ -2,6 +2,7 @@
 # the tests can link them.
 find_package(assimp REQUIRED)
 find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
 
 add_library(fflight_client_lib STATIC
     arrival_schedule.cpp
@@ -14,6 +15,7 @@ add_library(fflight_client_lib STATIC
     default_scene.cpp
     demo_mesh.cpp
     file_io.cpp
+    hdr_log.cpp
     health_cmd.cpp
     histogram.cpp
     job_builder.cpp
@@ -27,6 +29,7 @@ add_library(fflight_client_lib STATIC
     progress.cpp
     rate_sweep.cpp
     reply_reader.cpp
+    report_cmd.cpp
     request_template.cpp
     server_limits.cpp
     verify_cmd.cpp
@@ -34,7 +37,7 @@ add_library(fflight_client_lib STATIC
 target_include_directories(fflight_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fflight_client_lib
     PUBLIC fflight_core Boost::headers
-    PRIVATE assimp::assimp PNG::PNG nlohmann_json::nlohmann_json fflight_warnings)
+    PRIVATE assimp::assimp PNG::PNG ZLIB::ZLIB nlohmann_json::nlohmann_json fflight_warnings)
 target_compile_definitions(fflight_client_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)
 
 add_executable(fflight main.cpp)

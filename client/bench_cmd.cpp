@@ -1,6 +1,10 @@
 // fflight bench: load on one server or many (load_generator), reported as
 // text or JSON (bench_report).
+#include <cerrno>
+#include <chrono>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <iostream>
 
 #include "bench_report.hpp"
@@ -12,6 +16,7 @@
 #include "plot.hpp"
 #include "progress.hpp"
 #include "rate_sweep.hpp"
+#include "report_cmd.hpp"
 #include "server_limits.hpp"
 
 namespace fflight::client {
@@ -127,6 +132,8 @@ int bench_command(int argc, char** argv) {
           "for a sweep, latency against throughput",
           ""},
          {"--json", "", "print the report as JSON", ""},
+         {"--hdr-out", "FILE",
+          "write the latency histograms as an HdrHistogram interval log (ns; fflight report merges them)", ""},
          {"--no-progress", "", "no live progress line (drawn on stderr only when it is a terminal, not with --json)",
           ""},
          token_file_option()});
@@ -217,12 +224,24 @@ int bench_command(int argc, char** argv) {
     const auto class_of = [&mix](std::uint64_t id) { return mix.class_of(id); };
     const bool live = progress_bar::stderr_is_terminal() && !cl.has("--json") && !cl.has("--no-progress");
     if (sweep) return run_sweep(*sweep, report, requests, class_of, thresholds, cl.has("--json"), live, plot);
+    std::ofstream hdr_out;  // opened before the run, so that a path it cannot write costs no run
+    if (cl.has("--hdr-out")) {
+        hdr_out.open(cl.get("--hdr-out"), std::ios::binary);
+        if (!hdr_out) throw std::runtime_error("cannot write " + cl.get("--hdr-out") + ": " + std::strerror(errno));
+    }
     load_generator load(report.settings, std::move(requests), class_of);
+    // The measurement's start, for fflight report's union of spans (a warm-up by requests not counted).
+    report.start_time = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count() +
+                        report.settings.warmup_s;
     report.t = load.run(live);
     // No answer in the measured time: no time to divide by (the report prints no rates).
     report.seconds = std::max(load.measured_seconds(), 0.0);
     report.cpu_cores = load.cpu_cores();
     report.verdict = judge(report.t, thresholds);
+    if (cl.has("--hdr-out")) {
+        write_hlog(hdr_out, to_hlog({report, report.start_time}));
+        if (!hdr_out.flush()) throw std::runtime_error("cannot write " + cl.get("--hdr-out"));
+    }
     if (cl.has("--json"))
         report.print_json();
     else

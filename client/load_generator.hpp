@@ -18,6 +18,7 @@
 // reopened within the timeout, is given up.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -30,6 +31,7 @@
 #include "arrival_schedule.hpp"
 #include "connection.hpp"
 #include "fflight/report_codec.hpp"
+#include "hdr_log.hpp"
 #include "histogram.hpp"
 #include "request_template.hpp"
 
@@ -77,6 +79,8 @@ struct tally {
     // By request template: the jobs add up to `jobs`; errors of no job (a connection that never
     // opened, an answer of no job or not fflight's) are in none.
     std::vector<class_tally> classes;
+    // Each interval's corrected and uncorrected latency, as HdrHistogram encodes them (--hdr-out).
+    std::vector<std::array<packed_histogram, 2>> interval_histograms;
 
     static constexpr std::chrono::milliseconds late_after{50};
     // Whether the open loop could not keep its rate: over 1% of its jobs sent late.

@@ -71,6 +71,10 @@ std::optional<sweep_plan> read_sweep(const command_line& cl) {
         if (cl.has(other))
             throw usage_error(std::string("bench: --rate-sweep and ") + other +
                               " exclude each other (the sweep sets each step's rate and --step-duration its length)");
+    if (cl.has("--hdr-out"))
+        throw usage_error(
+            "bench: --rate-sweep and --hdr-out exclude each other (a sweep's steps are separate runs; "
+            "--json gives each step's histograms)");
     sweep_plan p = parse_rate_sweep(cl.get("--rate-sweep"));
     p.step_seconds = std::chrono::duration<double>(cl.duration("--step-duration", true)).count();
     p.first_warmup_s = std::chrono::duration<double>(cl.duration("--warmup")).count();

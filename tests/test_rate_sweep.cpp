@@ -301,6 +301,7 @@ TEST_CASE("fflight bench --rate-sweep refuses bad values and the options it excl
              {{"--concurrency", "4"}, "--rate-sweep and --concurrency exclude each other"},
              {{"--warmup-requests", "4"}, "--rate-sweep and --warmup-requests exclude each other"},
              {{"--interval", "1"}, "--rate-sweep and --interval exclude each other"},
+             {{"--hdr-out", "x.hlog"}, "--rate-sweep and --hdr-out exclude each other"},
              {{"--step-duration", "0"}, "--step-duration: '0' is no time at all"},
              {{"--step-duration", "-1"}, "--step-duration"}}) {
         std::vector<std::string> args = sweep;
