@@ -51,7 +51,9 @@ std::vector<bench_class_summary> bench_report::class_summaries() const {
 }
 
 double bench_report::measured_vertices() const {
-    if (t.classes.size() != classes.size()) return static_cast<double>(t.jobs) * static_cast<double>(vertices);
+    // One job size (no mix, or a merged report, whose tally has no classes): every job is `vertices`.
+    if (classes.empty() || t.classes.size() != classes.size())
+        return static_cast<double>(t.jobs) * static_cast<double>(vertices);
     double n = 0;
     for (std::size_t k = 0; k < classes.size(); ++k)
         n += static_cast<double>(t.classes[k].jobs) * static_cast<double>(classes[k].vertices);
@@ -59,7 +61,7 @@ double bench_report::measured_vertices() const {
 }
 
 double bench_report::measured_vertex_lights() const {
-    if (t.classes.size() != classes.size())
+    if (classes.empty() || t.classes.size() != classes.size())
         return static_cast<double>(t.jobs) * static_cast<double>(vertices) * static_cast<double>(lights);
     double n = 0;
     for (std::size_t k = 0; k < classes.size(); ++k)

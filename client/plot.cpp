@@ -326,7 +326,11 @@ void write_run_plot(const std::string& path, const bench_report& r) {
     title += r.settings.open_loop
                  ? format(", open loop at %.6g jobs/s", r.settings.rate)
                  : format(", closed loop, concurrency %.0f", static_cast<double>(r.settings.connections));
-    title += ", " + std::to_string(r.vertices) + " vertices x " + std::to_string(r.lights) + " lights";
+    if (r.classes.size() > 1)
+        title += ", mixed jobs: " + std::to_string(r.classes.size()) + " classes, up to " + std::to_string(r.vertices) +
+                 " vertices x " + std::to_string(r.lights) + " lights";
+    else
+        title += ", " + std::to_string(r.vertices) + " vertices x " + std::to_string(r.lights) + " lights";
     write_figure(path, run_figure(title, r.t.intervals, r.t.corrected));
 }
 

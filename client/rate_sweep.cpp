@@ -161,12 +161,15 @@ std::string sweep_table(const sweep_result& r, const bench_report& base, const s
     char line[512];
     std::string servers;
     for (const auto& a : base.settings.servers) servers += (servers.empty() ? "" : ",") + a.to_string();
-    std::snprintf(line, sizeof line,
-                  "fflight bench: %s, rate sweep %s:%s:%s jobs/s (%s arrivals) over %zu connections, %s, %zu vertices "
-                  "x %zu lights, %.3g s a step\n",
-                  servers.c_str(), number(r.plan.from).c_str(), number(r.plan.to).c_str(), number(r.plan.step).c_str(),
-                  arrival_schedule::name(base.settings.arrival).c_str(), base.settings.connections,
-                  base.encoding.c_str(), base.vertices, base.lights, r.plan.step_seconds);
+    std::snprintf(
+        line, sizeof line,
+        "fflight bench: %s, rate sweep %s:%s:%s jobs/s (%s arrivals) over %zu connections, %s, %s%zu vertices "
+        "x %zu lights, %.3g s a step\n",
+        servers.c_str(), number(r.plan.from).c_str(), number(r.plan.to).c_str(), number(r.plan.step).c_str(),
+        arrival_schedule::name(base.settings.arrival).c_str(), base.settings.connections, base.encoding.c_str(),
+        base.classes.size() > 1 ? ("mixed jobs: " + std::to_string(base.classes.size()) + " classes, up to ").c_str()
+                                : "",
+        base.vertices, base.lights, r.plan.step_seconds);
     out += line;
     out += "  a step passes on: " + sweep_criterion(thresholds) + "\n";
     std::snprintf(line, sizeof line, "  %10s %10s %10s %10s %10s %10s %8s %6s  %s\n", "offered/s", "achieved/s",
@@ -224,28 +227,30 @@ std::string sweep_json(const sweep_result& r, const bench_report& base, const st
     for (const auto& a : base.settings.servers) servers.push_back(a.to_string());
     json limits = json::array();
     for (const auto& th : thresholds) limits.push_back({{"name", th.name()}, {"limit", th.limit}});
-    const json report = {{"mode", "sweep"},
-                         {"servers", servers},
-                         {"connections", base.settings.connections},
-                         {"arrival", arrival_schedule::name(base.settings.arrival)},
-                         {"encoding", base.encoding},
-                         {"format", base.format},
-                         {"vertices", base.vertices},
-                         {"lights", base.lights},
-                         {"sweep",
-                          {{"from", r.plan.from},
-                           {"to", r.plan.to},
-                           {"step", r.plan.step},
-                           {"step_seconds", r.plan.step_seconds},
-                           {"first_warmup_s", r.plan.first_warmup_s},
-                           {"warmup_s", r.plan.warmup_s}}},
-                         {"thresholds", limits},
-                         {"criterion", sweep_criterion(thresholds)},
-                         {"steps", steps},
-                         {"stopped_early", r.stopped_early},
-                         {"knee", knee},
-                         {"exit_status", r.exit_status},
-                         {"reasons", r.reasons}};
+    const json report = {
+        {"mode", "sweep"},
+        {"servers", servers},
+        {"connections", base.settings.connections},
+        {"arrival", arrival_schedule::name(base.settings.arrival)},
+        {"encoding", base.encoding},
+        {"format", base.format},
+        {"vertices", base.vertices},
+        {"lights", base.lights},
+        {"classes", base.classes.size() > 1 ? json(base.classes.size()) : json()},  // a mix: its number of classes
+        {"sweep",
+         {{"from", r.plan.from},
+          {"to", r.plan.to},
+          {"step", r.plan.step},
+          {"step_seconds", r.plan.step_seconds},
+          {"first_warmup_s", r.plan.first_warmup_s},
+          {"warmup_s", r.plan.warmup_s}}},
+        {"thresholds", limits},
+        {"criterion", sweep_criterion(thresholds)},
+        {"steps", steps},
+        {"stopped_early", r.stopped_early},
+        {"knee", knee},
+        {"exit_status", r.exit_status},
+        {"reasons", r.reasons}};
     return report.dump(2);
 }
 

@@ -73,6 +73,7 @@ hlog to_hlog(const logged_run& run) {
     f["format"] = r.format;
     f["vertices"] = std::to_string(r.vertices);
     f["lights"] = std::to_string(r.lights);
+    f["classes"] = std::to_string(std::max<std::size_t>(r.classes.size(), 1));  // a mix: its classes
     f["seconds"] = number(r.seconds);
     f["cpu_cores"] = number(r.cpu_cores);
     const tally& t = r.t;
@@ -107,6 +108,13 @@ hlog to_hlog(const logged_run& run) {
     return log;
 }
 
+// A run of mixed jobs keeps its per-class figures in no log: merged, its throughput in vertices
+// and its split by class would be made up.
+[[noreturn]] static void refuse_mix(const std::string& classes) {
+    throw std::runtime_error("a run of mixed jobs (" + classes +
+                             " classes of vertices x lights): fflight report merges runs of one job size");
+}
+
 logged_run from_hlog(const hlog& log) {
     const auto& f = log.fields;
     const auto field = [&](const std::string& key) -> const std::string& {
@@ -117,6 +125,7 @@ logged_run from_hlog(const hlog& log) {
     };
     if (field("unit") != "ns")
         throw std::runtime_error("its values are in '" + field("unit") + "', fflight's in nanoseconds (ns)");
+    if (const auto it = f.find("classes"); it != f.end() && it->second != "1") refuse_mix(it->second);
     const auto count = [&](const std::string& key) -> std::uint64_t {
         const std::string& v = field(key);
         std::size_t used = 0;
@@ -210,6 +219,8 @@ logged_run from_json(const std::string& text) {
             for (const auto& [code, n] : at.items()) out[code] = n.get<std::uint64_t>();
         return out;
     };
+    if (const auto it = j.find("classes"); it != j.end() && it->is_array() && it->size() > 1)
+        refuse_mix(std::to_string(it->size()));
     if (!j.contains("histograms") || !j["histograms"].contains("corrected") || !j["histograms"].contains("uncorrected"))
         throw std::runtime_error("a report without its histograms (an older fflight bench?)");
     logged_run run;

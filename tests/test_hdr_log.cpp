@@ -259,6 +259,10 @@ TEST_CASE("fflight report: two runs merged equal one run of all their jobs", "[c
     REQUIRE(s.latency_ms.p99 == w.latency_ms.p99);
     REQUIRE(s.latency_ms.max == w.latency_ms.max);
     REQUIRE(s.latency_ms.mean == Approx(w.latency_ms.mean));
+    // Its throughput in vertices is every job's (a merged tally has no classes of jobs).
+    REQUIRE(s.vertices_per_s > 0);
+    REQUIRE(s.vertices_per_s == Approx(w.vertices_per_s));
+    REQUIRE(s.vertex_lights_per_s == Approx(w.vertex_lights_per_s));
 
     // One after the other: their seconds add up; overlapping by one of two seconds: three.
     const auto seconds_of = [&](double start_b) {
@@ -358,6 +362,11 @@ TEST_CASE("fflight report: a log of another job, unit or writer is refused, sayi
     REQUIRE_NOTHROW(from_hlog(log));
     log.fields["unit"] = "us";
     REQUIRE_THROWS_WITH(from_hlog(log), Catch::Contains("'us'"));
+    log.fields["unit"] = "ns";
+    log.fields["classes"] = "2";  // a mixed run: no per-class figures in the log to merge
+    REQUIRE_THROWS_WITH(from_hlog(log), Catch::Contains("a run of mixed jobs (2 classes"));
+    REQUIRE_THROWS_WITH(from_json("{\"jobs\": 1, \"latency_ms\": {}, \"classes\": [{}, {}]}"),
+                        Catch::Contains("a run of mixed jobs (2 classes"));
     log.fields.clear();
     REQUIRE_THROWS_WITH(from_hlog(log), Catch::Contains("not a log of fflight bench --hdr-out"));
 }
