@@ -3,6 +3,7 @@
 #include "rate_sweep.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -265,6 +266,9 @@ int run_sweep(const sweep_plan& plan, const bench_report& base, const std::vecto
         step.settings.duration_s = plan.step_seconds;
         step.settings.warmup_s = k == 0 ? plan.first_warmup_s : plan.warmup_s;
         load_generator load(step.settings, requests, class_of);
+        // Each step's start, as a run's (its --json report merges with fflight report like one).
+        step.start_time = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count() +
+                          step.settings.warmup_s;
         step.t = load.run(live);
         step.seconds = std::max(load.measured_seconds(), 0.0);
         step.cpu_cores = load.cpu_cores();
