@@ -17,6 +17,7 @@ add_library(fflight_core STATIC
     src/compare.cpp
     src/random_scene.cpp
     src/dispatcher.cpp
+    src/dispatcher_schedule.cpp
     src/frame_reader.cpp
     src/geometry.cpp
     src/host_buffer.cpp

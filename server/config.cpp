@@ -215,8 +215,23 @@ std::vector<option> limit_options() {
             "--max-batch-vertices", "FFLIGHT_MAX_BATCH_VERTICES", "most vertices in one batched launch",
             [](auto& c) -> auto& { return c.dispatch.max_batch_vertices; }),
         count_option(
-            "--large-job-vertices", "FFLIGHT_LARGE_JOB_VERTICES", "jobs this big run alone",
+            "--large-job-vertices", "FFLIGHT_LARGE_JOB_VERTICES", "jobs this big run alone, in slices",
             [](auto& c) -> auto& { return c.dispatch.large_job_vertices; }),
+        count_option(
+            "--slice-vertices", "FFLIGHT_SLICE_VERTICES",
+            "a large job's slice: small jobs wait at most about one slice behind it",
+            [](auto& c) -> auto& { return c.dispatch.slice_vertices; }),
+        // Milliseconds, as the jobs' own deadline_ms; 0: no default deadline.
+        {"--default-deadline", "FFLIGHT_DEFAULT_DEADLINE", "MS", "the deadline_ms of jobs that name none (0: none)",
+         [](config& c, const std::string& v) {
+             const std::uint64_t ms = parse_size(v, "--default-deadline");
+             if (ms > static_cast<std::uint64_t>(max_deadline_ms)) {
+                 throw std::invalid_argument("--default-deadline: at most " + std::to_string(max_deadline_ms) +
+                                             " (milliseconds: an hour)");
+             }
+             c.default_deadline = std::chrono::milliseconds(ms);
+         },
+         [](const config& c) { return std::to_string(c.default_deadline.count()); }},
         // A count of microseconds, not a duration: a bare number here has always been microseconds.
         {"--max-queue-delay-us", "FFLIGHT_MAX_QUEUE_DELAY_US", "COUNT",
          "how long a small batch may wait to fill, microseconds",

@@ -53,6 +53,7 @@ struct config {
     std::size_t max_connections = 1024;
     std::size_t max_in_flight = 16;  // requests per connection
     dispatch_limits dispatch;
+    std::chrono::milliseconds default_deadline{0};  // of jobs without deadline_ms; 0: none
     // File descriptors kept back from --max-connections for OpenCL, the
     // listeners, metrics and refusals in progress.
     std::size_t descriptor_reserve = 64;

@@ -43,6 +43,10 @@ server_info make_info(const config& c, const compute_backend& backend) {
         {"max_batch_jobs", c.dispatch.max_batch_jobs},
         {"max_batch_vertices", c.dispatch.max_batch_vertices},
         {"large_job_vertices", c.dispatch.large_job_vertices},
+        {"slice_vertices", c.dispatch.slice_vertices},
+        {"priority_step_ms", milliseconds(c.dispatch.priority_step)},
+        {"default_deadline_ms", static_cast<std::uint64_t>(c.default_deadline.count())},
+        {"max_deadline_ms", static_cast<std::uint64_t>(max_deadline_ms)},
         {"max_queue_delay_us", static_cast<std::uint64_t>(c.dispatch.max_queue_delay.count())},
         {"read_timeout_ms", milliseconds(c.read_timeout)},
         {"idle_timeout_ms", milliseconds(c.idle_timeout)},
@@ -138,6 +142,7 @@ int main(int argc, char** argv) {
         const server_info info = make_info(c, b);
         dispatcher d(std::move(backend), c.dispatch);
         request_handler handler(d, c.decode, info);
+        if (c.default_deadline.count() != 0) handler.set_default_deadline(c.default_deadline);
         handler.set_state(service_state::ready);
         if (c.stdio) return run_stdio(handler, c);
         return run_tcp_server(handler, c);

@@ -162,6 +162,14 @@ void attach_metrics(metrics& m, request_handler& handler, gauge_source extra) {
              static_cast<double>(d.pending_vertices())},
             {"ready", "1 while the server takes jobs, 0 while it starts or drains.",
              handler.health().ready ? 1.0 : 0.0}};
+        const dispatch_counters c = d.counters();
+        g.push_back({"jobs_expired",
+                     "Jobs answered deadline_exceeded so far (not computed, or stopped between slices).",
+                     static_cast<double>(c.expired)});
+        g.push_back({"jobs_cancelled",
+                     "Jobs of closed connections dropped from the queue or stopped between slices so far.",
+                     static_cast<double>(c.cancelled)});
+        g.push_back({"slices", "Slices of large jobs run so far (--slice-vertices).", static_cast<double>(c.slices)});
         if (extra) {
             for (auto& e : extra()) g.push_back(std::move(e));
         }

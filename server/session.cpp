@@ -40,6 +40,10 @@ void record_response(metrics& m, const response& r, double seconds) {
     if (r.ok && r.op == op_kind::light) m.record_job(r.vertices, r.stats);
 }
 
+namespace {
+std::atomic<std::uint64_t> next_session_id{0};  // a session's id: its jobs' owner in the dispatcher
+}  // namespace
+
 session::session(tcp::socket socket, server_context& ctx)
     : socket_(std::move(socket)),
       ctx_(ctx),
@@ -48,7 +52,8 @@ session::session(tcp::socket socket, server_context& ctx)
       writer_(socket_, ctx, watchdog_, peer_),
       buffer_(ctx.cfg.receive_buffer_bytes, ctx.receiving),
       reader_(message_limits(ctx.cfg, ctx.handler)),
-      last_activity_(clock_type::now()) {
+      last_activity_(clock_type::now()),
+      id_(next_session_id.fetch_add(1) + 1) {
     boost::system::error_code ec;
     const auto remote = socket_.remote_endpoint(ec);
     peer_ = ec ? "?" : remote.address().to_string() + ":" + std::to_string(remote.port());
@@ -84,6 +89,11 @@ void session::close() {
 
 void session::close_now() {
     if (!drain_.close()) return;
+    // Nobody will read the answers: the queued jobs go, a running large job
+    // stops at its next slice.
+    if (const std::size_t n = ctx_.handler.jobs().cancel(id_); n != 0) {
+        log_debug("closing " + peer_ + ": " + std::to_string(n) + " job(s) cancelled");
+    }
     watchdog_.stop();
     writer_.wake();
     reader_wakeup_.cancel();
@@ -255,8 +265,19 @@ asio::awaitable<session::read_status> session::take(frame_reader::step s) {
 // A request decoded later, on the codec pool: read whole now, so a drain
 // begun before it is decoded does not refuse it.
 delivery session::handed_over(delivery::text holding) const {
-    return {holding,
-            ctx_.handler.state() == service_state::ready ? delivery::arrival::while_ready : delivery::arrival::now};
+    delivery d = read_now(holding);
+    d.received = ctx_.handler.state() == service_state::ready ? delivery::arrival::while_ready : delivery::arrival::now;
+    return d;
+}
+
+// A request read whole now, from this connection (its deadline runs from
+// now; its job is cancelled when the connection closes).
+delivery session::read_now(delivery::text holding) const {
+    delivery d;
+    d.holding = holding;
+    d.read_at = clock_type::now();
+    d.owner = id_;
+    return d;
 }
 
 void session::take_line(std::string_view line) {
@@ -268,7 +289,7 @@ void session::take_line(std::string_view line) {
                    [owned, line, reply = make_reply(wire_encoding::json, lease),
                     how = handed_over(delivery::text::padded), this] { ctx_.handler.handle_json(line, how, reply); });
     } else {
-        ctx_.handler.handle_json(line, {delivery::text::padded}, make_reply(wire_encoding::json));
+        ctx_.handler.handle_json(line, read_now(delivery::text::padded), make_reply(wire_encoding::json));
     }
 }
 
@@ -298,7 +319,8 @@ asio::awaitable<session::read_status> session::take_frame(binary_request_frame f
                    [owned, reply = make_reply(wire_encoding::binary, lease), how = handed_over(delivery::text::plain),
                     this] { ctx_.handler.handle_binary(owned->envelope, std::move(owned->mesh), reply, how); });
     } else {
-        ctx_.handler.handle_binary(f.envelope, std::move(f.mesh), make_reply(wire_encoding::binary, lease));
+        ctx_.handler.handle_binary(f.envelope, std::move(f.mesh), make_reply(wire_encoding::binary, lease),
+                                   read_now(delivery::text::plain));
     }
     message_done();
     co_return read_status::ok;

@@ -80,6 +80,7 @@ class session : public std::enable_shared_from_this<session> {
     void note(const frame_reader::step& s);
     void take_line(std::string_view line);
     delivery handed_over(delivery::text holding) const;
+    delivery read_now(delivery::text holding) const;
     boost::asio::awaitable<read_status> take_frame(binary_request_frame f);
     boost::asio::awaitable<read_status> refuse(frame_reader::step s);
     void message_done();
@@ -121,6 +122,7 @@ class session : public std::enable_shared_from_this<session> {
     enum class input_state { reading, peer_ended, done };
     input_state input_ = input_state::reading;
     session_drain drain_;
+    const std::uint64_t id_;  // the owner of its jobs in the dispatcher (cancel on close)
     // Finishing is done (see session_drain::finished).
     bool finished() const;
     bool closed() const { return drain_.closed(); }

@@ -53,9 +53,9 @@ function(fflight_test name)
 endfunction()
 
 fflight_test(test_reference test_reference.cpp)
-fflight_test(test_opencl test_opencl.cpp LIBS fflight_kernel_layout)
+fflight_test(test_opencl test_opencl.cpp test_opencl_slices.cpp LIBS fflight_kernel_layout)
 fflight_test(test_validation test_validation.cpp)
-fflight_test(test_codec_json test_codec_json.cpp)
+fflight_test(test_codec_json test_codec_json.cpp test_codec_schedule.cpp)
 fflight_test(test_codec_bulk test_codec_bulk.cpp)
 fflight_test(test_codec_binary test_codec_binary.cpp)
 # The tests' whole-record comparison (record_compare.hpp), which the codec's and the fuzz targets' use.
@@ -70,7 +70,7 @@ if(FFLIGHT_MESA_TESTS)
   pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
   fflight_test(test_mesa test_mesa.cpp LIBS PkgConfig::OSMESA)
 endif()
-fflight_test(test_server test_server.cpp LIBS fflight_test_server)
+fflight_test(test_server test_server.cpp test_server_schedule.cpp LIBS fflight_test_server)
 add_dependencies(test_server fflightd)
 # The hostile-input battery and the fault tests, against a real fflightd
 # (what they share in test_hostile_support.hpp).
@@ -83,11 +83,11 @@ fflight_test(test_client test_client.cpp test_bench_verdict.cpp test_arrival_sch
 add_dependencies(test_client fflightd fflight)
 # The options tables of both programs and the dispatcher, without a server.
 fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_lib)
-fflight_test(test_dispatcher test_dispatcher.cpp)
+fflight_test(test_dispatcher test_dispatcher.cpp test_scheduling.cpp)
 # The server's metrics text and stats snapshot, without a server.
 fflight_test(test_metrics test_metrics.cpp LIBS fflight_server_lib)
 # The request handler without a transport: ops, ids and errors of its answers.
-fflight_test(test_request_handler test_request_handler.cpp)
+fflight_test(test_request_handler test_request_handler.cpp test_handler_schedule.cpp)
 
 # Bugs found by fuzzing and the sanitizers, as tests (and the fuzz targets:
 # corpus replays here, libFuzzer binaries with FFLIGHT_FUZZ).

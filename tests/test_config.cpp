@@ -105,7 +105,9 @@ TEST_CASE("the defaults: the limits and timeouts in force without options", "[co
                                                       {"--listen", "127.0.0.1:7878"},
                                                       {"--metrics-listen", "off"},
                                                       {"--stdio", "off"},
-                                                      {"--max-queue-delay-us", "100"}};
+                                                      {"--max-queue-delay-us", "100"},
+                                                      {"--slice-vertices", "32768"},
+                                                      {"--default-deadline", "0"}};
     for (const auto& [flag, text] : shown) {
         INFO(flag);
         CHECK(config::value_of(c, flag) == text);
@@ -131,7 +133,8 @@ TEST_CASE("every option is set by its flag and by its variable, and the flag win
     // vector width is one of a few; --specialize is on by default.
     const std::map<std::string, samples> by_flag = {{"--max-receive-bytes", {"3G", "3G", "5G", "5G"}},
                                                     {"--vector-width", {"8", "8", "4", "4"}},
-                                                    {"--specialize", {"off", "off", "on", "on"}}};
+                                                    {"--specialize", {"off", "off", "on", "on"}},
+                                                    {"--default-deadline", {"3000", "3000", "250", "250"}}};
     const config defaults;
     for (const auto& o : config::describe()) {
         INFO(o.flag << " " << o.env);
@@ -283,4 +286,13 @@ TEST_CASE("--help lists every option with its variable and its default, and the 
         CHECK(end - from <= 120);
         from = end + 1;
     }
+}
+
+TEST_CASE("--default-deadline takes milliseconds, 0 for none, at most an hour", "[config]") {
+    clear_option_variables();
+    CHECK(parse({}).default_deadline.count() == 0);
+    CHECK(parse({"--default-deadline", "250"}).default_deadline == std::chrono::milliseconds(250));
+    CHECK(parse({"--default-deadline", "3600000"}).default_deadline == std::chrono::hours(1));
+    CHECK_THROWS_WITH(parse({"--default-deadline", "3600001"}), Catch::Contains("at most"));
+    CHECK_THROWS(parse({"--default-deadline", "soon"}));
 }

@@ -30,19 +30,20 @@ class fake_backend final : public compute_backend {
     const device_description& device(std::size_t index) const override { return devices_.at(index); }
     unsigned batch_key(const job& j) const override { return j.scene.output.format == color_format::unorm8 ? 1 : 0; }
 
-    void run(std::size_t, std::span<job* const> jobs, std::span<lit_colors* const> outputs) override {
+    using compute_backend::run;
+    void run(std::size_t, std::span<const work_item> items) override {
         std::unique_lock lock(mutex_);
         std::vector<std::size_t> sizes;
-        for (const job* j : jobs) sizes.push_back(j->mesh.vertex_count);
+        for (const work_item& w : items) sizes.push_back(w.count);
         batches_.push_back(sizes);
         ++running_;
         changed_.notify_all();
         changed_.wait(lock, [&] { return !held_; });
         --running_;
         if (fail_) throw std::runtime_error("the fake device failed");
-        for (std::size_t i = 0; i < jobs.size(); ++i) {
-            if (outputs[i]->format == color_format::float32)
-                outputs[i]->front.as<float>()[0] = static_cast<float>(jobs[i]->mesh.vertex_count);
+        for (const work_item& w : items) {
+            if (w.out->format == color_format::float32 && w.first == 0)
+                w.out->front.as<float>()[0] = static_cast<float>(w.j->mesh.vertex_count);
         }
     }
 
@@ -235,11 +236,13 @@ TEST_CASE("past --max-pending-vertices a job is busy, unless nothing else is pen
 }
 
 TEST_CASE("each device runs its own launch at the same time", "[dispatcher]") {
-    outcomes got;  // before the dispatcher: it outlives the worker threads that fill it
-    setup s(no_delay(), 2);
+    dispatch_limits l = no_delay();
+    l.max_batch_jobs = 1;  // one launch each (a large job's slices may run on either device)
+    outcomes got;          // before the dispatcher: it outlives the worker threads that fill it
+    setup s(l, 2);
     s.backend->hold();
     for (int i = 0; i < 2; ++i) {
-        REQUIRE(s.d->submit(make_job(70000), got.completion()) == dispatcher::admission::accepted);
+        REQUIRE(s.d->submit(make_job(700), got.completion()) == dispatcher::admission::accepted);
     }
     s.backend->wait_running(2);  // would wait forever with one worker
     s.backend->release();

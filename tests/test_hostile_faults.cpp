@@ -338,9 +338,8 @@ TEST_CASE("a job too big for memory is too_large, not a crash", "[faults]") {
             std::size_t device_count() const override { return 1; }
             const device_description& device(std::size_t) const override { return d; }
             unsigned batch_key(const job&) const override { return 0; }
-            void run(std::size_t, std::span<job* const>, std::span<lit_colors* const>) override {
-                throw std::bad_alloc();
-            }
+            using compute_backend::run;
+            void run(std::size_t, std::span<const work_item>) override { throw std::bad_alloc(); }
         };
         dispatcher d(std::make_unique<out_of_memory>());
         request_handler h(d, decode_limits{}, server_info{});

@@ -20,6 +20,8 @@ std::string_view to_string(error_code code) {
             return "internal";
         case error_code::unauthorized:
             return "unauthorized";
+        case error_code::deadline_exceeded:
+            return "deadline_exceeded";
     }
     return "internal";
 }

@@ -24,6 +24,8 @@ inline constexpr std::pair<std::string_view, color_material_mode> mode_names[] =
     {"ambient_and_diffuse", color_material_mode::ambient_and_diffuse}};
 inline constexpr std::pair<std::string_view, color_format> format_names[] = {{"float32", color_format::float32},
                                                                              {"unorm8", color_format::unorm8}};
+inline constexpr std::pair<std::string_view, job_priority> priority_names[] = {
+    {"high", job_priority::high}, {"normal", job_priority::normal}, {"low", job_priority::low}};
 inline constexpr std::pair<std::string_view, op_kind> op_names[] = {
     {"light", op_kind::light}, {"health", op_kind::health}, {"info", op_kind::info}, {"stats", op_kind::stats}};
 

@@ -1,6 +1,8 @@
 // The server's decoder: JSON requests and binary frames' envelopes and
 // section tables into typed requests. Field paths in errors follow the
 // request's structure: `lights[3].spot_cutoff`, `mesh.normals[7]`.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -93,6 +95,17 @@ void check_token(object o, op_kind op, const decode_limits& limits) {
     if (!limits.token->matches(given)) throw error(error_code::unauthorized, "token", "not the server's token");
 }
 
+// deadline_ms: a positive, finite number of milliseconds up to max_deadline_ms.
+std::chrono::microseconds read_deadline(element v) {
+    double ms = 0;
+    if (v.get_double().get(ms)) wrong_type("deadline_ms", "a number of milliseconds", v);
+    if (!std::isfinite(ms) || ms <= 0) fail("deadline_ms", "must be a positive number of milliseconds");
+    if (ms > static_cast<double>(max_deadline_ms)) {
+        fail("deadline_ms", "at most " + std::to_string(max_deadline_ms) + " (an hour)");
+    }
+    return std::chrono::microseconds(std::max<std::int64_t>(1, std::llround(ms * 1000.0)));
+}
+
 // The envelope of every request: id, op, token, the job's fields, and (JSON
 // only) the mesh; `binary_mesh` the vertex arrays when they were read apart
 // (a binary frame's sections, or json_bulk's arrays of a big JSON job).
@@ -113,7 +126,11 @@ request decode_request(element root, const decode_limits& limits, std::string& i
     std::string first_job_field;
     for (auto [key, v] : o) {
         if (key == "id" || key == "op" || key == "token") continue;
-        if (key == "mesh") {
+        if (key == "priority") {
+            r.priority = read_enum(v, "priority", priority_names);
+        } else if (key == "deadline_ms") {
+            r.deadline = read_deadline(v);
+        } else if (key == "mesh") {
             if (binary_mesh)
                 fail("mesh", "in a binary frame the vertex arrays travel as sections, not in the envelope");
             if (r.op == op_kind::light) j->mesh = read_mesh(v, limits);

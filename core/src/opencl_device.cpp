@@ -23,10 +23,12 @@ std::size_t chunks_of(std::size_t vertices, std::size_t width) { return (vertice
 
 }  // namespace
 
-// Where each job's chunks start, and what the batch needs.
+// Where each item's chunks start, and what the batch needs. Staged, the
+// items' chunks are side by side from chunk 0; in place (`single`), the
+// launch covers chunks [begin, chunks) of the item's own arrays.
 struct opencl_device::batch {
     std::vector<std::size_t> first_chunk;
-    std::size_t chunks = 0, vertices = 0, out_bpv = 0;
+    std::size_t begin = 0, chunks = 0, vertices = 0, out_bpv = 0;
     bool single = false, unorm8 = false, any_colors = false, any_back = false, any_secondary = false;
 };
 
@@ -74,41 +76,49 @@ cl_kernel opencl_device::kernel_for_batch(bool unorm8, program_cache& programs) 
     return kernel_for(use_exact ? exact : program_key{FFL_FEATURE_ALL, unorm8}, programs);
 }
 
-opencl_device::batch opencl_device::stage_records(std::span<job* const> jobs) {
+opencl_device::batch opencl_device::stage_records(std::span<const work_item> items) {
     const std::size_t W = settings_.width;
     batch b;
     records_.clear();
-    b.first_chunk.resize(jobs.size());
-    for (std::size_t j = 0; j < jobs.size(); ++j) {
-        records_.append(jobs[j]->scene);
-        b.first_chunk[j] = b.chunks;
-        b.chunks += chunks_of(jobs[j]->mesh.vertex_count, W);
+    b.first_chunk.resize(items.size());
+    for (std::size_t i = 0; i < items.size(); ++i) {
+        records_.append(items[i].j->scene);
+        b.first_chunk[i] = b.chunks;
+        b.chunks += chunks_of(items[i].count, W);
     }
     if (b.chunks == 0) return b;
+    // A lone item on chunk boundaries (its end may be the job's) is lit in
+    // place: the kernel writes whole chunks, and none of them is another's.
+    const work_item& lone = items.front();
+    const std::size_t end = lone.first + lone.count;
+    b.single = items.size() == 1 && lone.first % W == 0 && (end % W == 0 || end == lone.j->mesh.vertex_count);
+    if (b.single) {
+        b.begin = lone.first / W;
+        b.chunks = chunks_of(end, W);
+    }
     if (b.chunks > static_cast<std::size_t>(INT32_MAX)) throw std::runtime_error("batch too large for one launch");
     b.vertices = b.chunks * W;
-    b.single = jobs.size() == 1;
-    b.unorm8 = jobs.front()->scene.output.format == color_format::unorm8;
-    b.out_bpv = lit_colors::bytes_per_vertex(jobs.front()->scene.output.format);
-    for (job* j : jobs) {
-        b.any_colors |= j->mesh.has_colors;
-        b.any_back |= j->scene.has_back();
-        b.any_secondary |= j->scene.has_secondary();
+    b.unorm8 = lone.j->scene.output.format == color_format::unorm8;
+    b.out_bpv = lit_colors::bytes_per_vertex(lone.j->scene.output.format);
+    for (const work_item& w : items) {
+        b.any_colors |= w.j->mesh.has_colors;
+        b.any_back |= w.j->scene.has_back();
+        b.any_secondary |= w.j->scene.has_secondary();
     }
     return b;
 }
 
-// The chunk table (one job index per chunk of W vertices) and the records.
-void opencl_device::stage_tables(std::span<job* const> jobs, const batch& b) {
+// The chunk table (one item index per chunk of W vertices) and the records.
+void opencl_device::stage_tables(std::span<const work_item> items, const batch& b) {
     if (b.single) {
         if (zeros_table_.size() < b.chunks * sizeof(int))
             zeros_table_ = host_buffer::zeroed(b.chunks * sizeof(int) * 2);
     } else {
         reserve(chunk_table_, b.chunks * sizeof(int));
         int* table = chunk_table_.as<int>();
-        for (std::size_t j = 0; j < jobs.size(); ++j) {
-            const std::size_t n = chunks_of(jobs[j]->mesh.vertex_count, settings_.width);
-            std::fill_n(table + b.first_chunk[j], n, static_cast<int>(j));
+        for (std::size_t i = 0; i < items.size(); ++i) {
+            const std::size_t n = chunks_of(items[i].count, settings_.width);
+            std::fill_n(table + b.first_chunk[i], n, static_cast<int>(i));
         }
     }
     reserve(job_table_, records_.jobs.size() * sizeof(glm::vec4));
@@ -120,16 +130,25 @@ void opencl_device::stage_tables(std::span<job* const> jobs, const batch& b) {
     }
 }
 
-// Vertex data and outputs: the job's own arrays when alone, else staged side by side.
-opencl_device::staged opencl_device::stage_vertices(std::span<job* const> jobs, std::span<lit_colors* const> outputs,
-                                                    const batch& b) {
+namespace {
+
+// `count` vertices of `components` floats from `from`, then zeros up to `padded`.
+void stage_array(float* to, const float* from, std::size_t count, std::size_t padded, std::size_t components) {
+    std::memcpy(to, from, count * components * sizeof(float));
+    std::fill(to + count * components, to + padded * components, 0.0f);
+}
+
+}  // namespace
+
+// Vertex data and outputs: the job's own arrays in place, else staged side by side.
+opencl_device::staged opencl_device::stage_vertices(std::span<const work_item> items, const batch& b) {
     staged s;
     if (b.single) {
-        job* j = jobs.front();
+        job* j = items.front().j;
         s.positions = j->mesh.position_data();
         s.normals = j->mesh.normal_data();
         if (b.any_colors) s.colors = j->mesh.color_data();
-        const auto outs = output_buffers(*outputs.front());
+        const auto outs = output_buffers(*items.front().out);
         for (int k = 0; k < FFL_ARG_OUTPUTS; ++k) s.out[k] = outs[k]->empty() ? nullptr : outs[k]->data();
         return s;
     }
@@ -142,14 +161,15 @@ opencl_device::staged opencl_device::stage_vertices(std::span<job* const> jobs, 
         reserve(in_colors_, b.vertices * 4 * sizeof(float));
         s.colors = in_colors_.as<float>();
     }
-    for (std::size_t j = 0; j < jobs.size(); ++j) {
-        const mesh& m = jobs[j]->mesh;
-        const std::size_t at = b.first_chunk[j] * W;
-        const std::size_t n = chunks_of(m.vertex_count, W) * W;  // within the mesh's zero padding
-        if (n == 0) continue;  // a mesh of no vertices has no buffers: memcpy from null is undefined
-        std::memcpy(s.positions + 3 * at, m.position_data(), n * 3 * sizeof(float));
-        std::memcpy(s.normals + 3 * at, m.normal_data(), n * 3 * sizeof(float));
-        if (m.has_colors) std::memcpy(s.colors + 4 * at, m.color_data(), n * 4 * sizeof(float));
+    for (std::size_t i = 0; i < items.size(); ++i) {
+        const work_item& w = items[i];
+        const mesh& m = w.j->mesh;
+        const std::size_t at = b.first_chunk[i] * W;
+        const std::size_t n = chunks_of(w.count, W) * W;
+        if (w.count == 0) continue;  // a mesh of no vertices has no buffers: memcpy from null is undefined
+        stage_array(s.positions + 3 * at, m.position_data() + 3 * w.first, w.count, n, 3);
+        stage_array(s.normals + 3 * at, m.normal_data() + 3 * w.first, w.count, n, 3);
+        if (m.has_colors) stage_array(s.colors + 4 * at, m.color_data() + 4 * w.first, w.count, n, 4);
     }
     const bool wanted[FFL_ARG_OUTPUTS] = {true, b.any_back, b.any_secondary, b.any_back && b.any_secondary};
     for (int k = 0; k < FFL_ARG_OUTPUTS; ++k) {
@@ -213,12 +233,15 @@ void opencl_device::wrap_buffers(const batch& b, staged& s) {
 // host pointers). Not blocking: the in-order queue runs the maps after the
 // kernel, and the one clFinish waits for all of it (a blocking map would put
 // this thread to sleep and wake it once more per launch).
-void opencl_device::enqueue(cl_kernel kernel, const kernel_arguments& args, const std::byte* const* out,
-                            std::size_t out_bytes) {
+void opencl_device::enqueue(cl_kernel kernel, const kernel_arguments& args, std::size_t first_chunk,
+                            const std::byte* const* out, std::size_t out_bytes) {
     args.bind(kernel);
     const std::size_t local = settings_.work_group;
-    const std::size_t global = (static_cast<std::size_t>(args.chunk_count) + local - 1) / local * local;
-    cl::check(clEnqueueNDRangeKernel(queue_.get(), kernel, 1, nullptr, &global, &local, 0, nullptr, nullptr),
+    const std::size_t chunks = static_cast<std::size_t>(args.chunk_count) - first_chunk;
+    const std::size_t global = (chunks + local - 1) / local * local;
+    // The global offset starts the launch at the slice's first chunk (the
+    // kernel's chunk index is get_global_id: offset included).
+    cl::check(clEnqueueNDRangeKernel(queue_.get(), kernel, 1, &first_chunk, &global, &local, 0, nullptr, nullptr),
               "clEnqueueNDRangeKernel");
     for (int k = 0; k < FFL_ARG_OUTPUTS; ++k) {
         if (out[k] == nullptr) continue;
@@ -232,21 +255,22 @@ void opencl_device::enqueue(cl_kernel kernel, const kernel_arguments& args, cons
     cl::check(clFinish(queue_.get()), "clFinish");
 }
 
-void opencl_device::run(std::span<job* const> jobs, std::span<lit_colors* const> outputs, program_cache& programs) {
+void opencl_device::run(std::span<const work_item> items, program_cache& programs) {
     std::lock_guard lock(mutex_);
-    const batch b = stage_records(jobs);
+    const batch b = stage_records(items);
     if (b.chunks == 0) return;
-    stage_tables(jobs, b);
-    staged s = stage_vertices(jobs, outputs, b);
+    stage_tables(items, b);
+    staged s = stage_vertices(items, b);
     wrap_buffers(b, s);
-    enqueue(kernel_for_batch(b.unorm8, programs), s.args, s.out, b.vertices * b.out_bpv);
+    enqueue(kernel_for_batch(b.unorm8, programs), s.args, b.begin, s.out, b.vertices * b.out_bpv);
     if (b.single) return;
-    for (std::size_t j = 0; j < jobs.size(); ++j) {  // a batch's outputs from the staging memory
-        const auto dst = output_buffers(*outputs[j]);
-        const std::size_t at = b.first_chunk[j] * settings_.width * b.out_bpv;
-        const std::size_t bytes = jobs[j]->mesh.vertex_count * b.out_bpv;
+    for (std::size_t i = 0; i < items.size(); ++i) {  // a batch's outputs from the staging memory
+        const work_item& w = items[i];
+        const auto dst = output_buffers(*w.out);
+        const std::size_t at = b.first_chunk[i] * settings_.width * b.out_bpv;
+        const std::size_t bytes = w.count * b.out_bpv;
         for (int k = 0; k < FFL_ARG_OUTPUTS; ++k) {
-            if (!dst[k]->empty() && bytes != 0) std::memcpy(dst[k]->data(), s.out[k] + at, bytes);
+            if (!dst[k]->empty() && bytes != 0) std::memcpy(dst[k]->data() + w.first * b.out_bpv, s.out[k] + at, bytes);
         }
     }
 }

@@ -30,9 +30,11 @@ class opencl_device {
 
     const device_description& info() const { return info_; }
 
-    // Lights `jobs` (one output format) into `outputs` in one launch.
-    // Thread-safe; the dispatcher never contends it.
-    void run(std::span<job* const> jobs, std::span<lit_colors* const> outputs, program_cache& programs);
+    // Lights `items` (one output format) in one launch: a lone item on
+    // vector-width boundaries (a whole job, or a slice of a large one) in
+    // its job's own arrays, others staged side by side. Thread-safe; the
+    // dispatcher never contends it.
+    void run(std::span<const work_item> items, program_cache& programs);
 
     // Seconds per launch of the kernel alone for `j` on its own variant,
     // over `launches` launches; see opencl_engine::benchmark_kernel.
@@ -45,11 +47,12 @@ class opencl_device {
     cl_kernel kernel_for(program_key key, program_cache& programs);
     // The batch's variant once built, the generic one until then.
     cl_kernel kernel_for_batch(bool unorm8, program_cache& programs);
-    batch stage_records(std::span<job* const> jobs);
-    void stage_tables(std::span<job* const> jobs, const batch& b);
-    staged stage_vertices(std::span<job* const> jobs, std::span<lit_colors* const> outputs, const batch& b);
+    batch stage_records(std::span<const work_item> items);
+    void stage_tables(std::span<const work_item> items, const batch& b);
+    staged stage_vertices(std::span<const work_item> items, const batch& b);
     void wrap_buffers(const batch& b, staged& s);
-    void enqueue(cl_kernel kernel, const kernel_arguments& args, const std::byte* const* out, std::size_t out_bytes);
+    void enqueue(cl_kernel kernel, const kernel_arguments& args, std::size_t first_chunk, const std::byte* const* out,
+                 std::size_t out_bytes);
     cl::handle<cl_mem> create_buffer(void* host, std::size_t bytes, cl_mem_flags flags) const;
 
     cl_context context_;

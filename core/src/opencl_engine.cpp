@@ -52,8 +52,8 @@ unsigned opencl_engine::batch_key(const job& j) const {
     return j.scene.output.format == color_format::unorm8 ? 1u : 0u;
 }
 
-void opencl_engine::run(std::size_t device, std::span<job* const> jobs, std::span<lit_colors* const> outputs) {
-    devices_.at(device)->run(jobs, outputs, *programs_);
+void opencl_engine::run(std::size_t device, std::span<const work_item> items) {
+    devices_.at(device)->run(items, *programs_);
 }
 
 double opencl_engine::benchmark_kernel(std::size_t device, job& j, lit_colors& out, int launches, bool copy) {

@@ -251,13 +251,18 @@ bool is_ill_conditioned(const scene& s, const eye_space& eye, const glm::vec3& p
 }  // namespace
 
 void reference_light(const job& j, lit_colors& out, std::vector<std::uint8_t>* ill_conditioned) {
+    if (ill_conditioned) ill_conditioned->assign(j.mesh.vertex_count, 0);
+    reference_light_range(j, out, 0, j.mesh.vertex_count, ill_conditioned);
+}
+
+void reference_light_range(const job& j, lit_colors& out, std::size_t first, std::size_t count,
+                           std::vector<std::uint8_t>* ill_conditioned) {
     const scene& s = j.scene;
     const eye_space eye = make_eye_space(s);
     const float* P = j.mesh.position_data();
     const float* N = j.mesh.normal_data();
     const float* C = j.mesh.color_data();
-    if (ill_conditioned) ill_conditioned->assign(j.mesh.vertex_count, 0);
-    for (std::size_t v = 0; v < j.mesh.vertex_count; ++v) {
+    for (std::size_t v = first; v < first + count; ++v) {
         const glm::vec3 position(P[3 * v], P[3 * v + 1], P[3 * v + 2]);
         const glm::vec3 normal(N[3 * v], N[3 * v + 1], N[3 * v + 2]);
         const glm::vec4 color = C ? glm::vec4(C[4 * v], C[4 * v + 1], C[4 * v + 2], C[4 * v + 3]) : glm::vec4(1.0f);

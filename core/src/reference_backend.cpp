@@ -10,8 +10,8 @@ reference_backend::reference_backend(std::size_t threads) {
     }
 }
 
-void reference_backend::run(std::size_t, std::span<job* const> jobs, std::span<lit_colors* const> outputs) {
-    for (std::size_t i = 0; i < jobs.size(); ++i) reference_light(*jobs[i], *outputs[i]);
+void reference_backend::run(std::size_t, std::span<const work_item> items) {
+    for (const work_item& w : items) reference_light_range(*w.j, *w.out, w.first, w.count);
 }
 
 }  // namespace fflight

@@ -17,6 +17,7 @@ health_status request_handler::health() const {
 }
 
 void request_handler::handle_json(std::string_view text, delivery how, reply done) {
+    const auto start = std::chrono::steady_clock::now();
     std::string id = "null";
     op_kind op = op_kind::unknown;
     request r;
@@ -30,10 +31,13 @@ void request_handler::handle_json(std::string_view text, delivery how, reply don
         return;
     }
     r.received_while_ready = how.received == delivery::arrival::while_ready;
+    r.received = how.read_at.value_or(start);
+    r.owner = how.owner;
     handle(std::move(r), std::move(done));
 }
 
 void request_handler::handle_binary(std::string_view envelope, mesh m, reply done, delivery how) {
+    const auto start = std::chrono::steady_clock::now();
     std::string id = "null";
     op_kind op = op_kind::unknown;
     request r;
@@ -47,6 +51,8 @@ void request_handler::handle_binary(std::string_view envelope, mesh m, reply don
         return;
     }
     r.received_while_ready = how.received == delivery::arrival::while_ready;
+    r.received = how.read_at.value_or(start);
+    r.owner = how.owner;
     handle(std::move(r), std::move(done));
 }
 
@@ -85,33 +91,45 @@ void request_handler::run_light(request&& r, reply done) {
     }
     auto reply_ptr = std::make_shared<reply>(std::move(done));
     const std::string id = r.id;
-    const auto admitted = dispatcher_.submit(std::move(r.job), [id, reply_ptr](job_outcome&& o) {
-        if (o.error) {
-            std::string what = "the computation failed";
-            try {
-                std::rethrow_exception(o.error);
-            } catch (const std::bad_alloc&) {
-                // Its colors or the device buffers did not fit: the job, not the server, is at fault.
-                (*reply_ptr)(response::failure(
-                    id, op_kind::light,
-                    error(error_code::too_large, "", "out of memory for this job: split it into smaller jobs")));
+    submit_options options;
+    options.priority = r.priority;
+    options.deadline = r.deadline ? r.deadline : default_deadline_;
+    options.received = r.received;
+    options.owner = r.owner;
+    const auto admitted = dispatcher_.submit(
+        std::move(r.job),
+        [id, reply_ptr](job_outcome&& o) {
+            if (o.error) {
+                std::string what = "the computation failed";
+                try {
+                    std::rethrow_exception(o.error);
+                } catch (const std::bad_alloc&) {
+                    // Its colors or the device buffers did not fit: the job, not the server, is at fault.
+                    (*reply_ptr)(response::failure(
+                        id, op_kind::light,
+                        error(error_code::too_large, "", "out of memory for this job: split it into smaller jobs")));
+                    return;
+                } catch (const error& e) {
+                    // The dispatcher's own answers: deadline_exceeded, or cancelled.
+                    (*reply_ptr)(response::failure(id, op_kind::light, e));
+                    return;
+                } catch (const std::exception& e) {
+                    what += ": ";
+                    what += e.what();
+                } catch (...) {
+                }
+                (*reply_ptr)(response::failure(id, op_kind::light, error(error_code::internal, "", what)));
                 return;
-            } catch (const std::exception& e) {
-                what += ": ";
-                what += e.what();
-            } catch (...) {
             }
-            (*reply_ptr)(response::failure(id, op_kind::light, error(error_code::internal, "", what)));
-            return;
-        }
-        response out;
-        out.id = id;
-        out.op = op_kind::light;
-        out.vertices = o.colors.vertex_count;
-        out.colors = std::move(o.colors);
-        out.stats = std::move(o.stats);
-        (*reply_ptr)(std::move(out));
-    });
+            response out;
+            out.id = id;
+            out.op = op_kind::light;
+            out.vertices = o.colors.vertex_count;
+            out.colors = std::move(o.colors);
+            out.stats = std::move(o.stats);
+            (*reply_ptr)(std::move(out));
+        },
+        options);
     if (admitted == fflight::dispatcher::admission::busy) {
         (*reply_ptr)(response::failure(
             id, op_kind::light,

@@ -11,21 +11,22 @@
 namespace fflight {
 
 enum class error_code {
-    parse_error,       // the bytes are not a well-formed message
-    invalid_argument,  // a well-formed message with a field that breaks a rule
-    too_large,         // over a size limit (message bytes, vertices, lights)
-    busy,              // the queue is full: retry later
-    unavailable,       // the server is shutting down or not ready
-    internal,          // a fault of ours
-    unauthorized,      // the server wants a token and the request has none or a wrong one
+    parse_error,        // the bytes are not a well-formed message
+    invalid_argument,   // a well-formed message with a field that breaks a rule
+    too_large,          // over a size limit (message bytes, vertices, lights)
+    busy,               // the queue is full: retry later
+    unavailable,        // the server is shutting down or not ready
+    internal,           // a fault of ours
+    unauthorized,       // the server wants a token and the request has none or a wrong one
+    deadline_exceeded,  // the job's deadline_ms passed before its compute could start (or between its slices)
 };
 
 // Every code, for those that count or read them (metrics, the client's
 // decoder): a new code goes in the enum, here, and in to_string (a switch
 // the compiler checks).
 inline constexpr error_code all_error_codes[] = {
-    error_code::parse_error, error_code::invalid_argument, error_code::too_large,   error_code::busy,
-    error_code::unavailable, error_code::internal,         error_code::unauthorized};
+    error_code::parse_error, error_code::invalid_argument, error_code::too_large,    error_code::busy,
+    error_code::unavailable, error_code::internal,         error_code::unauthorized, error_code::deadline_exceeded};
 inline constexpr std::size_t error_code_count = sizeof all_error_codes / sizeof all_error_codes[0];
 static_assert(
     [] {

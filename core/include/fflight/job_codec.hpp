@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
@@ -29,6 +30,9 @@ struct decode_limits {
     std::size_t max_lights = 4096;
     std::shared_ptr<const access_token> token;  // none: no token required
 };
+
+// The largest deadline_ms a job may ask for (an hour): beyond, invalid_argument.
+inline constexpr std::int64_t max_deadline_ms = 3'600'000;
 
 // Bytes simdjson may read past the end of a text given as `padded`.
 inline constexpr std::size_t json_padding = 64;

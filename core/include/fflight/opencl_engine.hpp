@@ -27,7 +27,8 @@ class opencl_engine final : public compute_backend {
     std::size_t device_count() const override { return devices_.size(); }
     const device_description& device(std::size_t index) const override;
     unsigned batch_key(const job& j) const override;
-    void run(std::size_t device, std::span<job* const> jobs, std::span<lit_colors* const> outputs) override;
+    using compute_backend::run;
+    void run(std::size_t device, std::span<const work_item> items) override;
     // Starts the background builds deferred by opencl_options::defer_builds.
     void ready() override;
 

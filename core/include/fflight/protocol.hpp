@@ -3,6 +3,7 @@
 // about sockets or JSON text.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -33,9 +34,17 @@ struct request {
     std::string id = "null";  // the request's id as JSON text, echoed verbatim
     op_kind op = op_kind::light;
     std::unique_ptr<fflight::job> job;  // op light only
+    // How the job is scheduled (JOB-FORMAT.md "Scheduling a job"): op light only.
+    job_priority priority = job_priority::normal;
+    std::optional<std::chrono::microseconds> deadline;  // deadline_ms
     // Read whole while the server was ready: a drain that began since
     // (SIGTERM) still runs it.
     bool received_while_ready = false;
+    // When the transport read it (the deadline's origin; the handler's
+    // start when unset) and who sent it (a connection: its jobs are
+    // cancelled when it closes; 0: no one in particular).
+    std::optional<std::chrono::steady_clock::time_point> received;
+    std::uint64_t owner = 0;
 };
 
 struct health_status {

@@ -43,6 +43,11 @@ vertex_colors reference_light_vertex(const scene& s, const glm::vec3& position, 
 // unit in the last place of float32 (where the halfway vector nearly
 // cancels, say). Comparisons skip and count them.
 void reference_light(const job& j, lit_colors& out, std::vector<std::uint8_t>* ill_conditioned = nullptr);
+// Lights vertices [first, first + count) of `j` into the same vertices of
+// `out` (allocated for the whole job); `ill_conditioned`, when given, must
+// hold j.mesh.vertex_count entries.
+void reference_light_range(const job& j, lit_colors& out, std::size_t first, std::size_t count,
+                           std::vector<std::uint8_t>* ill_conditioned = nullptr);
 
 inline constexpr float discontinuity_margin = 1e-5f;
 inline constexpr float conditioning_limit = 2e-6f;

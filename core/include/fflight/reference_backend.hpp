@@ -14,7 +14,8 @@ class reference_backend final : public compute_backend {
     std::size_t device_count() const override { return devices_.size(); }
     const device_description& device(std::size_t index) const override { return devices_.at(index); }
     unsigned batch_key(const job&) const override { return 0; }
-    void run(std::size_t device, std::span<job* const> jobs, std::span<lit_colors* const> outputs) override;
+    using compute_backend::run;
+    void run(std::size_t device, std::span<const work_item> items) override;
 
   private:
     std::vector<device_description> devices_;

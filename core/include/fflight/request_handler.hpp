@@ -5,7 +5,10 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
+#include <cstdint>
 #include <functional>
+#include <optional>
 #include <string_view>
 
 #include "fflight/dispatcher.hpp"
@@ -27,6 +30,11 @@ struct delivery {
 
     text holding = text::plain;
     arrival received = arrival::now;
+    // When the transport read the request (a job's deadline runs from
+    // there; from the handler's call when unset), and who sent it (see
+    // request::owner).
+    std::optional<std::chrono::steady_clock::time_point> read_at{};
+    std::uint64_t owner = 0;
 };
 
 class request_handler {
@@ -50,6 +58,9 @@ class request_handler {
     service_state state() const { return state_.load(); }
     health_status health() const;
     void set_stats_source(std::function<stats_snapshot()> source) { stats_source_ = std::move(source); }
+    // The deadline of jobs that name none (--default-deadline); none: no deadline.
+    void set_default_deadline(std::optional<std::chrono::microseconds> d) { default_deadline_ = d; }
+    std::optional<std::chrono::microseconds> default_deadline() const { return default_deadline_; }
 
     const decode_limits& limits() const { return limits_; }
     const server_info& info() const { return info_; }
@@ -63,6 +74,7 @@ class request_handler {
     server_info info_;
     std::atomic<service_state> state_{service_state::starting};
     std::function<stats_snapshot()> stats_source_;
+    std::optional<std::chrono::microseconds> default_deadline_;
 };
 
 }  // namespace fflight
