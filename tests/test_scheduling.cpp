@@ -133,7 +133,9 @@ dispatch_limits limits(std::size_t large, std::size_t slice) {
     return l;
 }
 
+// The outcome's error code; internal when it has none (or another exception).
 error_code code_of(const job_outcome& o) {
+    if (!o.error) return error_code::internal;
     try {
         std::rethrow_exception(o.error);
     } catch (const error& e) {
@@ -144,6 +146,7 @@ error_code code_of(const job_outcome& o) {
 }
 
 std::string message_of(const job_outcome& o) {
+    if (!o.error) return "(no error)";
     try {
         std::rethrow_exception(o.error);
     } catch (const std::exception& e) {
