@@ -51,9 +51,14 @@ TEST_CASE("a job whose deadline_ms passes behind a heavy job is answered deadlin
     server_process s = server_process::start({"--slice-vertices", "1000000", "--offload-vertices", "1000000"});
     connection c = s.connect();
     const job heavy = benchmark_job(200000, 64);
-    c.send(encode_binary_request("1", heavy), io_timeout);
-    c.send(tiny_job("2", "\"deadline_ms\":1"), io_timeout);
-    c.send(tiny_job("3", "\"deadline_ms\":3600000,\"priority\":\"high\""), io_timeout);
+    // In one write: a client descheduled between two sends could see the
+    // heavy job done before the tiny one arrives.
+    const binary_message m = encode_binary_request("1", heavy);
+    std::string bytes = m.head;
+    for (const auto section : m.sections) bytes.append(reinterpret_cast<const char*>(section.data()), section.size());
+    bytes += tiny_job("2", "\"deadline_ms\":1");
+    bytes += tiny_job("3", "\"deadline_ms\":3600000,\"priority\":\"low\"");  // a high one would take 2 along
+    c.send(bytes, io_timeout);
     int expired = 0, ok = 0;
     for (int k = 0; k < 3; ++k) {
         const response r = c.receive(io_timeout);
