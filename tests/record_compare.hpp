@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -132,6 +133,22 @@ struct is_unique_ptr : std::false_type {};
 template <class T, class D>
 struct is_unique_ptr<std::unique_ptr<T, D>> : std::true_type {};
 
+// std::chrono's durations and time points: compared by their tick counts.
+template <class T>
+struct is_chrono : std::false_type {};
+template <class R, class P>
+struct is_chrono<std::chrono::duration<R, P>> : std::true_type {};
+template <class C, class D>
+struct is_chrono<std::chrono::time_point<C, D>> : std::true_type {};
+
+template <class T>
+auto ticks(const T& t) {
+    if constexpr (requires { t.time_since_epoch(); })
+        return t.time_since_epoch().count();
+    else
+        return t.count();
+}
+
 // std::vector, std::array, std::span: compared element by element.
 template <class T>
 concept sequence = requires(const T& t) {
@@ -235,6 +252,8 @@ bool same(const T& a, const T& b, std::string& path, std::string& out) {
                       out);
     } else if constexpr (std::is_integral_v<T>) {
         return a == b || differ(path, std::to_string(a) + " vs " + std::to_string(b), out);
+    } else if constexpr (is_chrono<T>::value) {
+        return a == b || differ(path, std::to_string(ticks(a)) + " vs " + std::to_string(ticks(b)) + " ticks", out);
     } else if constexpr (std::is_same_v<T, std::string>) {
         return a == b || differ(path, "\"" + a + "\" vs \"" + b + "\"", out);
     } else if constexpr (is_glm_vec<T>::value || is_glm_mat<T>::value) {

@@ -67,6 +67,11 @@ class planter {
             ++x;
             plant(path);
             --x;
+        } else if constexpr (record_compare::detail::is_chrono<T>::value) {
+            const T saved = x;
+            x += typename T::duration(1);
+            plant(path);
+            x = saved;
         } else if constexpr (std::is_same_v<T, std::string>) {
             x += "!";
             plant(path);
