@@ -12,70 +12,13 @@
 #include <vector>
 
 #include "fflight/dispatcher.hpp"
+#include "held_backend.hpp"
 
 using namespace fflight;
 
 namespace {
 
-// A backend whose launches write each job's vertex count as its first
-// color, are recorded (the vertex counts of each batch), and wait while
-// held.
-class fake_backend final : public compute_backend {
-  public:
-    explicit fake_backend(std::size_t devices = 1) {
-        for (std::size_t d = 0; d < devices; ++d) devices_.push_back({"fake", "fake:" + std::to_string(d), 1, 1});
-    }
-
-    std::size_t device_count() const override { return devices_.size(); }
-    const device_description& device(std::size_t index) const override { return devices_.at(index); }
-    unsigned batch_key(const job& j) const override { return j.scene.output.format == color_format::unorm8 ? 1 : 0; }
-
-    using compute_backend::run;
-    void run(std::size_t, std::span<const work_item> items) override {
-        std::unique_lock lock(mutex_);
-        std::vector<std::size_t> sizes;
-        for (const work_item& w : items) sizes.push_back(w.count);
-        batches_.push_back(sizes);
-        ++running_;
-        changed_.notify_all();
-        changed_.wait(lock, [&] { return !held_; });
-        --running_;
-        if (fail_) throw std::runtime_error("the fake device failed");
-        for (const work_item& w : items) {
-            if (w.out->format == color_format::float32 && w.first == 0)
-                w.out->front.as<float>()[0] = static_cast<float>(w.j->mesh.vertex_count);
-        }
-    }
-
-    void hold() {
-        std::lock_guard lock(mutex_);
-        held_ = true;
-    }
-    void release() {
-        std::lock_guard lock(mutex_);
-        held_ = false;
-        changed_.notify_all();
-    }
-    void fail() { fail_ = true; }
-    // Waits until `n` launches are running at once (held).
-    void wait_running(std::size_t n) {
-        std::unique_lock lock(mutex_);
-        changed_.wait(lock, [&] { return running_ >= n; });
-    }
-    std::vector<std::vector<std::size_t>> batches() {
-        std::lock_guard lock(mutex_);
-        return batches_;
-    }
-
-  private:
-    std::vector<device_description> devices_;
-    std::mutex mutex_;
-    std::condition_variable changed_;
-    bool held_ = false;
-    std::atomic<bool> fail_{false};
-    std::size_t running_ = 0;
-    std::vector<std::vector<std::size_t>> batches_;
-};
+using test::held_backend;
 
 std::unique_ptr<job> make_job(std::size_t vertices, color_format format = color_format::float32) {
     auto j = std::make_unique<job>();
@@ -97,10 +40,10 @@ struct outcomes {
 };
 
 struct setup {
-    fake_backend* backend;
+    held_backend* backend;
     std::unique_ptr<dispatcher> d;
     explicit setup(dispatch_limits limits, std::size_t devices = 1) {
-        auto b = std::make_unique<fake_backend>(devices);
+        auto b = std::make_unique<held_backend>(devices);
         backend = b.get();
         d = std::make_unique<dispatcher>(std::move(b), limits);
     }

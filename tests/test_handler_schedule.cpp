@@ -15,50 +15,14 @@
 
 #include "fflight/dispatcher.hpp"
 #include "fflight/request_handler.hpp"
+#include "held_backend.hpp"
 
 using namespace fflight;
 using namespace std::chrono_literals;
 
 namespace {
 
-// Counts the jobs it lights (by their vertex counts) and waits while held.
-class held_backend final : public compute_backend {
-  public:
-    std::size_t device_count() const override { return 1; }
-    const device_description& device(std::size_t) const override { return device_; }
-    unsigned batch_key(const job&) const override { return 0; }
-    using compute_backend::run;
-    void run(std::size_t, std::span<const work_item> items) override {
-        std::unique_lock lock(mutex_);
-        for (const work_item& w : items) computed_.push_back(w.j->mesh.vertex_count);
-        changed_.notify_all();
-        changed_.wait(lock, [&] { return !held_; });
-    }
-    void hold() {
-        std::lock_guard lock(mutex_);
-        held_ = true;
-    }
-    void release() {
-        std::lock_guard lock(mutex_);
-        held_ = false;
-        changed_.notify_all();
-    }
-    void wait_computing(std::size_t n) {
-        std::unique_lock lock(mutex_);
-        changed_.wait(lock, [&] { return computed_.size() >= n; });
-    }
-    std::vector<std::size_t> computed() {
-        std::lock_guard lock(mutex_);
-        return computed_;
-    }
-
-  private:
-    device_description device_{"held", "held", 1, 1};
-    std::mutex mutex_;
-    std::condition_variable changed_;
-    bool held_ = false;
-    std::vector<std::size_t> computed_;
-};
+using test::held_backend;
 
 // A light job of `n` vertices with extra fields.
 std::string job_text(int id, std::size_t n, const std::string& fields = "") {
@@ -109,7 +73,7 @@ TEST_CASE("a job whose deadline_ms passes behind queued work is answered deadlin
     fixture f;
     f.backend->hold();
     auto first = f.send(0, job_text(1, 1));
-    f.backend->wait_computing(1);
+    f.backend->wait_items(1);
     auto late = f.send(1, job_text(2, 2, R"("deadline_ms":1)"));
     auto fine = f.send(2, job_text(3, 3, R"("deadline_ms":3600000)"));
     std::this_thread::sleep_for(10ms);
@@ -121,7 +85,7 @@ TEST_CASE("a job whose deadline_ms passes behind queued work is answered deadlin
     CHECK_THAT(r.message, Catch::Contains("waited") && Catch::Contains("deadline of 1.0 ms"));
     CHECK(get(first).ok);
     CHECK(get(fine).ok);
-    CHECK(f.backend->computed() == std::vector<std::size_t>{1, 3});
+    CHECK(f.backend->launched_jobs() == std::vector<std::size_t>{1, 3});
     CHECK(f.jobs->counters().expired == 1);
 }
 
@@ -129,15 +93,17 @@ TEST_CASE("--default-deadline applies to jobs without deadline_ms", "[handler][d
     fixture f;
     f.handler->set_default_deadline(1ms);
     f.backend->hold();
-    auto first = f.send(0, job_text(1, 1));
-    f.backend->wait_computing(1);
+    // Its own long deadline: with the default's 1 ms it could expire before a
+    // busy machine's worker takes it, and nothing would ever reach the device.
+    auto first = f.send(0, job_text(1, 1, R"("deadline_ms":3600000)"));
+    f.backend->wait_items(1);
     auto late = f.send(1, job_text(2, 2));
     auto own = f.send(2, job_text(3, 3, R"("deadline_ms":3600000)"));  // its own deadline wins
     std::this_thread::sleep_for(10ms);
     f.backend->release();
     CHECK(get(late).code == error_code::deadline_exceeded);
     CHECK(get(own).ok);
-    CHECK(f.backend->computed() == std::vector<std::size_t>{1, 3});
+    CHECK(f.backend->launched_jobs() == std::vector<std::size_t>{1, 3});
 }
 
 TEST_CASE("a job's deadline runs from when the transport read it", "[handler][deadline]") {
@@ -147,20 +113,20 @@ TEST_CASE("a job's deadline runs from when the transport read it", "[handler][de
     auto late = f.send(0, job_text(1, 1, R"("deadline_ms":5000)"), how);
     const response r = get(late);
     CHECK(r.code == error_code::deadline_exceeded);
-    CHECK(f.backend->computed().empty());
+    CHECK(f.backend->launched_jobs().empty());
 }
 
 TEST_CASE("priority from the request orders the dispatcher's queue", "[handler][priority]") {
     fixture f;
     f.backend->hold();
     auto first = f.send(0, job_text(1, 1));
-    f.backend->wait_computing(1);
+    f.backend->wait_items(1);
     auto low = f.send(1, job_text(2, 2, R"("priority":"low")"));
     auto normal = f.send(2, job_text(3, 3));
     auto high = f.send(3, job_text(4, 4, R"("priority":"high")"));
     f.backend->release();
     for (auto* a : {&first, &low, &normal, &high}) CHECK(get(*a).ok);
-    CHECK(f.backend->computed() == std::vector<std::size_t>{1, 4, 3, 2});
+    CHECK(f.backend->launched_jobs() == std::vector<std::size_t>{1, 4, 3, 2});
 }
 
 TEST_CASE("cancelling an owner answers its queued jobs at once, and they are never computed", "[handler][cancel]") {
@@ -170,7 +136,7 @@ TEST_CASE("cancelling an owner answers its queued jobs at once, and they are nev
     a.owner = 11;
     b.owner = 12;
     auto first = f.send(0, job_text(1, 1), b);
-    f.backend->wait_computing(1);
+    f.backend->wait_items(1);
     auto gone = f.send(1, job_text(2, 2), a);
     auto kept = f.send(2, job_text(3, 3), b);
     CHECK(f.jobs->cancel(11) == 1);
@@ -178,6 +144,6 @@ TEST_CASE("cancelling an owner answers its queued jobs at once, and they are nev
     f.backend->release();
     CHECK(get(first).ok);
     CHECK(get(kept).ok);
-    CHECK(f.backend->computed() == std::vector<std::size_t>{1, 3});
+    CHECK(f.backend->launched_jobs() == std::vector<std::size_t>{1, 3});
     CHECK(f.jobs->counters().cancelled == 1);
 }

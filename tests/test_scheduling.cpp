@@ -17,6 +17,7 @@
 #include "fflight/random_scene.hpp"
 #include "fflight/reference.hpp"
 #include "fflight/reference_backend.hpp"
+#include "held_backend.hpp"
 #include "slice_support.hpp"
 
 using namespace fflight;
@@ -24,65 +25,7 @@ using namespace std::chrono_literals;
 
 namespace {
 
-// Records each launch as its items (vertex count of the job, first, count),
-// waits while held.
-class recording_backend final : public compute_backend {
-  public:
-    struct item {
-        std::size_t job_vertices, first, count;
-        bool operator==(const item&) const = default;
-    };
-
-    std::size_t device_count() const override { return 1; }
-    const device_description& device(std::size_t) const override { return device_; }
-    unsigned batch_key(const job&) const override { return 0; }
-
-    using compute_backend::run;
-    void run(std::size_t, std::span<const work_item> items) override {
-        std::unique_lock lock(mutex_);
-        std::vector<item> launch;
-        for (const work_item& w : items) launch.push_back({w.j->mesh.vertex_count, w.first, w.count});
-        launches_.push_back(launch);
-        ++running_;
-        changed_.notify_all();
-        changed_.wait(lock, [&] { return !held_; });
-        --running_;
-    }
-
-    void hold() {
-        std::lock_guard lock(mutex_);
-        held_ = true;
-    }
-    void release() {
-        std::lock_guard lock(mutex_);
-        held_ = false;
-        changed_.notify_all();
-    }
-    // Waits until the `n`th launch has started.
-    void wait_launches(std::size_t n) {
-        std::unique_lock lock(mutex_);
-        changed_.wait(lock, [&] { return launches_.size() >= n; });
-    }
-    std::vector<std::vector<item>> launches() {
-        std::lock_guard lock(mutex_);
-        return launches_;
-    }
-    // The vertex counts of the jobs launched, in launch order (a job once per item).
-    std::vector<std::size_t> launched_jobs() {
-        std::vector<std::size_t> out;
-        for (const auto& l : launches())
-            for (const item& i : l) out.push_back(i.job_vertices);
-        return out;
-    }
-
-  private:
-    device_description device_{"recording", "recording", 1, 1};
-    std::mutex mutex_;
-    std::condition_variable changed_;
-    bool held_ = false;
-    std::size_t running_ = 0;
-    std::vector<std::vector<item>> launches_;
-};
+using test::held_backend;
 
 std::unique_ptr<job> make_job(std::size_t vertices) {
     auto j = std::make_unique<job>();
@@ -116,10 +59,10 @@ struct outcomes {
 };
 
 struct setup {
-    recording_backend* backend;
+    held_backend* backend;
     std::unique_ptr<dispatcher> d;
     explicit setup(dispatch_limits limits) {
-        auto b = std::make_unique<recording_backend>();
+        auto b = std::make_unique<held_backend>();
         backend = b.get();
         d = std::make_unique<dispatcher>(std::move(b), limits);
     }
@@ -161,7 +104,7 @@ TEST_CASE("a large job runs in slices that cover it once, in order", "[dispatche
     setup s(limits(100, 30));
     REQUIRE(s.d->submit(make_job(100), got.completion()) == dispatcher::admission::accepted);
     s.d->wait_idle();
-    using item = recording_backend::item;
+    using item = held_backend::item;
     CHECK(s.backend->launches() ==
           std::vector<std::vector<item>>{{{100, 0, 30}}, {{100, 30, 30}}, {{100, 60, 30}}, {{100, 90, 10}}});
     REQUIRE(got.list.size() == 1);
@@ -187,7 +130,7 @@ TEST_CASE("a small job submitted behind a large one completes before it, between
     // One slice, then the small jobs (one batch), then the other slices.
     const auto launches = s.backend->launches();
     REQUIRE(launches.size() == 1 + 1 + 19);
-    CHECK(launches[1] == std::vector<recording_backend::item>{{7, 0, 7}, {8, 0, 8}});
+    CHECK(launches[1] == std::vector<held_backend::item>{{7, 0, 7}, {8, 0, 8}});
     CHECK(got.of(1000).stats.slices == 20);
 }
 
@@ -312,10 +255,10 @@ TEST_CASE("a large job whose deadline passes between slices stops there", "[disp
     setup s(limits(10, 10));
     s.backend->hold();
     submit_options opt;
-    opt.deadline = 500ms;  // time enough for its first slice to start, on a loaded machine too
+    opt.deadline = 1s;  // time enough for its first slice to start, on a loaded machine and under ASan too
     REQUIRE(s.d->submit(make_job(100), got.completion(), opt) == dispatcher::admission::accepted);
-    s.backend->wait_launches(1);         // its first slice started in time
-    std::this_thread::sleep_for(600ms);  // the deadline passes during it
+    s.backend->wait_launches(1);          // its first slice started in time
+    std::this_thread::sleep_for(1100ms);  // the deadline passes during it
     s.backend->release();
     s.d->wait_idle();
     REQUIRE(got.list.size() == 1);
