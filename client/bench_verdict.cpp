@@ -7,23 +7,11 @@
 #include <limits>
 
 #include "command_line.hpp"
+#include "number_text.hpp"
 
 namespace fflight::client {
 
 namespace {
-
-std::string number(double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.6g", v);
-    return buf;
-}
-
-// A finite number, all of `text`.
-bool read_number(const std::string& text, double& v) {
-    char* end = nullptr;
-    v = std::strtod(text.c_str(), &end);
-    return !text.empty() && *end == '\0' && std::isfinite(v);
-}
 
 // "code n", with the server's message for its error codes: "unauthorized 3: token: ...".
 std::string error_list(const tally& t, const std::map<std::string, std::uint64_t>& errors) {
@@ -78,21 +66,21 @@ bench_verdict::check measure(const tally& t, const threshold& th) {
 std::string failure(const tally& t, const bench_verdict::check& c) {
     const threshold& th = c.limit;
     if (th.what == threshold::kind::error_rate)
-        return "threshold " + th.option() + " failed: error rate " + number(c.measured) + " (" +
+        return "threshold " + th.option() + " failed: error rate " + short_number(c.measured) + " (" +
                std::to_string(t.error_count()) + " errors of " + std::to_string(t.jobs + t.error_count()) +
-               " jobs), over the limit " + number(th.limit);
+               " jobs), over the limit " + short_number(th.limit);
     if (std::isnan(c.measured)) return "threshold " + th.option() + " failed: no latency was measured";
-    return "threshold " + th.option() + " failed: latency " + th.name() + " " + number(c.measured) +
-           " ms, over the limit " + number(th.limit) + " ms";
+    return "threshold " + th.option() + " failed: latency " + th.name() + " " + short_number(c.measured) +
+           " ms, over the limit " + short_number(th.limit) + " ms";
 }
 
 }  // namespace
 
-std::string threshold::name() const { return what == kind::error_rate ? "error_rate" : "p" + number(percentile); }
+std::string threshold::name() const { return what == kind::error_rate ? "error_rate" : "p" + short_number(percentile); }
 
 std::string threshold::option() const {
-    if (what == kind::error_rate || given_by == "--max-p99") return given_by + " " + number(limit);
-    return given_by + " " + number(percentile) + ":" + number(limit);
+    if (what == kind::error_rate || given_by == "--max-p99") return given_by + " " + short_number(limit);
+    return given_by + " " + short_number(percentile) + ":" + short_number(limit);
 }
 
 std::vector<threshold> parse_latency_thresholds(const std::string& text, const std::string& option) {

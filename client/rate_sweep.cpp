@@ -11,25 +11,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "number_text.hpp"
 #include "plot.hpp"
 #include "progress.hpp"
 
 namespace fflight::client {
 
 namespace {
-
-std::string number(double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.6g", v);
-    return buf;
-}
-
-// A finite number, all of `text`.
-bool read_number(const std::string& text, double& v) {
-    char* end = nullptr;
-    v = std::strtod(text.c_str(), &end);
-    return !text.empty() && *end == '\0' && std::isfinite(v);
-}
 
 double ms(std::uint64_t ns) { return static_cast<double>(ns) / 1e6; }
 
@@ -106,8 +94,9 @@ sweep_step judge_step(double offered, const tally& t, double measured_seconds, d
     const double answered = static_cast<double>(t.jobs + s.errors) / s.seconds;
     s.kept_up = t.sent == 0 || answered >= kept_up_share * scheduled;
     if (!s.kept_up) {
-        s.verdict.reasons.push_back("did not keep the rate: answered " + number(answered) + " jobs/s, under " +
-                                    number(100 * kept_up_share) + "% of the " + number(scheduled) + " sent");
+        s.verdict.reasons.push_back("did not keep the rate: answered " + short_number(answered) + " jobs/s, under " +
+                                    short_number(100 * kept_up_share) + "% of the " + short_number(scheduled) +
+                                    " sent");
         s.verdict.exit_status = bench_verdict::run_failed;
     }
     return s;
@@ -134,7 +123,7 @@ std::string sweep_criterion(const std::vector<threshold>& thresholds) {
     }
     std::string c = limits.empty() ? "no threshold given: " : limits + "; ";
     if (!errors_judged) c += "no error, ";
-    return c + "not fallen behind, kept the rate (answers at " + number(100 * kept_up_share) + "% of it or more)";
+    return c + "not fallen behind, kept the rate (answers at " + short_number(100 * kept_up_share) + "% of it or more)";
 }
 
 sweep_result conclude_sweep(const sweep_plan& plan, std::vector<sweep_step> steps) {
@@ -149,9 +138,9 @@ sweep_result conclude_sweep(const sweep_plan& plan, std::vector<sweep_step> step
             r.reasons.push_back("the sweep ran no step");
         } else {
             const sweep_step& first = r.steps.front();
-            r.reasons.push_back("no knee: the first step, " + number(first.offered) + " jobs/s, failed");
+            r.reasons.push_back("no knee: the first step, " + short_number(first.offered) + " jobs/s, failed");
             for (const auto& why : first.verdict.reasons)
-                r.reasons.push_back(number(first.offered) + " jobs/s: " + why);
+                r.reasons.push_back(short_number(first.offered) + " jobs/s: " + why);
         }
     }
     return r;
@@ -166,8 +155,9 @@ std::string sweep_table(const sweep_result& r, const bench_report& base, const s
         line, sizeof line,
         "fflight bench: %s, rate sweep %s:%s:%s jobs/s (%s arrivals) over %zu connections, %s, %s%zu vertices "
         "x %zu lights, %.3g s a step\n",
-        servers.c_str(), number(r.plan.from).c_str(), number(r.plan.to).c_str(), number(r.plan.step).c_str(),
-        arrival_schedule::name(base.settings.arrival).c_str(), base.settings.connections, base.encoding.c_str(),
+        servers.c_str(), short_number(r.plan.from).c_str(), short_number(r.plan.to).c_str(),
+        short_number(r.plan.step).c_str(), arrival_schedule::name(base.settings.arrival).c_str(),
+        base.settings.connections, base.encoding.c_str(),
         base.classes.size() > 1 ? ("mixed jobs: " + std::to_string(base.classes.size()) + " classes, up to ").c_str()
                                 : "",
         base.vertices, base.lights, r.plan.step_seconds);
@@ -178,22 +168,23 @@ std::string sweep_table(const sweep_result& r, const bench_report& base, const s
     out += line;
     for (const auto& s : r.steps) {
         std::snprintf(line, sizeof line, "  %10s %10.1f %10.3f %10.3f %10.3f %10.3f %8llu %6llu  %s\n",
-                      number(s.offered).c_str(), s.achieved, s.p50_ms, s.p99_ms, s.p999_ms, s.max_ms,
+                      short_number(s.offered).c_str(), s.achieved, s.p50_ms, s.p99_ms, s.p999_ms, s.max_ms,
                       static_cast<unsigned long long>(s.errors), static_cast<unsigned long long>(s.late),
                       s.passed() ? "pass" : "FAIL");
         out += line;
     }
     for (const auto& s : r.steps)
         if (!s.passed())
-            for (const auto& why : s.verdict.reasons) out += "  " + number(s.offered) + " jobs/s failed: " + why + "\n";
+            for (const auto& why : s.verdict.reasons)
+                out += "  " + short_number(s.offered) + " jobs/s failed: " + why + "\n";
     if (r.knee) {
         const sweep_step& k = r.steps[*r.knee];
         std::snprintf(line, sizeof line, "  knee: %s jobs/s (achieved %.1f jobs/s, p99 %.3f ms)",
-                      number(k.offered).c_str(), k.achieved, k.p99_ms);
+                      short_number(k.offered).c_str(), k.achieved, k.p99_ms);
         out += line;
         if (*r.knee + 1 < r.steps.size())
-            out += ", the highest rate that passed; the sweep stopped after " + number(r.steps[*r.knee + 1].offered) +
-                   " jobs/s failed\n";
+            out += ", the highest rate that passed; the sweep stopped after " +
+                   short_number(r.steps[*r.knee + 1].offered) + " jobs/s failed\n";
         else
             out += ": every step passed, the knee is at the top of the sweep or above it\n";
     } else {
@@ -277,7 +268,7 @@ int run_sweep(const sweep_plan& plan, const bench_report& base, const std::vecto
         step.verdict = s.verdict;
         s.summary = step.summary();
         std::fprintf(stderr, "fflight bench: step %zu of %zu, %s jobs/s: achieved %.1f jobs/s, p99 %.3f ms: %s\n",
-                     k + 1, rates.size(), number(rates[k]).c_str(), s.achieved, s.p99_ms,
+                     k + 1, rates.size(), short_number(rates[k]).c_str(), s.achieved, s.p99_ms,
                      s.passed() ? "passed" : "FAILED");
         const bool passed = s.passed();
         steps.push_back(std::move(s));
@@ -292,8 +283,8 @@ int run_sweep(const sweep_plan& plan, const bench_report& base, const std::vecto
     if (!plot.empty()) {
         std::vector<sweep_point> points;
         for (const auto& s : r.steps) points.push_back({s.offered, s.achieved, s.p50_ms, s.p99_ms});
-        write_figure(plot, sweep_figure("fflight bench --rate-sweep " + number(plan.from) + ":" + number(plan.to) +
-                                            ":" + number(plan.step),
+        write_figure(plot, sweep_figure("fflight bench --rate-sweep " + short_number(plan.from) + ":" +
+                                            short_number(plan.to) + ":" + short_number(plan.step),
                                         points, r.knee));
     }
     for (const auto& why : r.reasons) std::cerr << "fflight bench: " << why << "\n";
