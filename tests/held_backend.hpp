@@ -1,5 +1,5 @@
 // A compute backend for the scheduling tests (the dispatcher, the request
-// handler): it records each launch (its items: the job's vertex count, the
+// handler), with their jobs and outcomes: it records each launch (its items: the job's vertex count, the
 // first vertex, the count), can be held (a launch waits until released) or
 // made to fail, and writes each job's vertex count as its first color
 // (float32, on the item that starts at vertex 0). So every order a test looks
@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <memory>
 #include <mutex>
 #include <span>
 #include <stdexcept>
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "fflight/compute_backend.hpp"
+#include "fflight/dispatcher.hpp"
 
 namespace fflight::test {
 
@@ -110,6 +112,40 @@ class held_backend final : public compute_backend {
     std::size_t running_ = 0;
     std::size_t items_ = 0;
     std::vector<std::vector<item>> launches_;
+};
+
+// A job of `vertices` vertices (no normals) and colors of `format`.
+inline std::unique_ptr<job> make_job(std::size_t vertices, color_format format = color_format::float32) {
+    auto j = std::make_unique<job>();
+    j->mesh = mesh::allocate(vertices, false);
+    j->scene.output.format = format;
+    return j;
+}
+
+// The outcomes the completions received, in completion order. Declare it
+// before the dispatcher: its workers must be gone before it is.
+struct outcomes {
+    std::mutex mutex;
+    std::vector<job_outcome> list;
+    job_completion completion() {
+        return [this](job_outcome&& o) {
+            std::lock_guard lock(mutex);
+            list.push_back(std::move(o));
+        };
+    }
+    // Each outcome's job's vertex count, in completion order.
+    std::vector<std::size_t> order() {
+        std::lock_guard lock(mutex);
+        std::vector<std::size_t> out;
+        for (const job_outcome& o : list) out.push_back(o.job->mesh.vertex_count);
+        return out;
+    }
+    const job_outcome& of(std::size_t vertices) {
+        std::lock_guard lock(mutex);
+        for (const job_outcome& o : list)
+            if (o.job->mesh.vertex_count == vertices) return o;
+        throw std::logic_error("no outcome for the job of " + std::to_string(vertices) + " vertices");
+    }
 };
 
 }  // namespace fflight::test

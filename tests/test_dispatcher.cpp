@@ -20,24 +20,8 @@ namespace {
 
 using test::held_backend;
 
-std::unique_ptr<job> make_job(std::size_t vertices, color_format format = color_format::float32) {
-    auto j = std::make_unique<job>();
-    j->mesh = mesh::allocate(vertices, false);
-    j->scene.output.format = format;
-    return j;
-}
-
-// The outcomes the completions received, in completion order.
-struct outcomes {
-    std::mutex mutex;
-    std::vector<job_outcome> list;
-    job_completion completion() {
-        return [this](job_outcome&& o) {
-            std::lock_guard lock(mutex);
-            list.push_back(std::move(o));
-        };
-    }
-};
+using test::make_job;
+using test::outcomes;
 
 struct setup {
     held_backend* backend;

@@ -27,36 +27,8 @@ namespace {
 
 using test::held_backend;
 
-std::unique_ptr<job> make_job(std::size_t vertices) {
-    auto j = std::make_unique<job>();
-    j->mesh = mesh::allocate(vertices, false);
-    return j;
-}
-
-// Outcomes by completion order, each with its job's vertex count.
-struct outcomes {
-    std::mutex mutex;
-    std::vector<job_outcome> list;
-    job_completion completion() {
-        return [this](job_outcome&& o) {
-            std::lock_guard lock(mutex);
-            list.push_back(std::move(o));
-        };
-    }
-    std::vector<std::size_t> order() {
-        std::lock_guard lock(mutex);
-        std::vector<std::size_t> out;
-        for (const job_outcome& o : list) out.push_back(o.job->mesh.vertex_count);
-        return out;
-    }
-    const job_outcome& of(std::size_t vertices) {
-        std::lock_guard lock(mutex);
-        for (const job_outcome& o : list)
-            if (o.job->mesh.vertex_count == vertices) return o;
-        FAIL("no outcome for the job of " << vertices << " vertices");
-        return list.front();
-    }
-};
+using test::make_job;
+using test::outcomes;
 
 struct setup {
     held_backend* backend;
