@@ -4,13 +4,16 @@
 # with copies, engine.run; Google Benchmark JSON), then the daemon end to end
 # over 127.0.0.1 with `fflight bench` (JSON and binary encodings), and
 # the load-latency curve (open loop at 25, 50, 80, 90% of the small jobs'
-# closed-loop capacity), and formats it all into docs/PERFORMANCE.md,
+# closed-loop capacity), the mixed load (small jobs alone and beside a stream
+# of big jobs, the stream alone) and the goodput under twice the capacity,
+# and formats it all into docs/PERFORMANCE.md,
 # docs/performance.png and docs/latency-load.png (scripts/perf_report.py;
 # gnuplot-nox is installed with apt-get if missing).
 #
 # Environment:
 #   BENCH_DURATION=S     seconds measured per end-to-end run (default 5; plus 1 s warm-up)
 #   BENCH_CURVE_DURATION=S  seconds at each load of the load-latency curve (default 20, quick 1)
+#   BENCH_MIXED_DURATION=S  seconds of each mixed-load run and of the overload run (default 20, quick 2)
 #   BENCH_TIMEOUT=S      how long a run waits at its end for answers still due (default 30, quick 5)
 #   BENCH_QUICK=1        smoke test: 1k and 64k vertices only, 1 s runs; writes
 #                        out/perf-quick/ (report included) and leaves docs/ alone
@@ -36,6 +39,8 @@ if [[ $quick == 1 ]]; then
   timeout=${BENCH_TIMEOUT:-5}
   sizes=(1024 65536)
   curve_duration=${BENCH_CURVE_DURATION:-1}
+  mixed_duration=${BENCH_MIXED_DURATION:-2}
+  big_vertices=262144
   gbench_args=(--benchmark_filter="${BENCH_FILTER:-/(1024|65536)/(1|8)/}" --benchmark_min_time=0.05
                --probe_seconds=0.2)
 else
@@ -47,6 +52,8 @@ else
   timeout=${BENCH_TIMEOUT:-30}
   sizes=(1024 65536 1048576 4194304)
   curve_duration=${BENCH_CURVE_DURATION:-20}
+  mixed_duration=${BENCH_MIXED_DURATION:-20}
+  big_vertices=4194304
   gbench_args=()
   [[ -z ${BENCH_FILTER:-} ]] || gbench_args+=(--benchmark_filter="$BENCH_FILTER")
 fi
@@ -123,7 +130,7 @@ e2e() {
   # memory they need (slow here; it is kept and reused afterwards).
   local warm=$warmup
   if ((vertices >= 4194304)) && [[ $quick != 1 ]]; then warm=8; fi
-  local load=(--concurrency "$concurrency")
+  local load=(--concurrency "$concurrency") duration=${run_duration:-$duration}
   [[ -z $rate ]] || load=(--connections "$concurrency" --rate "$rate")
   local cmd=("$client_bin" bench --server "$address" --json "${load[@]}" --duration "$duration"
              --warmup "$warm" --timeout "$timeout" --vertices "$vertices" --lights "$lights" --encoding "$encoding")
@@ -172,6 +179,35 @@ if python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) > 0 else 1)' "$capac
   duration=$saved_duration
 else
   echo "bench: no closed-loop capacity for the small jobs: no load-latency curve" >&2
+fi
+
+# The mixed load (the scheduling issue): small jobs (1k x 8, open loop at
+# 2,000 jobs/s or 40% of their capacity, whichever is less, 16 connections)
+# alone; a stream of big jobs (4M x 8, one connection, closed loop) alone;
+# then both at once, the stream started first and still running when the
+# small jobs' run ends. Then the goodput (jobs answered ok per second) of an
+# open loop offered twice the small jobs' closed-loop capacity.
+if python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) > 0 else 1)' "$capacity"; then
+  small_rate=$(python3 -c 'import sys; print(max(1, round(min(2000, 0.4 * float(sys.argv[1])))))' "$capacity")
+  run_duration=$mixed_duration
+  e2e mixed_small_alone binary 1024 8 16 "$small_rate"
+  e2e mixed_big_alone binary "$big_vertices" 8 1
+  # The stream's warm-up (8 s at 4M, e2e's), then the small jobs' warm-up and
+  # run inside the stream's measured time.
+  big_warm=$warmup
+  if ((big_vertices >= 4194304)) && [[ $quick != 1 ]]; then big_warm=8; fi
+  run_duration=$(python3 -c 'import sys; print(float(sys.argv[1]) + float(sys.argv[2]) + 1)' "$mixed_duration" "$warmup")
+  e2e mixed_big_beside binary "$big_vertices" 8 1 &
+  big_stream=$!
+  sleep "$big_warm"
+  run_duration=$mixed_duration
+  e2e mixed_small_beside binary 1024 8 16 "$small_rate"
+  wait $big_stream || true
+  overload_rate=$(python3 -c 'import sys; print(max(1, round(2 * float(sys.argv[1]))))' "$capacity")
+  e2e overload_binary_1024x8_2x binary 1024 8 64 "$overload_rate"
+  unset run_duration
+else
+  echo "bench: no closed-loop capacity for the small jobs: no mixed load, no overload run" >&2
 fi
 
 kill -TERM $server

@@ -25,6 +25,9 @@ import statistics
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import perf_mixed  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BEGIN = "<!-- generated:begin -->"
 END = "<!-- generated:end -->"
@@ -60,8 +63,8 @@ def size_label(v):
 
 def load(perf_dir):
     """Returns (gbench documents, e2e reports by (path, vertices, lights), small-jobs reports,
-    load-latency curve reports)."""
-    gbench, e2e, small, curve = [], {}, [], []
+    load-latency curve reports, mixed-load and overload reports)."""
+    gbench, e2e, small, curve, mixed = [], {}, [], [], []
     for path in sorted(glob.glob(os.path.join(perf_dir, "*.json"))):
         try:
             with open(path, encoding="utf-8") as f:
@@ -83,6 +86,8 @@ def load(perf_dir):
                     print(f"perf_report: {server}: {e}", file=sys.stderr)
             if name.startswith("curve_"):
                 curve.append(doc)
+            elif perf_mixed.is_mixed(name):
+                mixed.append(doc)
             elif name.startswith("small_"):
                 small.append(doc)
             else:
@@ -91,7 +96,7 @@ def load(perf_dir):
             pass  # a fflight_probe --json report: the limits come from the benchmark's own context
         else:
             print(f"perf_report: {name}: not a benchmark report, skipped", file=sys.stderr)
-    return gbench, e2e, small, curve
+    return gbench, e2e, small, curve, mixed
 
 
 NAME = re.compile(r"^(BM_\w+)/(\d+)/(\d+)(/|$)")
@@ -163,7 +168,7 @@ def pct(x):
 
 
 def build(perf_dir, doc_path, png_path, mode):
-    gdocs, e2e, small, curve = load(perf_dir)
+    gdocs, e2e, small, curve, mixed = load(perf_dir)
     results, errors = gbench_results(gdocs)
     limits = limits_of(gdocs)
     rows = dict(results)
@@ -338,6 +343,7 @@ def build(perf_dir, doc_path, png_path, mode):
     else:
         lines.append("| small jobs 1k × 8, 64 clients, binary: ≥ 10,000 jobs/s with p99 < 5 ms | not measured | — |")
     lines.extend(curve_targets(curve))
+    lines.extend(perf_mixed.targets(mixed, small))
     lines.append("")
     lines.append("The end-to-end figures include the load generator: `fflight bench` runs on the same 2 cores as "
                  "fflightd (its own CPU use is in the table below).")
@@ -345,6 +351,9 @@ def build(perf_dir, doc_path, png_path, mode):
 
     # -- the load-latency curve
     lines.extend(curve_section(curve, doc_path, png_path))
+
+    # -- mixed load and overload
+    lines.extend(perf_mixed.section(mixed))
 
     # -- end-to-end details
     runs = sorted(list(e2e.values()) + small, key=lambda x: (x["_file"].startswith("small_"), x["encoding"],
