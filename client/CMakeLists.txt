@@ -21,6 +21,7 @@ add_library(fflight_client_lib STATIC
     job_builder.cpp
     job_mix.cpp
     light_cmd.cpp
+    spread.cpp
     load_generator.cpp
     mesh_io.cpp
     picture.cpp

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 
 #include "command_line.hpp"
 #include "commands.hpp"
@@ -19,6 +20,7 @@
 #include "ply.hpp"
 #include "progress.hpp"
 #include "server_limits.hpp"
+#include "spread.hpp"
 
 namespace fflight::client {
 
@@ -105,7 +107,15 @@ int light_command(int argc, char** argv) {
           "the default framing (the mesh scaled to radius 1, turned, 4 units in front of the eye) applies "
           "only without --scene. The picture is taken from the scene's eye either way",
           ""},
-         {"--server", "HOST:PORT", "the fflightd to send the job to", "127.0.0.1:7878"},
+         {"--server", "HOST:PORT[,HOST:PORT...]",
+          "the fflightd (or balancer) to send the job to; with several, the mesh is cut into chunks lit on all "
+          "of them at once and put back in order (the same colors as on one server)",
+          "127.0.0.1:7878"},
+         {"--chunk-vertices", "N",
+          "vertices per chunk when the job is spread: over several servers, or over one when the mesh is "
+          "over its max_vertices or its message limit; 0: 262144, or fewer where a server's limits require",
+          "0"},
+         {"--connections", "N", "when spreading: connections per server, each with one chunk in flight", "2"},
          {"-o", "OUT.ply", "the lit mesh, PLY with per-vertex colors", "lit.ply"},
          {"--png", "OUT.png", "also a picture of the lit mesh", ""},
          {"--encoding", "auto|json|binary", "auto: binary above 10k vertices", "auto"},
@@ -127,6 +137,10 @@ int light_command(int argc, char** argv) {
         "than its max_vertices, a scene with more lights than its max_lights, or a request over its\n"
         "max_message_bytes exits 1 with the server's numbers. A server that does not answer info (a token\n"
         "required, an older server) is not checked, with a note.\n"
+        "A spread job is cut into chunks of consecutive vertices, each sent as a job of its own (binary\n"
+        "unless --encoding json) over --connections connections per server; a server that fails mid-way\n"
+        "(its connection breaks, or it answers unavailable or internal) is dropped and its chunks are sent\n"
+        "again to the others, which the summary says; busy answers are retried.\n"
         "Exit status: 0 when the files were written; 1 when a file cannot be read or written, the server\n"
         "cannot be reached or refused the job; 2 for a usage error.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
@@ -145,7 +159,15 @@ int light_command(int argc, char** argv) {
         throw usage_error("light: --crease-angle: '" + cl.get("--crease-angle") + "' is not in [0, 180] degrees");
     }
     const auto timeout = cl.timeout("--timeout");
-    const server_address server = one_server(cl);
+    const std::vector<server_address> servers = server_address::parse_list(cl.get("--server"));
+    const double chunk_option = cl.number("--chunk-vertices");
+    if (!(chunk_option >= 0 && chunk_option == static_cast<double>(static_cast<std::size_t>(chunk_option)))) {
+        throw usage_error("light: --chunk-vertices: '" + cl.get("--chunk-vertices") + "' is not a whole number >= 0");
+    }
+    const double connections = cl.number("--connections");
+    if (!(connections >= 1 && connections <= 64 && connections == static_cast<double>(static_cast<int>(connections)))) {
+        throw usage_error("light: --connections: '" + cl.get("--connections") + "' is not a whole number in [1, 64]");
+    }
     const bool tty = progress_bar::stderr_is_terminal();
     const std::string token = read_token(cl);
 
@@ -155,25 +177,83 @@ int light_command(int argc, char** argv) {
     const scene s = cl.has("--scene") ? read_scene(cl.get("--scene")) : default_scene(geometry);
     const double load_ms = ms_since(t0);
 
-    connection c = connection::open(server, std::chrono::seconds(10));
-    // The server's limits, before the job is built: a mesh or a scene it would refuse is refused
-    // here with its numbers.
+    // The servers' limits, before the job is built: a scene they would refuse is refused here with
+    // their numbers; a mesh over one server's limits is spread in chunks that fit.
+    connection c;
     server_limits limits;
-    std::string note;
-    if (const auto info = ask_info(c, token, timeout, note))
-        limits.merge(*info, server.to_string());
-    else
-        std::cerr << "fflight light: limits of " << server.to_string() << " not checked: " << note << "\n";
+    if (servers.size() == 1) {
+        c = connection::open(servers[0], std::chrono::seconds(10));
+        std::string note;
+        if (const auto info = ask_info(c, token, timeout, note))
+            limits.merge(*info, servers[0].to_string());
+        else
+            std::cerr << "fflight light: limits of " << servers[0].to_string() << " not checked: " << note << "\n";
+    } else {
+        limits = ask_limits(servers, token, timeout, "light");
+    }
     const std::size_t vertex_count = geometry.vertex_count();
     const std::string mesh_what = mesh_name + " (" + std::to_string(vertex_count) + " vertices)";
-    limits.check_vertices(vertex_count, mesh_what);
     limits.check_lights(s.lights.size(), (cl.has("--scene") ? cl.get("--scene") : std::string("the default scene")) +
                                              " (" + std::to_string(s.lights.size()) + " lights)");
+    const job j = make_job(geometry, s);
+    // The largest chunk the servers take: their max_vertices, and their message limit at the
+    // request's bytes per vertex (with room for the envelope).
+    const bool spread_binary = encoding != "json";
+    std::size_t chunk_cap = std::numeric_limits<std::size_t>::max();
+    if (limits.max_vertices) chunk_cap = std::min<std::uint64_t>(chunk_cap, limits.max_vertices->value);
+    if (limits.max_message_bytes) {
+        const std::uint64_t per_vertex = request_floor_bytes(1, spread_binary) + (j.mesh.has_colors ? 16 : 0);
+        const std::uint64_t room =
+            limits.max_message_bytes->value > 65536 ? limits.max_message_bytes->value - 65536 : 0;
+        chunk_cap = std::min<std::uint64_t>(chunk_cap, std::max<std::uint64_t>(1, room / per_vertex));
+    }
+    const bool chunked = servers.size() > 1 || vertex_count > chunk_cap ||
+                         (chunk_option > 0 && static_cast<double>(vertex_count) > chunk_option);
+    if (chunked) {
+        spread_options o;
+        o.servers = servers;
+        o.chunk_vertices = std::min<std::size_t>(chunk_option > 0 ? static_cast<std::size_t>(chunk_option) : 262144,
+                                                 std::max<std::size_t>(1, chunk_cap));
+        o.connections_per_server = static_cast<std::size_t>(connections);
+        o.binary = spread_binary;
+        o.token = token;
+        o.timeout = timeout;
+        c.close();  // the spread opens its own connections
+        spread_report report;
+        const auto t1 = std::chrono::steady_clock::now();
+        lit_colors colors;
+        {
+            progress_bar bar("lighting", tty);
+            colors =
+                light_spread(j, o, report, [&](const spread_progress& p) { bar.update(p.vertices_done, p.vertices); });
+        }
+        const double light_ms = ms_since(t1);
+        const std::vector<float> rgba = colors_of(colors, face == "back", which);
+        write_ply(cl.get("-o"), geometry, rgba.data());
+        if (cl.has("--png")) write_png(cl.get("--png"), geometry, rgba.data(), s.modelview);
+        std::printf("lit %zu vertices of %s with %zu lights on %zu server(s) in %zu chunk(s) of up to %zu vertices\n",
+                    j.mesh.vertex_count, mesh_name.c_str(), s.lights.size(), servers.size(), report.chunks,
+                    report.chunk_vertices);
+        std::printf("  load %.1f ms, light %.1f ms (%s, %zu connection(s) per server)\n", load_ms, light_ms,
+                    spread_binary ? "binary" : "json", o.connections_per_server);
+        for (const spread_server_report& r : report.servers) {
+            std::printf("  %s: %zu chunk(s), %zu vertices%s", r.server.c_str(), r.chunks, r.vertices,
+                        r.busy ? (", " + std::to_string(r.busy) + " busy answer(s) retried").c_str() : "");
+            if (r.failed)
+                std::printf("; FAILED (%s), %zu chunk(s) it held sent again to the others", r.failure.c_str(),
+                            r.resent);
+            std::printf("\n");
+        }
+        std::printf("  wrote %s%s%s\n", cl.get("-o").c_str(), cl.has("--png") ? " and " : "",
+                    cl.has("--png") ? cl.get("--png").c_str() : "");
+        return 0;
+    }
+    const server_address server = servers[0];
+    limits.check_vertices(vertex_count, mesh_what);
     const bool binary = encoding == "binary" || (encoding == "auto" && vertex_count > binary_above_vertices);
     limits.check_message_bytes(request_floor_bytes(vertex_count, binary),
                                mesh_what + " as a " + (binary ? "binary" : "JSON") + " request of at least " +
                                    std::to_string(request_floor_bytes(vertex_count, binary)) + " bytes");
-    const job j = make_job(geometry, s);
 
     const auto t1 = std::chrono::steady_clock::now();
     const std::size_t sent =
