@@ -5,5 +5,8 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 
 "$root/scripts/apt_install.sh" --with-project-packages
+# deploy/kubernetes/check.sh (a test) renders the manifests with kubectl's
+# kustomize: Debian's kubernetes-client unless a kubectl is already there.
+command -v kubectl >/dev/null 2>&1 || "$root/scripts/apt_install.sh" kubernetes-client
 cmake -S "$root" -B "$root/build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build "$root/build" -j "$(nproc)"

@@ -99,3 +99,8 @@ fflight_test(test_request_handler test_request_handler.cpp test_handler_schedule
 fflight_test(test_regressions test_regressions.cpp LIBS fflight_test_server)
 add_dependencies(test_regressions fflightd)
 add_subdirectory(fuzz)
+# deploy/kubernetes/: kustomize renders it, its objects agree, and fflightd run
+# as its Deployment says answers the probes, takes a job with the token and
+# drains in time (no cluster here: see README.md, "On Kubernetes").
+add_test(NAME kubernetes_manifests
+  COMMAND ${PROJECT_SOURCE_DIR}/deploy/kubernetes/check.sh $<TARGET_FILE:fflightd> $<TARGET_FILE:fflight>)
