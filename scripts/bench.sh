@@ -21,6 +21,10 @@
 #   BENCH_BUILD_DIR=DIR  binaries from DIR instead of build/ (with BENCH_SKIP_SETUP=1,
 #                        an existing build, e.g. build-bench/)
 #   BENCH_SKIP_SETUP=1   do not run scripts/setup.sh
+#   BENCH_ONLY=LIST      only these sections, comma-separated: kernels, e2e, small,
+#                        curve, mixed (curve and mixed run small too, for the
+#                        capacity); writes out/perf-only/ (report included) and
+#                        leaves docs/ alone
 #   BENCH_OUT=DIR        where the JSON reports go (default out/perf, quick: out/perf-quick)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -29,6 +33,11 @@ build=${BENCH_BUILD_DIR:-$root/build}
 [[ $build = /* ]] || build="$root/$build"
 sudo_cmd=()
 [[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
+
+only=${BENCH_ONLY:-}
+# Whether section $1 runs.
+want() { [[ -z $only || ",$only," == *",$1,"* ]]; }
+if want curve || want mixed; then [[ -z $only ]] || only+=",small"; fi
 
 if [[ $quick == 1 ]]; then
   out=${BENCH_OUT:-$root/out/perf-quick}
@@ -56,6 +65,11 @@ else
   big_vertices=4194304
   gbench_args=()
   [[ -z ${BENCH_FILTER:-} ]] || gbench_args+=(--benchmark_filter="$BENCH_FILTER")
+fi
+if [[ -n $only ]]; then
+  out=${BENCH_OUT:-$root/out/perf-only}
+  doc="$out/PERFORMANCE.md"
+  png="$out/performance.png"
 fi
 
 [[ ${BENCH_SKIP_SETUP:-0} == 1 ]] || "$root/scripts/setup.sh"
@@ -87,10 +101,12 @@ record() {
 }
 
 # ---- 1. fflight_bench: machine limits, reference, kernel, engine.run --------
-cmd=("$bench_bin" --benchmark_out="$out/kernels.json" --benchmark_out_format=json "${gbench_args[@]}")
-record "${cmd[@]}"
-echo "bench: ${cmd[*]}" >&2
-"${cmd[@]}"
+if want kernels; then
+  cmd=("$bench_bin" --benchmark_out="$out/kernels.json" --benchmark_out_format=json "${gbench_args[@]}")
+  record "${cmd[@]}"
+  echo "bench: ${cmd[*]}" >&2
+  "${cmd[@]}"
+fi
 
 # ---- 2. end to end: fflightd on 127.0.0.1, `fflight bench` ------------------
 log="$out/fflightd.log"
@@ -151,25 +167,31 @@ e2e() {
 }
 concurrency_for() { if (($1 <= 1024)); then echo 64; else echo 2; fi; }
 
-for encoding in json binary; do
-  for v in "${sizes[@]}"; do
-    e2e "e2e_${encoding}_${v}x8" "$encoding" "$v" 8 "$(concurrency_for "$v")"
+if want e2e; then
+  for encoding in json binary; do
+    for v in "${sizes[@]}"; do
+      e2e "e2e_${encoding}_${v}x8" "$encoding" "$v" 8 "$(concurrency_for "$v")"
+    done
+    if [[ $quick != 1 ]]; then
+      for l in 1 64; do e2e "e2e_${encoding}_1048576x${l}" "$encoding" 1048576 "$l" 2; done
+    fi
   done
-  if [[ $quick != 1 ]]; then
-    for l in 1 64; do e2e "e2e_${encoding}_1048576x${l}" "$encoding" 1048576 "$l" 2; done
-  fi
-done
+fi
 # The small-jobs target: 1k vertices x 8 lights, 64 connections, binary; the
 # capacity (closed loop), then the latency at the target's 10,000 jobs/s
 # (open loop, as wrk2 measures it).
-e2e small_binary_1024x8_c64 binary 1024 8 64
-e2e small_binary_1024x8_c64_r10000 binary 1024 8 64 10000
+if want small; then
+  e2e small_binary_1024x8_c64 binary 1024 8 64
+  e2e small_binary_1024x8_c64_r10000 binary 1024 8 64 10000
+fi
 # The load-latency curve: the same small jobs in an open loop at 25, 50, 80 and
 # 90% of the closed loop's capacity just measured (latency from each job's due
 # time, so a backlog shows), each held for BENCH_CURVE_DURATION seconds.
 capacity=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["jobs_per_s"])' \
              "$out/small_binary_1024x8_c64.json" 2>/dev/null || echo 0)
-if python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) > 0 else 1)' "$capacity"; then
+if ! want curve; then
+  :
+elif python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) > 0 else 1)' "$capacity"; then
   saved_duration=$duration
   duration=$curve_duration
   for pct in 25 50 80 90; do
@@ -187,7 +209,9 @@ fi
 # then both at once, the stream started first and still running when the
 # small jobs' run ends. Then the goodput (jobs answered ok per second) of an
 # open loop offered twice the small jobs' closed-loop capacity.
-if python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) > 0 else 1)' "$capacity"; then
+if ! want mixed; then
+  :
+elif python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) > 0 else 1)' "$capacity"; then
   small_rate=$(python3 -c 'import sys; print(max(1, round(min(2000, 0.4 * float(sys.argv[1])))))' "$capacity")
   run_duration=$mixed_duration
   e2e mixed_small_alone binary 1024 8 16 "$small_rate"
@@ -217,6 +241,7 @@ echo "bench: fflightd stopped; its log is in ${log#"$root"/}" >&2
 
 # ---- 3. the report ------------------------------------------------------------
 mode=full
+[[ -n $only ]] && mode=partial
 [[ $quick == 1 ]] && mode=quick
 [[ -f $doc ]] || cp "$root/docs/PERFORMANCE.md" "$doc"
 python3 "$root/scripts/perf_report.py" --perf "$out" --doc "$doc" --png "$png" --mode "$mode"
