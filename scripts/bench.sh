@@ -22,7 +22,7 @@
 #                        an existing build, e.g. build-bench/)
 #   BENCH_SKIP_SETUP=1   do not run scripts/setup.sh
 #   BENCH_ONLY=LIST      only these sections, comma-separated: kernels, e2e, small,
-#                        curve, mixed (curve and mixed run small too, for the
+#                        curve, mixed, scenes, tls (curve and mixed run small too, for the
 #                        capacity); writes out/perf-only/ (report included) and
 #                        leaves docs/ alone
 #   BENCH_OUT=DIR        where the JSON reports go (default out/perf, quick: out/perf-quick)
@@ -109,27 +109,45 @@ if want kernels; then
 fi
 
 # ---- 2. end to end: fflightd on 127.0.0.1, `fflight bench` ------------------
+# start_server LOG ARGS...: an fflightd on 127.0.0.1 (port 0), ready; sets
+# started_pid and started_address.
+started_pids=()
+trap 'for p in "${started_pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done' EXIT
+start_server() {
+  local log=$1 listen_out
+  shift
+  listen_out=$(mktemp)
+  record "$server_bin" --listen 127.0.0.1:0 "$@"
+  "$server_bin" --listen 127.0.0.1:0 "$@" >"$listen_out" 2>"$log" &
+  started_pid=$!
+  started_pids+=("$started_pid")
+  started_address=""
+  for _ in $(seq 300); do
+    started_address=$(sed -n 's/^listening on //p' "$listen_out")
+    [[ -n $started_address ]] && break
+    kill -0 "$started_pid" 2>/dev/null || { echo "bench: fflightd exited:" >&2; cat "$log" >&2; exit 1; }
+    sleep 0.1
+  done
+  rm -f "$listen_out"
+  [[ -n $started_address ]] || { echo "bench: fflightd did not report its address" >&2; exit 1; }
+}
+# wait_ready ADDRESS PID [CLIENT ARGS...]: until `fflight health` says ready.
+wait_ready() {
+  local a=$1 pid=$2
+  shift 2
+  for _ in $(seq 600); do
+    if "$client_bin" health --server "$a" "$@" >/dev/null 2>&1; then return 0; fi
+    kill -0 "$pid" 2>/dev/null || { echo "bench: fflightd exited" >&2; exit 1; }
+    sleep 0.1
+  done
+  echo "bench: fflightd at $a never became healthy" >&2
+  exit 1
+}
 log="$out/fflightd.log"
-listen_out=$(mktemp)
-record "$server_bin" --listen 127.0.0.1:0
-"$server_bin" --listen 127.0.0.1:0 >"$listen_out" 2>"$log" &
-server=$!
-trap 'kill -TERM $server 2>/dev/null || true; rm -f "$listen_out"' EXIT
-address=""
-for _ in $(seq 300); do
-  address=$(sed -n 's/^listening on //p' "$listen_out")
-  [[ -n $address ]] && break
-  kill -0 $server 2>/dev/null || { echo "bench: fflightd exited:" >&2; cat "$log" >&2; exit 1; }
-  sleep 0.1
-done
-[[ -n $address ]] || { echo "bench: fflightd did not report its address" >&2; exit 1; }
-ready=0
-for _ in $(seq 600); do
-  if "$client_bin" health --server "$address" >/dev/null 2>&1; then ready=1; break; fi
-  kill -0 $server 2>/dev/null || { echo "bench: fflightd exited:" >&2; cat "$log" >&2; exit 1; }
-  sleep 0.1
-done
-[[ $ready == 1 ]] || { echo "bench: fflightd at $address never became healthy" >&2; exit 1; }
+start_server "$log"
+server=$started_pid
+address=$started_address
+wait_ready "$address" "$server"
 echo "bench: fflightd is listening on $address" >&2
 
 # The server's CPU time so far, in seconds (utime + stime from /proc).
@@ -149,7 +167,8 @@ e2e() {
   local load=(--concurrency "$concurrency") duration=${run_duration:-$duration}
   [[ -z $rate ]] || load=(--connections "$concurrency" --rate "$rate")
   local cmd=("$client_bin" bench --server "$address" --json "${load[@]}" --duration "$duration"
-             --warmup "$warm" --timeout "$timeout" --vertices "$vertices" --lights "$lights" --encoding "$encoding")
+             --warmup "$warm" --timeout "$timeout" --vertices "$vertices" --lights "$lights" --encoding "$encoding"
+             "${e2e_extra[@]}")
   record "${cmd[@]/#$address/127.0.0.1:PORT}"
   echo "bench: end to end, $encoding, $vertices vertices x $lights lights, ${rate:+$rate jobs/s over }$concurrency connections, ${duration} s" >&2
   local cpu_before wall_before
@@ -165,6 +184,7 @@ e2e() {
     [[ -s $out/$name.json ]] || rm -f "$out/$name.json"
   fi
 }
+e2e_extra=()  # more `fflight bench` arguments for the next e2e runs
 concurrency_for() { if (($1 <= 1024)); then echo 64; else echo 2; fi; }
 
 if want e2e; then
@@ -234,9 +254,54 @@ else
   echo "bench: no closed-loop capacity for the small jobs: no mixed load, no overload run" >&2
 fi
 
+# Scenes (the scenes issue): one mesh of ~1M vertices x 8 lights as one
+# object, then cut into 10, 100 and 1,000 objects (own modelviews and
+# materials), beside the same mesh sent as a plain job, end to end.
+if want scenes && "$client_bin" bench --help 2>&1 | grep -q -- '--objects'; then
+  scene_vertices=1048576
+  [[ $quick == 1 ]] && scene_vertices=65536
+  e2e "scenes_binary_${scene_vertices}x8_mesh" binary "$scene_vertices" 8 2
+  for n in 1 10 100 1000; do
+    e2e_extra=(--objects "$n")
+    e2e "scenes_binary_${scene_vertices}x8_o$n" binary "$scene_vertices" 8 2
+  done
+  e2e_extra=()
+elif want scenes; then
+  echo "bench: this fflight has no --objects: no scenes section" >&2
+fi
+
+# TLS (the TLS issue): a second fflightd with the test certificates
+# (scripts/make_test_certs.sh), and the same runs on both, one after the
+# other: binary 1M x 8 over 2 connections, small jobs 1k x 8 over 64.
+if want tls && "$server_bin" --help 2>&1 | grep -q -- '--tls-cert' && command -v openssl >/dev/null 2>&1; then
+  certs=$(mktemp -d)
+  "$root/scripts/make_test_certs.sh" "$certs" >/dev/null
+  start_server "$out/fflightd-tls.log" --tls-cert "$certs/server.pem" --tls-key "$certs/server.key"
+  tls_server=$started_pid
+  tls_address=$started_address
+  tls_args=(--tls-ca "$certs/ca.pem")
+  wait_ready "$tls_address" "$tls_server" "${tls_args[@]}"
+  plain_server=$server plain_address=$address
+  big=1048576
+  [[ $quick == 1 ]] && big=65536
+  for run in "binary $big 8 2" "binary 1024 8 64"; do
+    read -r enc v l c <<<"$run"
+    server=$plain_server address=$plain_address e2e_extra=()
+    e2e "tls_plain_${enc}_${v}x${l}" "$enc" "$v" "$l" "$c"
+    server=$tls_server address=$tls_address e2e_extra=("${tls_args[@]}")
+    e2e "tls_tls_${enc}_${v}x${l}" "$enc" "$v" "$l" "$c"
+  done
+  server=$plain_server address=$plain_address e2e_extra=()
+  kill -TERM "$tls_server"
+  wait "$tls_server" || echo "bench: the TLS fflightd exited with $?" >&2
+  rm -rf "$certs"
+elif want tls; then
+  echo "bench: no TLS in this fflightd (or no openssl): no TLS section" >&2
+fi
+
 kill -TERM $server
 wait $server || echo "bench: fflightd exited with $? (its log: $log)" >&2
-trap 'rm -f "$listen_out"' EXIT
+trap - EXIT
 echo "bench: fflightd stopped; its log is in ${log#"$root"/}" >&2
 
 # ---- 3. the report ------------------------------------------------------------

@@ -26,7 +26,7 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import perf_mixed  # noqa: E402
+import perf_sections  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BEGIN = "<!-- generated:begin -->"
@@ -86,7 +86,7 @@ def load(perf_dir):
                     print(f"perf_report: {server}: {e}", file=sys.stderr)
             if name.startswith("curve_"):
                 curve.append(doc)
-            elif perf_mixed.is_mixed(name):
+            elif perf_sections.is_section(name):
                 mixed.append(doc)
             elif name.startswith("small_"):
                 small.append(doc)
@@ -344,7 +344,7 @@ def build(perf_dir, doc_path, png_path, mode):
     else:
         lines.append("| small jobs 1k × 8, 64 clients, binary: ≥ 10,000 jobs/s with p99 < 5 ms | not measured | — |")
     lines.extend(curve_targets(curve))
-    lines.extend(perf_mixed.targets(mixed, small))
+    lines.extend(perf_sections.targets(mixed, small))
     lines.append("")
     lines.append("The end-to-end figures include the load generator: `fflight bench` runs on the same 2 cores as "
                  "fflightd (its own CPU use is in the table below).")
@@ -354,7 +354,7 @@ def build(perf_dir, doc_path, png_path, mode):
     lines.extend(curve_section(curve, doc_path, png_path))
 
     # -- mixed load and overload
-    lines.extend(perf_mixed.section(mixed))
+    lines.extend(perf_sections.section(mixed))
 
     # -- end-to-end details
     runs = sorted(list(e2e.values()) + small, key=lambda x: (x["_file"].startswith("small_"), x["encoding"],
