@@ -109,40 +109,19 @@ if want kernels; then
 fi
 
 # ---- 2. end to end: fflightd on 127.0.0.1, `fflight bench` ------------------
-# start_server LOG ARGS...: an fflightd on 127.0.0.1 (port 0), ready; sets
-# started_pid and started_address.
+# start_server LOG ARGS...: an fflightd on 127.0.0.1 (port 0), recorded; sets
+# started_pid and started_address (scripts/fflightd_start.sh).
+source "$root/scripts/fflightd_start.sh"
 started_pids=()
 trap 'for p in "${started_pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done' EXIT
 start_server() {
-  local log=$1 listen_out
+  local log=$1
   shift
-  listen_out=$(mktemp)
   record "$server_bin" --listen 127.0.0.1:0 "$@"
-  "$server_bin" --listen 127.0.0.1:0 "$@" >"$listen_out" 2>"$log" &
-  started_pid=$!
+  fflightd_start bench "$log" -- "$server_bin" "$@"
   started_pids+=("$started_pid")
-  started_address=""
-  for _ in $(seq 300); do
-    started_address=$(sed -n 's/^listening on //p' "$listen_out")
-    [[ -n $started_address ]] && break
-    kill -0 "$started_pid" 2>/dev/null || { echo "bench: fflightd exited:" >&2; cat "$log" >&2; exit 1; }
-    sleep 0.1
-  done
-  rm -f "$listen_out"
-  [[ -n $started_address ]] || { echo "bench: fflightd did not report its address" >&2; exit 1; }
 }
-# wait_ready ADDRESS PID [CLIENT ARGS...]: until `fflight health` says ready.
-wait_ready() {
-  local a=$1 pid=$2
-  shift 2
-  for _ in $(seq 600); do
-    if "$client_bin" health --server "$a" "$@" >/dev/null 2>&1; then return 0; fi
-    kill -0 "$pid" 2>/dev/null || { echo "bench: fflightd exited" >&2; exit 1; }
-    sleep 0.1
-  done
-  echo "bench: fflightd at $a never became healthy" >&2
-  exit 1
-}
+wait_ready() { fflightd_wait_ready bench "$client_bin" "$@"; }
 log="$out/fflightd.log"
 start_server "$log"
 server=$started_pid

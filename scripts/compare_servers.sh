@@ -18,19 +18,14 @@ rounds="${ROUNDS:-3}" jobs="${JOBS:-30000}"
 tick=$(getconf CLK_TCK)
 for b in "${servers[@]}" "$client"; do [[ -x $b ]] || { echo "compare_servers: $b is not executable" >&2; exit 1; }; done
 
+source "$root/scripts/fflightd_start.sh"
 run() {  # LABEL FFLIGHTD
-  local label=$1 bin=$2 out report pid address="" before after
+  local label=$1 bin=$2 report pid address="" before after
   shift 2
-  out=$(mktemp) report=$(mktemp)
-  "$bin" --listen 127.0.0.1:0 >"$out" 2>/dev/null &
-  pid=$!
-  for _ in $(seq 300); do
-    address=$(sed -n 's/^listening on //p' "$out")
-    [[ -n $address ]] && break
-    sleep 0.1
-  done
-  [[ -n $address ]] || { echo "compare_servers: $bin did not start" >&2; kill $pid; exit 1; }
-  for _ in $(seq 600); do "$client" health --server "$address" >/dev/null 2>&1 && break; sleep 0.1; done
+  report=$(mktemp)
+  fflightd_start compare_servers /dev/null -- "$bin"
+  pid=$started_pid address=$started_address
+  fflightd_wait_ready compare_servers "$client" "$address" "$pid"
   "$client" bench --server "$address" --requests 3000 --warmup 0 "$@" >/dev/null || true
   before=$(awk '{print $14 + $15}' "/proc/$pid/stat")
   "$client" bench --server "$address" --json --requests "$jobs" --warmup 0 "$@" >"$report" || true
@@ -45,7 +40,7 @@ cpu_us = (after - before) / tick / jobs * 1e6
 print(f"{label}: {r['jobs_per_s']:9.1f} jobs/s  p50 {r['latency_ms']['p50']:8.3f} ms  p99 {r['latency_ms']['p99']:8.3f} ms"
       f"  server CPU {cpu_us:7.1f} us/job  errors {sum(r['errors'].values())}")
 PY
-  rm -f "$out" "$report"
+  rm -f "$report"
 }
 
 for round in $(seq "$rounds"); do

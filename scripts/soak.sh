@@ -68,24 +68,16 @@ rm -f "$out/capacity.json" "$out/baseline.json" "$out/soak.json" "$out/rss.csv" 
 
 # ---- the server ---------------------------------------------------------------
 log="$out/fflightd.log"
-listen_out=$(mktemp)
-nice -n "$niceness" "$server_bin" --listen 127.0.0.1:0 >"$listen_out" 2>"$log" &
-server=$!
+source "$root/scripts/fflightd_start.sh"
+fflightd_start soak "$log" --prefix nice -n "$niceness" -- "$server_bin"
+server=$started_pid
+address=$started_address
 sampler=""
 cleanup() {
   [[ -z $sampler ]] || kill "$sampler" 2>/dev/null || true
   kill -TERM "$server" 2>/dev/null || true
-  rm -f "$listen_out"
 }
 trap cleanup EXIT
-address=""
-for _ in $(seq 600); do
-  address=$(sed -n 's/^listening on //p' "$listen_out")
-  [[ -n $address ]] && break
-  kill -0 "$server" 2>/dev/null || { echo "soak: fflightd exited:" >&2; cat "$log" >&2; exit 1; }
-  sleep 0.1
-done
-[[ -n $address ]] || { echo "soak: fflightd did not report its address" >&2; exit 1; }
 "$client_bin" health --server "$address" >/dev/null || { echo "soak: fflightd at $address is not healthy" >&2; exit 1; }
 echo "soak: fflightd (pid $server) on $address" >&2
 
@@ -138,7 +130,7 @@ sampler=""
 kill -TERM "$server"
 server_status=0
 wait "$server" || server_status=$?
-trap 'rm -f "$listen_out"' EXIT
+trap - EXIT
 
 # ---- the report ---------------------------------------------------------------------
 python3 - "$out" "$capacity" "$rate" "$status" "$server_status" "$warmup_s" "$flat_pct" "$flat_slack" \
