@@ -112,8 +112,9 @@ int light_command(int argc, char** argv) {
           "of them at once and put back in order (the same colors as on one server)",
           "127.0.0.1:7878"},
          {"--chunk-vertices", "N",
-          "vertices per chunk when the job is spread: over several servers, or over one when the mesh is "
-          "over its max_vertices or its message limit; 0: 262144, or fewer where a server's limits require",
+          "vertices per chunk: with several servers, the job is cut into chunks of N (0: 262144), fewer where "
+          "a server's limits require; with one, N > 0 cuts a mesh over N vertices (or over the server's "
+          "limits) into chunks too",
           "0"},
          {"--connections", "N", "when spreading: connections per server, each with one chunk in flight", "2"},
          {"-o", "OUT.ply", "the lit mesh, PLY with per-vertex colors", "lit.ply"},
@@ -207,8 +208,11 @@ int light_command(int argc, char** argv) {
             limits.max_message_bytes->value > 65536 ? limits.max_message_bytes->value - 65536 : 0;
         chunk_cap = std::min<std::uint64_t>(chunk_cap, std::max<std::uint64_t>(1, room / per_vertex));
     }
-    const bool chunked = servers.size() > 1 || vertex_count > chunk_cap ||
-                         (chunk_option > 0 && static_cast<double>(vertex_count) > chunk_option);
+    // Spread over several servers; on one, only when asked (--chunk-vertices): a mesh over its limits
+    // is otherwise refused with the numbers, below.
+    const bool chunked =
+        servers.size() > 1 ||
+        (chunk_option > 0 && (static_cast<double>(vertex_count) > chunk_option || vertex_count > chunk_cap));
     if (chunked) {
         spread_options o;
         o.servers = servers;
@@ -249,7 +253,11 @@ int light_command(int argc, char** argv) {
         return 0;
     }
     const server_address server = servers[0];
-    limits.check_vertices(vertex_count, mesh_what);
+    try {
+        limits.check_vertices(vertex_count, mesh_what);
+    } catch (const std::runtime_error& e) {
+        throw std::runtime_error(std::string(e.what()) + "; --chunk-vertices N lights it as jobs of N vertices");
+    }
     const bool binary = encoding == "binary" || (encoding == "auto" && vertex_count > binary_above_vertices);
     limits.check_message_bytes(request_floor_bytes(vertex_count, binary),
                                mesh_what + " as a " + (binary ? "binary" : "JSON") + " request of at least " +

@@ -207,8 +207,9 @@ TEST_CASE("fflight bench, verify and light refuse a job over the server's info l
         write_file(dir.file("grid.obj"), obj);
         const std::size_t vertices = client::load_mesh(dir.file("grid.obj")).vertex_count();
         REQUIRE(vertices > max_vertices);
-        check_refused(run_fflight({"light", dir.file("grid.obj"), "--server", server, "-o", dir.file("grid.ply")}, 60s),
-                      {dir.file("grid.obj") + " (" + std::to_string(vertices) + " vertices)", vertex_limit});
+        check_refused(
+            run_fflight({"light", dir.file("grid.obj"), "--server", server, "-o", dir.file("grid.ply")}, 60s),
+            {dir.file("grid.obj") + " (" + std::to_string(vertices) + " vertices)", vertex_limit, "--chunk-vertices"});
         CHECK_FALSE(fs::exists(dir.file("grid.ply")));
     }
     SECTION("light: the scene file's lights") {

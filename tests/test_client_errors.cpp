@@ -83,10 +83,9 @@ TEST_CASE("fflight: a file that cannot be read or written says why (the errno's 
     }
 }
 
-TEST_CASE("fflight health, light and verify take one --server: a list is a usage error naming it",
-          "[client][one_server]") {
+TEST_CASE("fflight health and verify take one --server: a list is a usage error naming it", "[client][one_server]") {
     const std::string list = "127.0.0.1:1,127.0.0.1:1";
-    for (const std::string command : {"health", "light", "verify"}) {
+    for (const std::string command : {"health", "verify"}) {
         const run_result r = run_fflight({command, "--server", list});
         INFO(r);
         CHECK(r.status == 2);

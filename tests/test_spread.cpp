@@ -166,10 +166,10 @@ TEST_CASE("fflight light --server A,B and in chunks on one server writes the sam
     CHECK(client::read_whole_file(dir.file("two.ply")) == expected);
     CHECK(client::read_whole_file(dir.file("chunked.ply")) == expected);
 
-    // A mesh over the server's max_vertices is chunked to fit on that one server.
+    // With --chunk-vertices, a mesh over the server's max_vertices is chunked to fit on that one server.
     server_process small = server_process::start({"--max-vertices", "5000"});
-    const run_result fitted =
-        run_fflight({"light", "--server", small.address().to_string(), "-o", dir.file("fitted.ply")});
+    const run_result fitted = run_fflight(
+        {"light", "--server", small.address().to_string(), "-o", dir.file("fitted.ply"), "--chunk-vertices", "100000"});
     INFO(fitted);
     REQUIRE(fitted.status == 0);
     CHECK(contains(fitted.out, "chunk(s) of up to 5000 vertices"));
