@@ -139,9 +139,11 @@ int light_command(int argc, char** argv) {
         "max_message_bytes exits 1 with the server's numbers. A server that does not answer info (a token\n"
         "required, an older server) is not checked, with a note.\n"
         "A spread job is cut into chunks of consecutive vertices, each sent as a job of its own (binary\n"
-        "unless --encoding json) over --connections connections per server; a server that fails mid-way\n"
-        "(its connection breaks, or it answers unavailable or internal) is dropped and its chunks are sent\n"
-        "again to the others, which the summary says; busy answers are retried.\n"
+        "unless --encoding json) over --connections connections per server. When a connection breaks or a\n"
+        "server answers unavailable, its chunk goes back to the queue for any server and that server is\n"
+        "reconnected with a growing pause (through a balancer, to another replica); one that keeps failing\n"
+        "for 10 s, or answers internal, is dropped. The summary says what each server did and resent;\n"
+        "busy answers are retried.\n"
         "Exit status: 0 when the files were written; 1 when a file cannot be read or written, the server\n"
         "cannot be reached or refused the job; 2 for a usage error.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
@@ -243,9 +245,9 @@ int light_command(int argc, char** argv) {
         for (const spread_server_report& r : report.servers) {
             std::printf("  %s: %zu chunk(s), %zu vertices%s", r.server.c_str(), r.chunks, r.vertices,
                         r.busy ? (", " + std::to_string(r.busy) + " busy answer(s) retried").c_str() : "");
-            if (r.failed)
-                std::printf("; FAILED (%s), %zu chunk(s) it held sent again to the others", r.failure.c_str(),
-                            r.resent);
+            if (r.failures)
+                std::printf("; %s after %zu failure(s) (last: %s), %zu chunk(s) it held sent again",
+                            r.failed ? "DROPPED" : "recovered", r.failures, r.failure.c_str(), r.resent);
             std::printf("\n");
         }
         std::printf("  wrote %s%s%s\n", cl.get("-o").c_str(), cl.has("--png") ? " and " : "",

@@ -67,8 +67,6 @@ void place(lit_colors& whole, const lit_colors& part, chunk_range range) {
     put(whole.back_secondary, part.back_secondary, "back secondary");
 }
 
-bool server_fault(error_code c) { return c == error_code::unavailable || c == error_code::internal; }
-
 class spreader {
   public:
     spreader(const job& whole, const spread_options& o, spread_report& report, const spread_observer& observer)
@@ -85,6 +83,7 @@ class spreader {
             report_.servers.push_back(r);
         }
         in_flight_.assign(o.servers.size(), 0);
+        failing_since_.assign(o.servers.size(), std::nullopt);
     }
 
     lit_colors run() {
@@ -148,12 +147,35 @@ class spreader {
         changed_.notify_all();
     }
 
+    // A connection of server s broke, did not open, or was answered unavailable: its chunk k goes
+    // back; the server is dropped once it has failed for the retry window, otherwise the worker
+    // pauses (longer each time, and no longer than until the job is over) and reconnects. Whether
+    // to go on.
+    bool connection_failed(std::size_t s, std::size_t k, bool sent, const std::string& why, int& attempt) {
+        give_back(s, k, sent);
+        const auto now = std::chrono::steady_clock::now();
+        std::unique_lock lock(mutex_);
+        auto& r = report_.servers[s];
+        ++r.failures;
+        r.failure = why;
+        if (!failing_since_[s]) failing_since_[s] = now;
+        if (now - *failing_since_[s] >= o_.retry_window) {
+            lock.unlock();
+            drop_server(s, why);
+            return false;
+        }
+        const auto pause = std::chrono::milliseconds(50) * (1 << std::min(attempt++, 5));
+        changed_.wait_for(lock, pause, [&] { return finished_locked(); });
+        return !finished_locked();
+    }
+
     void finish(std::size_t s, std::size_t k, lit_colors colors) {
         place(result_, colors, ranges_[k]);  // chunks are disjoint: no lock needed for the copy
         {
             std::lock_guard lock(mutex_);
             --in_flight_[s];
             ++done_;
+            failing_since_[s].reset();
             vertices_done_ += ranges_[k].count;
             ++report_.servers[s].chunks;
             report_.servers[s].vertices += ranges_[k].count;
@@ -178,6 +200,7 @@ class spreader {
         const std::string name = address.to_string();
         connection c;
         bool open = false;
+        int attempt = 0;  // failures in a row, for the pause
         std::uint64_t next_id = 1;
         while (const auto k = take(s)) {
             bool sent = false;  // whether the chunk went out (a failure before is no resend)
@@ -199,6 +222,7 @@ class spreader {
                                  : decode_binary_response(raw.text, std::move(raw.colors));
                 if (r.ok && r.colors) {
                     finish(s, *k, std::move(*r.colors));
+                    attempt = 0;
                     continue;
                 }
                 const std::string what = name + " answered " + std::string(to_string(r.code)) + ": " +
@@ -213,7 +237,13 @@ class spreader {
                     }
                     give_back(s, *k, false);
                     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-                } else if (server_fault(r.code)) {
+                } else if (r.code == error_code::unavailable) {
+                    // Draining or not ready yet: another connection (through a balancer, another
+                    // replica) may take it.
+                    c.close();
+                    open = false;
+                    if (!connection_failed(s, *k, false, what, attempt)) return;
+                } else if (r.code == error_code::internal) {
                     give_back(s, *k, true);
                     drop_server(s, what);
                 } else {
@@ -222,10 +252,11 @@ class spreader {
                              " to " + std::to_string(ranges_[*k].first + ranges_[*k].count) + "): " + what);
                 }
             } catch (const std::exception& e) {
-                // The connection broke (or never opened): the server is dropped, its chunk goes
-                // to the others.
-                give_back(s, *k, sent);
-                drop_server(s, e.what());
+                // The connection broke (or never opened): its chunk goes to any server, this one
+                // reconnects or, failing for too long, is dropped.
+                c.close();
+                open = false;
+                if (!connection_failed(s, *k, sent, e.what(), attempt)) return;
             }
         }
     }
@@ -241,6 +272,7 @@ class spreader {
     std::condition_variable changed_;
     std::deque<std::size_t> queue_;
     std::vector<std::size_t> in_flight_;
+    std::vector<std::optional<std::chrono::steady_clock::time_point>> failing_since_;  // by server
     std::size_t done_ = 0, vertices_done_ = 0;
     std::optional<std::string> fatal_;
 };

@@ -3,9 +3,10 @@
 // chunk's vertices), sent over every server's connections at once and put
 // back in order. Per-vertex lighting depends on nothing but the vertex and
 // the scene, so the colors equal those of the whole mesh lit on one server,
-// bit for bit. A server that fails mid-way (its connection breaks, or it
-// answers shutting_down) is dropped and its chunks in flight are sent again
-// to the others; a busy answer is retried after its hint.
+// bit for bit. When a server fails mid-way (its connection breaks, or it
+// answers unavailable) its chunk in flight goes back to the queue for any
+// server, and it reconnects until it has failed for the retry window, then
+// is dropped; a busy answer is retried.
 #pragma once
 
 #include <chrono>
@@ -27,6 +28,10 @@ struct spread_options {
     std::string token;
     std::chrono::milliseconds timeout{300000};  // one chunk's exchange
     std::chrono::milliseconds connect_timeout{10000};
+    // How long a server may keep failing (connections that break or cannot open, `unavailable`
+    // answers) before it is dropped; meanwhile its worker reconnects with a growing pause (a
+    // balancer sends it to another replica; a restarted server takes it back).
+    std::chrono::milliseconds retry_window{10000};
 };
 
 // What one server did.
@@ -35,9 +40,10 @@ struct spread_server_report {
     std::size_t chunks = 0;    // answered ok by it
     std::size_t vertices = 0;  // in those chunks
     std::size_t busy = 0;      // busy answers, retried
-    bool failed = false;       // dropped mid-way
-    std::string failure;       // why, when failed
-    std::size_t resent = 0;    // its chunks in flight when it failed, sent again to the others
+    std::size_t failures = 0;  // connections that broke or did not open, unavailable answers
+    std::string failure;       // the last one's reason
+    bool failed = false;       // dropped: it kept failing for the retry window
+    std::size_t resent = 0;    // its chunks in flight when a connection broke, sent again
 };
 
 struct spread_report {

@@ -106,7 +106,8 @@ TEST_CASE("spread: a 5M-vertex mesh over three servers equals one server's answe
     for (const auto& s : servers) o.servers.push_back(s.address());
     o.chunk_vertices = 262144;
 
-    SECTION("every server up") {
+    {
+        INFO("every server up");
         client::spread_report report;
         const lit_colors got = client::light_spread(whole, o, report);
         check_same_colors(got, expected, whole.mesh.vertex_count);
@@ -115,14 +116,16 @@ TEST_CASE("spread: a 5M-vertex mesh over three servers equals one server's answe
         std::size_t chunks = 0, vertices = 0;
         for (const auto& s : report.servers) {
             INFO(s.server);
-            CHECK(!s.failed);
+            CHECK(s.failures == 0);
             chunks += s.chunks;
             vertices += s.vertices;
         }
         CHECK(chunks == report.chunks);
         CHECK(vertices == whole.mesh.vertex_count);
     }
-    SECTION("the third server killed while it holds chunks") {
+    {
+        INFO("the third server killed while it holds chunks, dropped at its first failure (no retry window)");
+        o.retry_window = 0ms;
         bool killed = false;
         client::spread_report report;
         const lit_colors got = client::light_spread(whole, o, report, [&](const client::spread_progress& p) {
@@ -135,13 +138,46 @@ TEST_CASE("spread: a 5M-vertex mesh over three servers equals one server's answe
         check_same_colors(got, expected, whole.mesh.vertex_count);
         const client::spread_server_report& dead = report.servers[2];
         CHECK(dead.failed);
+        CHECK(dead.failures >= 1);
         CHECK(!dead.failure.empty());
         CHECK(dead.resent >= 1);
         CHECK(report.resent() == dead.resent);
-        CHECK(!report.servers[0].failed);
-        CHECK(!report.servers[1].failed);
+        CHECK(report.servers[0].failures == 0);
+        CHECK(report.servers[1].failures == 0);
         CHECK(report.servers[0].chunks + report.servers[1].chunks + dead.chunks == report.chunks);
     }
+}
+
+TEST_CASE("spread: a server restarted on its port mid-way takes its share again", "[client][spread]") {
+    const std::uint16_t port = free_port();
+    const std::vector<std::string> args = {"--listen", "127.0.0.1:" + std::to_string(port)};
+    std::optional<server_process> s(server_process::start(args));
+    std::mt19937_64 rng(11);
+    random_scene_options ro;
+    ro.vertices = 2'000'000;
+    job whole = random_job(rng, ro);
+    const lit_colors expected = light_on_one(*s, whole);
+
+    client::spread_options o;
+    o.servers = {s->address()};
+    o.chunk_vertices = 100000;
+    o.retry_window = 120s;  // a server's start, warm-up included, on a slow machine
+    bool restarted = false;
+    client::spread_report report;
+    const lit_colors got = client::light_spread(whole, o, report, [&](const client::spread_progress& p) {
+        if (!restarted && p.chunks_done == 2) {
+            s->signal(SIGKILL);
+            s->wait(30s);
+            s.reset();
+            s.emplace(server_process::start(args));
+            restarted = true;
+        }
+    });
+    REQUIRE(restarted);
+    check_same_colors(got, expected, whole.mesh.vertex_count);
+    CHECK(report.servers[0].failures >= 1);
+    CHECK(!report.servers[0].failed);
+    CHECK(report.servers[0].chunks == report.chunks);
 }
 
 TEST_CASE("fflight light --server A,B and in chunks on one server writes the same PLY as on one server",
