@@ -135,8 +135,9 @@ TEST_CASE("malformed binary headers are parse errors", "[protocol]") {
     CHECK_ERROR(parse(header_bytes("FFLB", 2, 2, 10, 0)), error_code::parse_error, "", "version 2");
     CHECK_ERROR(parse(header_bytes("FFLB", 0, 2, 10, 0)), error_code::parse_error, "", "version 0");
     CHECK_ERROR(parse(header_bytes("FFLB", 256, 2, 10, 0)), error_code::parse_error, "", "version 256");
-    CHECK_ERROR(parse(header_bytes("FFLB", 1, 9, 10, 0)), error_code::parse_error, "", "declares 9");
-    CHECK_ERROR(parse(header_bytes("FFLB", 1, 0xffff, 10, 0)), error_code::parse_error, "", "at most 8");
+    CHECK(parse(header_bytes("FFLB", 1, 9, 10, 0)).section_count == 9);  // a scene's sections: 3 an object
+    CHECK_ERROR(parse(header_bytes("FFLB", 1, 0xffff, 10, 0)), error_code::parse_error, "",
+                "at most " + std::to_string(binary::max_sections));
     CHECK_ERROR(parse(header_bytes("FFLB", 1, 2, 10, 1)), error_code::parse_error, "", "flags");
     CHECK_ERROR(parse(header_bytes("FFLB", 1, 2, 10, 0x80000000u)), error_code::parse_error, "", "flags");
 }
@@ -176,8 +177,9 @@ TEST_CASE("check_binary_request refuses bad section tables with their fields", "
                                       sec(k::normals, 12, static_cast<binary::section_format>(7))},
                                      limits),
                 error_code::invalid_argument, "mesh.normals", "");
+    // A second positions section starts a scene's second object.
     CHECK_ERROR(check_binary_request({sec(k::positions, 12), sec(k::normals, 12), sec(k::positions, 12)}, limits),
-                error_code::invalid_argument, "mesh.positions", "given twice");
+                error_code::invalid_argument, "objects[1].mesh.normals", "required");
 }
 
 TEST_CASE("binary requests over the limits are too_large", "[protocol]") {

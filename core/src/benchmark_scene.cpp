@@ -1,5 +1,6 @@
 #include "fflight/benchmark_scene.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -66,6 +67,34 @@ job benchmark_job(std::size_t vertices, std::size_t lights, std::uint64_t seed) 
         }
     }
     return j;
+}
+
+job benchmark_scene_job(std::size_t vertices, std::size_t lights, std::size_t objects, std::uint64_t seed) {
+    const job whole = benchmark_job(vertices, lights, seed);
+    objects = std::max<std::size_t>(objects, 1);
+    std::vector<job> parts(objects);
+    std::size_t at = 0;
+    for (std::size_t k = 0; k < objects; ++k) {
+        const std::size_t n = vertices / objects + (k < vertices % objects ? 1 : 0);
+        job& p = parts[k];
+        p.scene = whole.scene;
+        if (k > 0) {
+            const double angle = 2.399963229728653 * static_cast<double>(k);  // the golden angle
+            const auto c = static_cast<float>(std::cos(angle)), s = static_cast<float>(std::sin(angle));
+            p.scene.modelview = glm::mat4(glm::vec4(c, 0, -s, 0), glm::vec4(0, 1, 0, 0), glm::vec4(s, 0, c, 0),
+                                          glm::vec4(0.1f * s, 0.05f * c, 0.1f * c, 1));
+            const float t = static_cast<float>(k % 16) / 16.0f;
+            p.scene.front.diffuse = {0.4f + 0.5f * t, 0.7f - 0.4f * t, 0.3f + 0.2f * t, 0.8f};
+            p.scene.front.shininess = 8.0f + static_cast<float>(k % 5) * 12.0f;
+        }
+        p.mesh = mesh::allocate(n, false);
+        std::copy_n(whole.mesh.position_data() + 3 * at, 3 * n, p.mesh.position_data());
+        std::copy_n(whole.mesh.normal_data() + 3 * at, 3 * n, p.mesh.normal_data());
+        at += n;
+    }
+    std::vector<const job*> ptrs;
+    for (const job& p : parts) ptrs.push_back(&p);
+    return make_scene(whole.scene, ptrs);
 }
 
 }  // namespace fflight

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <string>
 
 #include "codec_json_read.hpp"
@@ -60,6 +61,112 @@ mesh read_mesh(element e, const decode_limits& limits) {
     read_floats(na, "mesh.normals", m.normal_data());
     if (has_colors) read_floats(ca, "mesh.colors", m.color_data());
     return m;
+}
+
+// The fields each object of a scene has of its own, and those its objects share.
+bool is_object_field(std::string_view key) {
+    return key == "modelview" || key == "normalize" || key == "rescale_normal" || key == "material" ||
+           key == "color_material";
+}
+
+// Object `k` of `objects`: its fields into `s`, its mesh returned (none
+// when `sections`: a binary frame's objects have theirs as sections).
+mesh read_object_entry(element e, const decode_limits& limits, scene& s, bool sections) {
+    object o;
+    if (e.get_object().get(o)) wrong_type("", "an object (mesh, modelview, material, ...)", e);
+    bool has_mesh = sections;
+    mesh m;
+    for (auto [key, v] : o) {
+        if (key == "mesh") {
+            if (sections) fail("mesh", "in a binary frame the vertex arrays travel as sections, not in the envelope");
+            m = read_mesh(v, limits);
+            has_mesh = true;
+        } else if (key == "lights" || key == "light_model" || key == "output") {
+            fail(std::string(key), "shared by all objects of a scene: it belongs at the top level of the job");
+        } else if (!is_object_field(key) || !read_scene_field(key, v, s, limits)) {
+            unknown_field(field_path(key));
+        }
+    }
+    if (!has_mesh) fail("mesh", "required in each object");
+    return m;
+}
+
+// `objects`: the objects' state into j.objects, their vertices one after
+// another (each from a multiple of mesh::pad_vertices) into j.mesh.
+// A binary frame's objects: their fields from the envelope, their vertices
+// already in `m` (placed by mesh::allocate_parts, or a lone object's mesh).
+void read_binary_objects(const array& a, std::size_t n, const decode_limits& limits, job& j, mesh& m) {
+    const std::size_t declared = m.parts.empty() ? 1 : m.parts.size();
+    if (n != declared) {
+        fail("objects", std::to_string(n) + " objects, but the sections declare " + std::to_string(declared));
+    }
+    for (element e : a) {
+        const std::size_t k = j.objects.size();
+        scene s;
+        try {
+            read_object_entry(e, limits, s, true);
+        } catch (const error& x) {
+            const std::string at = "objects[" + std::to_string(k) + "]";
+            throw error(x.code(), x.field().empty() ? at : at + "." + x.field(), x.what());
+        }
+        scene_object o = scene_object::from(s);
+        o.vertex_count = m.parts.empty() ? m.vertex_count : m.parts[k].vertices;
+        o.has_colors = m.parts.empty() ? m.has_colors : m.parts[k].colors;
+        j.objects.push_back(o);
+    }
+    job::place_objects(j.objects);
+    j.mesh = std::move(m);
+}
+
+void read_objects(element v, const decode_limits& limits, job& j, mesh* binary_mesh) {
+    const array a = read_array(v, "objects");
+    const std::size_t n = count(a);
+    if (n == 0) fail("objects", "a scene has at least one object");
+    if (n > limits.max_objects) {
+        throw error(error_code::too_large, "objects",
+                    std::to_string(n) + " objects is over the limit of " + std::to_string(limits.max_objects));
+    }
+    if (binary_mesh) return read_binary_objects(a, n, limits, j, *binary_mesh);
+    std::vector<mesh> meshes;
+    meshes.reserve(n);
+    j.objects.reserve(n);
+    std::size_t total = 0;
+    bool any_colors = false;
+    for (element e : a) {
+        const std::size_t k = meshes.size();
+        scene s;
+        try {
+            meshes.push_back(read_object_entry(e, limits, s, false));
+        } catch (const error& x) {
+            const std::string at = "objects[" + std::to_string(k) + "]";
+            throw error(x.code(), x.field().empty() ? at : at + "." + x.field(), x.what());
+        }
+        scene_object o = scene_object::from(s);
+        o.vertex_count = meshes.back().vertex_count;
+        o.has_colors = meshes.back().has_colors;
+        any_colors |= o.has_colors;
+        total += o.vertex_count;
+        if (total > limits.max_vertices) {
+            throw error(error_code::too_large, "objects",
+                        "the objects' " + std::to_string(total) + "+ vertices are over the limit of " +
+                            std::to_string(limits.max_vertices) + " (counted over all objects together)");
+        }
+        j.objects.push_back(o);
+    }
+    j.mesh = mesh::allocate(job::place_objects(j.objects), any_colors);
+    for (std::size_t k = 0; k < n; ++k) {
+        const scene_object& o = j.objects[k];
+        const std::size_t padded = mesh::padded(o.vertex_count);
+        if (padded == 0) continue;
+        std::memcpy(j.mesh.position_data() + 3 * o.first, meshes[k].position_data(), 3 * padded * sizeof(float));
+        std::memcpy(j.mesh.normal_data() + 3 * o.first, meshes[k].normal_data(), 3 * padded * sizeof(float));
+        if (!any_colors) continue;
+        float* to = j.mesh.color_data() + 4 * o.first;
+        if (o.has_colors)
+            std::memcpy(to, meshes[k].color_data(), 4 * padded * sizeof(float));
+        else
+            std::fill_n(to, 4 * padded, 0.0f);
+    }
 }
 
 std::string id_text(element e) {
@@ -122,8 +229,8 @@ request decode_request(element root, const decode_limits& limits, std::string& i
     check_token(o, r.op, limits);
 
     auto j = std::make_unique<job>();
-    bool has_mesh = false;
-    std::string first_job_field;
+    bool has_mesh = false, has_objects = false;
+    std::string first_job_field, first_object_field;
     for (auto [key, v] : o) {
         if (key == "id" || key == "op" || key == "token") continue;
         if (key == "priority") {
@@ -135,8 +242,13 @@ request decode_request(element root, const decode_limits& limits, std::string& i
                 fail("mesh", "in a binary frame the vertex arrays travel as sections, not in the envelope");
             if (r.op == op_kind::light) j->mesh = read_mesh(v, limits);
             has_mesh = true;
+        } else if (key == "objects") {
+            if (r.op == op_kind::light) read_objects(v, limits, *j, binary_mesh);
+            has_objects = true;
         } else if (!read_scene_field(key, v, j->scene, limits)) {
             unknown_field(field_path(key));
+        } else if (is_object_field(key) && first_object_field.empty()) {
+            first_object_field = std::string(key);
         }
         if (first_job_field.empty()) first_job_field = std::string(key);
     }
@@ -146,10 +258,19 @@ request decode_request(element root, const decode_limits& limits, std::string& i
         }
         return r;
     }
-    if (binary_mesh) {
+    if (has_objects) {
+        if (has_mesh) fail("objects", "a job has either mesh or objects, never both");
+        if (!first_object_field.empty()) {
+            fail(first_object_field, "a field of each object in a scene: give it in the objects");
+        }
+    } else if (binary_mesh) {
+        if (!binary_mesh->parts.empty()) {
+            fail("objects", "the sections declare " + std::to_string(binary_mesh->parts.size()) +
+                                " objects: a scene's envelope lists them in objects");
+        }
         j->mesh = std::move(*binary_mesh);
     } else if (!has_mesh) {
-        fail("mesh", "required for op \"light\"");
+        fail("mesh", "required for op \"light\" (or objects, for a scene)");
     }
     validate(*j);
     r.job = std::move(j);
@@ -181,8 +302,20 @@ request decode_json_request(std::string_view text, bool padded, const decode_lim
     return decode_request(parse(text, padded), limits, id, nullptr, op);
 }
 
-binary_layout check_binary_request(const std::vector<binary::section>& sections, const decode_limits& limits) {
-    binary_layout layout;
+namespace {
+
+void check_vertices(std::uint64_t n, const decode_limits& limits, const char* field) {
+    if (n > limits.max_vertices) {
+        throw error(error_code::too_large, field,
+                    std::to_string(n) + " vertices is over the limit of " + std::to_string(limits.max_vertices) +
+                        (std::string_view(field) == "objects" ? " (counted over all objects together)" : ""));
+    }
+}
+
+// One mesh's sections (kinds 1 to 3, each at most once, in any order): its
+// vertex count and whether it has colors; errors under `prefix`.
+mesh::part check_mesh_sections(std::span<const binary::section> sections, const std::string& prefix,
+                               const decode_limits& limits, const char* too_large_field) {
     std::uint64_t bytes[4] = {};
     bool seen[4] = {};
     for (const binary::section& s : sections) {
@@ -192,31 +325,68 @@ binary_layout check_binary_request(const std::vector<binary::section>& sections,
                  "section kind " + std::to_string(k) + " is not one of a request's (1 positions, 2 normals, 3 colors)");
         }
         const std::string name(binary::to_string(s.kind));
-        if (seen[k]) fail("mesh." + name, "given twice");
+        if (seen[k]) fail(prefix + "mesh." + name, "given twice");
         if (s.format != binary::section_format::float32)
-            fail("mesh." + name, "a request's arrays are float32 (format 1)");
+            fail(prefix + "mesh." + name, "a request's arrays are float32 (format 1)");
         seen[k] = true;
         bytes[k] = s.bytes;
     }
-    if (!seen[1]) fail("mesh.positions", "required (a float32 section, 12 bytes per vertex)");
-    if (!seen[2]) fail("mesh.normals", "required (a float32 section, 12 bytes per vertex)");
-    if (bytes[1] % 12 != 0) fail("mesh.positions", std::to_string(bytes[1]) + " bytes is not 12 per vertex");
-    layout.vertices = bytes[1] / 12;
-    if (layout.vertices > limits.max_vertices) {
-        throw error(
-            error_code::too_large, "mesh.positions",
-            std::to_string(layout.vertices) + " vertices is over the limit of " + std::to_string(limits.max_vertices));
-    }
+    if (!seen[1]) fail(prefix + "mesh.positions", "required (a float32 section, 12 bytes per vertex)");
+    if (!seen[2]) fail(prefix + "mesh.normals", "required (a float32 section, 12 bytes per vertex)");
+    if (bytes[1] % 12 != 0) fail(prefix + "mesh.positions", std::to_string(bytes[1]) + " bytes is not 12 per vertex");
+    check_vertices(bytes[1] / 12, limits, too_large_field);
+    mesh::part p;
+    p.vertices = static_cast<std::size_t>(bytes[1] / 12);
     if (bytes[2] != bytes[1]) {
-        fail("mesh.normals", std::to_string(bytes[2]) + " bytes, but positions has " + std::to_string(bytes[1]));
+        fail(prefix + "mesh.normals",
+             std::to_string(bytes[2]) + " bytes, but positions has " + std::to_string(bytes[1]));
     }
     if (seen[3]) {
-        layout.colors = true;
-        if (bytes[3] != layout.vertices * 16) {
-            fail("mesh.colors", std::to_string(bytes[3]) + " bytes for " + std::to_string(layout.vertices) +
-                                    " vertices: expected " + std::to_string(layout.vertices * 16) + " (RGBA float32)");
+        p.colors = true;
+        if (bytes[3] != bytes[1] / 12 * 16) {
+            fail(prefix + "mesh.colors", std::to_string(bytes[3]) + " bytes for " + std::to_string(bytes[1] / 12) +
+                                             " vertices: expected " + std::to_string(bytes[1] / 12 * 16) +
+                                             " (RGBA float32)");
         }
     }
+    return p;
+}
+
+}  // namespace
+
+binary_layout check_binary_request(const std::vector<binary::section>& sections, const decode_limits& limits) {
+    binary_layout layout;
+    std::size_t objects = 0;
+    for (const binary::section& s : sections) objects += s.kind == binary::section_kind::positions;
+    if (objects <= 1) {
+        // One mesh: its sections in any order.
+        // (A one-object scene's sections are the same.)
+        const mesh::part p = check_mesh_sections(sections, "", limits, "mesh.positions");
+        layout.vertices = p.vertices;
+        layout.colors = p.colors;
+        return layout;
+    }
+    // A scene: each object's sections from its positions on.
+    if (sections.front().kind != binary::section_kind::positions) {
+        fail("sections", "a scene's sections are each object's positions, normals and (optionally) colors, in order");
+    }
+    if (objects > limits.max_objects) {
+        throw error(error_code::too_large, "objects",
+                    std::to_string(objects) + " objects is over the limit of " + std::to_string(limits.max_objects));
+    }
+    std::uint64_t total = 0;
+    for (std::size_t i = 0; i < sections.size();) {
+        std::size_t end = i + 1;
+        while (end < sections.size() && sections[end].kind != binary::section_kind::positions) ++end;
+        const std::string prefix = "objects[" + std::to_string(layout.parts.size()) + "].";
+        const mesh::part p = check_mesh_sections(std::span(sections).subspan(i, end - i), prefix, limits, "objects");
+        total += p.vertices;
+        check_vertices(total, limits, "objects");
+        layout.parts.push_back(p);
+        layout.colors |= p.colors;
+        i = end;
+    }
+    layout.vertices = static_cast<std::size_t>(total);
     return layout;
 }
 

@@ -70,12 +70,89 @@ std::string request_head(std::string_view id, const scene& s, std::string_view t
            fields.substr(1, fields.size() - 2);
 }
 
+constexpr const char* object_fields[] = {"modelview", "normalize", "rescale_normal", "material", "color_material"};
+
+// `"positions":[…],"normals":[…][,"colors":[…]]` of vertices [first, first + n).
+void append_mesh(std::string& out, const mesh& m, std::size_t first, std::size_t n, bool colors) {
+    out += "\"positions\":";
+    append_json_floats(out, m.position_data() + 3 * first, 3 * n);
+    out += ",\"normals\":";
+    append_json_floats(out, m.normal_data() + 3 * first, 3 * n);
+    if (colors) {
+        out += ",\"colors\":";
+        append_json_floats(out, m.color_data() + 4 * first, 4 * n);
+    }
+}
+
+// Object `k`'s own fields.
+nlohmann::json object_fields_json(const job& j, std::size_t k) {
+    const nlohmann::json all = scene_json(j.objects[k].scene_of(j.scene, false));
+    nlohmann::json own = nlohmann::json::object();
+    for (const char* f : object_fields) {
+        if (all.contains(f)) own[f] = all[f];
+    }
+    return own;
+}
+
+// A scene job: the shared fields at the top, each object's own in `objects`.
+std::string encode_scene_request(std::string_view id, const job& j, std::string_view token) {
+    nlohmann::json shared = scene_json(j.scene);
+    for (const char* f : object_fields) shared.erase(f);
+    const std::string fields = shared.dump();
+    std::string out = "{\"id\":" + std::string(id) + token_member(token) + ",\"op\":\"light\"," +
+                      fields.substr(1, fields.size() - 2) + ",\"objects\":[";
+    for (std::size_t k = 0; k < j.objects.size(); ++k) {
+        const scene_object& o = j.objects[k];
+        const nlohmann::json own = object_fields_json(j, k);
+        const std::string text = own.dump();
+        if (k) out += ',';
+        out += text.substr(0, text.size() - 1);
+        out += own.empty() ? "\"mesh\":{" : ",\"mesh\":{";
+        append_mesh(out, j.mesh, o.first, o.vertex_count, o.has_colors);
+        out += "}}";
+    }
+    out += "]}\n";
+    return out;
+}
+
+// A scene as a binary frame: each object's positions, normals and colors
+// (if it has them) as sections, in object order; its other fields in the
+// envelope's objects.
+binary_message encode_binary_scene(std::string_view id, const job& j, std::string_view token) {
+    binary_message m;
+    std::vector<binary::section> table;
+    std::string objects;
+    for (std::size_t k = 0; k < j.objects.size(); ++k) {
+        const scene_object& o = j.objects[k];
+        const std::size_t n = o.vertex_count;
+        const auto* p = reinterpret_cast<const std::byte*>(j.mesh.position_data() + 3 * o.first);
+        const auto* q = reinterpret_cast<const std::byte*>(j.mesh.normal_data() + 3 * o.first);
+        table.push_back({binary::section_kind::positions, binary::section_format::float32, n * 12});
+        table.push_back({binary::section_kind::normals, binary::section_format::float32, n * 12});
+        m.sections.push_back({p, n * 12});
+        m.sections.push_back({q, n * 12});
+        if (o.has_colors) {
+            const auto* c = reinterpret_cast<const std::byte*>(j.mesh.color_data() + 4 * o.first);
+            table.push_back({binary::section_kind::colors, binary::section_format::float32, n * 16});
+            m.sections.push_back({c, n * 16});
+        }
+        (objects += k ? "," : "") += object_fields_json(j, k).dump();
+    }
+    nlohmann::json shared = scene_json(j.scene);
+    for (const char* f : object_fields) shared.erase(f);
+    const std::string fields = shared.dump();
+    m.head = binary::encode_head(table, "{\"id\":" + std::string(id) + token_member(token) + ",\"op\":\"light\"," +
+                                            fields.substr(1, fields.size() - 2) + ",\"objects\":[" + objects + "]}");
+    return m;
+}
+
 }  // namespace
 }  // namespace codec
 
 using namespace codec;
 
 std::string encode_json_request(std::string_view id, const job& j, std::string_view token) {
+    if (j.is_scene()) return encode_scene_request(id, j, token);
     std::string out = request_head(id, j.scene, token);
     const std::size_t n = j.mesh.vertex_count;
     out.reserve(out.size() + n * (!j.mesh.has_colors ? 6 : 10) * 14 + 64);
@@ -92,6 +169,7 @@ std::string encode_json_request(std::string_view id, const job& j, std::string_v
 }
 
 binary_message encode_binary_request(std::string_view id, const job& j, std::string_view token) {
+    if (j.is_scene()) return encode_binary_scene(id, j, token);
     const std::size_t n = j.mesh.vertex_count;
     binary_message m;
     std::vector<binary::section> table = {{binary::section_kind::positions, binary::section_format::float32, n * 12},

@@ -1,6 +1,7 @@
 // The client's decoder: JSON responses (a big answer's float32 colors read
 // by json_bulk) and binary frames' envelopes into typed responses.
 #include <cstdint>
+#include <cstring>
 #include <string>
 
 #include "codec_json_read.hpp"
@@ -112,6 +113,48 @@ stats_snapshot read_counters(element counters) {
     return s;
 }
 
+// A scene's answer: its objects' colors one after another in r.colors,
+// r.objects saying where each is.
+void read_objects(element objects, color_format format, response& r) {
+    static constexpr const char* names[] = {"front", "back", "front_secondary", "back_secondary"};
+    std::vector<lit_colors> parts;
+    std::size_t total = 0;
+    for (element e : read_array(objects, "objects")) {
+        const std::string at = "objects[" + std::to_string(parts.size()) + "].";
+        const object o = read_object(e, at);
+        lit_colors c;
+        c.format = format;
+        host_buffer* outs[] = {&c.front, &c.back, &c.front_secondary, &c.back_secondary};
+        for (int k = 0; k < 4; ++k) {
+            element v;
+            if (!o[names[k]].get(v)) *outs[k] = read_color_array(v, at + names[k], format, c.vertex_count);
+        }
+        if (c.front.empty()) fail(at + "front", "required");
+        r.objects.push_back({total, c.vertex_count});
+        total += c.vertex_count;
+        parts.push_back(std::move(c));
+    }
+    lit_colors all;
+    all.format = format;
+    all.vertex_count = total;
+    const std::size_t bpv = lit_colors::bytes_per_vertex(format);
+    host_buffer* outs[] = {&all.front, &all.back, &all.front_secondary, &all.back_secondary};
+    auto part = [&](std::size_t i, int k) {
+        const host_buffer* b[] = {&parts[i].front, &parts[i].back, &parts[i].front_secondary, &parts[i].back_secondary};
+        return b[k];
+    };
+    for (int k = 0; k < 4; ++k) {
+        if (k > 0 && (parts.empty() || part(0, k)->empty())) continue;
+        *outs[k] = lit_colors::output_buffer(format, total);
+        for (std::size_t i = 0; i < parts.size(); ++i) {
+            const host_buffer* from = part(i, k);
+            if (from->empty() || parts[i].vertex_count == 0) continue;
+            std::memcpy(outs[k]->data() + r.objects[i].first * bpv, from->data(), parts[i].vertex_count * bpv);
+        }
+    }
+    r.colors = std::move(all);
+}
+
 // A light answer's stats and colors (`binary_colors` when they came apart).
 void read_light(object o, lit_colors* binary_colors, response& r) {
     element v;
@@ -121,8 +164,25 @@ void read_light(object o, lit_colors* binary_colors, response& r) {
     if (!o["stats"].get(v)) r.stats = read_stats(v, r.vertices);
     if (binary_colors) {
         r.colors = std::move(*binary_colors);
+        if (!o["objects"].get(v)) {
+            // A scene's: each object's vertices, its colors back to back.
+            std::size_t at = 0;
+            for (element e : read_array(v, "objects")) {
+                element n;
+                std::uint64_t u = 0;
+                // (A skimmed JSON answer's objects have their arrays, emptied, instead: 0.)
+                if (!e["vertices"].get(n) && n.get_uint64().get(u)) fail("objects", "vertices: a count");
+                r.objects.push_back({at, static_cast<std::size_t>(u)});
+                at += static_cast<std::size_t>(u);
+            }
+            if (at != r.colors->vertex_count) {
+                fail("objects", "the objects' " + std::to_string(at) + " vertices are not the sections' " +
+                                    std::to_string(r.colors->vertex_count));
+            }
+        }
         return;
     }
+    if (!o["objects"].get(v)) return read_objects(v, format, r);
     lit_colors c;
     c.format = format;
     std::size_t n = 0;

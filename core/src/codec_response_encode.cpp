@@ -14,14 +14,37 @@ namespace fflight {
 namespace codec {
 namespace {
 
-void append_colors(std::string& out, std::string_view name, const host_buffer& b, const lit_colors& c) {
+// Vertices [first, first + count) of output `b`, as `,"name":[…]`.
+void append_colors(std::string& out, std::string_view name, const host_buffer& b, const lit_colors& c,
+                   std::size_t first, std::size_t count) {
     out += ",\"";
     out += name;
     out += "\":";
     if (c.format == color_format::unorm8)
-        append_json_bytes(out, b.as<unsigned char>(), 4 * c.vertex_count);
+        append_json_bytes(out, b.as<unsigned char>() + 4 * first, 4 * count);
     else
-        append_json_floats(out, b.as<float>(), 4 * c.vertex_count);
+        append_json_floats(out, b.as<float>() + 4 * first, 4 * count);
+}
+
+void append_all_colors(std::string& out, const lit_colors& c, std::size_t first, std::size_t count) {
+    append_colors(out, "front", c.front, c, first, count);
+    if (!c.back.empty()) append_colors(out, "back", c.back, c, first, count);
+    if (!c.front_secondary.empty()) append_colors(out, "front_secondary", c.front_secondary, c, first, count);
+    if (!c.back_secondary.empty()) append_colors(out, "back_secondary", c.back_secondary, c, first, count);
+}
+
+// A scene's colors: `,"objects":[{"front":[…],…},…]`, each object's own.
+void append_objects(std::string& out, const response& r) {
+    out += ",\"objects\":[";
+    for (std::size_t k = 0; k < r.objects.size(); ++k) {
+        std::string one;
+        append_all_colors(one, *r.colors, r.objects[k].first, r.objects[k].count);
+        if (k) out += ',';
+        out += '{';
+        out.append(one, 1);  // without its leading ','
+        out += '}';
+    }
+    out += ']';
 }
 
 nlohmann::json stats_json(const response& r) {
@@ -82,10 +105,18 @@ std::string envelope(const response& r, bool with_colors) {
         if (with_colors && r.colors) {
             const lit_colors& c = *r.colors;
             out.reserve(out.size() + 4 * c.vertex_count * 12 * (1 + !c.back.empty()) + 256);
-            append_colors(out, "front", c.front, c);
-            if (!c.back.empty()) append_colors(out, "back", c.back, c);
-            if (!c.front_secondary.empty()) append_colors(out, "front_secondary", c.front_secondary, c);
-            if (!c.back_secondary.empty()) append_colors(out, "back_secondary", c.back_secondary, c);
+            if (r.objects.empty())
+                append_all_colors(out, c, 0, c.vertex_count);
+            else
+                append_objects(out, r);
+        }
+        if (!with_colors && !r.objects.empty()) {
+            // A binary answer's objects: their colors back to back in each section.
+            out += ",\"objects\":[";
+            for (std::size_t k = 0; k < r.objects.size(); ++k) {
+                out += (k ? ",{\"vertices\":" : "{\"vertices\":") + std::to_string(r.objects[k].count) + "}";
+            }
+            out += ']';
         }
         out += ",\"stats\":" + stats_json(r).dump();
     } else {
@@ -109,7 +140,8 @@ std::string encode_json_response(const response& r) {
 
 json_text encode_json_response_pooled(const response& r) {
     json_text t;
-    if (!(r.ok && r.op == op_kind::light && r.colors)) {
+    // A scene's text is built as a string (its objects' arrays each small).
+    if (!(r.ok && r.op == op_kind::light && r.colors) || !r.objects.empty()) {
         const std::string line = encode_json_response(r);
         t.buffer = host_buffer(line.size());
         std::memcpy(t.buffer.data(), line.data(), line.size());
@@ -168,10 +200,22 @@ binary_message encode_binary_response(const response& r) {
             {binary::section_kind::back, &c.back},
             {binary::section_kind::front_secondary, &c.front_secondary},
             {binary::section_kind::back_secondary, &c.back_secondary}};
+        const std::size_t bpv = lit_colors::bytes_per_vertex(c.format);
+        std::size_t scene_bytes = 0;
+        for (const auto& o : r.objects) scene_bytes += o.count * bpv;
         for (const auto& [kind, buffer] : parts) {
             if (buffer->empty() && kind != binary::section_kind::front) continue;
-            table.push_back({kind, format, bytes});
-            m.sections.push_back(bytes_of(*buffer, bytes));
+            if (r.objects.empty()) {
+                table.push_back({kind, format, bytes});
+                m.sections.push_back(bytes_of(*buffer, bytes));
+                continue;
+            }
+            // A scene: one section an output, its objects' colors back to back.
+            table.push_back({kind, format, scene_bytes});
+            for (const auto& o : r.objects) {
+                if (o.count)
+                    m.sections.push_back(std::span<const std::byte>(buffer->data() + o.first * bpv, o.count * bpv));
+            }
         }
     }
     m.head = binary::encode_head(table, envelope(r, false));

@@ -1,6 +1,7 @@
 #include "fflight/compare.hpp"
 
 #include <cmath>
+#include <cstring>
 
 namespace fflight {
 
@@ -64,6 +65,21 @@ color_difference compare(const lit_colors& expected, const lit_colors& actual,
         }
     }
     return d;
+}
+
+lit_colors colors_part(const lit_colors& c, std::size_t first, std::size_t count) {
+    lit_colors out;
+    out.format = c.format;
+    out.vertex_count = count;
+    const std::size_t bpv = lit_colors::bytes_per_vertex(c.format);
+    const host_buffer* from[] = {&c.front, &c.back, &c.front_secondary, &c.back_secondary};
+    host_buffer* to[] = {&out.front, &out.back, &out.front_secondary, &out.back_secondary};
+    for (int k = 0; k < 4; ++k) {
+        if (from[k]->empty()) continue;
+        *to[k] = lit_colors::output_buffer(c.format, count);
+        if (count) std::memcpy(to[k]->data(), from[k]->data() + first * bpv, count * bpv);
+    }
+    return out;
 }
 
 }  // namespace fflight

@@ -40,12 +40,18 @@ frame_reader::step after(std::size_t offset, frame_reader::step s) {
 
 std::vector<std::span<std::byte>> binary_request_frame::targets() {
     std::vector<std::span<std::byte>> out;
+    // A scene's objects: each from its place (a multiple of pad_vertices).
+    std::size_t object = 0, at = 0;
     for (const auto& s : sections) {
         host_buffer& dst = s.kind == binary::section_kind::positions ? mesh.positions
                            : s.kind == binary::section_kind::normals ? mesh.normals
                                                                      : mesh.colors;
+        if (!mesh.parts.empty() && s.kind == binary::section_kind::positions && object++ > 0) {
+            at += fflight::mesh::padded(mesh.parts[object - 2].vertices);
+        }
+        const std::size_t floats = s.kind == binary::section_kind::colors ? 4 : 3;
         // check_binary_request sized the mesh for these sections.
-        out.emplace_back(dst.data(), static_cast<std::size_t>(s.bytes));
+        out.emplace_back(dst.data() + at * floats * sizeof(float), static_cast<std::size_t>(s.bytes));
     }
     return out;
 }
@@ -224,7 +230,8 @@ frame_reader::step frame_reader::frame_accept(std::string_view b) {
     s.encoding = wire_encoding::binary;
     try {
         s.frame.emplace();
-        s.frame->mesh = mesh::allocate(layout_.vertices, layout_.colors);
+        s.frame->mesh = layout_.parts.empty() ? mesh::allocate(layout_.vertices, layout_.colors)
+                                              : mesh::allocate_parts(layout_.parts);
     } catch (const std::bad_alloc&) {
         return refuse(wire_encoding::binary, peek_id(envelope),
                       error(error_code::too_large, "", "out of memory for the mesh"), consumed, payload_);
@@ -259,7 +266,7 @@ frame_reader::step frame_reader::cannot_buffer(std::string_view b, const error& 
         default:
             break;
     }
-    // A header or a table (at most 144 bytes) that cannot be buffered: the
+    // A header or a table (16 bytes a section) that cannot be buffered: the
     // stream cannot be resynchronized.
     return ended();
 }

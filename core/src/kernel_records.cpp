@@ -111,7 +111,21 @@ unsigned kernel_features(const scene& s) {
 void kernel_records::append(const scene& s) {
     const std::size_t first_light = lights.size() / FFL_LIGHT_FLOAT4S;
     for (const light& l : s.lights) append_light(lights, l);
+    append_record(s, first_light, s.lights.size());  // its features, the lights' included
+}
 
+std::size_t kernel_records::append_lights(const scene& shared) {
+    const std::size_t first_light = lights.size() / FFL_LIGHT_FLOAT4S;
+    for (const light& l : shared.lights) append_light(lights, l);
+    features |= kernel_features(shared);  // the lights' (the objects' records carry none)
+    return first_light;
+}
+
+void kernel_records::append_object(const scene& shared, const scene_object& o, std::size_t first_light) {
+    append_record(o.scene_of(shared, false), first_light, shared.lights.size());
+}
+
+void kernel_records::append_record(const scene& s, std::size_t first_light, std::size_t light_count) {
     const std::size_t base = jobs.size();
     jobs.resize(base + FFL_JOB_FLOAT4S, glm::vec4(0.0f));
     glm::vec4* J = jobs.data() + base;
@@ -148,7 +162,7 @@ void kernel_records::append(const scene& s) {
         cm_mode = color_material_code(s.color_material->mode);
     }
     J[FFL_J_CONTROL] = glm::vec4(bits(flags), bits(static_cast<std::int32_t>(first_light)),
-                                 bits(static_cast<std::int32_t>(s.lights.size())), bits(cm_mode));
+                                 bits(static_cast<std::int32_t>(light_count)), bits(cm_mode));
     features |= kernel_features(s);
 }
 

@@ -29,7 +29,7 @@ std::size_t chunks_of(std::size_t vertices, std::size_t width) { return (vertice
 struct opencl_device::batch {
     std::vector<std::size_t> first_chunk;
     std::size_t begin = 0, chunks = 0, vertices = 0, out_bpv = 0;
-    bool single = false, unorm8 = false, any_colors = false, any_back = false, any_secondary = false;
+    bool single = false, scene = false, unorm8 = false, any_colors = false, any_back = false, any_secondary = false;
 };
 
 // The launch's vertex data and outputs, and the buffers over them.
@@ -76,22 +76,62 @@ cl_kernel opencl_device::kernel_for_batch(bool unorm8, program_cache& programs) 
     return kernel_for(use_exact ? exact : program_key{FFL_FEATURE_ALL, unorm8}, programs);
 }
 
-opencl_device::batch opencl_device::stage_records(std::span<const work_item> items) {
+// Items of scene jobs become one piece per object they overlap (each piece
+// a work item of its own, with its object's record); single jobs' items stay
+// as they are. Objects start on multiples of mesh::pad_vertices, so every
+// piece but an item's first starts on a chunk boundary.
+std::span<const work_item> opencl_device::split_objects(std::span<const work_item> items) {
+    pieces_.clear();
+    piece_objects_.clear();
+    for (const work_item& w : items) {
+        if (!w.j->is_scene()) {
+            pieces_.push_back(w);
+            piece_objects_.push_back(SIZE_MAX);
+            continue;
+        }
+        const std::size_t end = w.first + w.count;
+        const auto& objects = w.j->objects;
+        // The first object that ends after w.first (objects are in mesh order).
+        auto it = std::upper_bound(objects.begin(), objects.end(), w.first,
+                                   [](std::size_t v, const scene_object& o) { return v < o.first + o.vertex_count; });
+        for (; it != objects.end() && it->first < end; ++it) {
+            const std::size_t a = std::max(w.first, it->first), z = std::min(end, it->first + it->vertex_count);
+            if (a >= z) continue;  // an empty object
+            pieces_.push_back({w.j, w.out, a, z - a});
+            piece_objects_.push_back(static_cast<std::size_t>(it - objects.begin()));
+        }
+    }
+    return pieces_;
+}
+
+opencl_device::batch opencl_device::stage_records(std::span<const work_item> items,
+                                                  std::span<const work_item> batch_items) {
     const std::size_t W = settings_.width;
     batch b;
     records_.clear();
     b.first_chunk.resize(items.size());
+    std::size_t first_light = 0;
     for (std::size_t i = 0; i < items.size(); ++i) {
-        records_.append(items[i].j->scene);
+        const job& j = *items[i].j;
+        if (!j.is_scene()) {
+            records_.append(j.scene);
+        } else {
+            b.scene = true;
+            // A scene's lights once per launch, shared by its objects' records.
+            if (i == 0 || items[i - 1].j != &j) first_light = records_.append_lights(j.scene);
+            records_.append_object(j.scene, j.objects[piece_objects_[i]], first_light);
+        }
         b.first_chunk[i] = b.chunks;
         b.chunks += chunks_of(items[i].count, W);
     }
     if (b.chunks == 0) return b;
     // A lone item on chunk boundaries (its end may be the job's) is lit in
     // place: the kernel writes whole chunks, and none of them is another's.
+    // So is a lone scene item's pieces (a table maps chunks to objects).
     const work_item& lone = items.front();
-    const std::size_t end = lone.first + lone.count;
-    b.single = items.size() == 1 && lone.first % W == 0 && (end % W == 0 || end == lone.j->mesh.vertex_count);
+    const work_item& whole = batch_items.front();  // a lone scene item's pieces: the item's end
+    const std::size_t end = b.scene ? whole.first + whole.count : lone.first + lone.count;
+    b.single = batch_items.size() == 1 && lone.first % W == 0 && (end % W == 0 || end == lone.j->mesh.vertex_count);
     if (b.single) {
         b.begin = lone.first / W;
         b.chunks = chunks_of(end, W);
@@ -110,7 +150,17 @@ opencl_device::batch opencl_device::stage_records(std::span<const work_item> ite
 
 // The chunk table (one item index per chunk of W vertices) and the records.
 void opencl_device::stage_tables(std::span<const work_item> items, const batch& b) {
-    if (b.single) {
+    if (b.single && b.scene) {
+        // In place: chunk c of the job's own arrays is lit by its object's
+        // record; the chunks of padding between objects by none.
+        reserve(chunk_table_, b.chunks * sizeof(int));
+        int* table = chunk_table_.as<int>();
+        std::fill(table + b.begin, table + b.chunks, -1);
+        for (std::size_t i = 0; i < items.size(); ++i) {
+            const std::size_t W = settings_.width, c = items[i].first / W;
+            std::fill(table + c, table + chunks_of(items[i].first + items[i].count, W), static_cast<int>(i));
+        }
+    } else if (b.single) {
         if (zeros_table_.size() < b.chunks * sizeof(int))
             zeros_table_ = host_buffer::zeroed(b.chunks * sizeof(int) * 2);
     } else {
@@ -211,7 +261,7 @@ void opencl_device::wrap_buffers(const batch& b, staged& s) {
         wrap_job(FFL_ARG_POSITIONS, s.positions, V * 3 * sizeof(float), CL_MEM_READ_ONLY);
         wrap_job(FFL_ARG_NORMALS, s.normals, V * 3 * sizeof(float), CL_MEM_READ_ONLY);
         wrap_job(FFL_ARG_COLORS, s.colors, V * 4 * sizeof(float), CL_MEM_READ_ONLY);
-        wrap_own(FFL_ARG_CHUNK_JOBS, &zeros_table_, CL_MEM_READ_ONLY);
+        wrap_own(FFL_ARG_CHUNK_JOBS, b.scene ? &chunk_table_ : &zeros_table_, CL_MEM_READ_ONLY);
         for (int k = 0; k < FFL_ARG_OUTPUTS; ++k) {
             wrap_job(FFL_ARG_FRONT + k, s.out[k], V * b.out_bpv, CL_MEM_WRITE_ONLY);
         }
@@ -255,9 +305,13 @@ void opencl_device::enqueue(cl_kernel kernel, const kernel_arguments& args, std:
     cl::check(clFinish(queue_.get()), "clFinish");
 }
 
-void opencl_device::run(std::span<const work_item> items, program_cache& programs) {
+void opencl_device::run(std::span<const work_item> batch_items, program_cache& programs) {
     std::lock_guard lock(mutex_);
-    const batch b = stage_records(items);
+    const bool any_scene =
+        std::any_of(batch_items.begin(), batch_items.end(), [](const work_item& w) { return w.j->is_scene(); });
+    const std::span<const work_item> items = any_scene ? split_objects(batch_items) : batch_items;
+    if (items.empty()) return;  // a scene of empty objects
+    const batch b = stage_records(items, batch_items);
     if (b.chunks == 0) return;
     stage_tables(items, b);
     staged s = stage_vertices(items, b);

@@ -47,7 +47,7 @@ class opencl_device {
     cl_kernel kernel_for(program_key key, program_cache& programs);
     // The batch's variant once built, the generic one until then.
     cl_kernel kernel_for_batch(bool unorm8, program_cache& programs);
-    batch stage_records(std::span<const work_item> items);
+    batch stage_records(std::span<const work_item> items, std::span<const work_item> batch_items);
     void stage_tables(std::span<const work_item> items, const batch& b);
     staged stage_vertices(std::span<const work_item> items, const batch& b);
     void wrap_buffers(const batch& b, staged& s);
@@ -64,6 +64,12 @@ class opencl_device {
     std::mutex mutex_;
 
     // Grow-only host memory reused across launches.
+    // A scene's items cut at its objects' bounds, one record each (the
+    // object of each piece in piece_objects_; single jobs' pieces: npos).
+    std::span<const work_item> split_objects(std::span<const work_item> items);
+    std::vector<work_item> pieces_;
+    std::vector<std::size_t> piece_objects_;
+
     kernel_records records_;
     host_buffer zeros_table_, chunk_table_, job_table_, light_table_, dummy_;
     host_buffer in_positions_, in_normals_, in_colors_;

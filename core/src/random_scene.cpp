@@ -1,5 +1,6 @@
 #include "fflight/random_scene.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "fflight/geometry.hpp"
@@ -146,6 +147,22 @@ job random_job(std::mt19937_64& rng, const random_scene_options& options) {
         }
     }
     return j;
+}
+
+job random_scene_job(std::mt19937_64& rng, const random_scene_options& options, std::size_t objects) {
+    // Cut points: `objects - 1` random places in [0, vertices].
+    std::vector<std::size_t> cuts{0, options.vertices};
+    for (std::size_t k = 1; k < objects; ++k) cuts.push_back(static_cast<std::size_t>(rng() % (options.vertices + 1)));
+    std::sort(cuts.begin(), cuts.end());
+    std::vector<job> parts;
+    for (std::size_t k = 0; k < std::max<std::size_t>(objects, 1); ++k) {
+        random_scene_options o = options;
+        o.vertices = cuts[k + 1] - cuts[k];
+        parts.push_back(random_job(rng, o));
+    }
+    std::vector<const job*> ptrs;
+    for (const job& p : parts) ptrs.push_back(&p);
+    return make_scene(parts.front().scene, ptrs);
 }
 
 }  // namespace fflight

@@ -255,9 +255,11 @@ void reference_light(const job& j, lit_colors& out, std::vector<std::uint8_t>* i
     reference_light_range(j, out, 0, j.mesh.vertex_count, ill_conditioned);
 }
 
-void reference_light_range(const job& j, lit_colors& out, std::size_t first, std::size_t count,
-                           std::vector<std::uint8_t>* ill_conditioned) {
-    const scene& s = j.scene;
+namespace {
+
+// Vertices [first, first + count) of `j`'s mesh under scene `s`.
+void light_range(const job& j, const scene& s, lit_colors& out, std::size_t first, std::size_t count,
+                 std::vector<std::uint8_t>* ill_conditioned) {
     const eye_space eye = make_eye_space(s);
     const float* P = j.mesh.position_data();
     const float* N = j.mesh.normal_data();
@@ -272,6 +274,20 @@ void reference_light_range(const job& j, lit_colors& out, std::size_t first, std
         if (s.has_secondary()) store(c.front_secondary, out.format, out.front_secondary, v);
         if (s.has_back() && s.has_secondary()) store(c.back_secondary, out.format, out.back_secondary, v);
         if (ill_conditioned) (*ill_conditioned)[v] = is_ill_conditioned(s, eye, position, normal, color, c);
+    }
+}
+
+}  // namespace
+
+void reference_light_range(const job& j, lit_colors& out, std::size_t first, std::size_t count,
+                           std::vector<std::uint8_t>* ill_conditioned) {
+    if (!j.is_scene()) return light_range(j, j.scene, out, first, count, ill_conditioned);
+    // A scene: each object's part of the range under its own scene (the
+    // padding between objects is not lit).
+    const std::size_t end = first + count;
+    for (const scene_object& o : j.objects) {
+        const std::size_t a = std::max(first, o.first), b = std::min(end, o.first + o.vertex_count);
+        if (a < b) light_range(j, o.scene_of(j.scene), out, a, b - a, ill_conditioned);
     }
 }
 

@@ -96,9 +96,13 @@ void request_handler::run_light(request&& r, reply done) {
     options.deadline = r.deadline ? r.deadline : default_deadline_;
     options.received = r.received;
     options.owner = r.owner;
+    // A scene's answer names its objects' colors (and counts their vertices, not the padding between them).
+    std::vector<response::object_span> objects;
+    for (const scene_object& o : r.job->objects) objects.push_back({o.first, o.vertex_count});
+    const std::size_t vertices = r.job->object_vertices();
     const auto admitted = dispatcher_.submit(
         std::move(r.job),
-        [id, reply_ptr](job_outcome&& o) {
+        [id, reply_ptr, objects = std::move(objects), vertices](job_outcome&& o) mutable {
             if (o.error) {
                 std::string what = "the computation failed";
                 try {
@@ -124,7 +128,8 @@ void request_handler::run_light(request&& r, reply done) {
             response out;
             out.id = id;
             out.op = op_kind::light;
-            out.vertices = o.colors.vertex_count;
+            out.vertices = vertices;
+            out.objects = std::move(objects);
             out.colors = std::move(o.colors);
             out.stats = std::move(o.stats);
             (*reply_ptr)(std::move(out));

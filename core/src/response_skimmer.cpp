@@ -26,17 +26,19 @@ void response_skimmer::feed(std::string_view piece) {
                 escaped_ = true;
             } else if (c == '"') {
                 in_string_ = false;
-                if (depth_ == 1) key_end_ = kept_.size() - 1;
+                if (depth_ == 1 || depth_ == 3) key_end_ = kept_.size() - 1;
             }
             continue;
         }
         if (c == '"') {
             in_string_ = true;
-            if (depth_ == 1) key_begin_ = kept_.size();
+            if (depth_ == 1 || depth_ == 3)
+                key_begin_ = kept_.size();  // a member of the answer, or of a scene's object
         } else if (c == '{' || c == '[') {
             ++depth_;
-            // A '[' opening a top-level member's value follows that member's key.
-            if (c == '[' && depth_ == 2 && at_color_key()) skipping_ = true;
+            // A '[' opening a top-level member's value follows that member's key
+            // (or a scene's object's member: "objects":[{"front":[…]}]).
+            if (c == '[' && (depth_ == 2 || depth_ == 4) && at_color_key()) skipping_ = true;
         } else if (c == '}' || c == ']') {
             --depth_;
         }

@@ -149,8 +149,34 @@ void validate(const scene& s) {
     }
 }
 
+namespace {
+
+// Object `k` of a scene job: its state and its vertices, with errors named
+// `objects[k].…` (the rest of the path as a single job's).
+void validate_object(const job& j, std::size_t k) {
+    const scene_object& o = j.objects[k];
+    try {
+        validate(o.scene_of(j.scene, false));
+        if (o.color_material && !o.has_colors) fail("mesh.colors", "required when color_material is present");
+        if (!o.color_material && o.has_colors) {
+            fail("mesh.colors", "given without color_material, which is the only thing that uses them");
+        }
+        validate_finite({j.mesh.position_data() + 3 * o.first, 3 * o.vertex_count}, "mesh.positions");
+        validate_finite({j.mesh.normal_data() + 3 * o.first, 3 * o.vertex_count}, "mesh.normals");
+        if (o.has_colors) validate_finite({j.mesh.color_data() + 4 * o.first, 4 * o.vertex_count}, "mesh.colors");
+    } catch (const error& e) {
+        throw error(e.code(), "objects[" + std::to_string(k) + "]." + e.field(), e.what());
+    }
+}
+
+}  // namespace
+
 void validate(const job& j) {
     validate(j.scene);
+    if (j.is_scene()) {
+        for (std::size_t k = 0; k < j.objects.size(); ++k) validate_object(j, k);
+        return;
+    }
     const std::size_t n = j.mesh.vertex_count;
     if (j.scene.color_material && !j.mesh.has_colors) {
         fail("mesh.colors", "required when color_material is present");

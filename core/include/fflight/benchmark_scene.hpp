@@ -14,5 +14,10 @@ namespace fflight {
 
 scene benchmark_scene(std::size_t lights);
 job benchmark_job(std::size_t vertices, std::size_t lights, std::uint64_t seed = 1);
+// The benchmark job's mesh cut into `objects` objects of (nearly) equal
+// size, under the same lights: object 0 as the benchmark job (the identity
+// modelview and its material), each other turned about y by its own angle
+// and moved a little, with its own diffuse color and shininess.
+job benchmark_scene_job(std::size_t vertices, std::size_t lights, std::size_t objects, std::uint64_t seed = 1);
 
 }  // namespace fflight

@@ -17,7 +17,9 @@ inline constexpr std::array<unsigned char, 4> magic = {'F', 'F', 'L', 'B'};
 inline constexpr std::uint16_t version = 1;
 inline constexpr std::size_t header_bytes = 16;
 inline constexpr std::size_t section_entry_bytes = 16;
-inline constexpr std::size_t max_sections = 8;
+// A scene's request has 3 sections an object (positions, normals, colors)
+// for up to decode_limits::max_objects' default of 8192 objects.
+inline constexpr std::size_t max_sections = 3 * 8192;
 
 enum class section_kind : std::uint32_t {
     positions = 1,  // request: float32 xyz per vertex

@@ -32,4 +32,8 @@ struct color_difference {
 color_difference compare(const lit_colors& expected, const lit_colors& actual,
                          const std::vector<std::uint8_t>* ill_conditioned = nullptr);
 
+// Vertices [first, first + count) of `c` as colors of their own (one object
+// of a scene's colors).
+lit_colors colors_part(const lit_colors& c, std::size_t first, std::size_t count);
+
 }  // namespace fflight

@@ -29,6 +29,7 @@ struct decode_limits {
     std::size_t max_vertices = 1u << 24;
     std::size_t max_lights = 4096;
     std::shared_ptr<const access_token> token;  // none: no token required
+    std::size_t max_objects = 8192;             // objects of a scene job (max_vertices counts them all together)
 };
 
 // The largest deadline_ms a job may ask for (an hour): beyond, invalid_argument.
@@ -49,13 +50,16 @@ request decode_json_request(std::string_view text, bool padded, const decode_lim
 // A binary request's section table: checks kinds, formats and sizes against
 // the limits and returns the vertex count and whether colors come along.
 struct binary_layout {
-    std::size_t vertices = 0;
+    std::size_t vertices = 0;  // all objects' together
     bool colors = false;
+    // A scene's sections (positions, normals[, colors] an object): its objects'.
+    std::vector<mesh::part> parts;
 };
 binary_layout check_binary_request(const std::vector<binary::section>& sections, const decode_limits& limits);
 
 // A binary request's envelope (the job's non-bulk fields as JSON), with its
-// vertex arrays already received into `m`.
+// vertex arrays already received into `m` (a scene's objects placed as
+// mesh::allocate_parts places them, `m.parts` saying how many vertices each).
 request decode_binary_request(std::string_view envelope, mesh m, const decode_limits& limits, std::string& id,
                               op_kind* op = nullptr);
 

@@ -19,8 +19,15 @@ struct kernel_records {
 
     // Appends one job (its lights after those already present).
     void append(const scene& s);
+    // A scene job's lights once (returns the first one's index), then a
+    // record per object (sharing them): the objects' records of a launch.
+    std::size_t append_lights(const scene& shared);
+    void append_object(const scene& shared, const scene_object& o, std::size_t first_light);
     std::size_t job_count() const;
     void clear();
+
+  private:
+    void append_record(const scene& s, std::size_t first_light, std::size_t light_count);
 };
 
 // The FFL_FEATURE_* bits a scene needs.

@@ -76,6 +76,12 @@ struct response {
     // ok, by op:
     std::optional<lit_colors> colors;  // light
     std::size_t vertices = 0;          // light
+    // A scene's (light with objects): where each object's colors are in
+    // `colors`, in object order; empty for a single mesh.
+    struct object_span {
+        std::size_t first = 0, count = 0;
+    };
+    std::vector<object_span> objects;
     job_stats stats;
     std::variant<std::monostate, health_status, server_info, stats_snapshot> body;
 

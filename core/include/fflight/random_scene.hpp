@@ -25,4 +25,10 @@ struct random_scene_options {
 
 job random_job(std::mt19937_64& rng, const random_scene_options& options);
 
+// A scene job of `objects` random jobs' objects (options.vertices shared
+// among them at random, so some may be empty), each with its own modelview,
+// material, flags and color material; the lights, light model and output
+// those of the first.
+job random_scene_job(std::mt19937_64& rng, const random_scene_options& options, std::size_t objects);
+
 }  // namespace fflight

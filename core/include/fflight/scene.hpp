@@ -90,6 +90,16 @@ struct mesh {
     host_buffer normals;      // 3 floats per vertex
     host_buffer colors;       // 4 floats per vertex when has_colors
 
+    // A binary request's objects as its sections declared them, in order
+    // (empty for a single mesh's sections): each object's vertices and
+    // whether it has colors, placed as job::place_objects places them.
+    struct part {
+        std::size_t vertices = 0;
+        bool colors = false;
+    };
+    std::vector<part> parts;
+    static mesh allocate_parts(const std::vector<part>& parts);
+
     // Buffers sized (and zero-padded) for `vertices` vertices.
     static mesh allocate(std::size_t vertices, bool with_colors);
     static std::size_t padded(std::size_t vertices) {
@@ -104,10 +114,49 @@ struct mesh {
     const float* color_data() const { return colors.as<float>(); }
 };
 
+// One object of a scene job (JOB-FORMAT.md, "Scenes: many objects in one
+// job"): its per-object state, and where its vertices are in the job's mesh.
+struct scene_object {
+    glm::mat4 modelview{1.0f};
+    bool normalize = false;
+    bool rescale_normal = false;
+    material front;
+    material back;
+    std::optional<fflight::color_material> color_material;
+    std::size_t first = 0;         // its first vertex in job::mesh, a multiple of mesh::pad_vertices
+    std::size_t vertex_count = 0;  // its vertices, [first, first + vertex_count)
+    bool has_colors = false;       // whether its mesh carried colors
+
+    // `shared` (lights, light model, output) with this object's state: the
+    // scene of the single job this object would be. Without the lights when
+    // `with_lights` is false (for the kernel records, which share them).
+    scene scene_of(const scene& shared, bool with_lights = true) const;
+    // The object's own state from a single job's scene.
+    static scene_object from(const scene& s);
+};
+
+// A job: one mesh under `scene` (`objects` empty), or a scene of objects.
+// Then `scene` holds the shared fields (its per-object ones stay GL's
+// defaults) and `mesh` the objects' vertices one after another, each object
+// starting on a multiple of mesh::pad_vertices (zeros between them), so a
+// slice of the job is lit as a single job's slice is, object by object.
 struct job {
     fflight::scene scene;
     fflight::mesh mesh;
+    std::vector<scene_object> objects;
+
+    bool is_scene() const { return !objects.empty(); }
+    // The vertices the objects hold (mesh.vertex_count for a single mesh).
+    std::size_t object_vertices() const;
+    // Where object vertices `counts` go in a scene's mesh, and the mesh's size.
+    static std::size_t place_objects(std::vector<scene_object>& objects);
 };
+
+// A scene job of `objects` single jobs under the lights, light model and
+// output of `shared` (their own lights and those fields are not used).
+job make_scene(const scene& shared, const std::vector<const job*>& objects);
+// Object `k` of scene job `j` as the single job it stands for.
+job object_job(const job& j, std::size_t k);
 
 // Per-vertex RGBA results, 4 components per vertex, as float32 or unorm8.
 struct lit_colors {
