@@ -8,6 +8,7 @@
 
 #include "fflight/frame_reader.hpp"
 #include "fflight/random_scene.hpp"
+#include "fflight/response_skimmer.hpp"
 #include "fflight/validate.hpp"
 #include "test_codec_support.hpp"
 
@@ -267,4 +268,32 @@ TEST_CASE("a binary scene answer: one section an output, the objects' colors bac
         }
         check_same_colors(*from_binary.colors, *from_json.colors);
     }
+}
+
+TEST_CASE("a load tester reads a scene's answer without its colors, in both encodings", "[protocol][scenes]") {
+    std::mt19937_64 rng(20261222);
+    const job j = random_scene_of(rng, 5);
+    response r;
+    r.id = "7";
+    r.vertices = j.object_vertices();
+    lit_colors c = lit_colors::allocate(j.scene, j.mesh.vertex_count);
+    reference_light(j, c);
+    for (const scene_object& o : j.objects) r.objects.push_back({o.first, o.vertex_count});
+    r.colors = std::move(c);
+    // Binary: the envelope alone, its sections skipped unread.
+    const parsed_frame f = parse_head(encode_binary_response(r).head);
+    const response b = decode_binary_response(f.envelope, lit_colors{});
+    CHECK(b.ok);
+    CHECK(b.id == "7");
+    REQUIRE(b.objects.size() == j.objects.size());
+    for (std::size_t k = 0; k < j.objects.size(); ++k) CHECK(b.objects[k].count == j.objects[k].vertex_count);
+    // JSON: the skimmer drops the objects' color arrays.
+    const std::string line = encode_json_response(r);
+    response_skimmer s;
+    s.feed(std::string_view(line).substr(0, line.size() - 1));
+    CHECK(s.kept() < 400 + 100 * j.objects.size());  // the arrays emptied: "front":[]
+    const response k = s.finish();
+    CHECK(k.ok);
+    CHECK(k.id == "7");
+    CHECK(k.vertices == j.object_vertices());
 }

@@ -175,7 +175,8 @@ void read_light(object o, lit_colors* binary_colors, response& r) {
                 r.objects.push_back({at, static_cast<std::size_t>(u)});
                 at += static_cast<std::size_t>(u);
             }
-            if (at != r.colors->vertex_count) {
+            // (Colors not given, as a load tester's skipped sections: no counts to check.)
+            if (!r.colors->front.empty() && at != r.colors->vertex_count) {
                 fail("objects", "the objects' " + std::to_string(at) + " vertices are not the sections' " +
                                     std::to_string(r.colors->vertex_count));
             }
