@@ -11,6 +11,7 @@
 #include "command_line.hpp"
 #include "commands.hpp"
 #include "fflight/benchmark_scene.hpp"
+#include "fflight/job_codec.hpp"
 #include "job_mix.hpp"
 #include "load_generator.hpp"
 #include "plot.hpp"
@@ -114,6 +115,10 @@ int bench_command(int argc, char** argv) {
          {"--vertices", "N|N:W,...",
           "vertices per job (the benchmark scene); mixed jobs: sizes with weights, 1000:0.9,1M:0.1", "1000"},
          {"--lights", "L|L:W,...", "lights per job; mixed jobs: counts with weights, 1:0.5,8:0.5", "8"},
+         {"--objects", "N",
+          "each job a scene: the benchmark mesh cut into N objects (own modelviews and materials, the same "
+          "lights; at most 8192)",
+          ""},
          {"--encoding", "json|binary", "the wire encoding", "binary"},
          {"--format", "float32|unorm8", "the color format asked for", "float32"},
          {"--timeout", "DURATION", "for answers still due at the end, and to reopen a failed connection", "30"},
@@ -184,12 +189,19 @@ int bench_command(int argc, char** argv) {
     // What the servers would refuse is refused before the job is built (the smallest limit of all;
     // of a mix, its largest sizes).
     const bool binary = report.encoding == "binary";
+    const std::uint64_t objects = cl.has("--objects") ? cl.count("--objects", 1) : 0;
+    if (objects > decode_limits{}.max_objects) {
+        throw usage_error("bench: --objects: at most " + std::to_string(decode_limits{}.max_objects));
+    }
+    const auto make_job = [objects](std::uint64_t vertices, std::uint64_t lights) {
+        return objects ? benchmark_scene_job(vertices, lights, objects) : benchmark_job(vertices, lights);
+    };
     const server_limits limits = ask_limits(report.settings.servers, token, report.settings.timeout, "bench");
     const std::string vertices_option = "--vertices " + std::to_string(report.vertices);
     limits.check_vertices(report.vertices, vertices_option);
     limits.check_lights(report.lights, "--lights " + std::to_string(report.lights));
     const auto request_bytes = [&](std::uint64_t vertices) {
-        job sample = benchmark_job(vertices, report.lights);
+        job sample = make_job(vertices, report.lights);
         if (report.format == "unorm8") sample.scene.output.format = color_format::unorm8;
         return request_template::make(sample, binary, token).bytes;
     };
@@ -213,7 +225,7 @@ int bench_command(int argc, char** argv) {
     jobs.reserve(mix.classes().size());
     std::vector<request_template> requests;
     for (const job_class& c : mix.classes()) {
-        job& j = jobs.emplace_back(benchmark_job(c.vertices, c.lights));
+        job& j = jobs.emplace_back(make_job(c.vertices, c.lights));
         if (report.format == "unorm8") j.scene.output.format = color_format::unorm8;
         request_template request = request_template::make(j, binary, token);
         limits.check_message_bytes(request.bytes, "--vertices " + std::to_string(c.vertices) + " (" +

@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "connection.hpp"
 #include "fflight/compare.hpp"
+#include "fflight/job_codec.hpp"
 #include "fflight/random_scene.hpp"
 #include "fflight/reference.hpp"
 #include "server_limits.hpp"
@@ -30,6 +31,38 @@ std::string describe(const scene& s) {
     return d;
 }
 
+std::string describe(const job& j) {
+    if (!j.is_scene()) return describe(j.scene);
+    return std::to_string(j.objects.size()) + " objects, " + describe(j.scene);
+}
+
+// The answer against the reference: a scene's object by object (the worst of them).
+color_difference check(const job& j, const lit_colors& expected, const response& r,
+                       const std::vector<std::uint8_t>& ill) {
+    if (!j.is_scene()) return compare(expected, *r.colors, &ill);
+    color_difference worst;
+    for (std::size_t k = 0; k < j.objects.size(); ++k) {
+        const scene_object& o = j.objects[k];
+        if (r.objects[k].count != o.vertex_count) {
+            worst.mismatch = "object " + std::to_string(k) + ": " + std::to_string(r.objects[k].count) +
+                             " vertices answered, not " + std::to_string(o.vertex_count);
+            return worst;
+        }
+        const std::vector<std::uint8_t> ill_k(ill.begin() + static_cast<std::ptrdiff_t>(o.first),
+                                              ill.begin() + static_cast<std::ptrdiff_t>(o.first + o.vertex_count));
+        color_difference d = compare(colors_part(expected, o.first, o.vertex_count),
+                                     colors_part(*r.colors, r.objects[k].first, r.objects[k].count), &ill_k);
+        const std::size_t skipped = worst.skipped + d.skipped;
+        if (!d.mismatch.empty() || d.worst > worst.worst) {
+            d.mismatch = d.mismatch.empty() ? "" : "object " + std::to_string(k) + ": " + d.mismatch;
+            worst = d;
+            if (!d.mismatch.empty()) return worst;
+        }
+        worst.skipped = skipped;
+    }
+    return worst;
+}
+
 }  // namespace
 
 int verify_command(int argc, char** argv) {
@@ -39,6 +72,10 @@ int verify_command(int argc, char** argv) {
                      {"--jobs", "K", "how many random scenes", "20"},
                      {"--vertices", "N", "vertices per scene", "2000"},
                      {"--encoding", "json|binary|both", "both: alternate", "both"},
+                     {"--objects", "N",
+                      "each job a scene of 1 to N objects (the vertices shared among them), checked object by "
+                      "object (0: single meshes)",
+                      "0"},
                      {"--timeout", "DURATION", "per job", "60"},
                      {"--quiet", "", "only the summary line", ""},
                      token_file_option()});
@@ -57,6 +94,10 @@ int verify_command(int argc, char** argv) {
     }
     const auto timeout = cl.timeout("--timeout");
     const std::uint64_t vertices_per_job = cl.count("--vertices", 1);
+    const std::uint64_t max_objects = cl.count("--objects");
+    if (max_objects > decode_limits{}.max_objects) {
+        throw usage_error("verify: --objects: at most " + std::to_string(decode_limits{}.max_objects));
+    }
     const server_address server = one_server(cl);
     const std::string token = read_token(cl);
     connection c = connection::open(server, std::chrono::seconds(10));
@@ -89,7 +130,8 @@ int verify_command(int argc, char** argv) {
     std::map<std::string, std::pair<std::size_t, std::string>> refused;
     for (std::uint64_t k = 0; k < jobs; ++k) {
         std::mt19937_64 rng(seed + k);
-        const job j = random_job(rng, scene_options);
+        const job j = max_objects ? random_scene_job(rng, scene_options, 1 + rng() % max_objects)
+                                  : random_job(rng, scene_options);
         const bool binary = encoding == "binary" || (encoding == "both" && k % 2 == 1);
         const std::string id = std::to_string(seed + k);
         const auto fits = [&](std::size_t bytes) {
@@ -117,14 +159,17 @@ int verify_command(int argc, char** argv) {
             verdict = "FAILED: " + std::string(to_string(r.code)) + ": " + why;
             auto& [n, first] = refused[std::string(to_string(r.code))];
             if (n++ == 0) first = why;
-        } else if (!r.colors || r.id != id) {
-            verdict = "FAILED: " + (r.colors ? "response for another id " + r.id : std::string("no colors"));
+        } else if (!r.colors || r.id != id || r.objects.size() != j.objects.size()) {
+            verdict = "FAILED: " + (!r.colors    ? std::string("no colors")
+                                    : r.id != id ? "response for another id " + r.id
+                                                 : std::to_string(r.objects.size()) + " objects answered, not " +
+                                                       std::to_string(j.objects.size()));
             ++misrouted;
         } else {
-            const color_difference d = compare(expected, *r.colors, &ill);
+            const color_difference d = check(j, expected, r, ill);
             const bool ok = d.within(tolerance);
             ++checked;
-            vertices += j.mesh.vertex_count;
+            vertices += j.object_vertices();
             wrong += ok ? 0 : 1;
             if (j.scene.output.format == color_format::float32) worst = std::max(worst, d.worst);
             skipped += d.skipped;
@@ -134,8 +179,8 @@ int verify_command(int argc, char** argv) {
         }
         if (!cl.has("--quiet")) {
             std::printf("job %llu (seed %llu, %s, %s): %s\n", static_cast<unsigned long long>(k),
-                        static_cast<unsigned long long>(seed + k), binary ? "binary" : "json",
-                        describe(j.scene).c_str(), verdict.c_str());
+                        static_cast<unsigned long long>(seed + k), binary ? "binary" : "json", describe(j).c_str(),
+                        verdict.c_str());
         }
     }
     // What failed, in the summary line itself (all that --quiet prints).

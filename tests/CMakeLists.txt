@@ -84,7 +84,7 @@ fflight_test(test_mesh_io test_mesh_io.cpp LIBS fflight_client_lib)
 # test_plot reads the plots back with libpng; test_rate_sweep's JSON with nlohmann-json.
 find_package(PNG REQUIRED)
 fflight_test(test_client test_client_histogram.cpp test_client_light.cpp test_client_verify.cpp test_client_bench.cpp
-  test_client_open_loop.cpp test_client_args.cpp test_client_errors.cpp client_test_support.cpp test_job_mix.cpp
+  test_client_open_loop.cpp test_client_args.cpp test_client_scenes.cpp test_client_errors.cpp client_test_support.cpp test_job_mix.cpp
   test_bench_verdict.cpp test_arrival_schedule.cpp test_plot.cpp test_rate_sweep.cpp test_hdr_log.cpp
   LIBS fflight_test_server PNG::PNG nlohmann_json::nlohmann_json ENV "FFLIGHT=$<TARGET_FILE:fflight>")
 add_dependencies(test_client fflightd fflight)
