@@ -536,7 +536,9 @@ TEST_CASE("truncated binary messages: the connection is closed, unanswered", "[h
 
     // Headers that cannot be read: parse_error, then the server closes (the
     // stream cannot be resynchronized).
-    for (const std::string& bad : {raw_header(1, 9, 2), raw_header(1, 2, 2, 1), raw_header(0, 2, 2)}) {
+    // (More sections than a scene's largest: binary::max_sections.)
+    const auto too_many = static_cast<std::uint16_t>(binary::max_sections + 1);
+    for (const std::string& bad : {raw_header(1, too_many, 2), raw_header(1, 2, 2, 1), raw_header(0, 2, 2)}) {
         connection c = s.connect();
         c.send(bad + "{}", io_timeout);
         const response r = c.receive(io_timeout);

@@ -98,6 +98,7 @@ TEST_CASE("a scene request round-trips object by object through JSON", "[protoco
         REQUIRE(b.job);
         check_same_objects(*b.job, *r.job);
         check_same_scene(b.job->scene, r.job->scene);
+        check_same_mesh(b.job->mesh, r.job->mesh);  // the sections' parts not kept: the same mesh as JSON's
     }
 }
 

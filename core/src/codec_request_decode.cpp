@@ -114,8 +114,12 @@ void read_binary_objects(const array& a, std::size_t n, const decode_limits& lim
         o.has_colors = m.parts.empty() ? m.has_colors : m.parts[k].colors;
         j.objects.push_back(o);
     }
-    job::place_objects(j.objects);
+    const std::size_t placed = job::place_objects(j.objects);
     j.mesh = std::move(m);
+    // As a JSON scene's mesh: the objects say where each is (a lone object's
+    // mesh, allocated padded, counted to its padding's end).
+    j.mesh.parts.clear();
+    j.mesh.vertex_count = placed;
 }
 
 void read_objects(element v, const decode_limits& limits, job& j, mesh* binary_mesh) {

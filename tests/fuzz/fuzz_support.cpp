@@ -116,7 +116,9 @@ void check_light_job(const request& r, const decode_limits& limits) {
     } catch (const error& e) {
         FUZZ_ASSERT(false, "an accepted job fails validation: " + describe(e));
     }
-    FUZZ_ASSERT(j.mesh.vertex_count <= limits.max_vertices, "more vertices than the limit were accepted");
+    // (A scene's: its objects' together, not the padding between them.)
+    FUZZ_ASSERT(j.object_vertices() <= limits.max_vertices, "more vertices than the limit were accepted");
+    FUZZ_ASSERT(j.objects.size() <= limits.max_objects, "more objects than the limit were accepted");
     FUZZ_ASSERT(j.scene.lights.size() <= limits.max_lights, "more lights than the limit were accepted");
     const std::string_view with = requires_token(limits) ? token : std::string_view();
     // A request without an id is answered with id null, but "id":null is not
@@ -130,7 +132,17 @@ void check_light_job(const request& r, const decode_limits& limits) {
         expected.op = r.op;
         return difference(expected, decoded, r.job.get());
     };
-    FUZZ_ASSERT(j.mesh.has_colors == j.scene.color_material.has_value(), "colors without color_material, or back");
+    if (j.is_scene()) {
+        // Each object's colors come with its color material; the mesh's with any object's.
+        bool any = false;
+        for (const scene_object& o : j.objects) {
+            FUZZ_ASSERT(o.has_colors == o.color_material.has_value(), "an object's colors without color_material");
+            any |= o.has_colors;
+        }
+        FUZZ_ASSERT(j.mesh.has_colors == any, "a scene's mesh colors without an object's");
+    } else {
+        FUZZ_ASSERT(j.mesh.has_colors == j.scene.color_material.has_value(), "colors without color_material, or back");
+    }
     const std::string padding = mesh_padding_fault(j.mesh);
     FUZZ_ASSERT(padding.empty(), "the decoded mesh: " + padding);
 
