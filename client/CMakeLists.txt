@@ -3,6 +3,7 @@
 find_package(assimp REQUIRED)
 find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(OpenSSL 3 REQUIRED)
 
 add_library(fflight_client_lib STATIC
     arrival_schedule.cpp
@@ -32,11 +33,12 @@ add_library(fflight_client_lib STATIC
     report_cmd.cpp
     request_template.cpp
     server_limits.cpp
+    tls_client.cpp
     verify_cmd.cpp
     vertex_normals.cpp)
 target_include_directories(fflight_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fflight_client_lib
-    PUBLIC fflight_core Boost::headers
+    PUBLIC fflight_core Boost::headers OpenSSL::SSL OpenSSL::Crypto
     PRIVATE assimp::assimp PNG::PNG ZLIB::ZLIB nlohmann_json::nlohmann_json fflight_warnings)
 target_compile_definitions(fflight_client_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)
 

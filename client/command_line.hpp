@@ -28,6 +28,10 @@ class command_line {
     command_line(std::string command, std::string synopsis, std::vector<option_spec> options,
                  std::size_t max_positional = 0);
 
+    // More options (a group several subcommands share, like tls_option_specs()), before parse().
+    void add_options(const std::vector<option_spec>& more) {
+        options_.insert(options_.end(), more.begin(), more.end());
+    }
     // Parses argv[first..]; throws usage_error. Returns false when --help was asked (help printed).
     bool parse(int argc, char** argv, int first);
 

@@ -13,6 +13,11 @@
 #include <cstring>
 #include <stdexcept>
 
+#include <arpa/inet.h>
+#include <openssl/err.h>
+#include <openssl/ssl.h>
+#include <openssl/x509v3.h>
+
 namespace fflight::client {
 
 namespace {
@@ -74,6 +79,8 @@ std::string server_address::to_string() const {
 
 connection::connection(connection&& other) noexcept
     : fd_(std::exchange(other.fd_, -1)),
+      ssl_(std::exchange(other.ssl_, nullptr)),
+      handshake_time_(other.handshake_time_),
       peer_(std::move(other.peer_)),
       buffer_(std::move(other.buffer_)),
       begin_(std::exchange(other.begin_, 0)),
@@ -83,6 +90,8 @@ connection& connection::operator=(connection&& other) noexcept {
     if (this != &other) {
         close();
         fd_ = std::exchange(other.fd_, -1);
+        ssl_ = std::exchange(other.ssl_, nullptr);
+        handshake_time_ = other.handshake_time_;
         peer_ = std::move(other.peer_);
         buffer_ = std::move(other.buffer_);
         begin_ = std::exchange(other.begin_, 0);
@@ -94,11 +103,19 @@ connection& connection::operator=(connection&& other) noexcept {
 connection::~connection() { close(); }
 
 void connection::close() {
+    // No close_notify: every message is framed, so a cut-short stream shows as an incomplete message.
+    SSL_free(static_cast<SSL*>(ssl_));
+    ssl_ = nullptr;
     if (fd_ >= 0) ::close(fd_);
     fd_ = -1;
 }
 
 connection connection::open(const server_address& address, std::chrono::milliseconds timeout) {
+    return open(address, timeout, default_tls());
+}
+
+connection connection::open(const server_address& address, std::chrono::milliseconds timeout,
+                            const std::shared_ptr<const tls_client_context>& tls) {
     const auto deadline = clock::now() + timeout;
     addrinfo hints{};
     hints.ai_family = AF_UNSPEC;
@@ -134,6 +151,7 @@ connection connection::open(const server_address& address, std::chrono::millisec
             connection c(fd);
             c.peer_ = address.to_string();
             c.buffer_.resize(1 << 16);
+            if (tls) c.handshake(*tls, address.host, deadline);
             return c;
         }
         last_error = std::strerror(errno);
@@ -143,20 +161,114 @@ connection connection::open(const server_address& address, std::chrono::millisec
     throw std::runtime_error("cannot connect to " + address.to_string() + ": " + last_error);
 }
 
+void connection::handshake(const tls_client_context& tls, const std::string& host, clock::time_point deadline) {
+    const auto started = clock::now();
+    ERR_clear_error();
+    SSL* ssl = SSL_new(static_cast<SSL_CTX*>(tls.native()));
+    if (!ssl) throw std::runtime_error("TLS: " + tls_error_text());
+    ssl_ = ssl;
+    SSL_set_fd(ssl, fd_);
+    const std::string& name = tls.options().server_name.empty() ? host : tls.options().server_name;
+    in6_addr ip{};
+    const bool is_ip = ::inet_pton(AF_INET, name.c_str(), &ip) == 1 || ::inet_pton(AF_INET6, name.c_str(), &ip) == 1;
+    if (is_ip) {
+        X509_VERIFY_PARAM_set1_ip_asc(SSL_get0_param(ssl), name.c_str());
+    } else {
+        SSL_set_tlsext_host_name(ssl, name.c_str());
+        SSL_set1_host(ssl, name.c_str());
+    }
+    for (;;) {
+        const int rc = SSL_connect(ssl);
+        if (rc == 1) break;
+        const int err = SSL_get_error(ssl, rc);
+        if (err == SSL_ERROR_WANT_READ || err == SSL_ERROR_WANT_WRITE) {
+            wait_for(fd_, err == SSL_ERROR_WANT_READ ? POLLIN : POLLOUT, deadline,
+                     ("in the TLS handshake with " + peer_).c_str());
+            continue;
+        }
+        const long verify = SSL_get_verify_result(ssl);
+        std::string why;
+        if (verify != X509_V_OK) {
+            why = std::string("the server's certificate is refused: ") + X509_verify_cert_error_string(verify) +
+                  " (see --tls-ca, --tls-server-name)";
+        } else if (err == SSL_ERROR_SSL) {
+            why = tls_error_text();
+        } else {
+            why = "the server closed the connection (is it serving TLS? fflightd --tls-cert)";
+        }
+        ERR_clear_error();
+        throw std::runtime_error("TLS handshake with " + peer_ + " failed: " + why);
+    }
+    handshake_time_ = clock::now() - started;
+}
+
+long connection::send_some(const void* data, std::size_t size, short& wait) {
+    wait = 0;
+    if (!ssl_) {
+        const ssize_t n = ::send(fd_, data, size, MSG_NOSIGNAL);
+        if (n >= 0) return n;
+        if (errno == EINTR) return -1;
+        if (errno == EAGAIN) {
+            wait = POLLOUT;
+            return -1;
+        }
+        throw std::runtime_error(std::string("send: ") + std::strerror(errno));
+    }
+    auto* ssl = static_cast<SSL*>(ssl_);
+    ERR_clear_error();
+    const int n = SSL_write(ssl, data, static_cast<int>(std::min<std::size_t>(size, 1 << 30)));
+    if (n > 0) return n;
+    const int err = SSL_get_error(ssl, n);
+    if (err == SSL_ERROR_WANT_READ || err == SSL_ERROR_WANT_WRITE) {
+        wait = err == SSL_ERROR_WANT_READ ? POLLIN : POLLOUT;
+        return -1;
+    }
+    if (err == SSL_ERROR_SYSCALL && errno != 0) throw std::runtime_error(std::string("send: ") + std::strerror(errno));
+    throw std::runtime_error("TLS error sending to " + peer_ + ": " + tls_error_text());
+}
+
+long connection::receive_some(void* data, std::size_t size, short& wait) {
+    wait = 0;
+    if (!ssl_) {
+        const ssize_t n = ::recv(fd_, data, size, 0);
+        if (n >= 0) return n;
+        if (errno == EINTR) return -1;
+        if (errno == EAGAIN) {
+            wait = POLLIN;
+            return -1;
+        }
+        throw std::runtime_error(std::string("recv: ") + std::strerror(errno));
+    }
+    auto* ssl = static_cast<SSL*>(ssl_);
+    ERR_clear_error();
+    const int n = SSL_read(ssl, data, static_cast<int>(std::min<std::size_t>(size, 1 << 30)));
+    if (n > 0) return n;
+    const int err = SSL_get_error(ssl, n);
+    if (err == SSL_ERROR_ZERO_RETURN) return 0;
+    if (err == SSL_ERROR_WANT_READ || err == SSL_ERROR_WANT_WRITE) {
+        wait = err == SSL_ERROR_WANT_READ ? POLLIN : POLLOUT;
+        return -1;
+    }
+    if (err == SSL_ERROR_SYSCALL) {
+        if (errno == 0) return 0;
+        throw std::runtime_error(std::string("recv: ") + std::strerror(errno));
+    }
+    throw std::runtime_error("TLS error from " + peer_ + ": " + tls_error_text());
+}
+
 void connection::send_all(const void* data, std::size_t size, clock::time_point deadline, const progress& on_progress,
                           std::size_t done, std::size_t total) {
     const char* p = static_cast<const char*>(data);
     while (size > 0) {
-        const ssize_t n = ::send(fd_, p, on_progress ? std::min<std::size_t>(size, 1 << 20) : size, MSG_NOSIGNAL);
+        short wait = 0;
+        const long n = send_some(p, on_progress ? std::min<std::size_t>(size, 1 << 20) : size, wait);
         if (n > 0) {
             p += n;
             size -= static_cast<std::size_t>(n);
             done += static_cast<std::size_t>(n);
             if (on_progress) on_progress(done, total);
-        } else if (n < 0 && (errno == EAGAIN || errno == EINTR)) {
-            wait_for(fd_, POLLOUT, deadline, "sending");
-        } else {
-            throw std::runtime_error(std::string("send: ") + std::strerror(errno));
+        } else if (wait != 0) {
+            wait_for(fd_, wait, deadline, "sending");
         }
     }
 }
@@ -190,15 +302,14 @@ bool connection::fill(std::size_t bytes, clock::time_point deadline) {
             end_ -= begin_;
             begin_ = 0;
         }
-        const ssize_t n = ::recv(fd_, buffer_.data() + end_, buffer_.size() - end_, 0);
+        short wait = 0;
+        const long n = receive_some(buffer_.data() + end_, buffer_.size() - end_, wait);
         if (n > 0) {
             end_ += static_cast<std::size_t>(n);
         } else if (n == 0) {
             return false;
-        } else if (errno == EAGAIN || errno == EINTR) {
-            wait_for(fd_, POLLIN, deadline, "waiting for the server's response");
-        } else {
-            throw std::runtime_error(std::string("recv: ") + std::strerror(errno));
+        } else if (wait != 0) {
+            wait_for(fd_, wait, deadline, "waiting for the server's response");
         }
     }
     return true;
@@ -211,16 +322,15 @@ void connection::read_exact(std::byte* dst, std::size_t bytes, clock::time_point
     begin_ += buffered;
     std::size_t got = buffered;
     while (got < bytes) {
-        const ssize_t n = ::recv(fd_, dst + got, bytes - got, 0);
+        short wait = 0;
+        const long n = receive_some(dst + got, bytes - got, wait);
         if (n > 0) {
             got += static_cast<std::size_t>(n);
             if (on_progress) on_progress(done + got, total);
         } else if (n == 0) {
             throw std::runtime_error("the server closed the connection in the middle of a response");
-        } else if (errno == EAGAIN || errno == EINTR) {
-            wait_for(fd_, POLLIN, deadline, "waiting for the server's response");
-        } else {
-            throw std::runtime_error(std::string("recv: ") + std::strerror(errno));
+        } else if (wait != 0) {
+            wait_for(fd_, wait, deadline, "waiting for the server's response");
         }
     }
 }

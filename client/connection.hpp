@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "fflight/job_codec.hpp"
+#include "tls_client.hpp"
 
 namespace fflight::client {
 
@@ -48,8 +49,12 @@ class connection {
     connection& operator=(const connection&) = delete;
     ~connection();
 
-    // Throws std::runtime_error naming the address when it cannot connect in time.
+    // Throws std::runtime_error naming the address when it cannot connect in time (or the TLS
+    // handshake fails). Over TLS with the default context (set_default_tls) when there is one.
     static connection open(const server_address& address, std::chrono::milliseconds timeout);
+    // Over TLS with `tls` (nullptr: plaintext).
+    static connection open(const server_address& address, std::chrono::milliseconds timeout,
+                           const std::shared_ptr<const tls_client_context>& tls);
 
     void send(std::string_view bytes, std::chrono::milliseconds timeout, const progress& on_progress = {});
     void send(const binary_message& message, std::chrono::milliseconds timeout, const progress& on_progress = {});
@@ -64,9 +69,17 @@ class connection {
     bool closed_by_peer(std::chrono::milliseconds timeout);
     void close();
     int native_handle() const { return fd_; }
+    bool tls() const { return ssl_ != nullptr; }
+    // How long the TLS handshake took (zero without TLS).
+    std::chrono::nanoseconds handshake_time() const { return handshake_time_; }
 
   private:
     explicit connection(int fd) : fd_(fd) {}
+    void handshake(const tls_client_context& tls, const std::string& host, clock::time_point deadline);
+    // One send or receive on the socket or through TLS: the bytes moved, 0 at the end of the
+    // stream (receive), or -1 with `wait` set to what to poll for before trying again.
+    long send_some(const void* data, std::size_t size, short& wait);
+    long receive_some(void* data, std::size_t size, short& wait);
     void send_all(const void* data, std::size_t size, clock::time_point deadline, const progress& on_progress = {},
                   std::size_t done = 0, std::size_t total = 0);
     // Waits for data; false at end of stream.
@@ -75,6 +88,8 @@ class connection {
                     std::size_t done = 0, std::size_t total = 0);
 
     int fd_ = -1;
+    void* ssl_ = nullptr;  // SSL*, over TLS
+    std::chrono::nanoseconds handshake_time_{0};
     std::string peer_;  // HOST:PORT, for messages
     std::vector<char> buffer_;
     std::size_t begin_ = 0, end_ = 0;

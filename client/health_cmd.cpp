@@ -6,6 +6,7 @@
 #include "command_line.hpp"
 #include "commands.hpp"
 #include "connection.hpp"
+#include "tls_client.hpp"
 
 namespace fflight::client {
 
@@ -14,7 +15,9 @@ int health_command(int argc, char** argv) {
                     {{"--server", "HOST:PORT", "the fflightd to ask", "127.0.0.1:7878"},
                      {"--timeout", "DURATION", "for the whole exchange", "5"},
                      token_file_option()});
+    cl.add_options(tls_option_specs());
     if (!cl.parse(argc, argv, 2)) return 0;
+    apply_tls_options(cl);
     const auto timeout = cl.timeout("--timeout");
     const server_address server = one_server(cl);
     const std::string token = read_token(cl);

@@ -19,6 +19,7 @@
 #include "ply.hpp"
 #include "progress.hpp"
 #include "server_limits.hpp"
+#include "tls_client.hpp"
 
 namespace fflight::client {
 
@@ -129,7 +130,9 @@ int light_command(int argc, char** argv) {
         "required, an older server) is not checked, with a note.\n"
         "Exit status: 0 when the files were written; 1 when a file cannot be read or written, the server\n"
         "cannot be reached or refused the job; 2 for a usage error.\n");
+    cl.add_options(tls_option_specs());
     if (!cl.parse(argc, argv, 2)) return 0;
+    apply_tls_options(cl);
     const std::string encoding = cl.get("--encoding");
     if (encoding != "auto" && encoding != "json" && encoding != "binary") {
         throw usage_error("light: --encoding: '" + encoding + "' is not auto, json or binary");

@@ -13,6 +13,7 @@
 #include "fflight/random_scene.hpp"
 #include "fflight/reference.hpp"
 #include "server_limits.hpp"
+#include "tls_client.hpp"
 
 namespace fflight::client {
 
@@ -49,7 +50,9 @@ int verify_command(int argc, char** argv) {
         "required, an older server) is not checked, with a note.\n"
         "Exit status: 0 when every job was checked and right; 1 when any was wrong or refused, when none\n"
         "was checked, or when the server cannot be reached; 2 for a usage error.\n");
+    cl.add_options(tls_option_specs());
     if (!cl.parse(argc, argv, 2)) return 0;
+    apply_tls_options(cl);
     const std::uint64_t seed = cl.count("--seed"), jobs = cl.count("--jobs", 1);
     const std::string encoding = cl.get("--encoding");
     if (encoding != "json" && encoding != "binary" && encoding != "both") {

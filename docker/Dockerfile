@@ -17,7 +17,7 @@ RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       build-essential cmake ninja-build pkg-config \
       ocl-icd-opencl-dev opencl-c-headers libglm-dev libboost1.81-dev nlohmann-json3-dev \
-      libsimdjson-dev libassimp-dev libpng-dev zlib1g-dev \
+      libsimdjson-dev libassimp-dev libpng-dev zlib1g-dev libssl-dev \
  && rm -rf /var/lib/apt/lists/*
 COPY . /src
 # RelWithDebInfo's -O2 without its -g: the install strips the binaries, and
@@ -46,8 +46,10 @@ EXPOSE 7878
 # The entrypoint records the port fflightd took (FFLIGHT_LISTEN may be a
 # range); `fflight health` asks it, exit 0 when ready. The first start builds
 # the kernels (tens of seconds on two cores); later ones find them cached.
+# FFLIGHT_HEALTH_ARGS: the check's TLS options when fflightd serves TLS
+# (docs/SECURITY.md, "TLS in docker"), e.g. --tls-ca /run/secrets/fflight_ca.
 HEALTHCHECK --interval=2s --timeout=5s --start-period=180s --retries=3 \
-  CMD fflight health --timeout 3 --server "$(cat "$FFLIGHT_ADDRESS_FILE")" || exit 1
+  CMD fflight health --timeout 3 --server "$(cat "$FFLIGHT_ADDRESS_FILE")" ${FFLIGHT_HEALTH_ARGS:-} || exit 1
 ENTRYPOINT ["fflightd-entrypoint"]
 
 # PoCL brings clang and LLVM (it compiles the kernels at run time); what
@@ -56,7 +58,7 @@ ENTRYPOINT ["fflightd-entrypoint"]
 # translations.
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      pocl-opencl-icd ocl-icd-libopencl1 libsimdjson14 libassimp5 libpng16-16 zlib1g \
+      pocl-opencl-icd ocl-icd-libopencl1 libsimdjson14 libassimp5 libpng16-16 zlib1g libssl3 \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb /var/log/apt /var/log/dpkg.log \
  && find /usr/lib/llvm-*/lib/clang -name 'libclang_rt.*' -delete \
  && rm -rf /usr/lib/llvm-*/lib/*.a /usr/lib/x86_64-linux-gnu/lib*san.so* \

@@ -13,9 +13,11 @@ add_library(fflight_server_lib STATIC
     session_drain.cpp
     stdin_buffer.cpp
     stdio_session.cpp
+    tls_context.cpp
     watchdog.cpp)
 target_include_directories(fflight_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(fflight_server_lib PUBLIC fflight_core Boost::headers PRIVATE fflight_warnings)
+find_package(OpenSSL 3 REQUIRED)
+target_link_libraries(fflight_server_lib PUBLIC fflight_core Boost::headers OpenSSL::SSL OpenSSL::Crypto PRIVATE fflight_warnings)
 target_compile_definitions(fflight_server_lib PUBLIC BOOST_ASIO_NO_DEPRECATED)
 
 add_executable(fflightd main.cpp huge_pages.cpp)

@@ -302,6 +302,55 @@ std::vector<option> timeout_options() {
     };
 }
 
+// TLS on the job port (tls_context.cpp checks the files at start).
+std::vector<option> tls_options() {
+    auto file = [](const char* flag, const char* env, const char* help, std::string config::*field) {
+        return option{flag,
+                      env,
+                      "FILE",
+                      help,
+                      [field](config& c, const std::string& v) { c.*field = v; },
+                      [field](const config& c) { return c.*field; }};
+    };
+    return {
+        file("--tls-cert", "FFLIGHT_TLS_CERT", "PEM certificate (and chain) of the job port: TLS on; needs --tls-key",
+             &config::tls_cert),
+        file("--tls-key", "FFLIGHT_TLS_KEY", "PEM private key of --tls-cert (mode 0600 or stricter)", &config::tls_key),
+        file("--tls-client-ca", "FFLIGHT_TLS_CLIENT_CA",
+             "PEM CA certificates: clients must present a certificate they signed (mutual TLS)",
+             &config::tls_client_ca),
+        {"--tls-allowed-subject", "FFLIGHT_TLS_ALLOWED_SUBJECT", "NAME",
+         "with --tls-client-ca: a client certificate's CN or a DNS subjectAltName must be one of these (repeat the "
+         "option; the variable takes a comma-separated list); any by default",
+         [](config& c, const std::string& v) {
+             std::size_t at = 0;
+             while (at <= v.size()) {
+                 const auto comma = v.find(',', at);
+                 const std::string name = v.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
+                 if (!name.empty()) c.tls_allowed_subjects.push_back(name);
+                 if (comma == std::string::npos) break;
+                 at = comma + 1;
+             }
+         },
+         [](const config& c) {
+             std::string out;
+             for (const auto& n : c.tls_allowed_subjects) out += (out.empty() ? "" : ",") + n;
+             return out;
+         }},
+        {"--tls-min-version", "FFLIGHT_TLS_MIN_VERSION", "VERSION", "the oldest TLS version accepted: 1.2 or 1.3",
+         [](config& c, const std::string& v) {
+             if (v != "1.2" && v != "1.3")
+                 throw std::invalid_argument("--tls-min-version: '" + v + "' is not 1.2 or 1.3");
+             c.tls_min_version = v;
+         },
+         [](const config& c) { return c.tls_min_version; }},
+        duration_option(
+            "--tls-handshake-timeout", "FFLIGHT_TLS_HANDSHAKE_TIMEOUT",
+            "for a client to finish the TLS handshake; closed after",
+            [](auto& c) -> auto& { return c.tls_handshake_timeout; }),
+    };
+}
+
 // The OpenCL engine's (opencl_options): the same variables that
 // opencl_options::from_environment reads for the benchmarks and tests.
 std::vector<option> opencl_option_list() {
@@ -336,7 +385,7 @@ std::vector<option> opencl_option_list() {
 const std::vector<option>& options() {
     static const std::vector<option> list = [] {
         std::vector<option> all = service_options();
-        for (auto* group : {opencl_option_list, limit_options, timeout_options}) {
+        for (auto* group : {tls_options, opencl_option_list, limit_options, timeout_options}) {
             for (auto& o : group()) all.push_back(std::move(o));
         }
         return all;
@@ -378,6 +427,7 @@ config config::parse(int argc, char** argv) {
     for (const option& o : options()) {
         if (const char* v = std::getenv(o.env); v && *v) o.set(c, v);
     }
+    bool subjects_flagged = false;
     for (int i = 1; i < argc; ++i) {
         std::string arg = argv[i];
         std::string value;
@@ -388,6 +438,11 @@ config config::parse(int argc, char** argv) {
             has_value = true;
         }
         const option& match = find(arg);
+        // A repeatable option's flags replace the variable's list, as any flag wins over its variable.
+        if (arg == "--tls-allowed-subject" && !subjects_flagged) {
+            subjects_flagged = true;
+            c.tls_allowed_subjects.clear();
+        }
         const bool takes_value = *match.value_name != '\0';
         if (takes_value && !has_value) {
             if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");

@@ -81,6 +81,15 @@ struct config {
 
     std::string token_file;  // empty: no token required (decode.token holds the token)
 
+    // TLS on the job port (tls_context.hpp): on when tls_cert is set.
+    std::string tls_cert;       // PEM, the server's certificate and its chain
+    std::string tls_key;        // PEM, its private key (mode 0600 or stricter)
+    std::string tls_client_ca;  // PEM: client certificates are required and verified against it (mutual TLS)
+    std::vector<std::string> tls_allowed_subjects;  // with tls_client_ca: CN or DNS subjectAltName, one must match
+    std::string tls_min_version = "1.2";            // or "1.3"
+    duration tls_handshake_timeout = std::chrono::seconds(10);
+    bool tls() const { return !tls_cert.empty(); }
+
     bool log_requests = false;
     bool verbose = false;
 

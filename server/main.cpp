@@ -17,6 +17,7 @@
 #include "log.hpp"
 #include "server.hpp"
 #include "stdio_session.hpp"
+#include "tls_context.hpp"
 
 using namespace fflight;
 using namespace fflight::server;
@@ -74,6 +75,15 @@ void report_access(const config& c) {
                      c.token_file + ")");
         }
     }
+    if (!c.stdio && !loopback(c.listen.host) && !c.token_file.empty() && !c.tls()) {
+        log_warn("listening on " + c.listen.host +
+                 " with a token but without TLS (--tls-cert): the token and every job cross the network in the "
+                 "clear, where anyone on the path can read and replay them (docs/SECURITY.md)");
+    }
+    if (c.tls()) {
+        log_info(std::string("TLS on the job port (") + c.tls_cert + ", TLS " + c.tls_min_version + " and later" +
+                 (c.tls_client_ca.empty() ? "" : ", client certificates from " + c.tls_client_ca + " required") + ")");
+    }
     if (!c.stdio && !loopback(c.listen.host) && c.token_file.empty()) {
         log_warn("listening on " + c.listen.host +
                  " without --token-file: anyone who can reach the port can use this server");
@@ -118,11 +128,21 @@ int main(int argc, char** argv) {
     config c;
     try {
         c = config::parse(argc, argv);
+        check_tls_options(c);
     } catch (const std::exception& e) {
         std::cerr << "fflightd: " << e.what() << "\n";
         return 2;
     }
     if (c.verbose) set_log_level(log_level::debug);
+    if (c.tls() && !c.stdio) {
+        // Before the devices: a bad certificate or key is known in a moment.
+        try {
+            make_tls_context(c);
+        } catch (const std::exception& e) {
+            std::cerr << "fflightd: " << e.what() << "\n";
+            return 1;
+        }
+    }
     report_access(c);
     if (!c.stdio) fit_descriptor_limit(c);
     host_buffer::set_pool_limit(c.buffer_pool_bytes);

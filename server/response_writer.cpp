@@ -13,8 +13,8 @@ namespace fflight::server {
 
 namespace asio = boost::asio;
 
-response_writer::response_writer(tcp::socket& socket, server_context& ctx, watchdog& dog, const std::string& peer)
-    : socket_(socket), ctx_(ctx), watchdog_(dog), peer_(peer), wakeup_(socket.get_executor()) {}
+response_writer::response_writer(connection_stream& stream, server_context& ctx, watchdog& dog, const std::string& peer)
+    : stream_(stream), ctx_(ctx), watchdog_(dog), peer_(peer), wakeup_(stream.socket().get_executor()) {}
 
 bool response_writer::big_json(wire_encoding encoding, const response& r, std::size_t offload_vertices) {
     return encoding == wire_encoding::json && r.vertices >= offload_vertices;
@@ -52,7 +52,7 @@ asio::awaitable<bool> response_writer::write(const outgoing& m) {
     buffers_.push_back(asio::buffer(m.head));
     for (const auto& s : m.sections) buffers_.push_back(asio::buffer(s.data(), s.size()));
     watchdog_.write_started();
-    const auto [ec, written] = co_await asio::async_write(socket_, buffers_, asio::as_tuple(asio::use_awaitable));
+    const auto [ec, written] = co_await stream_.write(buffers_);
     watchdog_.write_ended();
     if (watchdog_.timed_out()) co_return false;  // the watchdog closed the connection: a write timeout
     if (ec) {

@@ -20,6 +20,7 @@
 #include <boost/asio/post.hpp>
 #include <boost/asio/steady_timer.hpp>
 
+#include "connection_stream.hpp"
 #include "fflight/request_handler.hpp"
 #include "server_context.hpp"
 #include "watchdog.hpp"
@@ -37,7 +38,7 @@ class response_writer {
         op_kind op = op_kind::light;
     };
 
-    response_writer(tcp::socket& socket, server_context& ctx, watchdog& dog, const std::string& peer);
+    response_writer(connection_stream& stream, server_context& ctx, watchdog& dog, const std::string& peer);
 
     // The answer's bytes, in its request's encoding.
     static outgoing encode(wire_encoding encoding, std::shared_ptr<response> r, std::shared_ptr<budget_lease> lease,
@@ -66,7 +67,7 @@ class response_writer {
     // Tens of megabytes of JSON text: encoded on the codec pool, into pooled memory.
     static bool big_json(wire_encoding encoding, const response& r, std::size_t offload_vertices);
 
-    tcp::socket& socket_;
+    connection_stream& stream_;
     server_context& ctx_;
     watchdog& watchdog_;
     const std::string& peer_;
@@ -82,11 +83,12 @@ void response_writer::encode(wire_encoding encoding, std::shared_ptr<response> r
         queue(encode(encoding, std::move(r), std::move(lease), ctx_.cfg.offload_vertices));
         return;
     }
-    boost::asio::post(ctx_.codec_pool, [strand = socket_.get_executor(), offload = ctx_.cfg.offload_vertices, encoding,
-                                        r = std::move(r), lease = std::move(lease), queue = std::move(queue)] {
-        outgoing m = encode(encoding, r, lease, offload);
-        boost::asio::post(strand, [queue, m = std::move(m)]() mutable { queue(std::move(m)); });
-    });
+    boost::asio::post(ctx_.codec_pool,
+                      [strand = stream_.socket().get_executor(), offload = ctx_.cfg.offload_vertices, encoding,
+                       r = std::move(r), lease = std::move(lease), queue = std::move(queue)] {
+                          outgoing m = encode(encoding, r, lease, offload);
+                          boost::asio::post(strand, [queue, m = std::move(m)]() mutable { queue(std::move(m)); });
+                      });
 }
 
 }  // namespace fflight::server

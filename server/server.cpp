@@ -1,5 +1,7 @@
-// The TCP server: accepts connections (up to the limit), starts a session for
-// each, serves metrics over HTTP when asked, and on SIGINT/SIGTERM drains:
+// The TCP server: accepts connections (up to the limit), makes the TLS
+// handshake when TLS is on (--tls-cert; certificates reloaded on SIGHUP),
+// starts a session for each, serves metrics over HTTP when asked, and on
+// SIGINT/SIGTERM drains:
 // stop accepting, report not ready, let accepted jobs finish within the
 // grace period, answer new ones with `unavailable`, exit 0.
 #include "server.hpp"
@@ -17,6 +19,7 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
+#include <boost/asio/ssl/stream.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/asio/use_awaitable.hpp>
@@ -25,6 +28,7 @@
 #include "log.hpp"
 #include "metrics_http.hpp"
 #include "session.hpp"
+#include "tls_context.hpp"
 
 namespace fflight::server {
 
@@ -72,14 +76,25 @@ class tcp_server {
           acceptor_(ioc_),
           metrics_acceptor_(ioc_),
           listening_(asio::make_strand(ioc_)),
-          signals_(ioc_, SIGINT, SIGTERM) {
+          signals_(ioc_, SIGINT, SIGTERM),
+          reload_signal_(ioc_) {
+        if (c.tls()) tls_context_ = make_tls_context(c);
         attach_metrics(metrics_, handler, [this] {
             return std::vector<gauge_reading>{
                 {"receiving_bytes",
                  "Bytes of requests being received or waiting for a device, all connections (--max-receive-bytes).",
                  static_cast<double>(ctx_.receiving.used())},
                 {"requests_in_flight", "Requests read and not yet answered, all connections.",
-                 static_cast<double>(in_flight())}};
+                 static_cast<double>(in_flight())},
+                {"tls_handshake_failures", "TLS handshakes refused or failed (no, bad or unlisted certificate...).",
+                 static_cast<double>(ctx_.tls->handshake_failures.load())},
+                {"tls_handshake_timeouts", "TLS handshakes not finished within --tls-handshake-timeout.",
+                 static_cast<double>(ctx_.tls->handshake_timeouts.load())},
+                {"tls_plaintext_refused", "Plaintext connections refused on the TLS port.",
+                 static_cast<double>(ctx_.tls->plaintext_refused.load())},
+                {"tls_on_plain_refused", "TLS handshakes refused on the plaintext port.",
+                 static_cast<double>(ctx_.tls->tls_on_plain.load())},
+                {"tls_reloads", "Certificates reloaded on SIGHUP.", static_cast<double>(ctx_.tls->reloads.load())}};
         });
     }
 
@@ -96,7 +111,12 @@ class tcp_server {
             log_info(std::string("received ") + (signal == SIGINT ? "SIGINT" : "SIGTERM") + ": draining");
             asio::co_spawn(listening_, drain(), asio::detached);
         });
+        if (cfg_.tls()) {
+            reload_signal_.add(SIGHUP);
+            wait_for_reload();
+        }
 
+        // Scripts read the address from this line: nothing after it.
         const std::string listening = "listening on " + endpoint_text(acceptor_.local_endpoint());
         std::printf("%s\n", listening.c_str());
         std::fflush(stdout);
@@ -131,6 +151,124 @@ class tcp_server {
                 if (port >= e.last_port) throw;
             }
         }
+    }
+
+    // SIGHUP: a new context from the same files for new connections; open
+    // ones keep the one they were made with. A context that fails to load
+    // leaves the old one in use.
+    void wait_for_reload() {
+        reload_signal_.async_wait([this](const boost::system::error_code& ec, int) {
+            if (ec) return;
+            try {
+                auto fresh = make_tls_context(cfg_);
+                {
+                    std::lock_guard lock(tls_mutex_);
+                    tls_context_ = std::move(fresh);
+                }
+                ctx_.tls->reloads.fetch_add(1, std::memory_order_relaxed);
+                log_info("SIGHUP: TLS certificates reloaded from " + cfg_.tls_cert + " and " + cfg_.tls_key);
+            } catch (const std::exception& e) {
+                log_warn(std::string("SIGHUP: keeping the TLS certificates in use: ") + e.what());
+            }
+            wait_for_reload();
+        });
+    }
+
+    std::shared_ptr<asio::ssl::context> tls_context() {
+        std::lock_guard lock(tls_mutex_);
+        return tls_context_;
+    }
+
+    void start_session(connection_stream stream) {
+        auto s = std::make_shared<session>(std::move(stream), ctx_);
+        {
+            std::lock_guard lock(sessions_mutex_);
+            sessions_.push_back(s);
+        }
+        s->start();
+    }
+
+    // The TLS handshake, then the session, within --tls-handshake-timeout. A
+    // plaintext client is answered a JSON line saying so (it reads it as an
+    // error) rather than left to time out.
+    asio::awaitable<void> tls_accept(tcp::socket socket, std::shared_ptr<asio::ssl::context> context) {
+        struct pending {
+            std::atomic<std::size_t>& count;
+            ~pending() { --count; }
+        } counted{handshaking_};
+        boost::system::error_code ec;
+        const auto remote = socket.remote_endpoint(ec);
+        const std::string peer = ec ? "?" : endpoint_text(remote);
+        auto tls = std::make_shared<connection_stream::tls_stream>(std::move(socket), *context);
+        // handshaking, then expired when the timer closed the connection, or
+        // refusing (a plaintext client: the timer ends the refusal).
+        enum class phase { handshaking, expired, refusing };
+        auto state = std::make_shared<phase>(phase::handshaking);
+        asio::steady_timer timer(tls->get_executor(), cfg_.tls_handshake_timeout);
+        timer.async_wait([tls, state, counters = ctx_.tls](const boost::system::error_code& e) {
+            if (e) return;
+            if (*state == phase::handshaking) {
+                *state = phase::expired;
+                counters->handshake_timeouts.fetch_add(1,
+                                                       std::memory_order_relaxed);  // before the client sees the close
+            }
+            boost::system::error_code ignored;
+            tls->next_layer().close(ignored);
+        });
+        auto& raw = tls->next_layer();
+        auto [wait_ec] = co_await raw.async_wait(tcp::socket::wait_read, use_tuple);
+        unsigned char first = 0;
+        const std::size_t n = wait_ec ? 0 : raw.receive(asio::buffer(&first, 1), tcp::socket::message_peek, ec);
+        const auto expired = [&] { return *state == phase::expired; };
+        if (!expired() && !wait_ec && !ec && n == 1 && first != 0x16) {
+            *state = phase::refusing;
+            ctx_.tls->plaintext_refused.fetch_add(1, std::memory_order_relaxed);
+            log_warn("refusing " + peer + ": plaintext on the TLS port (the client must use TLS: fflight --tls)");
+            const std::string line = encode_json_response(request_handler::failure(
+                "null", error(error_code::parse_error, "",
+                              "this port speaks TLS: connect with TLS (fflight --tls, --tls-ca)")));
+            co_await asio::async_write(raw, asio::buffer(line), use_tuple);
+            // What the client sent is read and dropped until it closes (or the
+            // timer does): closing over unread bytes would reset the
+            // connection, and the client could lose the line.
+            raw.shutdown(tcp::socket::shutdown_send, ec);
+            char sink[4096];
+            for (;;) {
+                auto [read_ec, got] = co_await raw.async_read_some(asio::buffer(sink), use_tuple);
+                if (read_ec) break;
+            }
+            timer.cancel();
+            raw.close(ec);
+            co_return;
+        }
+        if (!expired() && !wait_ec && !ec && n == 0) {  // connected and closed (a port probe): not a refusal
+            log_debug("connection from " + peer + " closed before its TLS handshake");
+            timer.cancel();
+            raw.close(ec);
+            co_return;
+        }
+        boost::system::error_code handshake_ec = wait_ec ? wait_ec : ec;
+        if (!handshake_ec && n == 1) {
+            std::tie(handshake_ec) = co_await tls->async_handshake(asio::ssl::stream_base::server, use_tuple);
+        } else if (!handshake_ec) {
+            handshake_ec = asio::error::eof;
+        }
+        timer.cancel();
+        if (expired()) {
+            log_warn("closing " + peer + ": the TLS handshake took longer than --tls-handshake-timeout");
+            co_return;
+        }
+        if (handshake_ec) {
+            ctx_.tls->handshake_failures.fetch_add(1, std::memory_order_relaxed);
+            log_warn("TLS handshake with " + peer + " failed: " + handshake_ec.message());
+            raw.close(ec);
+            co_return;
+        }
+        if (ctx_.handler.state() == service_state::draining) {
+            raw.close(ec);
+            co_return;
+        }
+        start_session(connection_stream(std::move(tls)));
     }
 
     std::size_t threads() const {
@@ -179,18 +317,18 @@ class tcp_server {
             }
             boost::system::error_code opt;
             socket.set_option(tcp::no_delay(true), opt);
-            if (live_sessions().size() >= cfg_.max_connections) {
+            if (live_sessions().size() + handshaking_.load() >= cfg_.max_connections) {
                 metrics_.connection_refused();
                 log_warn("refusing a connection: " + std::to_string(cfg_.max_connections) + " are open");
                 asio::co_spawn(socket.get_executor(), refuse(std::move(socket)), asio::detached);
                 continue;
             }
-            auto s = std::make_shared<session>(std::move(socket), ctx_);
-            {
-                std::lock_guard lock(sessions_mutex_);
-                sessions_.push_back(s);
+            if (cfg_.tls()) {
+                ++handshaking_;
+                asio::co_spawn(socket.get_executor(), tls_accept(std::move(socket), tls_context()), asio::detached);
+                continue;
             }
-            s->start();
+            start_session(connection_stream(std::move(socket)));
         }
     }
 
@@ -222,6 +360,7 @@ class tcp_server {
         for (const auto& s : live_sessions()) s->finish(give_up);
         metrics_acceptor_.close(ec);
         signals_.cancel(ec);
+        reload_signal_.cancel(ec);
     }
 
     const config& cfg_;
@@ -238,6 +377,10 @@ class tcp_server {
     // io_context's threads).
     asio::strand<asio::io_context::executor_type> listening_;
     asio::signal_set signals_;
+    asio::signal_set reload_signal_;  // SIGHUP, with TLS on
+    std::mutex tls_mutex_;
+    std::shared_ptr<asio::ssl::context> tls_context_;  // for new connections (tls_mutex_)
+    std::atomic<std::size_t> handshaking_{0};          // TLS handshakes under way (count toward --max-connections)
     std::mutex sessions_mutex_;
     std::vector<std::weak_ptr<session>> sessions_;
 };

@@ -13,6 +13,7 @@
 #include "config.hpp"
 #include "fflight/request_handler.hpp"
 #include "metrics.hpp"
+#include "tls_context.hpp"
 
 namespace fflight::server {
 
@@ -102,6 +103,7 @@ struct server_context {
     boost::asio::thread_pool& codec_pool;
     receive_budget& receiving;
     std::shared_ptr<completion_gate> gate = std::make_shared<completion_gate>();
+    std::shared_ptr<tls_counters> tls = std::make_shared<tls_counters>();
 };
 
 }  // namespace fflight::server

@@ -44,18 +44,18 @@ namespace {
 std::atomic<std::uint64_t> next_session_id{0};  // a session's id: its jobs' owner in the dispatcher
 }  // namespace
 
-session::session(tcp::socket socket, server_context& ctx)
-    : socket_(std::move(socket)),
+session::session(connection_stream stream, server_context& ctx)
+    : stream_(std::move(stream)),
       ctx_(ctx),
-      watchdog_(socket_.get_executor(), ctx.cfg),
-      reader_wakeup_(socket_.get_executor()),
-      writer_(socket_, ctx, watchdog_, peer_),
+      watchdog_(stream_.socket().get_executor(), ctx.cfg),
+      reader_wakeup_(stream_.socket().get_executor()),
+      writer_(stream_, ctx, watchdog_, peer_),
       buffer_(ctx.cfg.receive_buffer_bytes, ctx.receiving),
       reader_(message_limits(ctx.cfg, ctx.handler)),
       last_activity_(clock_type::now()),
       id_(next_session_id.fetch_add(1) + 1) {
     boost::system::error_code ec;
-    const auto remote = socket_.remote_endpoint(ec);
+    const auto remote = stream_.socket().remote_endpoint(ec);
     peer_ = ec ? "?" : remote.address().to_string() + ":" + std::to_string(remote.port());
     ctx_.metrics.connection_opened();
 }
@@ -66,11 +66,13 @@ void session::start() {
     auto self = shared_from_this();
     log_debug("connection from " + peer_);
     asio::co_spawn(
-        socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->read_loop(); }, asio::detached);
+        stream_.socket().get_executor(), [self]() -> asio::awaitable<void> { co_await self->read_loop(); },
+        asio::detached);
     asio::co_spawn(
-        socket_.get_executor(), [self]() -> asio::awaitable<void> { co_await self->write_loop(); }, asio::detached);
+        stream_.socket().get_executor(), [self]() -> asio::awaitable<void> { co_await self->write_loop(); },
+        asio::detached);
     asio::co_spawn(
-        socket_.get_executor(),
+        stream_.socket().get_executor(),
         [self]() -> asio::awaitable<void> {
             co_await self->watchdog_.run([s = self.get()] { return s->read_deadline(); },
                                          [s = self.get()](const char* what) { s->timed_out(what); });
@@ -84,7 +86,7 @@ void session::timed_out(const char* what) {
 }
 
 void session::close() {
-    asio::post(socket_.get_executor(), [self = shared_from_this()] { self->close_now(); });
+    asio::post(stream_.socket().get_executor(), [self = shared_from_this()] { self->close_now(); });
 }
 
 void session::close_now() {
@@ -99,15 +101,15 @@ void session::close_now() {
     reader_wakeup_.cancel();
     // A lingering close: the FIN goes out after the answers already
     // written, and what the client still sends is read and dropped.
-    session_drain::linger_close(socket_, ctx_.cfg.linger_timeout, shared_from_this());
+    session_drain::linger_close(stream_.socket(), ctx_.cfg.linger_timeout, shared_from_this());
 }
 
 void session::finish(clock_type::time_point give_up) {
-    asio::post(socket_.get_executor(), [self = shared_from_this(), give_up] {
+    asio::post(stream_.socket().get_executor(), [self = shared_from_this(), give_up] {
         // What the client had sent by now is read (and answered) before the
         // connection closes: the bytes waiting in the socket count too.
         boost::system::error_code ec;
-        const std::size_t waiting = self->socket_.available(ec);
+        const std::size_t waiting = self->stream_.socket().available(ec);
         self->drain_.finish(ec ? 0 : waiting, give_up);
         self->writer_.wake();
     });
@@ -129,7 +131,7 @@ watchdog::deadline session::read_deadline() const {
 asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::read_some(asio::mutable_buffer b) {
     watchdog_.read_started();
     if (finishing()) writer_.wake();  // it may be done now
-    auto result = co_await socket_.async_read_some(b, use_tuple);
+    auto result = co_await stream_.read_some(b);
     watchdog_.read_ended();
     drain_.count_received(std::get<1>(result));
     if (watchdog_.timed_out()) std::get<0>(result) = asio::error::timed_out;
@@ -151,10 +153,26 @@ asio::awaitable<session::read_status> session::fill(std::size_t bytes) {
         }
         buffer_.commit(n);
         ctx_.metrics.add_bytes_in(n);
+        if (!first_bytes_seen_ && tls_on_plain_port()) co_return read_status::failed;
         // Not last_activity_: whitespace between messages is not activity,
         // or a byte a minute would hold a connection forever.
     }
     co_return read_status::ok;
+}
+
+bool session::tls_on_plain_port() {
+    if (stream_.tls() || buffer_.size() < 2) {
+        first_bytes_seen_ = stream_.tls();
+        return false;
+    }
+    first_bytes_seen_ = true;
+    // A TLS record of type handshake (22), version 3.x: a ClientHello. An
+    // fflight message never starts so (a JSON line, or a binary frame's magic).
+    const std::string_view head = unread().substr(0, 2);
+    if (head[0] != '\x16' || head[1] != '\x03') return false;
+    ctx_.tls->tls_on_plain.fetch_add(1, std::memory_order_relaxed);
+    log_warn("refusing " + peer_ + ": a TLS handshake on a plaintext port (fflightd runs without --tls-cert)");
+    return true;
 }
 
 asio::awaitable<session::read_status> session::read_exact(std::span<std::byte> dst) {
@@ -335,9 +353,10 @@ request_handler::reply session::make_reply(wire_encoding encoding, std::shared_p
     // The lease goes with the answer, and is given back once it is written.
     return [self, encoding, received, gate, lease = std::move(lease)](response&& r) {
         gate->run([&] {
-            asio::post(self->socket_.get_executor(), [self, encoding, received, lease, r = std::move(r)]() mutable {
-                self->on_response(encoding, received, std::move(r), std::move(lease));
-            });
+            asio::post(self->stream_.socket().get_executor(),
+                       [self, encoding, received, lease, r = std::move(r)]() mutable {
+                           self->on_response(encoding, received, std::move(r), std::move(lease));
+                       });
         });
     };
 }

@@ -18,6 +18,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 
+#include "connection_stream.hpp"
 #include "fflight/frame_reader.hpp"
 #include "read_buffer.hpp"
 #include "response_writer.hpp"
@@ -40,7 +41,8 @@ class session : public std::enable_shared_from_this<session> {
   public:
     using tcp = boost::asio::ip::tcp;
 
-    session(tcp::socket socket, server_context& ctx);
+    // `stream`: TCP, or TLS with its handshake done.
+    session(connection_stream stream, server_context& ctx);
     ~session();
 
     void start();
@@ -98,8 +100,10 @@ class session : public std::enable_shared_from_this<session> {
                      std::shared_ptr<budget_lease> lease);
     void enqueue(response_writer::outgoing&& m);
     void notify(boost::asio::steady_timer& t) { t.cancel(); }
+    // A TLS ClientHello on a plaintext port: refused (logged, counted).
+    bool tls_on_plain_port();
 
-    tcp::socket socket_;
+    connection_stream stream_;
     server_context& ctx_;
     std::string peer_;
     watchdog watchdog_;
@@ -115,6 +119,7 @@ class session : public std::enable_shared_from_this<session> {
     std::chrono::steady_clock::time_point message_start_{};
     std::shared_ptr<budget_lease> frame_lease_;  // a frame's sections, from its reserve step to its answer
     std::chrono::steady_clock::time_point last_activity_;
+    bool first_bytes_seen_ = false;  // the connection's first bytes were looked at (tls_on_plain_port)
 
     std::atomic<std::size_t> in_flight_{0};
     // reading: the client may send more; peer_ended: its side of the stream

@@ -134,7 +134,8 @@ TEST_CASE("every option is set by its flag and by its variable, and the flag win
     const std::map<std::string, samples> by_flag = {{"--max-receive-bytes", {"3G", "3G", "5G", "5G"}},
                                                     {"--vector-width", {"8", "8", "4", "4"}},
                                                     {"--specialize", {"off", "off", "on", "on"}},
-                                                    {"--default-deadline", {"3000", "3000", "250", "250"}}};
+                                                    {"--default-deadline", {"3000", "3000", "250", "250"}},
+                                                    {"--tls-min-version", {"1.3", "1.3", "1.2", "1.2"}}};
     const config defaults;
     for (const auto& o : config::describe()) {
         INFO(o.flag << " " << o.env);
