@@ -18,6 +18,7 @@
 #include "rate_sweep.hpp"
 #include "report_cmd.hpp"
 #include "server_limits.hpp"
+#include "tls_client.hpp"
 
 namespace fflight::client {
 
@@ -63,6 +64,8 @@ load_settings read_settings(const command_line& cl, bench_report& report, bool m
     }
     if (cl.has("--requests")) s.requests = cl.count("--requests", 1);
     s.timeout = cl.timeout("--timeout");
+    s.tls = default_tls();
+    s.reconnect_every = cl.count("--reconnect-every");
     if (cl.has("--interval")) s.interval_s = std::chrono::duration<double>(cl.duration("--interval", true)).count();
     report.encoding = cl.get("--encoding");
     report.format = cl.get("--format");
@@ -136,7 +139,10 @@ int bench_command(int argc, char** argv) {
           "write the latency histograms as an HdrHistogram interval log (ns; fflight report merges them)", ""},
          {"--no-progress", "", "no live progress line (drawn on stderr only when it is a terminal, not with --json)",
           ""},
+         {"--reconnect-every", "N",
+          "a new connection after every N jobs on one (0: never): with --tls, the handshake's cost in the jobs", "0"},
          token_file_option()});
+    cl.add_options(tls_option_specs());
     cl.set_notes(
         "Exit status: 0 when jobs were measured without any error; 1 when nothing was measured, when any\n"
         "job or connection failed (connection_error counts connections refused or lost, at the start too;\n"
@@ -162,6 +168,7 @@ int bench_command(int argc, char** argv) {
         "is split by class: jobs, jobs/s, p50/p99/max and errors of each (--json: \"classes\"); errors of\n"
         "no job (a connection that never opened) are in no class.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
+    apply_tls_options(cl);
     const std::string token = read_token(cl);
     const std::vector<threshold> thresholds = read_thresholds(cl);
     const std::optional<sweep_plan> sweep = read_sweep(cl);

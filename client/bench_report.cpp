@@ -172,6 +172,17 @@ void bench_report::print_text() const {
                     measured_vertices() / seconds / 1e6, measured_vertex_lights() / seconds / 1e6);
         std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n", static_cast<double>(t.bytes_out) / seconds / 1e6,
                     static_cast<double>(t.bytes_in) / seconds / 1e6);
+        if (t.handshakes.count() > 0) {
+            std::printf(
+                "  TLS handshakes: %llu (warm-up too), mean %.3f ms, p99 %.3f ms; %llu reconnects by "
+                "--reconnect-every\n",
+                static_cast<unsigned long long>(t.handshakes.count()), t.handshakes.mean() / 1e6,
+                static_cast<double>(t.handshakes.percentile(99)) / 1e6,
+                static_cast<unsigned long long>(t.planned_reconnects));
+        } else if (t.planned_reconnects > 0) {
+            std::printf("  %llu reconnects by --reconnect-every\n",
+                        static_cast<unsigned long long>(t.planned_reconnects));
+        }
     } else {
         // No answer in the measured time: no time to divide by (bytes sent to a server that never
         // answered are not a rate).

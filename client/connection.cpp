@@ -168,15 +168,7 @@ void connection::handshake(const tls_client_context& tls, const std::string& hos
     if (!ssl) throw std::runtime_error("TLS: " + tls_error_text());
     ssl_ = ssl;
     SSL_set_fd(ssl, fd_);
-    const std::string& name = tls.options().server_name.empty() ? host : tls.options().server_name;
-    in6_addr ip{};
-    const bool is_ip = ::inet_pton(AF_INET, name.c_str(), &ip) == 1 || ::inet_pton(AF_INET6, name.c_str(), &ip) == 1;
-    if (is_ip) {
-        X509_VERIFY_PARAM_set1_ip_asc(SSL_get0_param(ssl), name.c_str());
-    } else {
-        SSL_set_tlsext_host_name(ssl, name.c_str());
-        SSL_set1_host(ssl, name.c_str());
-    }
+    tls.prepare(ssl, host);
     for (;;) {
         const int rc = SSL_connect(ssl);
         if (rc == 1) break;

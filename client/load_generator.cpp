@@ -9,7 +9,9 @@
 #include <iostream>
 #include <unordered_map>
 
+#include <openssl/ssl.h>
 #include <boost/asio.hpp>
+#include <boost/asio/ssl.hpp>
 
 #include "bench_progress.hpp"
 #include "reply_reader.hpp"
@@ -42,6 +44,11 @@ class load_generator::impl {
     impl(load_settings s, std::vector<request_template> t, std::function<std::size_t(std::uint64_t)> class_of)
         : s_(std::move(s)), t_(std::move(t)), class_of_(std::move(class_of)) {
         result_.classes.resize(t_.size());
+        if (s_.tls) {  // asio's context over the client's SSL_CTX (a reference of its own: asio frees it)
+            auto* native = static_cast<SSL_CTX*>(s_.tls->native());
+            SSL_CTX_up_ref(native);
+            tls_context_ = std::make_unique<asio::ssl::context>(native);
+        }
     }
 
     tally run(bool live) {
@@ -91,7 +98,7 @@ class load_generator::impl {
         channel(asio::io_context& io, server_address a) : wakeup(io), address(std::move(a)) {
             wakeup.expires_at(clock_type::time_point::max());
         }
-        std::shared_ptr<tcp::socket> socket;  // the current connection, while connected
+        std::shared_ptr<bench_stream> socket;  // the current connection, while connected
         asio::steady_timer wakeup;
         server_address address;
         std::deque<std::pair<std::uint64_t, clock_type::time_point>> queue;  // open loop: id, intended time
@@ -219,8 +226,7 @@ class load_generator::impl {
         c.connected = false;
         for (const auto& [id, p] : c.in_flight) fail(id, p.intended, why);
         c.in_flight.clear();
-        boost::system::error_code ec;
-        c.socket->close(ec);
+        c.socket->close();
         c.socket.reset();
         c.wakeup.cancel();
         check_done();
@@ -276,7 +282,7 @@ class load_generator::impl {
     }
 
     // Opens a connection to the channel's address; the error's text when it cannot.
-    asio::awaitable<std::string> connect(channel& c, std::shared_ptr<tcp::socket>& socket) {
+    asio::awaitable<std::string> connect(channel& c, std::shared_ptr<bench_stream>& socket) {
         tcp::resolver resolver(io_);
         auto [rec, endpoints] =
             co_await resolver.async_resolve(c.address.host, std::to_string(c.address.port), use_tuple);
@@ -286,7 +292,18 @@ class load_generator::impl {
         if (cec) co_return "connect " + c.address.to_string() + ": " + cec.message();
         boost::system::error_code ec;
         s->set_option(tcp::no_delay(true), ec);
-        socket = std::move(s);
+        if (!s_.tls) {
+            socket = std::make_shared<bench_stream>(std::move(*s));
+            co_return std::string();
+        }
+        // The handshake, timed apart from the jobs.
+        auto tls = std::make_unique<bench_stream::tls_stream>(std::move(*s), *tls_context_);
+        s_.tls->prepare(tls->native_handle(), c.address.host);
+        const auto started = clock_type::now();
+        auto [hec] = co_await tls->async_handshake(asio::ssl::stream_base::client, use_tuple);
+        if (hec) co_return "TLS handshake with " + c.address.to_string() + ": " + hec.message();
+        result_.handshakes.record(static_cast<std::uint64_t>((clock_type::now() - started).count()));
+        socket = std::make_shared<bench_stream>(std::move(tls));
         co_return std::string();
     }
 
@@ -302,6 +319,7 @@ class load_generator::impl {
         // gives up reconnecting after --timeout of that.
         auto unproductive_since = clock_type::now();
         bool ever_connected = false;
+        bool recycled = false;  // the last connection was closed by --reconnect-every
         const auto give_up = [&](const std::string& error) {
             std::cerr << "fflight bench: gave up reconnecting to " << c->address.to_string() << " after "
                       << static_cast<double>(s_.timeout.count()) / 1000.0 << " s: " << error << "\n";
@@ -309,7 +327,7 @@ class load_generator::impl {
         };
         while (c->alive) {
             if (ever_connected && !wants_connection(*c)) break;
-            std::shared_ptr<tcp::socket> socket;
+            std::shared_ptr<bench_stream> socket;
             const std::string error = co_await connect(*c, socket);
             if (!socket) {
                 if (!ever_connected) {  // nothing there at the start: give up at once, counted
@@ -325,7 +343,8 @@ class load_generator::impl {
                 backoff = std::min<clock_type::duration>(2 * backoff, max_backoff);
                 continue;
             }
-            if (ever_connected) ++result_.reconnects;
+            if (ever_connected && !recycled) ++result_.reconnects;
+            recycled = false;
             ever_connected = true;
             c->socket = socket;
             c->connected = true;
@@ -333,7 +352,14 @@ class load_generator::impl {
             const std::uint64_t generation = ++c->generation;
             asio::co_spawn(io_, read_responses(c, socket, generation), asio::detached);
 
-            if (co_await send_jobs(*c, *socket, generation)) break;  // all sent
+            const sent how = co_await send_jobs(*c, *socket, generation);
+            if (how == sent::all) break;
+            if (how == sent::recycle) {  // --reconnect-every: every answer is in; a new connection
+                lose(*c, generation, "connection_error");
+                ++result_.planned_reconnects;
+                recycled = true;
+                continue;
+            }
             // The connection failed. One that had answered is reopened at
             // once; one that failed before answering, after a growing pause.
             if (!wants_connection(*c)) break;
@@ -360,18 +386,28 @@ class load_generator::impl {
         retire(*c, "connection_error");
     }
 
-    // Sends the channel's jobs on connection `generation`: true when there is
-    // nothing more to send, false when the connection failed.
-    asio::awaitable<bool> send_jobs(channel& c, tcp::socket& socket, std::uint64_t generation) {
+    // How send_jobs ended: nothing more to send, the connection failed, or
+    // --reconnect-every jobs were sent and answered on it.
+    enum class sent { all, failed, recycle };
+
+    // Sends the channel's jobs on connection `generation`.
+    asio::awaitable<sent> send_jobs(channel& c, bench_stream& socket, std::uint64_t generation) {
+        std::uint64_t sent_here = 0;
         std::string request;
         std::vector<asio::const_buffer> buffers;
         const auto up = [&] { return c.connected && c.generation == generation; };
         while (up()) {
+            if (s_.reconnect_every && sent_here >= s_.reconnect_every) {
+                const auto deadline = clock_type::now() + s_.timeout;
+                while (up() && !c.in_flight.empty() && clock_type::now() < deadline) co_await nap(c, deadline);
+                if (up() && !c.in_flight.empty()) lose(c, generation, "timeout");
+                co_return up() ? sent::recycle : sent::failed;
+            }
             std::uint64_t id;
             clock_type::time_point intended;
             if (s_.open_loop) {
                 if (c.queue.empty()) {
-                    if (stop_issuing_ || stopping_) co_return true;
+                    if (stop_issuing_ || stopping_) co_return sent::all;
                     co_await nap(c, clock_type::time_point::max());
                     continue;
                 }
@@ -386,12 +422,12 @@ class load_generator::impl {
             } else {
                 if (!c.in_flight.empty()) {  // closed loop: one job at a time
                     // At the end, the answer still due is awaited by the caller, up to --timeout.
-                    if (!issuing(clock_type::now())) co_return true;
+                    if (!issuing(clock_type::now())) co_return sent::all;
                     co_await nap(c, stop_at_);
                     continue;
                 }
                 intended = clock_type::now();
-                if (!issuing(intended)) co_return true;
+                if (!issuing(intended)) co_return sent::all;
                 id = issue(intended);
             }
             const request_template& t = t_[class_of(id)];
@@ -400,19 +436,20 @@ class load_generator::impl {
             buffers.push_back(asio::buffer(request));
             for (const auto& s : t.sections) buffers.push_back(asio::buffer(s.data(), s.size()));
             c.in_flight[id] = {intended, clock_type::now()};
-            auto [ec, n] = co_await asio::async_write(socket, buffers, use_tuple);
+            ++sent_here;
+            auto [ec, n] = co_await socket.write(buffers);
             if (ec) {
                 lose(c, generation, "connection_error");
-                co_return false;
+                co_return sent::failed;
             }
             if (measured(id, intended)) result_.bytes_out += n;
         }
-        co_return false;
+        co_return sent::failed;
     }
 
     // Reads the answers of connection `generation` and matches them to the
     // jobs in flight.
-    asio::awaitable<void> read_responses(std::shared_ptr<channel> c, std::shared_ptr<tcp::socket> socket,
+    asio::awaitable<void> read_responses(std::shared_ptr<channel> c, std::shared_ptr<bench_stream> socket,
                                          std::uint64_t generation) {
         reply_reader reader(std::move(socket));
         reply_reader::reply reply;
@@ -519,6 +556,7 @@ class load_generator::impl {
     std::vector<request_template> t_;  // by class
     std::function<std::size_t(std::uint64_t)> class_of_;
     asio::io_context io_{1};
+    std::unique_ptr<asio::ssl::context> tls_context_;  // with s_.tls
     asio::steady_timer progress_timer_{io_};
     asio::steady_timer interval_timer_{io_};
     bool intervals_on_ = false;

@@ -48,8 +48,10 @@ struct load_settings {
     std::uint64_t warmup_requests = 0;  // > 0: warm up by this many jobs instead of warmup_s
     std::uint64_t requests = 0;         // 0: by duration; else this many jobs measured after the warm-up
     std::chrono::milliseconds timeout{30000};
-    double interval_s = 0;       // > 0: a time series by intervals this long, each a line on stderr
-    bool interval_lines = true;  // false: the time series kept without its lines (--plot's own)
+    double interval_s = 0;                          // > 0: a time series by intervals this long, each a line on stderr
+    bool interval_lines = true;                     // false: the time series kept without its lines (--plot's own)
+    std::shared_ptr<const tls_client_context> tls;  // TLS (--tls...); nullptr: plain TCP
+    std::uint64_t reconnect_every = 0;              // > 0: a new connection after this many jobs on one
 };
 
 // One class of a mixed run (job_mix; the only one otherwise): its measured jobs, their latency
@@ -69,6 +71,8 @@ struct tally {
     std::map<std::string, std::string> error_messages;   // by code: the server's first message (field: text)
     double queue_us = 0, compute_us = 0, batch = 0;      // sums over ok jobs
     std::uint64_t reconnects = 0;                        // connections reopened after one failed
+    std::uint64_t planned_reconnects = 0;                // connections reopened by --reconnect-every
+    histogram handshakes;                                // TLS handshake times (ns), every connection
     std::uint64_t warmup_jobs = 0;                       // answered ok during the warm-up, not measured
     std::map<std::string, std::uint64_t> warmup_errors;  // failed during the warm-up, not measured
     // The open loop's send lateness (ns) of the measured jobs: from each one's due time to its

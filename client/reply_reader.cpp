@@ -28,8 +28,7 @@ asio::awaitable<bool> reply_reader::fill(std::size_t want) {
             end_ -= begin_;
             begin_ = 0;
         }
-        auto [ec, n] =
-            co_await socket_->async_read_some(asio::buffer(buf_.get() + end_, buffer_bytes - end_), use_tuple);
+        auto [ec, n] = co_await socket_->read_some(asio::buffer(buf_.get() + end_, buffer_bytes - end_));
         if (ec) co_return false;
         end_ += n;
     }

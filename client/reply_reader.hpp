@@ -12,6 +12,7 @@
 
 #include <boost/asio.hpp>
 
+#include "bench_stream.hpp"
 #include "fflight/protocol.hpp"
 #include "fflight/response_skimmer.hpp"
 
@@ -19,7 +20,7 @@ namespace fflight::client {
 
 class reply_reader {
   public:
-    using socket_type = boost::asio::ip::tcp::socket;
+    using socket_type = bench_stream;
 
     explicit reply_reader(std::shared_ptr<socket_type> socket);
 

@@ -4,8 +4,10 @@
 #include <mutex>
 #include <stdexcept>
 
+#include <arpa/inet.h>
 #include <openssl/err.h>
 #include <openssl/ssl.h>
+#include <openssl/x509v3.h>
 
 #include "command_line.hpp"
 
@@ -74,6 +76,19 @@ tls_client_context::tls_client_context(const tls_options& options) : options_(op
             throw std::runtime_error("--tls-key: cannot use " + options.key_file + " with " + options.cert_file + ": " +
                                      why);
         }
+    }
+}
+
+void tls_client_context::prepare(void* ssl_handle, const std::string& host) const {
+    SSL* ssl = static_cast<SSL*>(ssl_handle);
+    const std::string& name = options_.server_name.empty() ? host : options_.server_name;
+    in6_addr ip{};
+    const bool is_ip = ::inet_pton(AF_INET, name.c_str(), &ip) == 1 || ::inet_pton(AF_INET6, name.c_str(), &ip) == 1;
+    if (is_ip) {
+        X509_VERIFY_PARAM_set1_ip_asc(SSL_get0_param(ssl), name.c_str());
+    } else {
+        SSL_set_tlsext_host_name(ssl, name.c_str());
+        SSL_set1_host(ssl, name.c_str());
     }
 }
 

@@ -28,6 +28,9 @@ class tls_client_context {
     tls_client_context& operator=(const tls_client_context&) = delete;
 
     void* native() const { return ctx_; }  // SSL_CTX*
+    // Sets up a new SSL* (of this context) for `host`: the name sent (SNI) and checked in the
+    // server's certificate, --tls-server-name or the host (an IP address checked as one).
+    void prepare(void* ssl, const std::string& host) const;
     const tls_options& options() const { return options_; }
 
   private:

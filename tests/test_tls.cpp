@@ -335,3 +335,29 @@ TEST_CASE("TLS: bad certificate and key files are refused at start", "[tls]") {
         CHECK_THAT(err, Contains(b.says));
     }
 }
+
+TEST_CASE("TLS: fflight bench over TLS times the handshakes, and reconnects every N jobs", "[tls]") {
+    const char* exe = std::getenv("FFLIGHT");
+    REQUIRE(exe);
+    const std::string out = cert_dir() + "/bench.out";
+    const std::string command = std::string("'") + exe + "' bench --server " + mutual_server().address().to_string() +
+                                " --tls-ca '" + cert("ca.pem") + "' --tls-cert '" + cert("client.pem") +
+                                "' --tls-key '" + cert("client.key") +
+                                "' --vertices 64 --lights 1 --concurrency 2 --warmup-requests 4 --requests 40"
+                                " --reconnect-every 5 --no-progress >'" +
+                                out + "' 2>&1 </dev/null";
+    const int status = std::system(command.c_str());
+    std::ifstream f(out);
+    const std::string text{std::istreambuf_iterator<char>(f), {}};
+    INFO(text);
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 0);
+    // 44 jobs over 2 connections, a new one every 5 jobs: at least 44 / 5 handshakes, and the
+    // reconnections are none of the failures' kind.
+    CHECK_THAT(text, Contains("TLS handshakes: ") && Contains("0 errors, 0 reconnects"));
+    const auto at = text.find("TLS handshakes: ");
+    REQUIRE(at != std::string::npos);
+    const unsigned long handshakes = std::stoul(text.substr(at + 16));
+    CHECK(handshakes >= 44 / 5);
+    CHECK(handshakes <= 44 / 5 + 2 + 2);
+}
