@@ -47,12 +47,20 @@ std::string source_dir() {
     return d;
 }
 
-// The certificates, made once per run into a temporary directory.
+std::string made_dir;  // removed at exit
+void remove_made_dir() {
+    std::error_code ec;
+    if (!made_dir.empty()) std::filesystem::remove_all(made_dir, ec);
+}
+
+// The certificates, made once per run into a temporary directory (removed at exit).
 const std::string& cert_dir() {
     static const std::string dir = [] {
         char pattern[] = "/tmp/fflight-tls-test-XXXXXX";
         if (!::mkdtemp(pattern)) throw std::runtime_error("mkdtemp failed");
         const std::string d = pattern;
+        made_dir = d;
+        std::atexit(remove_made_dir);
         const std::string command = "sh '" + source_dir() + "/../scripts/make_test_certs.sh' '" + d + "' >/dev/null";
         if (std::system(command.c_str()) != 0) throw std::runtime_error("make_test_certs.sh failed: " + command);
         return d;
