@@ -54,6 +54,7 @@ dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion 
         ++queued_;
         ++available_;
         if (e.deadline) ++deadlines_;
+        join(e.owner);
         levels_[static_cast<int>(options.priority)].push_back(std::move(e));
     }
     work_ready_.notify_one();
@@ -121,6 +122,7 @@ void dispatcher::finish(entry_list& level, entry_list::iterator e, entry_list& f
     if (!e->started) --queued_;
     if (e->deadline) --deadlines_;
     pending_vertices_ -= e->j->mesh.vertex_count;
+    leave(e->owner);
     ++completing_;
     finished.splice(finished.end(), level, e);
 }

@@ -5,6 +5,14 @@
 // by a batch (so a small job waits about one slice at most), and otherwise
 // the one that came first (by order) goes first. Jobs past their deadline
 // leave before anything is taken.
+//
+// Fairness between owners (connections): within the level that goes first,
+// the owner served the fewest vertices so far goes next (start-time fair
+// queuing over vertices, an equivalent of deficit round robin with a quantum
+// of one slice): an owner streaming large jobs gets a slice, then the others
+// get about as many vertices, in batches capped at one slice's worth while a
+// large job waits. An owner that (re)joins starts level with the least served
+// one, so it banks no credit for its idle time.
 #include <algorithm>
 #include <string>
 
@@ -45,29 +53,79 @@ void dispatcher::expire(clock_type::time_point now, entry_list& finished) {
     }
 }
 
+void dispatcher::join(std::uint64_t owner) {
+    const auto [it, fresh] = owners_.try_emplace(owner);
+    if (fresh) {
+        // Level with the least served of those with work: a newcomer (or a
+        // connection back after a pause) gets its share from now on, no credit
+        // for the time it had nothing queued, and takes nobody's share away.
+        bool any = false;
+        for (const auto& [o, share] : owners_) {
+            if (o == owner) continue;
+            it->second.served = any ? std::min(it->second.served, share.served) : share.served;
+            any = true;
+        }
+    }
+    ++it->second.entries;
+}
+
+void dispatcher::leave(std::uint64_t owner) {
+    const auto it = owners_.find(owner);
+    if (it != owners_.end() && --it->second.entries == 0) owners_.erase(it);
+}
+
 bool dispatcher::take_work(std::unique_lock<std::mutex>& lock, work& w) {
-    // Each level's first small job and first large one not on a device.
-    entry_list::iterator small, large;
-    entry_list *small_level = nullptr, *large_level = nullptr;
-    for (entry_list& level : levels_) {
-        bool have_small = false, have_large = false;
-        for (auto it = level.begin(); it != level.end() && !(have_small && have_large); ++it) {
-            if (it->running) continue;
-            if (!it->large && !have_small) {
-                have_small = true;
-                if (small_level == nullptr || it->order < small->order) small = it, small_level = &level;
-            } else if (it->large && !have_large) {
-                have_large = true;
-                if (large_level == nullptr || it->order < large->order) large = it, large_level = &level;
+    // The level: the one whose first job not on a device comes first by order
+    // (priority first, with aging).
+    entry_list* level = nullptr;
+    clock_type::time_point first_order;
+    bool large_waiting = false;  // a large job not on a device, at any level
+    for (entry_list& l : levels_) {
+        bool seen = false;
+        for (const entry& e : l) {
+            if (e.running) continue;
+            if (!seen && (level == nullptr || e.order < first_order)) level = &l, first_order = e.order;
+            seen = true;
+            if (e.large) {
+                large_waiting = true;
+                break;
             }
         }
     }
-    if (small_level == nullptr && large_level == nullptr) return false;
-    const bool batch =
-        large_level == nullptr || (small_level != nullptr && (last_was_slice_ || small->order <= large->order));
-    last_was_slice_ = !batch;
+    if (level == nullptr) return false;
+    // The owner: of those with a job in that level, the one served the fewest
+    // vertices (ties: the one whose last turn is oldest, then the one whose
+    // job came first).
+    std::uint64_t owner = 0;
+    if (owners_.size() > 1) {
+        const owner_share* least = nullptr;
+        for (const entry& e : *level) {
+            if (e.running) continue;
+            const owner_share& share = owners_.at(e.owner);
+            if (least == nullptr || share.served < least->served ||
+                (share.served == least->served && share.last_turn < least->last_turn))
+                least = &share, owner = e.owner;
+        }
+    } else {
+        owner = owners_.begin()->first;
+    }
+    // That owner's first small job and first large one in the level.
+    entry_list::iterator small, large;
+    bool have_small = false, have_large = false;
+    for (auto it = level->begin(); it != level->end() && !(have_small && have_large); ++it) {
+        if (it->running || it->owner != owner) continue;
+        if (!it->large && !have_small) have_small = true, small = it;
+        if (it->large && !have_large) have_large = true, large = it;
+    }
+    owner_share& share = owners_.at(owner);
+    share.last_turn = ++turns_;
+    const bool batch = !have_large || (have_small && (share.last_was_slice || small->order <= large->order));
+    share.last_was_slice = !batch;
     if (batch) {
-        take_batch(lock, small, *small_level, w);
+        // While a large job waits, a batch is one slice's worth of vertices
+        // (a turn), so neither side takes more than its share in one launch.
+        const std::size_t cap = large_waiting && owners_.size() > 1 ? slice_ : limits_.max_batch_vertices;
+        take_batch(lock, small, *level, w, std::max<std::size_t>(1, std::min(cap, limits_.max_batch_vertices)));
         return true;
     }
     entry& e = *large;
@@ -79,22 +137,26 @@ bool dispatcher::take_work(std::unique_lock<std::mutex>& lock, work& w) {
         e.stats.queue_us = elapsed_us(clock_type::now() - e.enqueued);
     }
     w.slice = &e;
-    w.level = large_level;
+    w.level = level;
     w.at = large;
     w.first = e.next_vertex;
     w.count = std::min(slice_, e.j->mesh.vertex_count - e.next_vertex);
+    share.served += w.count;
     return true;
 }
 
 // `first` and the compatible small jobs behind it (by order, across the
-// levels), waiting up to max_queue_delay from its arrival for the batch to fill.
-void dispatcher::take_batch(std::unique_lock<std::mutex>& lock, entry_list::iterator first, entry_list& level,
-                            work& w) {
+// levels, up to `max_vertices`), waiting up to max_queue_delay from its
+// arrival for the batch to fill. Each job is charged to its owner.
+void dispatcher::take_batch(std::unique_lock<std::mutex>& lock, entry_list::iterator first, entry_list& level, work& w,
+                            std::size_t max_vertices) {
     auto take = [&](entry_list& from, entry_list::iterator it) {
         --available_;
         --queued_;
         if (it->deadline) --deadlines_;
         it->deadline.reset();
+        owners_.at(it->owner).served += it->j->mesh.vertex_count;
+        leave(it->owner);
         w.batch.splice(w.batch.end(), from, it);
     };
     const unsigned key = first->key;
@@ -113,12 +175,12 @@ void dispatcher::take_batch(std::unique_lock<std::mutex>& lock, entry_list::iter
             if (best < 0) break;
             const auto it = at[best]++;
             const std::size_t n = it->j->mesh.vertex_count;
-            if (vertices + n <= limits_.max_batch_vertices) {
+            if (vertices + n <= max_vertices) {
                 vertices += n;
                 take(levels_[best], it);
             }
         }
-        const bool full = w.batch.size() >= limits_.max_batch_jobs || vertices >= limits_.max_batch_vertices;
+        const bool full = w.batch.size() >= limits_.max_batch_jobs || vertices >= max_vertices;
         if (full || stopping_ || clock_type::now() >= fill_by) return;
         work_ready_.wait_until(lock, fill_by);
     }

@@ -2,7 +2,8 @@
 // batching of small jobs into one launch (a maximum batch size and a maximum
 // queue delay, as Triton's dynamic batcher), large jobs cut into slices that
 // take turns with the small jobs' batches (as chunked prefill), priorities
-// with aging, deadlines, cancellation by owner, one worker thread per device.
+// with aging, fair shares of vertices between owners (connections), deadlines,
+// cancellation by owner, one worker thread per device.
 // Completions run on the worker thread (or on cancel()'s caller): keep them
 // short (post to an executor).
 #pragma once
@@ -18,6 +19,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <unordered_map>
 #include <vector>
 
 #include "fflight/compute_backend.hpp"
@@ -130,7 +132,8 @@ class dispatcher {
 
     void work_loop(std::size_t device);
     bool take_work(std::unique_lock<std::mutex>& lock, work& w);
-    void take_batch(std::unique_lock<std::mutex>& lock, entry_list::iterator first, entry_list& level, work& w);
+    void take_batch(std::unique_lock<std::mutex>& lock, entry_list::iterator first, entry_list& level, work& w,
+                    std::size_t max_vertices);
     void expire(clock_type::time_point now, entry_list& finished);
     void finish(entry_list& level, entry_list::iterator e, entry_list& finished);
     void run_batch(std::size_t device, work& w);
@@ -151,7 +154,18 @@ class dispatcher {
     std::size_t pending_vertices_ = 0;
     std::size_t running_ = 0;
     std::size_t completing_ = 0;  // finished, completions not yet run
-    bool last_was_slice_ = false;
+    // Fairness between owners (connections): what each owner with entries
+    // was served, in vertices (dispatcher_schedule.cpp).
+    struct owner_share {
+        std::uint64_t served = 0;     // vertices taken for it; a newcomer starts level with the least served
+        std::size_t entries = 0;      // its entries in the levels
+        std::uint64_t last_turn = 0;  // when it last went (turns_), 0 for never
+        bool last_was_slice = false;
+    };
+    std::uint64_t turns_ = 0;
+    std::unordered_map<std::uint64_t, owner_share> owners_;
+    void join(std::uint64_t owner);
+    void leave(std::uint64_t owner);
     bool stopping_ = false;
     dispatch_counters counters_;
     std::vector<std::thread> workers_;
