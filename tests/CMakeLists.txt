@@ -57,7 +57,7 @@ fflight_test(test_opencl test_opencl.cpp test_opencl_slices.cpp LIBS fflight_ker
 fflight_test(test_validation test_validation.cpp)
 fflight_test(test_codec_json test_codec_json.cpp test_codec_schedule.cpp)
 fflight_test(test_codec_bulk test_codec_bulk.cpp)
-fflight_test(test_codec_binary test_codec_binary.cpp)
+fflight_test(test_codec_binary test_codec_binary.cpp test_codec_overload.cpp)
 # The tests' whole-record comparison (record_compare.hpp), which the codec's and the fuzz targets' use.
 fflight_test(test_record_compare test_record_compare.cpp)
 fflight_test(test_frame_reader test_frame_reader.cpp)
@@ -88,11 +88,11 @@ fflight_test(test_client test_client_histogram.cpp test_client_light.cpp test_cl
 add_dependencies(test_client fflightd fflight)
 # The options tables of both programs and the dispatcher, without a server.
 fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_lib)
-fflight_test(test_dispatcher test_dispatcher.cpp test_scheduling.cpp test_fairness.cpp)
+fflight_test(test_dispatcher test_dispatcher.cpp test_scheduling.cpp test_fairness.cpp test_overload.cpp)
 # The server's metrics text and stats snapshot, without a server.
 fflight_test(test_metrics test_metrics.cpp LIBS fflight_server_lib)
 # The request handler without a transport: ops, ids and errors of its answers.
-fflight_test(test_request_handler test_request_handler.cpp test_handler_schedule.cpp)
+fflight_test(test_request_handler test_request_handler.cpp test_handler_schedule.cpp test_handler_overload.cpp)
 
 # Bugs found by fuzzing and the sanitizers, as tests (and the fuzz targets:
 # corpus replays here, libFuzzer binaries with FFLIGHT_FUZZ).

@@ -26,6 +26,8 @@ job_stats read_stats(element e, std::size_t& vertices) {
             s.compute_us = u;
         else if (key == "batch_size")
             s.batch_size = u;
+        else if (key == "slices")
+            s.slices = u;
         else if (key == "vertices")
             vertices = u;
     }
@@ -63,6 +65,8 @@ void read_error(element v, response& r) {
     std::string_view s;
     if (!e["field"].get(x) && !x.get_string().get(s)) r.field = std::string(s);
     if (!e["message"].get(x) && !x.get_string().get(s)) r.message = std::string(s);
+    std::uint64_t u = 0;
+    if (!e["retry_after_ms"].get(x) && !x.get_uint64().get(u)) r.retry_after_ms = u;
 }
 
 health_status read_health(object o, element live) {

@@ -25,11 +25,8 @@ void append_colors(std::string& out, std::string_view name, const host_buffer& b
 }
 
 nlohmann::json stats_json(const response& r) {
-    return {{"vertices", r.vertices},
-            {"device", r.stats.device},
-            {"queue_us", r.stats.queue_us},
-            {"compute_us", r.stats.compute_us},
-            {"batch_size", r.stats.batch_size}};
+    return {{"vertices", r.vertices},           {"device", r.stats.device},         {"queue_us", r.stats.queue_us},
+            {"compute_us", r.stats.compute_us}, {"batch_size", r.stats.batch_size}, {"slices", r.stats.slices}};
 }
 
 // A counter (a whole number) as an integer, "jobs":4 rather than 4.0; a
@@ -76,6 +73,7 @@ std::string envelope(const response& r, bool with_colors) {
     if (!r.ok) {
         nlohmann::json e = {{"code", to_string(r.code)}, {"message", r.message}};
         if (!r.field.empty()) e["field"] = r.field;
+        if (r.retry_after_ms != 0) e["retry_after_ms"] = r.retry_after_ms;
         out += ",\"error\":" + e.dump();
     } else if (r.op == op_kind::light) {
         if (r.colors && r.colors->format == color_format::unorm8) out += ",\"format\":\"unorm8\"";

@@ -1,13 +1,14 @@
 // The dispatcher's public face and its workers; what a worker takes next is
 // in dispatcher_schedule.cpp.
 #include <algorithm>
+#include <cmath>
 
 #include "dispatcher_internal.hpp"
 
 namespace fflight {
 
 dispatcher::dispatcher(std::unique_ptr<compute_backend> backend, dispatch_limits limits)
-    : backend_(std::move(backend)), limits_(limits) {
+    : backend_(std::move(backend)), limits_(limits), rate_(limits.initial_rate) {
     std::size_t width = 1;
     for (std::size_t d = 0; d < backend_->device_count(); ++d) {
         width = std::max<std::size_t>(width, backend_->device(d).vector_width);
@@ -25,7 +26,8 @@ dispatcher::~dispatcher() {
     for (auto& t : workers_) t.join();
 }
 
-dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion done, submit_options options) {
+dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion done, submit_options options,
+                                         busy_hint* hint) {
     const std::size_t vertices = j->mesh.vertex_count;
     const auto now = clock_type::now();
     entry e;
@@ -41,6 +43,9 @@ dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion 
         e.deadline = e.received + *options.deadline;
     }
     e.owner = options.owner;
+    e.stats.priority = options.priority;
+    e.weight = std::max<std::uint64_t>(1, j->scene.lights.size());
+    const std::uint64_t work = vertices * e.weight;
     e.j = std::move(j);
     e.done = std::move(done);
     {
@@ -49,8 +54,39 @@ dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion 
         // A job bigger than the vertex budget is admitted only into an empty
         // pipeline, so it can run at all.
         const bool over_budget = pending_vertices_ + vertices > limits_.max_pending_vertices && pending_vertices_ != 0;
-        if (queued_ >= limits_.max_queued_jobs || over_budget) return admission::busy;
+        const double devices = static_cast<double>(workers_.size());
+        const double bound = std::chrono::duration<double>(limits_.max_queue_time).count();
+        const double after = rate_.seconds_for(static_cast<double>(queued_work_ + work), workers_.size());
+        const bool over_time = bound > 0 && queued_work_ != 0 && after > bound;
+        if (queued_ >= limits_.max_queued_jobs || over_budget || over_time) {
+            if (hint != nullptr) {
+                // How much work must drain first, in vertex-lights.
+                double excess = 0;
+                if (queued_ >= limits_.max_queued_jobs) {
+                    hint->why = busy_hint::reason::queued_jobs;
+                    // (queued_ - max + 1) jobs must start, each about the queue's mean.
+                    excess = static_cast<double>(queued_ - limits_.max_queued_jobs + 1) *
+                             static_cast<double>(queued_work_) / static_cast<double>(std::max<std::size_t>(1, queued_));
+                } else if (over_budget) {
+                    hint->why = busy_hint::reason::pending_vertices;
+                    const double vertices_over =
+                        static_cast<double>(pending_vertices_ + vertices - limits_.max_pending_vertices);
+                    excess = vertices_over * static_cast<double>(pending_work_) /
+                             static_cast<double>(std::max<std::size_t>(1, pending_vertices_));
+                } else {
+                    hint->why = busy_hint::reason::queue_time;
+                    excess = (after - bound) * rate_.per_second() * devices;
+                }
+                // (to the next whole ms, not counting rounding dust)
+                const double ms = std::ceil(rate_.seconds_for(excess, workers_.size()) * 1e3 - 1e-6);
+                hint->retry_after = std::chrono::milliseconds(static_cast<std::int64_t>(std::clamp(ms, 1.0, 3.6e6)));
+                hint->queue_seconds = rate_.seconds_for(static_cast<double>(queued_work_), workers_.size());
+            }
+            return admission::busy;
+        }
         pending_vertices_ += vertices;
+        pending_work_ += work;
+        queued_work_ += work;
         ++queued_;
         ++available_;
         if (e.deadline) ++deadlines_;
@@ -114,6 +150,16 @@ dispatch_counters dispatcher::counters() const {
     return counters_;
 }
 
+double dispatcher::queue_seconds() const {
+    std::lock_guard lock(mutex_);
+    return rate_.seconds_for(static_cast<double>(queued_work_), workers_.size());
+}
+
+double dispatcher::rate() const {
+    std::lock_guard lock(mutex_);
+    return rate_.per_second();
+}
+
 std::size_t dispatcher::entries() const { return levels_[0].size() + levels_[1].size() + levels_[2].size(); }
 
 // Out of its level into `finished` (the lock held): its completion runs in deliver().
@@ -122,6 +168,8 @@ void dispatcher::finish(entry_list& level, entry_list::iterator e, entry_list& f
     if (!e->started) --queued_;
     if (e->deadline) --deadlines_;
     pending_vertices_ -= e->j->mesh.vertex_count;
+    pending_work_ -= e->j->mesh.vertex_count * e->weight;
+    if (!e->running) queued_work_ -= (e->j->mesh.vertex_count - e->next_vertex) * e->weight;  // never launched
     leave(e->owner);
     ++completing_;
     finished.splice(finished.end(), level, e);
@@ -198,15 +246,23 @@ void dispatcher::run_batch(std::size_t device, work& w) {
     }
     const auto end = clock_type::now();
     std::size_t vertices = 0;
+    std::uint64_t work = 0;
     for (entry& e : w.batch) {
         vertices += e.j->mesh.vertex_count;
-        e.stats = {elapsed_us(start - e.enqueued), elapsed_us(end - start), w.batch.size(), path, 1};
+        work += e.j->mesh.vertex_count * e.weight;
+        e.stats.queue_us = elapsed_us(start - e.enqueued);
+        e.stats.compute_us = elapsed_us(end - start);
+        e.stats.batch_size = w.batch.size();
+        e.stats.device = path;
+        e.stats.slices = 1;
         e.error = error;
     }
     {
         std::lock_guard lock(mutex_);
         completing_ += w.batch.size();
         pending_vertices_ -= vertices;
+        pending_work_ -= work;
+        if (!error) rate_.observe(static_cast<double>(work), std::chrono::duration<double>(end - start).count());
         --running_;
     }
     deliver(w.batch);
@@ -231,6 +287,8 @@ void dispatcher::run_slice(std::size_t device, work& w) {
     {
         std::lock_guard lock(mutex_);
         ++counters_.slices;
+        if (!e.error)
+            rate_.observe(static_cast<double>(w.count * e.weight), std::chrono::duration<double>(end - start).count());
         e.running = false;
         ++available_;
         e.next_vertex += w.count;

@@ -142,6 +142,7 @@ bool dispatcher::take_work(std::unique_lock<std::mutex>& lock, work& w) {
     w.first = e.next_vertex;
     w.count = std::min(slice_, e.j->mesh.vertex_count - e.next_vertex);
     share.served += w.count;
+    queued_work_ -= w.count * e.weight;
     return true;
 }
 
@@ -156,6 +157,7 @@ void dispatcher::take_batch(std::unique_lock<std::mutex>& lock, entry_list::iter
         if (it->deadline) --deadlines_;
         it->deadline.reset();
         owners_.at(it->owner).served += it->j->mesh.vertex_count;
+        queued_work_ -= it->j->mesh.vertex_count * it->weight;
         leave(it->owner);
         w.batch.splice(w.batch.end(), from, it);
     };

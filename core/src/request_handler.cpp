@@ -1,5 +1,6 @@
 #include "fflight/request_handler.hpp"
 
+#include <cmath>
 #include <memory>
 #include <new>
 
@@ -96,6 +97,7 @@ void request_handler::run_light(request&& r, reply done) {
     options.deadline = r.deadline ? r.deadline : default_deadline_;
     options.received = r.received;
     options.owner = r.owner;
+    busy_hint hint;
     const auto admitted = dispatcher_.submit(
         std::move(r.job),
         [id, reply_ptr](job_outcome&& o) {
@@ -129,13 +131,21 @@ void request_handler::run_light(request&& r, reply done) {
             out.stats = std::move(o.stats);
             (*reply_ptr)(std::move(out));
         },
-        options);
+        options, &hint);
     if (admitted == fflight::dispatcher::admission::busy) {
-        (*reply_ptr)(response::failure(
-            id, op_kind::light,
-            error(error_code::busy, "",
-                  "the job queue is full (" + std::to_string(dispatcher_.queued_jobs()) + " jobs, " +
-                      std::to_string(dispatcher_.pending_vertices()) + " vertices pending): retry later")));
+        const std::string after = std::to_string(hint.retry_after.count());
+        std::string why;
+        if (hint.why == busy_hint::reason::queue_time) {
+            why = "the queued work would take about " + std::to_string(std::llround(hint.queue_seconds * 1e3)) +
+                  " ms, over --max-queue-time " + std::to_string(dispatcher_.limits().max_queue_time.count()) + " ms";
+        } else {
+            why = "the job queue is full (" + std::to_string(dispatcher_.queued_jobs()) + " jobs, " +
+                  std::to_string(dispatcher_.pending_vertices()) + " vertices pending)";
+        }
+        response busy = response::failure(id, op_kind::light,
+                                          error(error_code::busy, "", why + ": retry in about " + after + " ms"));
+        busy.retry_after_ms = static_cast<std::uint64_t>(hint.retry_after.count());
+        (*reply_ptr)(std::move(busy));
     } else if (admitted == fflight::dispatcher::admission::stopped) {
         (*reply_ptr)(
             response::failure(id, op_kind::light, error(error_code::unavailable, "", "the server is shutting down")));

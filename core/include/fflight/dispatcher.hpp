@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "fflight/compute_backend.hpp"
+#include "fflight/throughput_estimate.hpp"
 
 namespace fflight {
 
@@ -38,6 +39,20 @@ struct dispatch_limits {
     // this much later: high goes first, and a low job waiting longer than
     // twice this goes before newer high ones (it never starves).
     std::chrono::milliseconds priority_step{100};
+    // Overload by time: a job that would make the queued work's estimated
+    // time (its vertex-lights over the devices' measured rate) exceed this is
+    // refused busy at once (0: off). A job into an empty queue is always taken.
+    std::chrono::milliseconds max_queue_time{1000};
+    double initial_rate = 50e6;  // vertex-lights per second per device, until launches are measured
+};
+
+// Why a job was refused busy, and when to retry.
+struct busy_hint {
+    enum class reason { queued_jobs, pending_vertices, queue_time };
+    reason why = reason::queued_jobs;
+    // When enough of the queue should have drained to take it (at least 1 ms).
+    std::chrono::milliseconds retry_after{1};
+    double queue_seconds = 0;  // the queued work's estimated time when it was refused
 };
 
 enum class job_priority { high, normal, low };
@@ -61,11 +76,12 @@ struct dispatch_counters {
 };
 
 struct job_stats {
-    std::uint64_t queue_us = 0;    // from submit to the start of its (first) launch
-    std::uint64_t compute_us = 0;  // the launch it ran in, or the sum of its slices
-    std::size_t batch_size = 0;    // jobs in that launch (1 for a large job's slices)
-    std::string device;            // the backend path ("opencl:…", "reference")
-    std::size_t slices = 0;        // launches it took: 1, or a large job's slices
+    std::uint64_t queue_us = 0;                    // from submit to the start of its (first) launch
+    std::uint64_t compute_us = 0;                  // the launch it ran in, or the sum of its slices
+    std::size_t batch_size = 0;                    // jobs in that launch (1 for a large job's slices)
+    std::string device;                            // the backend path ("opencl:…", "reference")
+    std::size_t slices = 0;                        // launches it took: 1, or a large job's slices
+    job_priority priority = job_priority::normal;  // as it was submitted (the metrics count queue time by it)
 };
 
 struct job_outcome {
@@ -89,7 +105,9 @@ class dispatcher {
 
     // Queues `j`; `done` runs once, on a worker thread, unless the job is not
     // accepted (then it never runs and `j` is dropped).
-    admission submit(std::unique_ptr<job> j, job_completion done, submit_options options = {});
+    // A busy job's `hint` (if given) says why and when to retry.
+    admission submit(std::unique_ptr<job> j, job_completion done, submit_options options = {},
+                     busy_hint* hint = nullptr);
 
     // Drops the queued jobs of `owner` and stops its running large jobs at
     // their next slice; their completions run with an `unavailable` error
@@ -104,6 +122,10 @@ class dispatcher {
     std::size_t queued_jobs() const;
     std::size_t pending_vertices() const;
     dispatch_counters counters() const;
+    // The queued (not yet launched) work's estimated time, and the rate it is
+    // estimated with (vertex-lights per second per device).
+    double queue_seconds() const;
+    double rate() const;
     compute_backend& backend() { return *backend_; }
     const dispatch_limits& limits() const { return limits_; }
 
@@ -117,6 +139,7 @@ class dispatcher {
         std::optional<clock_type::time_point> deadline;
         std::optional<std::chrono::microseconds> deadline_after;
         std::uint64_t owner = 0;
+        std::uint64_t weight = 1;  // vertex-lights per vertex: its lights (at least 1)
         unsigned key = 0;
         bool large = false;
         // A large job's progress: written by the worker running its slice
@@ -152,6 +175,9 @@ class dispatcher {
     std::size_t available_ = 0;  // entries not on a device
     std::size_t deadlines_ = 0;  // entries with a deadline
     std::size_t pending_vertices_ = 0;
+    std::uint64_t pending_work_ = 0;  // vertex-lights of pending_vertices_
+    std::uint64_t queued_work_ = 0;   // vertex-lights not yet launched
+    throughput_estimate rate_;
     std::size_t running_ = 0;
     std::size_t completing_ = 0;  // finished, completions not yet run
     // Fairness between owners (connections): what each owner with entries

@@ -73,6 +73,7 @@ struct response {
     error_code code = error_code::internal;
     std::string field;
     std::string message;
+    std::uint64_t retry_after_ms = 0;  // busy: when the server expects to take the job (0: no hint)
     // ok, by op:
     std::optional<lit_colors> colors;  // light
     std::size_t vertices = 0;          // light
