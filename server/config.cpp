@@ -232,6 +232,18 @@ std::vector<option> limit_options() {
              c.default_deadline = std::chrono::milliseconds(ms);
          },
          [](const config& c) { return std::to_string(c.default_deadline.count()); }},
+        // Milliseconds of estimated work queued (its vertex-lights over the measured rate); 0: off.
+        {"--max-queue-time", "FFLIGHT_MAX_QUEUE_TIME", "MS",
+         "most estimated time of the work queued (measured rate); beyond, 'busy' with retry_after_ms (0: off)",
+         [](config& c, const std::string& v) {
+             const std::uint64_t ms = parse_size(v, "--max-queue-time");
+             if (ms > static_cast<std::uint64_t>(max_deadline_ms)) {
+                 throw std::invalid_argument("--max-queue-time: at most " + std::to_string(max_deadline_ms) +
+                                             " (milliseconds: an hour)");
+             }
+             c.dispatch.max_queue_time = std::chrono::milliseconds(ms);
+         },
+         [](const config& c) { return std::to_string(c.dispatch.max_queue_time.count()); }},
         // A count of microseconds, not a duration: a bare number here has always been microseconds.
         {"--max-queue-delay-us", "FFLIGHT_MAX_QUEUE_DELAY_US", "COUNT",
          "how long a small batch may wait to fill, microseconds",

@@ -48,6 +48,7 @@ server_info make_info(const config& c, const compute_backend& backend) {
         {"default_deadline_ms", static_cast<std::uint64_t>(c.default_deadline.count())},
         {"max_deadline_ms", static_cast<std::uint64_t>(max_deadline_ms)},
         {"max_queue_delay_us", static_cast<std::uint64_t>(c.dispatch.max_queue_delay.count())},
+        {"max_queue_time_ms", static_cast<std::uint64_t>(c.dispatch.max_queue_time.count())},
         {"read_timeout_ms", milliseconds(c.read_timeout)},
         {"idle_timeout_ms", milliseconds(c.idle_timeout)},
         {"write_timeout_ms", milliseconds(c.write_timeout)},

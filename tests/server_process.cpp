@@ -33,6 +33,15 @@ server_process server_process::start(std::vector<std::string> args, std::chrono:
         args.insert(args.begin(), "127.0.0.1:0");
         args.insert(args.begin(), "--listen");
     }
+    // The tests count answers, never durations: --max-queue-time refuses by
+    // the devices' measured rate (5-15x slower under the sanitizers), so it is
+    // off unless a test sets it.
+    bool has_queue_time = false;
+    for (const auto& a : args) has_queue_time |= a.rfind("--max-queue-time", 0) == 0;
+    if (!has_queue_time) {
+        args.insert(args.begin(), "0");
+        args.insert(args.begin(), "--max-queue-time");
+    }
     const std::string exe = binary_path();
     server_process s;
     s.log_path_ = "/tmp/fflightd-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".log";

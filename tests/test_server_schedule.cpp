@@ -109,7 +109,8 @@ TEST_CASE("a connection closed with queued work has it dropped, and counted", "[
 }
 
 TEST_CASE("info reports the scheduling options", "[server][schedule]") {
-    server_process s = server_process::start({"--slice-vertices", "4096", "--default-deadline", "250"});
+    server_process s =
+        server_process::start({"--slice-vertices", "4096", "--default-deadline", "250", "--max-queue-time", "750"});
     connection c = s.connect();
     c.send(encode_simple_request("1", op_kind::info), io_timeout);
     const response r = c.receive(io_timeout);
@@ -120,4 +121,5 @@ TEST_CASE("info reports the scheduling options", "[server][schedule]") {
     CHECK(limits["default_deadline_ms"] == 250);
     CHECK(limits["max_deadline_ms"] == max_deadline_ms);
     CHECK(limits.count("priority_step_ms") == 1);
+    CHECK(limits["max_queue_time_ms"] == 750);
 }
