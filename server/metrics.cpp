@@ -50,21 +50,29 @@ double histogram::sum() const { return static_cast<double>(sum_micro_.load(std::
 
 void histogram::render(std::string& out, const std::string& name, const std::string& help) const {
     out += "# HELP " + name + " " + help + "\n# TYPE " + name + " histogram\n";
+    render_samples(out, name, "");
+}
+
+void histogram::render_samples(std::string& out, const std::string& name, const std::string& label) const {
     std::uint64_t cumulative = 0;
     for (std::size_t i = 0; i <= bounds_.size(); ++i) {
         cumulative += buckets_[i].load(std::memory_order_relaxed);
         const std::string le = i < bounds_.size() ? number(bounds_[i]) : "+Inf";
-        out += name + "_bucket{le=\"" + le + "\"} " + std::to_string(cumulative) + "\n";
+        out += name + "_bucket{" + (label.empty() ? "" : label + ",") + "le=\"" + le + "\"} " +
+               std::to_string(cumulative) + "\n";
     }
-    out += name + "_sum " + number(sum()) + "\n";
-    out += name + "_count " + std::to_string(count()) + "\n";
+    const std::string labels = label.empty() ? "" : "{" + label + "}";
+    out += name + "_sum" + labels + " " + number(sum()) + "\n";
+    out += name + "_count" + labels + " " + std::to_string(count()) + "\n";
 }
 
 metrics::metrics()
     : queue_seconds_(time_buckets()),
       compute_seconds_(time_buckets()),
       request_seconds_(time_buckets()),
-      batch_size_({1, 2, 4, 8, 16, 32, 64, 128, 256}) {}
+      batch_size_({1, 2, 4, 8, 16, 32, 64, 128, 256}),
+      priority_queue_seconds_{histogram(time_buckets()), histogram(time_buckets()), histogram(time_buckets())},
+      job_slices_({1, 2, 4, 8, 16, 32, 64, 128, 256, 512}) {}
 
 void metrics::record(op_kind op, bool ok, error_code code, double total_seconds) {
     requests_[static_cast<std::size_t>(op) * outcome_count + outcome_index(ok, code)].fetch_add(
@@ -78,6 +86,9 @@ void metrics::record_job(std::size_t vertices, const job_stats& stats) {
     queue_seconds_.observe(static_cast<double>(stats.queue_us) / 1e6);
     compute_seconds_.observe(static_cast<double>(stats.compute_us) / 1e6);
     batch_size_.observe(static_cast<double>(stats.batch_size));
+    priority_queue_seconds_.at(static_cast<std::size_t>(stats.priority))
+        .observe(static_cast<double>(stats.queue_us) / 1e6);
+    job_slices_.observe(static_cast<double>(stats.slices));
 }
 
 void metrics::connection_opened() {
@@ -124,6 +135,15 @@ std::string metrics::prometheus_text() const {
     compute_seconds_.render(out, "fflight_compute_seconds", "Time of the launches jobs ran in.");
     request_seconds_.render(out, "fflight_request_seconds", "Time from a request's arrival to its response.");
     batch_size_.render(out, "fflight_batch_size", "Jobs per launch, per job.");
+    out +=
+        "# HELP fflight_priority_queue_seconds Time jobs waited for a device, by their priority.\n"
+        "# TYPE fflight_priority_queue_seconds histogram\n";
+    const char* priorities[] = {"high", "normal", "low"};
+    for (std::size_t p = 0; p < priority_queue_seconds_.size(); ++p) {
+        priority_queue_seconds_[p].render_samples(out, "fflight_priority_queue_seconds",
+                                                  std::string("priority=\"") + priorities[p] + "\"");
+    }
+    job_slices_.render(out, "fflight_job_slices", "Launches per job: 1, or a large job's slices (--slice-vertices).");
     return out;
 }
 

@@ -26,6 +26,9 @@ class histogram {
     explicit histogram(std::vector<double> upper_bounds);
     void observe(double value);
     void render(std::string& out, const std::string& name, const std::string& help) const;
+    // Its samples alone, each with `label` (`priority="high"`) before `le`: one
+    // member of a family whose HELP and TYPE were written already.
+    void render_samples(std::string& out, const std::string& name, const std::string& label) const;
     std::uint64_t count() const { return count_.load(std::memory_order_relaxed); }
     double sum() const;
 
@@ -72,6 +75,8 @@ class metrics {
     std::atomic<std::int64_t> open_connections_{0};
     std::atomic<std::uint64_t> total_connections_{0}, refused_connections_{0};
     histogram queue_seconds_, compute_seconds_, request_seconds_, batch_size_;
+    std::array<histogram, 3> priority_queue_seconds_;  // by job_priority: high, normal, low
+    histogram job_slices_;
     gauge_source gauges_;
 };
 
