@@ -107,7 +107,8 @@ TEST_CASE("the defaults: the limits and timeouts in force without options", "[co
                                                       {"--stdio", "off"},
                                                       {"--max-queue-delay-us", "100"},
                                                       {"--slice-vertices", "32768"},
-                                                      {"--default-deadline", "0"}};
+                                                      {"--default-deadline", "0"},
+                                                      {"--max-queue-time", "1000"}};
     for (const auto& [flag, text] : shown) {
         INFO(flag);
         CHECK(config::value_of(c, flag) == text);
@@ -134,7 +135,8 @@ TEST_CASE("every option is set by its flag and by its variable, and the flag win
     const std::map<std::string, samples> by_flag = {{"--max-receive-bytes", {"3G", "3G", "5G", "5G"}},
                                                     {"--vector-width", {"8", "8", "4", "4"}},
                                                     {"--specialize", {"off", "off", "on", "on"}},
-                                                    {"--default-deadline", {"3000", "3000", "250", "250"}}};
+                                                    {"--default-deadline", {"3000", "3000", "250", "250"}},
+                                                    {"--max-queue-time", {"3000", "3000", "250", "250"}}};
     const config defaults;
     for (const auto& o : config::describe()) {
         INFO(o.flag << " " << o.env);
