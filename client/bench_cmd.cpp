@@ -160,7 +160,9 @@ int bench_command(int argc, char** argv) {
         "weights (normalized; an entry without one weighs 1), seeded by --seed; a job's class is its\n"
         "vertices x lights, each built once, the largest checked against the servers' limits. The report\n"
         "is split by class: jobs, jobs/s, p50/p99/max and errors of each (--json: \"classes\"); errors of\n"
-        "no job (a connection that never opened) are in no class.\n");
+        "no job (a connection that never opened) are in no class. Throughput counts the jobs answered\n"
+        "ok (goodput); the errors are counted by code, and the goodput line sets the server's busy\n"
+        "answers (refused at once, with retry_after_ms) apart from the other errors.\n");
     if (!cl.parse(argc, argv, 2)) return 0;
     const std::string token = read_token(cl);
     const std::vector<threshold> thresholds = read_thresholds(cl);

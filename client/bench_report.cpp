@@ -170,6 +170,12 @@ void bench_report::print_text() const {
     if (seconds > 0) {
         std::printf("  throughput: %.0f jobs/s, %.2f M vertices/s, %.1f M vertex-lights/s\n", jobs_per_s,
                     measured_vertices() / seconds / 1e6, measured_vertex_lights() / seconds / 1e6);
+        // Goodput: the jobs answered ok per second (all the throughput above counts); the busy
+        // answers (refused at once, with a retry hint) apart from the other errors.
+        const auto busy = t.errors.find("busy");
+        const std::uint64_t n_busy = busy == t.errors.end() ? 0 : busy->second;
+        std::printf("  goodput: %.0f jobs answered ok/s; %llu busy, %llu other errors\n", jobs_per_s,
+                    static_cast<unsigned long long>(n_busy), static_cast<unsigned long long>(errors - n_busy));
         std::printf("  wire: %.1f MB/s out, %.1f MB/s in\n", static_cast<double>(t.bytes_out) / seconds / 1e6,
                     static_cast<double>(t.bytes_in) / seconds / 1e6);
     } else {

@@ -55,6 +55,8 @@ TEST_CASE("fflight bench against a healthy server: no errors, ordered percentile
         CHECK(r.status == 0);
         CHECK(contains(r.out, "0 errors"));
         CHECK(contains(r.out, "throughput:"));
+        CHECK(contains(r.out, "goodput: "));
+        CHECK(contains(r.out, "; 0 busy, 0 other errors"));
         CHECK(contains(r.out, "p99"));
     }
 }
