@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -40,16 +41,32 @@ lit_colors run_engine(compute_backend& e, job& j, std::size_t device) {
     return out;
 }
 
+namespace {
+std::mutex engines_mutex;
+std::map<std::pair<unsigned, variants>, std::unique_ptr<opencl_engine>>* engines = nullptr;
+
+// The engines go before PoCL and its clang do: their destructors wait for the kernel variants still
+// building on background threads (program_cache), which would otherwise run on in a clang whose
+// statics exit() is tearing down (a crash or "LLVM ERROR: out of memory" after the last test).
+// Registered with atexit once the first engine has loaded PoCL, so it runs before PoCL's own.
+void destroy_engines() {
+    std::lock_guard lock(engines_mutex);
+    delete engines;
+    engines = nullptr;
+}
+}  // namespace
+
 opencl_engine& engine(unsigned width, variants v) {
-    static std::mutex mutex;
-    static std::map<std::pair<unsigned, variants>, std::unique_ptr<opencl_engine>> engines;
-    std::lock_guard lock(mutex);
-    auto& e = engines[{width, v}];
+    std::lock_guard lock(engines_mutex);
+    if (!engines) engines = new std::map<std::pair<unsigned, variants>, std::unique_ptr<opencl_engine>>();
+    auto& e = (*engines)[{width, v}];
     if (!e) {
         opencl_options o = opencl_options::from_environment();
         o.vector_width = width;
         o.specialize = v == variants::specialized;
         e = std::make_unique<opencl_engine>(o);
+        static const bool registered = (std::atexit(destroy_engines), true);
+        (void)registered;
     }
     return *e;
 }
