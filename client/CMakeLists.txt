@@ -31,6 +31,7 @@ add_library(fflight_client_lib STATIC
     progress.cpp
     rate_sweep.cpp
     reply_reader.cpp
+    scene_file.cpp
     report_cmd.cpp
     request_template.cpp
     server_limits.cpp

@@ -1,8 +1,10 @@
 // fflight light: a mesh file (or the demo mesh) and a scene in, the lit mesh
 // out as PLY with per-vertex colors, and optionally a picture.
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 
@@ -19,6 +21,7 @@
 #include "picture.hpp"
 #include "ply.hpp"
 #include "progress.hpp"
+#include "scene_file.hpp"
 #include "server_limits.hpp"
 #include "spread.hpp"
 #include "tls_client.hpp"
@@ -95,6 +98,102 @@ std::size_t send_job(connection& c, const job& j, bool binary, const std::string
     progress_bar bar("sending", bar_shown);
     c.send(m, timeout, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
     return m.size();
+}
+
+// Whether -o names a directory (it ends with '/' or is one): one PLY per object goes there.
+bool names_directory(const std::string& path) {
+    return !path.empty() && (path.back() == '/' || std::filesystem::is_directory(path));
+}
+
+// "003-Name.ply": the object's place and its name with only file-safe characters.
+std::string object_file_name(std::size_t k, std::size_t count, const std::string& name) {
+    std::string digits = std::to_string(k);
+    const std::size_t width = std::to_string(count > 0 ? count - 1 : 0).size();
+    digits.insert(0, width > digits.size() ? width - digits.size() : 0, '0');
+    std::string safe;
+    for (const char c : name) safe += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' ? c : '_';
+    return digits + (safe.empty() ? "" : "-" + safe) + ".ply";
+}
+
+// The scene job of objects [begin, end) of `fs` under `s`'s lights, light model and output, each
+// object's modelview the view (`s.modelview`) times its world transform.
+job scene_job(const file_scene& fs, std::size_t begin, std::size_t end, const scene& s) {
+    std::vector<job> singles;
+    singles.reserve(end - begin);
+    for (std::size_t k = begin; k < end; ++k) {
+        const file_object& o = fs.objects[k];
+        scene single = object_state(o, s.modelview).scene_of(s);
+        singles.push_back(make_job(o.mesh, single));
+    }
+    std::vector<const job*> parts;
+    for (const job& single : singles) parts.push_back(&single);
+    return make_scene(s, parts);
+}
+
+struct scene_run {
+    std::vector<float> rgba;  // 4 floats a vertex, the objects one after another
+    std::size_t jobs = 0, sent = 0, received = 0;
+    std::string device;
+    double compute_ms = 0.0;
+};
+
+// Lights `fs` on `c` as scene jobs that fit the server's limits (its objects, vertices and message
+// bytes per job), one after another; false when the server refused one (said on stderr).
+bool light_scene(connection& c, const file_scene& fs, const scene& s, const server_limits& limits, bool binary,
+                 const std::string& token, std::chrono::milliseconds timeout, const std::string& name, bool back,
+                 const std::string& which, const std::string& server, scene_run& run) {
+    const std::uint64_t max_objects = limits.max_objects ? limits.max_objects->value : decode_limits{}.max_objects;
+    std::uint64_t max_vertices = limits.max_vertices ? limits.max_vertices->value : ~std::uint64_t{0};
+    if (limits.max_message_bytes) {
+        // As a chunk's cap: the request's bytes per vertex, with room for the envelope and the
+        // objects' fields.
+        const std::uint64_t per_vertex = request_floor_bytes(1, binary) + 16;
+        const std::uint64_t room =
+            limits.max_message_bytes->value > 65536 ? limits.max_message_bytes->value - 65536 : 0;
+        max_vertices = std::min<std::uint64_t>(max_vertices, std::max<std::uint64_t>(1, room / per_vertex));
+    }
+    std::size_t begin = 0;
+    while (begin < fs.objects.size()) {
+        std::size_t end = begin;
+        std::uint64_t vertices = 0;
+        while (end < fs.objects.size() && end - begin < max_objects &&
+               (end == begin || vertices + fs.objects[end].mesh.vertex_count() <= max_vertices)) {
+            vertices += fs.objects[end].mesh.vertex_count();
+            ++end;
+        }
+        const std::string what = name + "'s object " + std::to_string(begin) + " (" + fs.objects[begin].name + ", " +
+                                 std::to_string(fs.objects[begin].mesh.vertex_count()) + " vertices)";
+        if (end == begin + 1) limits.check_vertices(vertices, what);
+        const job j = scene_job(fs, begin, end, s);
+        run.sent += send_job(c, j, binary, token, timeout, false, limits, name);
+        raw_message raw = c.receive_raw(timeout);
+        run.received += raw.bytes;
+        const response r = raw.encoding == wire_encoding::json
+                               ? decode_json_response(raw.text)
+                               : decode_binary_response(raw.text, std::move(raw.colors));
+        if (!r.ok) {
+            std::cerr << "fflight light: " << server << " refused the job of objects " << begin << " to " << end - 1
+                      << ": " << to_string(r.code) << ": " << (r.field.empty() ? "" : r.field + ": ") << r.message
+                      << "\n";
+            return false;
+        }
+        if (!r.colors || r.objects.size() != end - begin)
+            throw std::runtime_error(server + " answered a scene of " + std::to_string(end - begin) + " objects with " +
+                                     std::to_string(r.objects.size()));
+        const std::vector<float> all = colors_of(*r.colors, back, which);
+        for (std::size_t k = 0; k < r.objects.size(); ++k) {
+            const response::object_span& span = r.objects[k];
+            if (span.count != fs.objects[begin + k].mesh.vertex_count() || 4 * (span.first + span.count) > all.size())
+                throw std::runtime_error(server + " answered object " + std::to_string(begin + k) + " with " +
+                                         std::to_string(span.count) + " vertices");
+            run.rgba.insert(run.rgba.end(), all.begin() + 4 * span.first, all.begin() + 4 * (span.first + span.count));
+        }
+        run.device = r.stats.device;
+        run.compute_ms += static_cast<double>(r.stats.compute_us) / 1000.0;
+        ++run.jobs;
+        begin = end;
+    }
+    return true;
 }
 
 }  // namespace
@@ -178,6 +277,63 @@ int light_command(int argc, char** argv) {
     const std::string token = read_token(cl);
 
     const auto t0 = std::chrono::steady_clock::now();
+    // A file of several meshes is a scene: its objects, each with its transform and material.
+    if (!cl.positional().empty()) {
+        const std::string& path = cl.positional()[0];
+        const file_scene fs = load_scene_file(path, crease);
+        if (fs.objects.size() > 1 && (servers.size() > 1 || chunk_option > 0)) {
+            std::cerr
+                << "fflight light: " << path << " has " << fs.objects.size()
+                << " meshes, lit as one (its nodes' transforms applied, the scene's material): a scene of objects "
+                   "is lit on one server, without --chunk-vertices\n";
+        } else if (fs.objects.size() > 1) {
+            const triangle_mesh merged = merged_world_mesh(fs);
+            const scene s = cl.has("--scene") ? read_scene(cl.get("--scene")) : default_scene(merged);
+            const double load_ms = ms_since(t0);
+            connection c = connection::open(servers[0], std::chrono::seconds(10));
+            server_limits limits;
+            std::string note;
+            if (const auto info = ask_info(c, token, timeout, note))
+                limits.merge(*info, servers[0].to_string());
+            else
+                std::cerr << "fflight light: limits of " << servers[0].to_string() << " not checked: " << note << "\n";
+            limits.check_lights(s.lights.size(),
+                                (cl.has("--scene") ? cl.get("--scene") : std::string("the default scene")) + " (" +
+                                    std::to_string(s.lights.size()) + " lights)");
+            const std::size_t vertex_count = fs.vertex_count();
+            const bool binary = encoding == "binary" || (encoding == "auto" && vertex_count > binary_above_vertices);
+            const auto t1 = std::chrono::steady_clock::now();
+            scene_run run;
+            if (!light_scene(c, fs, s, limits, binary, token, timeout, path, face == "back", which,
+                             servers[0].to_string(), run))
+                return 1;
+            const double light_ms = ms_since(t1);
+            const std::string out = cl.get("-o");
+            if (names_directory(out)) {
+                std::filesystem::create_directories(out);
+                std::size_t at = 0;
+                for (std::size_t k = 0; k < fs.objects.size(); ++k) {
+                    const file_object& o = fs.objects[k];
+                    write_ply((std::filesystem::path(out) / object_file_name(k, fs.objects.size(), o.name)).string(),
+                              world_mesh(o), run.rgba.data() + 4 * at);
+                    at += o.mesh.vertex_count();
+                }
+            } else {
+                write_ply(out, merged, run.rgba.data());
+            }
+            if (cl.has("--png")) write_png(cl.get("--png"), merged, run.rgba.data(), s.modelview);
+            std::printf("lit %zu vertices of %s in %zu objects (%zu scene job(s)) with %zu lights on %s (%s)\n",
+                        vertex_count, path.c_str(), fs.objects.size(), run.jobs, s.lights.size(), run.device.c_str(),
+                        servers[0].to_string().c_str());
+            std::printf("  load %.1f ms, light %.1f ms (%s, sent %s, received %s), server compute %.2f ms\n", load_ms,
+                        light_ms, binary ? "binary" : "json", human_bytes(static_cast<double>(run.sent)).c_str(),
+                        human_bytes(static_cast<double>(run.received)).c_str(), run.compute_ms);
+            std::printf("  wrote %s%s%s%s\n", out.c_str(),
+                        names_directory(out) ? (" (" + std::to_string(fs.objects.size()) + " PLY files)").c_str() : "",
+                        cl.has("--png") ? " and " : "", cl.has("--png") ? cl.get("--png").c_str() : "");
+            return 0;
+        }
+    }
     const std::string mesh_name = cl.positional().empty() ? "the demo mesh" : cl.positional()[0];
     const triangle_mesh geometry = cl.positional().empty() ? demo_mesh() : load_mesh(cl.positional()[0], crease);
     const scene s = cl.has("--scene") ? read_scene(cl.get("--scene")) : default_scene(geometry);

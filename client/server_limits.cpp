@@ -31,6 +31,7 @@ void server_limits::merge(const server_info& info, const std::string& server) {
     keep_smaller(max_vertices, info, "max_vertices", server);
     keep_smaller(max_lights, info, "max_lights", server);
     keep_smaller(max_message_bytes, info, "max_message_bytes", server);
+    keep_smaller(max_objects, info, "max_objects", server);
 }
 
 void server_limits::check_vertices(std::uint64_t vertices, const std::string& what) const {
@@ -43,6 +44,10 @@ void server_limits::check_lights(std::uint64_t lights, const std::string& what) 
 
 void server_limits::check_message_bytes(std::uint64_t bytes, const std::string& what) const {
     check(max_message_bytes, bytes, what, "bytes per message", "max_message_bytes");
+}
+
+void server_limits::check_objects(std::uint64_t objects, const std::string& what) const {
+    check(max_objects, objects, what, "objects per scene job", "max_objects");
 }
 
 std::optional<server_info> ask_info(connection& c, const std::string& token, std::chrono::milliseconds timeout,

@@ -22,7 +22,7 @@ struct server_limit {
 // The smallest of each limit over the servers that reported them; a limit no server reported is
 // empty (not checked).
 struct server_limits {
-    std::optional<server_limit> max_vertices, max_lights, max_message_bytes;
+    std::optional<server_limit> max_vertices, max_lights, max_message_bytes, max_objects;
 
     // Keeps, for each limit, the smaller of this one's and `info`'s (from `server`).
     void merge(const server_info& info, const std::string& server);
@@ -33,6 +33,8 @@ struct server_limits {
     void check_vertices(std::uint64_t vertices, const std::string& what) const;
     void check_lights(std::uint64_t lights, const std::string& what) const;
     void check_message_bytes(std::uint64_t bytes, const std::string& what) const;
+    // The objects of one scene job (info: max_objects).
+    void check_objects(std::uint64_t objects, const std::string& what) const;
 };
 
 // Asks `c`'s server for its limits. A server that answers `info` with an error (it requires a

@@ -37,6 +37,7 @@ server_info make_info(const config& c, const compute_backend& backend) {
         {"buffer_pool_bytes", c.buffer_pool_bytes},
         {"max_vertices", c.decode.max_vertices},
         {"max_lights", c.decode.max_lights},
+        {"max_objects", c.decode.max_objects},
         {"max_connections", c.max_connections},
         {"max_in_flight_per_connection", c.max_in_flight},
         {"max_queued_jobs", c.dispatch.max_queued_jobs},

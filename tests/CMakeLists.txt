@@ -89,7 +89,7 @@ find_package(PNG REQUIRED)
 fflight_test(test_client test_client_histogram.cpp test_client_light.cpp test_client_verify.cpp test_client_bench.cpp
   test_client_open_loop.cpp test_client_args.cpp test_client_scenes.cpp test_client_errors.cpp client_test_support.cpp
   test_job_mix.cpp test_bench_verdict.cpp test_arrival_schedule.cpp test_plot.cpp test_rate_sweep.cpp test_hdr_log.cpp
-  test_spread.cpp
+  test_spread.cpp test_client_scene_files.cpp
   LIBS fflight_test_server PNG::PNG nlohmann_json::nlohmann_json ENV "FFLIGHT=$<TARGET_FILE:fflight>")
 add_dependencies(test_client fflightd fflight)
 # The options tables of both programs and the dispatcher, without a server.
