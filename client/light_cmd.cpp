@@ -217,7 +217,8 @@ int light_command(int argc, char** argv) {
           "limits) into chunks too",
           "0"},
          {"--connections", "N", "when spreading: connections per server, each with one chunk in flight", "2"},
-         {"-o", "OUT.ply", "the lit mesh, PLY with per-vertex colors", "lit.ply"},
+         {"-o", "OUT.ply|DIR/", "the lit mesh, PLY with per-vertex colors; DIR/: one PLY per object of a scene file",
+          "lit.ply"},
          {"--png", "OUT.png", "also a picture of the lit mesh", ""},
          {"--encoding", "auto|json|binary", "auto: binary above 10k vertices", "auto"},
          {"--face", "front|back", "the face whose colors are written (back: two-sided scenes only)", "front"},
@@ -244,6 +245,11 @@ int light_command(int argc, char** argv) {
         "reconnected with a growing pause (through a balancer, to another replica); one that keeps failing\n"
         "for 10 s, or answers internal, is dropped. The summary says what each server did and resent;\n"
         "busy answers are retried.\n"
+        "A glTF/GLB or OBJ file of several meshes is sent as a scene of objects, one per mesh of each node,\n"
+        "each with the view times its node's world transform and its material (glTF: baseColorFactor as\n"
+        "diffuse and ambient, emissiveFactor as emission, vertex colors through color_material; OBJ .mtl:\n"
+        "Ka Kd Ks Ns Ke), in as many scene jobs as the server's limits require; -o DIR/ writes one PLY per\n"
+        "object. A file of one mesh, or any file with several servers or --chunk-vertices, is one mesh.\n"
         "Exit status: 0 when the files were written; 1 when a file cannot be read or written, the server\n"
         "cannot be reached or refused the job; 2 for a usage error.\n");
     cl.add_options(tls_option_specs());

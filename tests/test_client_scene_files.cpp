@@ -237,7 +237,8 @@ TEST_CASE("a glTF hierarchy as objects: world transforms composed parent to chil
 
 TEST_CASE("fflight light on a glTF hierarchy and an OBJ of two materials: scenes of objects, colors by hand",
           "[client][scenes][scene_files]") {
-    server_process s = server_process::start();
+    // 6 vertices a job: the glTF file's 9 go as two scene jobs, as its limits require.
+    server_process s = server_process::start({"--max-vertices", "6"});
     const std::string server = s.address().to_string();
     temp_dir dir("fflight_scene_files");
     write_file(dir.file("tree.gltf"), hierarchy_gltf());
@@ -264,7 +265,7 @@ TEST_CASE("fflight light on a glTF hierarchy and an OBJ of two materials: scenes
                      dir.file("tree.ply"), "--png", dir.file("tree.png")});
     INFO(merged);
     REQUIRE(merged.status == 0);
-    CHECK(contains(merged.out, "in 3 objects"));
+    CHECK(contains(merged.out, "in 3 objects (2 scene job(s))"));
     check_colors(client::read_ply(dir.file("tree.ply")), hierarchy_expected());
     CHECK(has_png_signature(dir.file("tree.png")));
 
@@ -285,6 +286,6 @@ TEST_CASE("fflight light on a glTF hierarchy and an OBJ of two materials: scenes
                                         server, "-o", dir.file("two.ply")});
     INFO(obj);
     REQUIRE(obj.status == 0);
-    CHECK(contains(obj.out, "in 2 objects"));
+    CHECK(contains(obj.out, "in 2 objects (1 scene job(s))"));
     check_colors(client::read_ply(dir.file("two.ply")), two_groups_expected());
 }
