@@ -40,6 +40,7 @@ std::size_t read_buffer::take(std::span<std::byte> dst) {
     const std::size_t n = std::min(dst.size(), size());
     if (n > 0) std::memcpy(dst.data(), data() + begin_, n);  // dst is null for an empty mesh's sections
     begin_ += n;
+    if (begin_ == end_) begin_ = end_ = 0;  // the next read gets the whole buffer
     return n;
 }
 

@@ -132,6 +132,7 @@ asio::awaitable<std::tuple<boost::system::error_code, std::size_t>> session::rea
     watchdog_.read_started();
     if (finishing()) writer_.wake();  // it may be done now
     auto result = co_await stream_.read_some(b);
+    ++reads_;
     watchdog_.read_ended();
     drain_.count_received(std::get<1>(result));
     if (watchdog_.timed_out()) std::get<0>(result) = asio::error::timed_out;
@@ -177,6 +178,17 @@ bool session::tls_on_plain_port() {
 
 asio::awaitable<session::read_status> session::read_exact(std::span<std::byte> dst) {
     std::size_t got = buffer_.take(dst);
+    // A small section (a scene's objects) is read into the buffer with whatever follows it, so the
+    // next sections are taken from there: no read a section. A large one goes straight into its
+    // target, without the copy.
+    while (got < dst.size() && dst.size() - got <= buffer_.capacity() / 4) {
+        if (co_await fill(dst.size() - got) != read_status::ok) {
+            log_debug("closing " + peer_ + ": read failed in a binary section");
+            co_return read_status::failed;
+        }
+        got += buffer_.take(dst.subspan(got));
+        last_activity_ = clock_type::now();
+    }
     while (got < dst.size()) {
         if (closed()) co_return read_status::failed;
         auto [ec, n] = co_await read_some(asio::buffer(dst.data() + got, dst.size() - got));
@@ -327,9 +339,16 @@ asio::awaitable<session::read_status> session::refuse(frame_reader::step s) {
 
 asio::awaitable<session::read_status> session::take_frame(binary_request_frame f) {
     // The arrays go straight into the buffers the kernel reads.
+    const std::uint64_t reads_before = reads_;
+    std::size_t sections = 0, bytes = 0;
     for (const std::span<std::byte> target : f.targets()) {
         if (co_await read_exact(target) != read_status::ok) co_return read_status::failed;
+        ++sections;
+        bytes += target.size();
     }
+    if (log_enabled(log_level::debug))
+        log_debug("binary frame from " + peer_ + ": " + std::to_string(sections) + " sections, " +
+                  std::to_string(bytes) + " bytes, read in " + std::to_string(reads_ - reads_before) + " reads");
     auto lease = std::move(frame_lease_);
     if (f.mesh.vertex_count >= ctx_.cfg.offload_vertices) {
         auto owned = std::make_shared<binary_request_frame>(std::move(f));

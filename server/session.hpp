@@ -119,6 +119,7 @@ class session : public std::enable_shared_from_this<session> {
     std::chrono::steady_clock::time_point message_start_{};
     std::shared_ptr<budget_lease> frame_lease_;  // a frame's sections, from its reserve step to its answer
     std::chrono::steady_clock::time_point last_activity_;
+    std::uint64_t reads_ = 0;        // read calls on the connection (--verbose logs a frame's)
     bool first_bytes_seen_ = false;  // the connection's first bytes were looked at (tls_on_plain_port)
 
     std::atomic<std::size_t> in_flight_{0};

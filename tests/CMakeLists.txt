@@ -72,7 +72,7 @@ if(FFLIGHT_MESA_TESTS)
   pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
   fflight_test(test_mesa test_mesa.cpp LIBS PkgConfig::OSMESA)
 endif()
-fflight_test(test_server test_server.cpp test_server_schedule.cpp LIBS fflight_test_server)
+fflight_test(test_server test_server.cpp test_server_schedule.cpp test_session_sections.cpp LIBS fflight_test_server)
 add_dependencies(test_server fflightd)
 # The hostile-input battery and the fault tests, against a real fflightd
 # (what they share in test_hostile_support.hpp).
