@@ -54,8 +54,14 @@ const std::vector<trs> nodes = {
     {{-2.0f, 0.0f, 1.5f}, {0.0f, 1.0f, 0.3f}, -110.0f, 1.5f, {0.3f, 0.3f, 0.9f, 1.0f}, {0.02f, 0.02f, 0.2f, 1.0f}},
 };
 
-std::string floats(const std::vector<glm::vec3>& v) {
-    std::string bytes(v.size() * sizeof(glm::vec3), '\0');
+// The grandchild's vertex colors (COLOR_0): glTF multiplies them by its base color.
+const std::vector<glm::vec4> corner_colors = {
+    {1.0f, 0.5f, 0.25f, 1.0f}, {0.5f, 1.0f, 0.5f, 1.0f}, {0.25f, 0.75f, 1.0f, 1.0f}};
+constexpr std::size_t colored_node = 2;
+
+template <class V>
+std::string floats(const std::vector<V>& v) {
+    std::string bytes(v.size() * sizeof(V), '\0');
     std::memcpy(bytes.data(), v.data(), bytes.size());
     return bytes;
 }
@@ -69,7 +75,7 @@ std::string vec(const glm::vec4& v, int n) {
 // The glTF file: node 0 the root, node 1 its child, node 2 the grandchild, each with its own mesh
 // (the same triangle) and material.
 std::string hierarchy_gltf() {
-    const std::string buffer = floats(corners) + floats(corner_normals);
+    const std::string buffer = floats(corners) + floats(corner_normals) + floats(corner_colors);
     json g;
     g["asset"] = {{"version", "2.0"}};
     g["scene"] = 0;
@@ -77,21 +83,24 @@ std::string hierarchy_gltf() {
     g["buffers"] = json::array(
         {{{"byteLength", buffer.size()}, {"uri", "data:application/octet-stream;base64," + base64(buffer)}}});
     g["bufferViews"] = json::array({{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 36}},
-                                    {{"buffer", 0}, {"byteOffset", 36}, {"byteLength", 36}}});
+                                    {{"buffer", 0}, {"byteOffset", 36}, {"byteLength", 36}},
+                                    {{"buffer", 0}, {"byteOffset", 72}, {"byteLength", 48}}});
     g["accessors"] = json::array({{{"bufferView", 0},
                                    {"componentType", 5126},
                                    {"count", 3},
                                    {"type", "VEC3"},
                                    {"min", {0, 0, 0}},
                                    {"max", {1, 1, 0}}},
-                                  {{"bufferView", 1}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}}});
+                                  {{"bufferView", 1}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}},
+                                  {{"bufferView", 2}, {"componentType", 5126}, {"count", 3}, {"type", "VEC4"}}});
     g["meshes"] = json::array();
     g["materials"] = json::array();
     g["nodes"] = json::array();
     for (std::size_t k = 0; k < nodes.size(); ++k) {
         const trs& n = nodes[k];
-        g["meshes"].push_back(
-            {{"primitives", json::array({{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}}}, {"material", k}}})}});
+        json attributes = {{"POSITION", 0}, {"NORMAL", 1}};
+        if (k == colored_node) attributes["COLOR_0"] = 2;
+        g["meshes"].push_back({{"primitives", json::array({{{"attributes", attributes}, {"material", k}}})}});
         g["materials"].push_back({{"pbrMetallicRoughness", {{"baseColorFactor", json::parse(vec(n.base_color, 4))}}},
                                   {"emissiveFactor", json::parse(vec(n.emissive, 3))}});
         json node = {{"name", "node" + std::to_string(k)},
@@ -145,7 +154,9 @@ std::vector<expected_vertex> hierarchy_expected() {
         rotation = rotation * glm::mat3_cast(n.q());
         for (std::size_t i = 0; i < corners.size(); ++i) {
             const glm::vec3 normal = glm::normalize(rotation * corner_normals[i]);
-            const glm::vec3 base(n.base_color);
+            // Vertex colors are lit through color_material ambient_and_diffuse.
+            const glm::vec3 base =
+                &n == &nodes[colored_node] ? glm::vec3(corner_colors[i] * n.base_color) : glm::vec3(n.base_color);
             out.push_back({glm::vec3(world * glm::vec4(corners[i], 1.0f)),
                            gl_color(normal, glm::vec3(n.emissive), base, base, glm::vec3(0.0f), 0.0f)});
         }
@@ -228,6 +239,8 @@ TEST_CASE("a glTF hierarchy as objects: world transforms composed parent to chil
         CHECK(glm::all(glm::equal(o.mat.ambient, nodes[k].base_color, 1e-6f)));
         CHECK(glm::all(glm::equal(glm::vec3(o.mat.emission), glm::vec3(nodes[k].emissive), 1e-6f)));
         REQUIRE(o.mesh.vertex_count() == 3);
+        CHECK(o.vertex_colors == (k == colored_node));
+        CHECK(o.mesh.colors.size() == (k == colored_node ? 3u : 0u));
         for (std::size_t i = 0; i < 3; ++i) {
             const glm::vec3 world = glm::vec3(o.world * glm::vec4(o.mesh.positions[i], 1.0f));
             CHECK(glm::length(world - expected[3 * k + i].position) < 1e-4f);
