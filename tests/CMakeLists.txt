@@ -94,7 +94,8 @@ fflight_test(test_client test_client_histogram.cpp test_client_light.cpp test_cl
 add_dependencies(test_client fflightd fflight)
 # The options tables of both programs and the dispatcher, without a server.
 fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_lib)
-fflight_test(test_dispatcher test_dispatcher.cpp test_scheduling.cpp test_fairness.cpp test_overload.cpp)
+fflight_test(test_dispatcher test_dispatcher.cpp test_scheduling.cpp test_fairness.cpp test_overload.cpp
+             test_deadline_timer.cpp)
 # The server's metrics text and stats snapshot, without a server.
 fflight_test(test_metrics test_metrics.cpp test_metrics_schedule.cpp LIBS fflight_server_lib)
 # The request handler without a transport: ops, ids and errors of its answers.

@@ -89,6 +89,22 @@ TEST_CASE("a job whose deadline_ms passes behind queued work is answered deadlin
     CHECK(f.jobs->counters().expired == 1);
 }
 
+TEST_CASE("a queued job's deadline_exceeded answer comes at its deadline, before the job ahead of it is done",
+          "[handler][deadline]") {
+    fixture f;
+    f.backend->hold();
+    auto first = f.send(0, job_text(1, 1));
+    f.backend->wait_items(1);  // job 1 holds the only device until released
+    auto late = f.send(1, job_text(2, 2, R"("deadline_ms":1)"));
+    const response r = get(late);  // with the device still held
+    CHECK(r.code == error_code::deadline_exceeded);
+    CHECK(first.wait_for(0s) == std::future_status::timeout);  // job 1 not answered yet
+    CHECK(f.jobs->counters().expired == 1);
+    f.backend->release();
+    CHECK(get(first).ok);
+    CHECK(f.backend->launched_jobs() == std::vector<std::size_t>{1});  // 2 never computed
+}
+
 TEST_CASE("--default-deadline applies to jobs without deadline_ms", "[handler][deadline]") {
     fixture f;
     f.handler->set_default_deadline(1ms);

@@ -19,11 +19,13 @@ dispatcher::dispatcher(std::unique_ptr<compute_backend> backend, dispatch_limits
     for (std::size_t d = 0; d < backend_->device_count(); ++d) {
         workers_.emplace_back([this, d] { work_loop(d); });
     }
+    watcher_ = std::thread([this] { watch_loop(); });
 }
 
 dispatcher::~dispatcher() {
     stop();
     for (auto& t : workers_) t.join();
+    watcher_.join();
 }
 
 dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion done, submit_options options,
@@ -89,9 +91,11 @@ dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion 
         queued_work_ += work;
         ++queued_;
         ++available_;
-        if (e.deadline) ++deadlines_;
+        const auto deadline = e.deadline;
+        if (deadline) ++deadlines_;
         join(e.owner);
         levels_[static_cast<int>(options.priority)].push_back(std::move(e));
+        if (deadline) watch(*deadline);
     }
     work_ready_.notify_one();
     return admission::accepted;
@@ -128,6 +132,7 @@ void dispatcher::stop() {
         stopping_ = true;
     }
     work_ready_.notify_all();
+    deadline_ready_.notify_all();
 }
 
 void dispatcher::wait_idle() {
@@ -292,6 +297,7 @@ void dispatcher::run_slice(std::size_t device, work& w) {
         e.running = false;
         ++available_;
         e.next_vertex += w.count;
+        if (e.deadline) watch(*e.deadline);  // waiting for its next slice, its deadline counts again
         if (e.cancelled && !e.error) {
             e.error = cancelled_error();
             ++counters_.cancelled;

@@ -4,7 +4,8 @@
 // of one batch key; large jobs in slices; when both wait, a slice is followed
 // by a batch (so a small job waits about one slice at most), and otherwise
 // the one that came first (by order) goes first. Jobs past their deadline
-// leave before anything is taken.
+// leave before anything is taken, and at their deadline the deadline thread
+// answers them, while the devices are busy.
 //
 // Fairness between owners (connections): within the level that goes first,
 // the owner served the fewest vertices so far goes next (start-time fair
@@ -50,6 +51,44 @@ void dispatcher::expire(clock_type::time_point now, entry_list& finished) {
             ++counters_.expired;
             finish(level, here, finished);
         }
+    }
+}
+
+dispatcher::clock_type::time_point dispatcher::earliest_deadline() const {
+    auto earliest = clock_type::time_point::max();
+    if (deadlines_ == 0) return earliest;
+    for (const entry_list& level : levels_) {
+        for (const entry& e : level) {
+            if (!e.running && e.deadline) earliest = std::min(earliest, *e.deadline);
+        }
+    }
+    return earliest;
+}
+
+void dispatcher::watch(clock_type::time_point deadline) {
+    if (deadline < watch_until_) deadline_ready_.notify_one();
+}
+
+void dispatcher::watch_loop() {
+    std::unique_lock lock(mutex_);
+    while (!stopping_) {
+        entry_list finished;
+        if (deadlines_ != 0) expire(clock_type::now(), finished);
+        if (!finished.empty()) {
+            lock.unlock();
+            deliver(finished);
+            lock.lock();
+            continue;
+        }
+        // Until the earliest deadline of what waits (a running slice's job is
+        // watched again when its slice ends), or until an earlier one arrives.
+        watch_until_ = earliest_deadline();
+        if (watch_until_ == clock_type::time_point::max()) {
+            deadline_ready_.wait(lock);
+        } else {
+            deadline_ready_.wait_until(lock, watch_until_);
+        }
+        watch_until_ = clock_type::time_point::min();
     }
 }
 

@@ -3,9 +3,11 @@
 // queue delay, as Triton's dynamic batcher), large jobs cut into slices that
 // take turns with the small jobs' batches (as chunked prefill), priorities
 // with aging, fair shares of vertices between owners (connections), deadlines,
-// cancellation by owner, one worker thread per device.
-// Completions run on the worker thread (or on cancel()'s caller): keep them
-// short (post to an executor).
+// cancellation by owner, one worker thread per device, and one thread that
+// answers queued jobs deadline_exceeded at their deadline (not when a device
+// next looks at the queue).
+// Completions run on a worker thread (or on cancel()'s caller, or the
+// deadline thread): keep them short (post to an executor).
 #pragma once
 
 #include <chrono>
@@ -163,6 +165,11 @@ class dispatcher {
     void run_slice(std::size_t device, work& w);
     void deliver(entry_list& finished);
     std::size_t entries() const;
+    // The deadline thread: sleeps until the earliest deadline of the entries
+    // not on a device, and expires them then (dispatcher_schedule.cpp).
+    void watch_loop();
+    void watch(clock_type::time_point deadline);  // an entry with this deadline is waiting (the lock held)
+    clock_type::time_point earliest_deadline() const;
 
     std::unique_ptr<compute_backend> backend_;
     dispatch_limits limits_;
@@ -170,6 +177,10 @@ class dispatcher {
     mutable std::mutex mutex_;
     std::condition_variable work_ready_;
     std::condition_variable idle_;
+    std::condition_variable deadline_ready_;  // the deadline thread's: an earlier deadline, or stop()
+    // What the deadline thread sleeps until: min while it is awake (it looks
+    // at the queue itself before sleeping again), max when nothing waits with a deadline.
+    clock_type::time_point watch_until_ = clock_type::time_point::min();
     entry_list levels_[3];       // by job_priority, each in arrival order
     std::size_t queued_ = 0;     // jobs not started
     std::size_t available_ = 0;  // entries not on a device
@@ -195,6 +206,7 @@ class dispatcher {
     bool stopping_ = false;
     dispatch_counters counters_;
     std::vector<std::thread> workers_;
+    std::thread watcher_;
 };
 
 }  // namespace fflight
