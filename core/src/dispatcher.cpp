@@ -209,10 +209,7 @@ void dispatcher::work_loop(std::size_t device) {
             std::unique_lock lock(mutex_);
             for (;;) {
                 if (deadlines_ != 0) expire(clock_type::now(), w.finished);
-                if (available_ != 0 && take_work(lock, w)) {
-                    ++running_;
-                    break;
-                }
+                if (available_ != 0 && take_work(lock, w)) break;  // (take_work counted it running)
                 if (!w.finished.empty()) break;
                 if (stopping_ && entries() == 0) {
                     leave = true;

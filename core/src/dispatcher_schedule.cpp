@@ -160,6 +160,9 @@ bool dispatcher::take_work(std::unique_lock<std::mutex>& lock, work& w) {
     share.last_turn = ++turns_;
     const bool batch = !have_large || (have_small && (share.last_was_slice || small->order <= large->order));
     share.last_was_slice = !batch;
+    // Running from here on: a batch still filling (take_batch waits with the
+    // lock released) has left the levels, and wait_idle() must not see it as done.
+    ++running_;
     if (batch) {
         // While a large job waits, a batch is one slice's worth of vertices
         // (a turn), so neither side takes more than its share in one launch.
