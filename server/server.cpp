@@ -27,6 +27,7 @@
 
 #include "log.hpp"
 #include "metrics_http.hpp"
+#include "retry_hint.hpp"
 #include "session.hpp"
 #include "tls_context.hpp"
 
@@ -292,10 +293,12 @@ class tcp_server {
     }
 
     asio::awaitable<void> refuse(tcp::socket socket) {
-        const std::string line = encode_json_response(request_handler::failure(
+        response busy = request_handler::failure(
             "null",
             error(error_code::busy, "",
-                  "too many connections (the limit is " + std::to_string(cfg_.max_connections) + "): retry later")));
+                  "too many connections (the limit is " + std::to_string(cfg_.max_connections) + "): retry later"));
+        busy.retry_after_ms = retry_after_ms(ctx_.handler.jobs().queue_seconds(), connection_retry_floor_ms);
+        const std::string line = encode_json_response(busy);
         asio::steady_timer timer(socket.get_executor(), cfg_.refuse_timeout);
         using namespace asio::experimental::awaitable_operators;
         co_await (asio::async_write(socket, asio::buffer(line), use_tuple) || timer.async_wait(use_tuple));

@@ -14,6 +14,7 @@
 #include "fflight/binary_frame.hpp"
 #include "fflight/job_codec.hpp"
 #include "log.hpp"
+#include "retry_hint.hpp"
 
 namespace fflight::server {
 
@@ -312,7 +313,11 @@ void session::take_line(std::string_view line) {
 }
 
 asio::awaitable<session::read_status> session::refuse(frame_reader::step s) {
-    answer_now(s.encoding, request_handler::failure(s.id, *s.refusal));
+    response answer = request_handler::failure(s.id, *s.refusal);
+    // The frame reader's only busy refusal is the receive budget's (--max-receive-bytes).
+    if (answer.code == error_code::busy)
+        answer.retry_after_ms = retry_after_ms(ctx_.handler.jobs().queue_seconds(), receive_retry_floor_ms);
+    answer_now(s.encoding, std::move(answer));
     if (s.last) {
         log_debug(std::string("closing ") + peer_ + " after its answer: " + s.refusal->what());
         co_return read_status::eof;

@@ -97,7 +97,7 @@ fflight_test(test_config test_config.cpp LIBS fflight_server_lib fflight_client_
 fflight_test(test_dispatcher test_dispatcher.cpp test_scheduling.cpp test_fairness.cpp test_overload.cpp
              test_deadline_timer.cpp)
 # The server's metrics text and stats snapshot, without a server.
-fflight_test(test_metrics test_metrics.cpp test_metrics_schedule.cpp LIBS fflight_server_lib)
+fflight_test(test_metrics test_metrics.cpp test_metrics_schedule.cpp test_retry_hint.cpp LIBS fflight_server_lib)
 # The request handler without a transport: ops, ids and errors of its answers.
 fflight_test(test_request_handler test_request_handler.cpp test_handler_schedule.cpp test_handler_overload.cpp)
 

@@ -281,6 +281,7 @@ TEST_CASE("the connection limit refuses extra connections with busy", "[server]"
     connection extra = s.connect();
     const response r = extra.receive(io_timeout);
     CHECK(r.code == error_code::busy);
+    CHECK(r.retry_after_ms >= 1);  // when to retry (nothing queued: the floor of server/retry_hint.hpp)
     CHECK(extra.closed_by_peer(5s));
     open.pop_back();  // a slot frees
     std::this_thread::sleep_for(200ms);
@@ -628,6 +629,7 @@ TEST_CASE("--max-receive-bytes: past the budget a message is answered busy and s
             CHECK_FALSE(answers[id].ok);
             CHECK(answers[id].code == error_code::busy);
             CHECK_THAT(answers[id].message, Catch::Matchers::Contains("--max-receive-bytes"));
+            CHECK(answers[id].retry_after_ms >= 1);  // binary envelope and JSON alike
         }
         // A finishes: answered; then B's retry fits. A's share of the budget is given back once
         // its answer is written, which can be a moment after A has read it: B retries a busy
