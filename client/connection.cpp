@@ -422,4 +422,30 @@ bool connection::closed_by_peer(std::chrono::milliseconds timeout) {
     }
 }
 
+bool connection::wait_closed(std::chrono::milliseconds timeout, std::string* seen) {
+    const auto deadline = clock::now() + timeout;
+    if (seen) seen->append(buffer_.data() + begin_, end_ - begin_);
+    begin_ = end_ = 0;
+    char chunk[4096];
+    for (;;) {
+        short wait = 0;
+        long n = 0;
+        try {
+            n = receive_some(chunk, sizeof chunk, wait);
+        } catch (const std::exception&) {
+            return true;  // reset, or a TLS alert or truncation
+        }
+        if (n == 0) return true;
+        if (n > 0) {
+            if (seen) seen->append(chunk, static_cast<std::size_t>(n));
+            continue;
+        }
+        if (wait == 0) continue;  // EINTR
+        pollfd p{fd_, wait, 0};
+        const int r = ::poll(&p, 1, remaining_ms(deadline));
+        if (r == 0) return false;
+        if (r < 0 && errno != EINTR) return false;
+    }
+}
+
 }  // namespace fflight::client

@@ -67,6 +67,10 @@ class connection {
 
     // Whether the server closed the stream (a read returns end of file within `timeout`).
     bool closed_by_peer(std::chrono::milliseconds timeout);
+    // Whether the server ends the stream within `timeout`: end of file, a reset, or (over TLS) an
+    // alert or a truncated record, after which the connection is of no use; false when it is still
+    // open at the timeout. What it sends before (decrypted over TLS) is appended to `seen`.
+    bool wait_closed(std::chrono::milliseconds timeout, std::string* seen = nullptr);
     void close();
     int native_handle() const { return fd_; }
     bool tls() const { return ssl_ != nullptr; }

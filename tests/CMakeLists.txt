@@ -79,10 +79,15 @@ add_dependencies(test_server fflightd)
 fflight_test(test_hostile_input test_hostile_input.cpp LIBS fflight_test_server)
 add_dependencies(test_hostile_input fflightd)
 fflight_test(test_hostile_faults test_hostile_faults.cpp LIBS fflight_test_server)
+add_dependencies(test_hostile_faults fflightd)
 # TLS end to end: three servers, certificates from scripts/make_test_certs.sh.
 fflight_test(test_tls test_tls.cpp LIBS fflight_test_server fflight_server_lib ENV "FFLIGHT=$<TARGET_FILE:fflight>")
 add_dependencies(test_tls fflightd fflight)
-add_dependencies(test_hostile_faults fflightd)
+# The hostile-input battery again over TLS (the same source, FFLIGHT_HOSTILE_OVER_TLS), with
+# the handshake's and the records' own hostile input (test_hostile_tls.cpp).
+fflight_test(test_hostile_tls test_hostile_input.cpp test_hostile_tls.cpp LIBS fflight_test_server)
+target_compile_definitions(test_hostile_tls PRIVATE FFLIGHT_HOSTILE_OVER_TLS)
+add_dependencies(test_hostile_tls fflightd)
 fflight_test(test_mesh_io test_mesh_io.cpp LIBS fflight_client_lib)
 # test_plot reads the plots back with libpng; test_rate_sweep's JSON with nlohmann-json.
 find_package(PNG REQUIRED)

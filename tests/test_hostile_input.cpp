@@ -10,6 +10,13 @@
 // What tests/test_server.cpp already covers (the size limits with small
 // values, the connection limit, a binary header of another version, plain
 // read and idle timeouts, a quiet SIGTERM) is not repeated here.
+//
+// The same battery runs over TLS as test_hostile_tls (this file compiled
+// with FFLIGHT_HOSTILE_OVER_TLS, beside test_hostile_tls.cpp's handshake
+// cases): its server serves TLS, every connection the cases open is a TLS
+// one (the default client context trusts the test CA), and what is sent
+// and awaited goes through TLS; the thousands of idle connections (the
+// connection limit, not input) are left to the plaintext run.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -29,6 +36,9 @@
 
 #include "fflight/benchmark_scene.hpp"
 #include "test_hostile_support.hpp"
+#ifdef FFLIGHT_HOSTILE_OVER_TLS
+#include "tls_test_support.hpp"
+#endif
 
 using namespace fflight;
 using namespace fflight::test;
@@ -40,6 +50,9 @@ namespace {
 // The battery's server: short read and idle timeouts so the slow-client
 // cases finish in seconds.
 constexpr int read_timeout_s = 2, idle_timeout_s = 3;
+#ifdef FFLIGHT_HOSTILE_OVER_TLS
+constexpr int handshake_timeout_s = 3;
+#endif
 // What the battery's server may reach at its peak. It starts at about
 // 100 MiB (PoCL, the kernels); the battery declares 2 GB and more, sends
 // 100,000-deep nesting, thousands of connections: none of that may show.
@@ -52,17 +65,30 @@ constexpr std::size_t peak_rss_bound_mib = 512;
 // builds in the background, whose memory (LLVM's) lands in the RSS
 // measurements meant for the hostile input alone.
 server_process start_battery_server() {
+    std::vector<std::string> args = {"--read-timeout", std::to_string(read_timeout_s), "--idle-timeout",
+                                     std::to_string(idle_timeout_s)};
+#ifdef FFLIGHT_HOSTILE_OVER_TLS
+    // Server certificates only: a client certificate adds nothing to what the input does.
+    args.insert(args.end(), {"--tls-cert", cert("server.pem"), "--tls-key", cert("server.key"),
+                             "--tls-handshake-timeout", std::to_string(handshake_timeout_s)});
+    client::set_default_tls(client_tls("ca"));  // what server_process::connect opens
+#endif
     ::setenv("FFLIGHT_SPECIALIZE", "0", 1);
-    server_process s = server_process::start(
-        {"--read-timeout", std::to_string(read_timeout_s), "--idle-timeout", std::to_string(idle_timeout_s)});
+    server_process s = server_process::start(args);
     ::unsetenv("FFLIGHT_SPECIALIZE");
     return s;
 }
 
-server_process& battery_server() {
+}  // namespace
+
+server_process& hostile_battery_server() {
     static server_process s = start_battery_server();
     return s;
 }
+
+namespace {
+
+server_process& battery_server() { return hostile_battery_server(); }
 
 // A /proc/PID/status value in kB (VmRSS, VmHWM).
 std::size_t status_kib(pid_t pid, const std::string& key) {
@@ -172,8 +198,12 @@ double trickle(const server_process& s, std::string_view text, std::chrono::seco
     auto elapsed = [&] { return std::chrono::duration<double>(clock_type::now() - start).count(); };
     for (std::size_t i = 0; clock_type::now() - start < limit; ++i) {
         const char b = text[i % text.size()];
-        if (::send(c.native_handle(), &b, 1, MSG_NOSIGNAL) != 1) return elapsed();
-        if (wait_closed(c.native_handle(), 1s)) return elapsed();
+        try {
+            c.send(std::string_view(&b, 1), 1s);  // over TLS, a record a byte
+        } catch (const std::exception&) {
+            return elapsed();
+        }
+        if (c.wait_closed(1s)) return elapsed();
     }
     return -1;
 }
@@ -421,7 +451,7 @@ TEST_CASE("a declared length of 2 GB is too_large at once, before any payload", 
         CHECK(r.id == "80");
         CHECK(r.message.find("over the limit") != std::string::npos);
         // The payload it then skips never comes: the read timeout ends the connection.
-        CHECK(wait_closed(c.native_handle(), std::chrono::seconds(read_timeout_s + 4)));
+        CHECK(c.wait_closed(std::chrono::seconds(read_timeout_s + 4)));
         rss_after = status_kib(s.pid(), "VmRSS");
     }
     SECTION("an envelope of 2 GB") {
@@ -445,6 +475,10 @@ TEST_CASE("a declared length of 2 GB is too_large at once, before any payload", 
         CHECK(r.id == "82");
         rss_after = status_kib(s.pid(), "VmRSS");
     }
+#ifndef FFLIGHT_HOSTILE_OVER_TLS
+    // Not over TLS: the 540 MB must come within the 2 s read timeout, which the
+    // encryption at both ends makes a matter of the machine's speed (under
+    // ASan, too slow); the skipping is the same code over either stream.
     SECTION("a refused frame whose payload does come: skipped, and the connection is reused") {
         // 540 MB, over the default 512 MiB limit, sent for real at loopback speed.
         connection c = s.connect();
@@ -468,6 +502,7 @@ TEST_CASE("a declared length of 2 GB is too_large at once, before any payload", 
                   << rss_after / 1024 << " MiB after\n";
         good_job(c);
     }
+#endif
     good_job_on_new_connection(s);
     INFO("RSS before " << rss_before / 1024 << " MiB, after " << rss_after / 1024 << " MiB");
     CHECK(rss_after < rss_before + 64 * 1024);  // nothing of the declared size was allocated
@@ -522,11 +557,11 @@ TEST_CASE("truncated binary messages: the connection is closed, unanswered", "[h
     ::shutdown(half_envelope.native_handle(), SHUT_WR);
 
     std::string seen;
-    CHECK(wait_closed(half_envelope.native_handle(), 5s, &seen));
+    CHECK(half_envelope.wait_closed(5s, &seen));
     CHECK(seen.empty());
     for (connection* c : {&header_only, &table_only, &half_payload}) {
         seen.clear();
-        CHECK(wait_closed(c->native_handle(), std::chrono::seconds(read_timeout_s + 4), &seen));
+        CHECK(c->wait_closed(std::chrono::seconds(read_timeout_s + 4), &seen));
         CHECK(seen.empty());
     }
     const double took = std::chrono::duration<double>(clock_type::now() - start).count();
@@ -545,7 +580,7 @@ TEST_CASE("truncated binary messages: the connection is closed, unanswered", "[h
         INFO("answer: " << describe(r));
         CHECK(r.code == error_code::parse_error);
         CHECK(r.id == "null");
-        CHECK(wait_closed(c.native_handle(), 5s));
+        CHECK(c.wait_closed(5s));
     }
     good_job_on_new_connection(s);
     CHECK(alive(s.pid()));
@@ -606,7 +641,7 @@ TEST_CASE("random bytes: every line answered with an error, or the connection cl
             const response r = c.receive(io_timeout);
             INFO("answer: " << describe(r));
             CHECK(r.code == error_code::parse_error);
-            CHECK(wait_closed(c.native_handle(), 5s));
+            CHECK(c.wait_closed(5s));
         }
     }
     SECTION("a valid header, then random section table, envelope and payload") {
@@ -625,7 +660,7 @@ TEST_CASE("random bytes: every line answered with an error, or the connection cl
         // its payload is awaited until the read timeout closes the connection.
         for (std::size_t k = 0; k < conns.size(); ++k) {
             std::string seen;
-            const bool closed = wait_closed(conns[k].native_handle(), std::chrono::seconds(read_timeout_s + 6), &seen);
+            const bool closed = conns[k].wait_closed(std::chrono::seconds(read_timeout_s + 6), &seen);
             INFO("connection " << k << ": answer bytes: " << seen.size());
             CHECK(closed);
         }
@@ -761,6 +796,7 @@ TEST_CASE("the battery's server stayed up; its peak RSS is bounded", "[hostile]"
 // Connections by the thousand, on a server of their own.
 // ===========================================================================
 
+#ifndef FFLIGHT_HOSTILE_OVER_TLS
 TEST_CASE("2,000 idle connections: the first max-connections wait, the rest get busy; all usable", "[hostile]") {
     const rlim_t fds = raise_fd_limit();
     std::size_t n = 2000, limit = 1024;  // the documented default
@@ -854,3 +890,4 @@ TEST_CASE("2,000 idle connections: the first max-connections wait, the rest get 
     good_job(again);
     CHECK(stats_until(again, 20s, [](const auto& x) { return x.at("open_connections") == 1; }));
 }
+#endif  // FFLIGHT_HOSTILE_OVER_TLS

@@ -25,6 +25,7 @@
 #include "test_support.hpp"
 #include "tls_client.hpp"
 #include "tls_context.hpp"
+#include "tls_test_support.hpp"
 
 using namespace fflight;
 using namespace fflight::test;
@@ -40,46 +41,6 @@ const std::chrono::milliseconds io_timeout = [] {
     const long seconds = v && *v ? std::strtol(v, nullptr, 10) : 0;
     return std::chrono::milliseconds(seconds > 0 ? seconds * 1000 : 60000);
 }();
-
-std::string source_dir() {
-    const char* d = std::getenv("FFLIGHT_TEST_SOURCE_DIR");
-    if (!d || !*d) throw std::runtime_error("set FFLIGHT_TEST_SOURCE_DIR to the tests directory (ctest does)");
-    return d;
-}
-
-std::string made_dir;  // removed at exit
-void remove_made_dir() {
-    std::error_code ec;
-    if (!made_dir.empty()) std::filesystem::remove_all(made_dir, ec);
-}
-
-// The certificates, made once per run into a temporary directory (removed at exit).
-const std::string& cert_dir() {
-    static const std::string dir = [] {
-        char pattern[] = "/tmp/fflight-tls-test-XXXXXX";
-        if (!::mkdtemp(pattern)) throw std::runtime_error("mkdtemp failed");
-        const std::string d = pattern;
-        made_dir = d;
-        std::atexit(remove_made_dir);
-        const std::string command = "sh '" + source_dir() + "/../scripts/make_test_certs.sh' '" + d + "' >/dev/null";
-        if (std::system(command.c_str()) != 0) throw std::runtime_error("make_test_certs.sh failed: " + command);
-        return d;
-    }();
-    return dir;
-}
-
-std::string cert(const std::string& name) { return cert_dir() + "/" + name; }
-
-std::shared_ptr<const tls_client_context> client_tls(const std::string& ca, const std::string& identity = "") {
-    tls_options o;
-    o.enabled = true;
-    o.ca_file = cert(ca + ".pem");
-    if (!identity.empty()) {
-        o.cert_file = cert(identity + ".pem");
-        o.key_file = cert(identity + ".key");
-    }
-    return std::make_shared<const tls_client_context>(o);
-}
 
 // A legitimate handshake takes milliseconds, even under the sanitizers (OpenSSL is not instrumented).
 const std::vector<std::string> common_args = {"--device", "reference", "--tls-handshake-timeout", "3s"};
