@@ -81,7 +81,7 @@ add_dependencies(test_hostile_input fflightd)
 fflight_test(test_hostile_faults test_hostile_faults.cpp LIBS fflight_test_server)
 add_dependencies(test_hostile_faults fflightd)
 # TLS end to end: three servers, certificates from scripts/make_test_certs.sh.
-fflight_test(test_tls test_tls.cpp LIBS fflight_test_server fflight_server_lib ENV "FFLIGHT=$<TARGET_FILE:fflight>")
+fflight_test(test_tls test_tls.cpp test_tls_stream.cpp LIBS fflight_test_server fflight_server_lib ENV "FFLIGHT=$<TARGET_FILE:fflight>")
 add_dependencies(test_tls fflightd fflight)
 # The hostile-input battery again over TLS (the same source, FFLIGHT_HOSTILE_OVER_TLS), with
 # the handshake's and the records' own hostile input (test_hostile_tls.cpp).
