@@ -422,6 +422,12 @@ bool connection::closed_by_peer(std::chrono::milliseconds timeout) {
     }
 }
 
+std::string connection::tls_cipher() const {
+    if (!ssl_) return "";
+    const char* name = SSL_get_cipher_name(static_cast<SSL*>(ssl_));
+    return name ? name : "";
+}
+
 bool connection::wait_closed(std::chrono::milliseconds timeout, std::string* seen) {
     const auto deadline = clock::now() + timeout;
     if (seen) seen->append(buffer_.data() + begin_, end_ - begin_);

@@ -74,6 +74,8 @@ class connection {
     void close();
     int native_handle() const { return fd_; }
     bool tls() const { return ssl_ != nullptr; }
+    // The TLS cipher suite negotiated ("TLS_AES_128_GCM_SHA256"; empty without TLS).
+    std::string tls_cipher() const;
     // How long the TLS handshake took (zero without TLS).
     std::chrono::nanoseconds handshake_time() const { return handshake_time_; }
 

@@ -50,7 +50,10 @@ std::string lower(std::string s) {
 }
 
 // The suites of TLS 1.2 kept: ECDHE (forward secrecy) with an AEAD. TLS
-// 1.3's own suites are all AEAD; OpenSSL's default list is kept.
+// 1.3's own suites are all AEAD: OpenSSL's three, AES-128-GCM first rather
+// than OpenSSL's AES-256-GCM (with AES-NI it costs about 30% less a byte; the
+// server's order wins).
+constexpr const char* tls13_suites = "TLS_AES_128_GCM_SHA256:TLS_AES_256_GCM_SHA384:TLS_CHACHA20_POLY1305_SHA256";
 constexpr const char* tls12_ciphers =
     "ECDHE-ECDSA-AES128-GCM-SHA256:ECDHE-RSA-AES128-GCM-SHA256:ECDHE-ECDSA-AES256-GCM-SHA384:"
     "ECDHE-RSA-AES256-GCM-SHA384:ECDHE-ECDSA-CHACHA20-POLY1305:ECDHE-RSA-CHACHA20-POLY1305";
@@ -115,7 +118,7 @@ std::shared_ptr<ssl::context> make_tls_context(const config& c) {
     // (OpenSSL 3 refuses the client-initiated kind by default too).
     SSL_CTX_set_options(n, SSL_OP_NO_COMPRESSION | SSL_OP_NO_RENEGOTIATION | SSL_OP_CIPHER_SERVER_PREFERENCE);
     SSL_CTX_set_mode(n, SSL_MODE_RELEASE_BUFFERS);
-    if (SSL_CTX_set_cipher_list(n, tls12_ciphers) != 1)
+    if (SSL_CTX_set_cipher_list(n, tls12_ciphers) != 1 || SSL_CTX_set_ciphersuites(n, tls13_suites) != 1)
         throw std::runtime_error("TLS: cannot set the cipher list: " + openssl_errors());
 
     check_readable(c.tls_cert, "--tls-cert");

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include <openssl/pem.h>
+#include <openssl/ssl.h>
 #include <openssl/x509.h>
 
 #include "config.hpp"
@@ -183,6 +184,25 @@ TEST_CASE("TLS: jobs in both encodings, with a client certificate", "[tls]") {
         run_job(c, wire_encoding::json, 10 + k);
         run_job(c, wire_encoding::binary, 20 + k);
     }
+}
+
+TEST_CASE("TLS: AES-128-GCM comes first, the server's order winning over the client's", "[tls]") {
+    // fflight's own context offers it first in TLS 1.3 (OpenSSL's default: AES-256-GCM).
+    const auto ours = client_tls("ca", "client");
+    const STACK_OF(SSL_CIPHER)* offered = SSL_CTX_get_ciphers(static_cast<SSL_CTX*>(ours->native()));
+    REQUIRE(sk_SSL_CIPHER_num(offered) > 0);
+    CHECK(std::string(SSL_CIPHER_get_name(sk_SSL_CIPHER_value(offered, 0))) == "TLS_AES_128_GCM_SHA256");
+    {
+        connection c = connection::open(mutual_server().address(), io_timeout, ours);
+        CHECK(c.tls_cipher() == "TLS_AES_128_GCM_SHA256");
+    }
+    // A client that prefers AES-256-GCM gets AES-128-GCM all the same: fflightd's order.
+    const auto other = client_tls("ca", "client");
+    REQUIRE(SSL_CTX_set_ciphersuites(static_cast<SSL_CTX*>(other->native()),
+                                     "TLS_AES_256_GCM_SHA384:TLS_AES_128_GCM_SHA256") == 1);
+    connection c = connection::open(mutual_server().address(), io_timeout, other);
+    CHECK(c.tls_cipher() == "TLS_AES_128_GCM_SHA256");
+    run_job(c, wire_encoding::binary, 31);
 }
 
 TEST_CASE("TLS: client certificates refused without one, from another CA, expired, not on the list", "[tls]") {
