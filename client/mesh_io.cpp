@@ -1,6 +1,7 @@
 // Loading model files through assimp into one merged, world-space triangle mesh.
 #include "mesh_io.hpp"
 
+#include "assimp_glm.hpp"
 #include "file_io.hpp"
 #include "vertex_normals.hpp"
 
@@ -20,28 +21,6 @@
 namespace fflight::client {
 
 namespace {
-
-glm::mat4 to_glm(const aiMatrix4x4& m) {
-    // assimp's matrices are row-major, GLM's column-major.
-    glm::mat4 out;
-    for (int row = 0; row < 4; ++row)
-        for (int col = 0; col < 4; ++col) out[col][row] = static_cast<float>(m[row][col]);
-    return out;
-}
-
-glm::vec3 to_glm(const aiVector3D& v) {
-    return {static_cast<float>(v.x), static_cast<float>(v.y), static_cast<float>(v.z)};
-}
-
-glm::vec4 to_glm(const aiColor4D& c) {
-    return {static_cast<float>(c.r), static_cast<float>(c.g), static_cast<float>(c.b), static_cast<float>(c.a)};
-}
-
-// A zero normal (degenerate geometry) stays zero instead of becoming NaN.
-glm::vec3 safe_normalize(const glm::vec3& v) {
-    const float len = glm::length(v);
-    return len > 0.0f ? v / len : glm::vec3(0.0f);
-}
 
 bool has_triangles(const aiMesh& m) { return (m.mPrimitiveTypes & aiPrimitiveType_TRIANGLE) != 0; }
 bool only_points(const aiMesh& m) { return m.mPrimitiveTypes == aiPrimitiveType_POINT; }

@@ -1,6 +1,7 @@
 // Model files as scenes of objects through assimp: per node mesh, world transform and material.
 #include "scene_file.hpp"
 
+#include "assimp_glm.hpp"
 #include "vertex_normals.hpp"
 
 #include <algorithm>
@@ -18,27 +19,6 @@
 namespace fflight::client {
 
 namespace {
-
-glm::mat4 to_glm(const aiMatrix4x4& m) {
-    // assimp's matrices are row-major, GLM's column-major.
-    glm::mat4 out;
-    for (int row = 0; row < 4; ++row)
-        for (int col = 0; col < 4; ++col) out[col][row] = static_cast<float>(m[row][col]);
-    return out;
-}
-
-glm::vec3 to_glm(const aiVector3D& v) {
-    return {static_cast<float>(v.x), static_cast<float>(v.y), static_cast<float>(v.z)};
-}
-
-glm::vec4 to_glm(const aiColor4D& c) {
-    return {static_cast<float>(c.r), static_cast<float>(c.g), static_cast<float>(c.b), static_cast<float>(c.a)};
-}
-
-glm::vec3 safe_normalize(const glm::vec3& v) {
-    const float len = glm::length(v);
-    return len > 0.0f ? v / len : glm::vec3(0.0f);
-}
 
 bool is_gltf(const std::string& path) {
     std::string ext = std::filesystem::path(path).extension().string();
