@@ -11,29 +11,14 @@
 # /var/cache/pocl: a container that finds them there is ready in a fraction
 # of the first start's time.
 
-# ---- build: the -dev packages of scripts/packages.txt, minus those of the tests and benchmarks
-FROM debian:bookworm-slim AS build
-RUN apt-get update \
- && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      build-essential cmake ninja-build pkg-config \
-      ocl-icd-opencl-dev opencl-c-headers libglm-dev libboost1.81-dev nlohmann-json3-dev \
-      libsimdjson-dev libassimp-dev libpng-dev zlib1g-dev libssl-dev \
- && rm -rf /var/lib/apt/lists/*
-COPY . /src
-# RelWithDebInfo's -O2 without its -g: the install strips the binaries, and
-# -g makes GCC take half as long again (server/session.cpp: 19 s against 12 s).
-RUN cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O2 -DNDEBUG" \
-      -DFFLIGHT_BUILD_TESTS=OFF -DFFLIGHT_BUILD_BENCH=OFF \
- && cmake --build /build -j "$(nproc)" --target fflightd fflight \
- && cmake --install /build --prefix /opt/fflight --strip \
- && install -m 755 /src/docker/entrypoint.sh /opt/fflight/bin/fflightd-entrypoint
-
-# ---- runtime: the shared libraries fflightd and fflight link (ldd), PoCL, the two binaries.
+# ---- runtime: the shared libraries fflightd and fflight link (ldd) and PoCL,
+# without the binaries. It comes first, so that `--target runtime` builds
+# nothing else (the legacy builder builds every stage before its target):
+# docker/prebuilt.Dockerfile adds binaries built outside to it.
 # The metadata comes first, on the small base: the legacy builder makes a
 # container for every instruction, and a copy of the image for each with
 # the vfs storage driver.
-FROM debian:bookworm-slim
+FROM debian:bookworm-slim AS runtime
 RUN useradd --system --user-group --uid 10001 --home-dir /nonexistent --shell /usr/sbin/nologin fflight \
  && install -d -o fflight -g fflight /var/cache/pocl /run/fflightd
 # 0.0.0.0 so that a published port reaches it; with host networking set
@@ -63,5 +48,26 @@ RUN apt-get update \
  && find /usr/lib/llvm-*/lib/clang -name 'libclang_rt.*' -delete \
  && rm -rf /usr/lib/llvm-*/lib/*.a /usr/lib/x86_64-linux-gnu/lib*san.so* \
       /usr/share/doc/* /usr/share/man/* /usr/share/info/* /usr/share/locale/*
+
+# ---- build: the -dev packages of scripts/packages.txt, minus those of the tests and benchmarks
+FROM debian:bookworm-slim AS build
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      build-essential cmake ninja-build pkg-config \
+      ocl-icd-opencl-dev opencl-c-headers libglm-dev libboost1.81-dev nlohmann-json3-dev \
+      libsimdjson-dev libassimp-dev libpng-dev zlib1g-dev libssl-dev \
+ && rm -rf /var/lib/apt/lists/*
+COPY . /src
+# RelWithDebInfo's -O2 without its -g: the install strips the binaries, and
+# -g makes GCC take half as long again (server/session.cpp: 19 s against 12 s).
+RUN cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O2 -DNDEBUG" \
+      -DFFLIGHT_BUILD_TESTS=OFF -DFFLIGHT_BUILD_BENCH=OFF \
+ && cmake --build /build -j "$(nproc)" --target fflightd fflight \
+ && cmake --install /build --prefix /opt/fflight --strip \
+ && install -m 755 /src/docker/entrypoint.sh /opt/fflight/bin/fflightd-entrypoint
+
+# ---- the image: the runtime stage with the binaries built from source above.
+FROM runtime
 COPY --from=build /opt/fflight/bin/ /usr/local/bin/
 USER fflight

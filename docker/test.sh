@@ -21,7 +21,10 @@
 # Environment: FFLIGHT_REPLICAS (3, at least 2), FFLIGHT_LB_PORT (7850) and
 # FFLIGHT_PORTS (7851-7866), the ports on 127.0.0.1 (not compose.yml's
 # defaults, so that a stack already running there is left alone);
-# FFLIGHT_TEST_NO_BUILD=1 uses the images as they are.
+# FFLIGHT_TEST_NO_BUILD=1 uses the images as they are;
+# FFLIGHT_DOCKER_BUILD_TREE=DIR puts the binaries of that build tree (built
+# on this Debian 12 machine) in the image instead of compiling them again
+# in it (docker/prebuilt.Dockerfile; .ci/run passes build/).
 set -euo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -165,6 +168,22 @@ summary_of() {
 step "build the images"
 if [[ ${FFLIGHT_TEST_NO_BUILD:-0} == 1 ]]; then
   log "FFLIGHT_TEST_NO_BUILD=1: using the images as they are"
+elif [[ -n ${FFLIGHT_DOCKER_BUILD_TREE:-} ]]; then
+  # The binaries of a build tree of this machine in the runtime stage
+  # (docker/prebuilt.Dockerfile): the image without a compile of its own.
+  tree=$(cd "$FFLIGHT_DOCKER_BUILD_TREE" && pwd) || fail "FFLIGHT_DOCKER_BUILD_TREE: no directory $FFLIGHT_DOCKER_BUILD_TREE"
+  [[ -x $tree/server/fflightd && -x $tree/client/fflight ]] ||
+    fail "FFLIGHT_DOCKER_BUILD_TREE: $tree has no server/fflightd and client/fflight (build it first)"
+  cmake --install "$tree" --prefix "$tmp/prebuilt" --strip >"$tmp/build.log" 2>&1 ||
+    { cat "$tmp/build.log" >&2; fail "cmake --install $tree failed"; }
+  install -m 755 "$here/entrypoint.sh" "$tmp/prebuilt/bin/fflightd-entrypoint"
+  docker build --network host --target runtime -t fflight-runtime:latest -f "$here/Dockerfile" "$root" \
+    >>"$tmp/build.log" 2>&1 || { tail -40 "$tmp/build.log" >&2; fail "the image build (runtime stage) failed"; }
+  docker build --network host -t fflight:latest -f "$here/prebuilt.Dockerfile" "$tmp/prebuilt" \
+    >>"$tmp/build.log" 2>&1 || { tail -40 "$tmp/build.log" >&2; fail "the image build (prebuilt binaries) failed"; }
+  "${compose[@]}" build haproxy >>"$tmp/build.log" 2>&1 || { tail -40 "$tmp/build.log" >&2; fail "the HAProxy image build failed"; }
+  docker image prune -f >/dev/null 2>&1 || true
+  log "built in $((SECONDS - step_started)) s, fflightd and fflight from $tree"
 else
   # The build stage first, tagged, so that the prune below keeps it: it is
   # the compile's cache (the legacy builder's cache is the images in the
