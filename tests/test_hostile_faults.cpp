@@ -113,14 +113,13 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
     struct known {
         job j;
         lit_colors expected;
-        std::vector<std::uint8_t> ill;
     };
     std::vector<std::vector<known>> work(clients);
     for (int t = 0; t < clients; ++t) {
         for (int k = 0; k < jobs_per_client; ++k) {
             known w;
             w.j = make_job(base_seed + 500 + static_cast<std::uint64_t>(t * jobs_per_client + k), 10000);
-            w.expected = run_reference(w.j, &w.ill);
+            w.expected = run_reference(w.j);
             work[t].push_back(std::move(w));
         }
     }
@@ -177,7 +176,9 @@ TEST_CASE("SIGTERM under load: every accepted job is answered correctly, then ex
                     if (r.ok) {
                         ++ok_total;
                         if (now_ns() > signalled_ns.load()) ++ok_after_signal;
-                        if (!r.colors || !compare(w.expected, *r.colors, &w.ill).within(color_tolerance)) ++wrong;
+                        if (!r.colors ||
+                            !compare_to_reference(w.j, w.expected, *r.colors, color_tolerance).within(color_tolerance))
+                            ++wrong;
                     } else if (r.code == error_code::unavailable) {
                         ++unavailable;
                         stop = true;  // the server is draining: send no more

@@ -68,8 +68,7 @@ inline void good_job(connection& c) {
     REQUIRE(r.ok);
     CHECK(r.id == id);
     REQUIRE(r.colors.has_value());
-    std::vector<std::uint8_t> ill;
-    const color_difference d = compare(test::run_reference(j, &ill), *r.colors, &ill);
+    const color_difference d = compare_to_reference(j, *r.colors, color_tolerance);
     INFO(d.describe());
     CHECK(d.within(color_tolerance));
 }

@@ -56,8 +56,7 @@ class job_in_flight {
         REQUIRE(r.ok);
         CHECK(r.id == "\"in-flight\"");
         REQUIRE(r.colors.has_value());
-        std::vector<std::uint8_t> ill;
-        const color_difference d = compare(test::run_reference(job_, &ill), *r.colors, &ill);
+        const color_difference d = compare_to_reference(job_, *r.colors, color_tolerance);
         INFO(d.describe());
         CHECK(d.within(color_tolerance));
     }

@@ -84,9 +84,7 @@ TEST_CASE("OpenCL matches the reference on 8-bit colors within one step", "[open
         std::mt19937_64 rng(seed);
         job j = random_job(rng, o);
         j.scene.output.format = color_format::unorm8;
-        std::vector<std::uint8_t> ill;
-        const lit_colors expected = run_reference(j, &ill);
-        const color_difference d = compare(expected, run_engine(e, j), &ill);
+        const color_difference d = compare_to_reference(j, run_engine(e, j), 1.0f);
         INFO("seed " << seed << ": " << d.describe());
         REQUIRE(d.within(1.0f));
     }
@@ -163,9 +161,7 @@ TEST_CASE("a batch of different jobs in one launch matches each job alone", "[op
     }
     e.run(0, jp, op);
     for (std::size_t k = 0; k < jobs.size(); ++k) {
-        std::vector<std::uint8_t> ill;
-        const lit_colors expected = run_reference(jobs[k], &ill);
-        const color_difference d = compare(expected, outputs[k], &ill);
+        const color_difference d = compare_to_reference(jobs[k], outputs[k], color_tolerance);
         INFO("job " << k << " of the batch: " << d.describe());
         CHECK(d.within(color_tolerance));
     }
@@ -188,12 +184,14 @@ TEST_CASE("the engine is safe for concurrent callers through the dispatcher", "[
                 std::mt19937_64 rng(seed);
                 o.vertices = 50 + static_cast<std::size_t>(k * 13);
                 auto j = std::make_unique<job>(random_job(rng, o));
-                auto ill = std::make_shared<std::vector<std::uint8_t>>();
-                auto expected = std::make_shared<lit_colors>(run_reference(*j, ill.get()));
+                auto expected = std::make_shared<lit_colors>(run_reference(*j));
+                std::mt19937_64 again(seed);  // the same job, kept for the oracle (jobs are not copied)
+                auto original = std::make_shared<job>(random_job(again, o));
                 std::promise<void> finished;
                 auto f = finished.get_future();
-                const auto admitted = d.submit(std::move(j), [&, expected, ill, seed](job_outcome&& out) {
-                    const color_difference diff = compare(*expected, out.colors, ill.get());
+                const auto admitted = d.submit(std::move(j), [&, expected, original, seed](job_outcome&& out) {
+                    const color_difference diff =
+                        compare_to_reference(*original, *expected, out.colors, color_tolerance);
                     if (out.error || !diff.within(color_tolerance)) {
                         ++bad;
                         std::printf("seed %llu: %s\n", static_cast<unsigned long long>(seed), diff.describe().c_str());
@@ -249,8 +247,7 @@ TEST_CASE("the identity modelview's variants (no transform) match the reference"
     for (job& j : jobs) run_engine(e, j);  // asks for their variants
     e.wait_for_builds();
     for (job& j : jobs) {
-        std::vector<std::uint8_t> ill;
-        const color_difference d = compare(run_reference(j, &ill), run_engine(e, j), &ill);
+        const color_difference d = compare_to_reference(j, run_engine(e, j), color_tolerance);
         INFO(d.describe());
         CHECK(d.within(color_tolerance));
     }

@@ -1,7 +1,11 @@
 // The CPU reference against hand-computed colors: each term of the
 // equation and each rule of LIGHTING.md.
+#include <algorithm>
 #include <cmath>
+#include <random>
 
+#include "fflight/compare.hpp"
+#include "fflight/random_scene.hpp"
 #include "fflight/reference.hpp"
 #include "hand_cases.hpp"
 #include "test_support.hpp"
@@ -71,4 +75,53 @@ TEST_CASE("output is never NaN, even where infinities of both signs meet", "[ref
     const vertex_colors c = reference_light_vertex(s, {0, 0, 0}, {0, 0, 1}, glm::vec4(1.0f));
     for (int k = 0; k < 4; ++k) CHECK(!std::isnan(c.front[k]));
     CHECK(c.front.r == 0.0f);
+}
+
+// compare_to_reference computes the conditioning only of the vertices that
+// are off; it must decide as compare() with reference_light's
+// ill_conditioned does.
+TEST_CASE("compare_to_reference leaves out exactly the ill-conditioned vertices that are off", "[reference]") {
+    random_scene_options o;
+    o.vertices = 400;
+    std::size_t ill_seen = 0, well_seen = 0;
+    for (std::uint64_t seed = 20261218; seed < 20261218 + 24; ++seed) {
+        std::mt19937_64 rng(seed);
+        const job j = seed % 3 == 0 ? random_scene_job(rng, o, 5) : random_job(rng, o);
+        std::vector<std::uint8_t> ill;
+        const lit_colors expected = run_reference(j, &ill);
+        INFO("seed " << seed);
+        // The per-vertex answer agrees with the whole job's, padding included.
+        for (std::size_t v = 0; v < j.mesh.vertex_count; ++v) REQUIRE(reference_ill_conditioned(j, v) == (ill[v] != 0));
+        lit_colors actual = colors_part(expected, 0, expected.vertex_count);
+        CHECK(compare_to_reference(j, actual, color_tolerance).within(color_tolerance));
+        // One channel of one vertex off by ten times the tolerance: a failure
+        // where the vertex is well-conditioned, left out (and counted) where
+        // it is not.
+        for (std::size_t v = 0; v < j.mesh.vertex_count; v += 37) {
+            const bool lit =
+                !j.is_scene() || std::any_of(j.objects.begin(), j.objects.end(), [v](const scene_object& x) {
+                    return v >= x.first && v < x.first + x.vertex_count;
+                });
+            if (!lit) continue;  // a scene's padding: not compared
+            float& c = actual.front.as<float>()[4 * v + 1];
+            const float before = c;
+            c += 10 * color_tolerance * std::max(1.0f, std::fabs(c));
+            const color_difference d = compare_to_reference(j, actual, color_tolerance);
+            if (ill[v]) {
+                CHECK(d.within(color_tolerance));
+                CHECK(d.skipped == 1);
+                ++ill_seen;
+            } else {
+                CHECK_FALSE(d.within(color_tolerance));
+                CHECK(d.vertex == v);
+                CHECK(d.skipped == 0);
+                ++well_seen;
+            }
+            CHECK(d.within(color_tolerance) == compare(expected, actual, &ill).within(color_tolerance));
+            c = before;
+        }
+    }
+    // Both kinds were tried.
+    CHECK(well_seen > 100);
+    CHECK(ill_seen > 0);
 }

@@ -76,9 +76,7 @@ TEST_CASE("a scene's objects are lit exactly as the single jobs they stand for, 
             // And within tolerance of the reference, object by object.
             for (std::size_t k = 0; k < j.objects.size(); ++k) {
                 const job single = object_job(j, k);
-                std::vector<std::uint8_t> ill;
-                const lit_colors expected = run_reference(single, &ill);
-                const color_difference d = compare(expected, object_colors(j, got, k), &ill);
+                const color_difference d = compare_to_reference(single, object_colors(j, got, k), color_tolerance);
                 INFO("object " << k << ": " << d.describe());
                 CHECK(d.within(color_tolerance));
             }

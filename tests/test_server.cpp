@@ -61,17 +61,15 @@ std::size_t send_job(connection& c, const job& j, wire_encoding enc, const std::
     return message.size();
 }
 
+float tolerance_for(const job& j) { return j.scene.output.format == color_format::unorm8 ? 1.0f : color_tolerance; }
+
 // The response's colors against the reference's, skipping ill-conditioned vertices.
 color_difference check(const job& j, const response& r) {
-    std::vector<std::uint8_t> ill;
-    const lit_colors expected = run_reference(j, &ill);
     INFO("response " << r.id << ": " << to_string(r.code) << " " << r.message);
     REQUIRE(r.ok);
     REQUIRE(r.colors.has_value());
-    return compare(expected, *r.colors, &ill);
+    return compare_to_reference(j, *r.colors, tolerance_for(j));
 }
-
-float tolerance_for(const job& j) { return j.scene.output.format == color_format::unorm8 ? 1.0f : color_tolerance; }
 
 // A small job with at most two lights (under every limit the tests set).
 std::string small_job_json(const std::string& id, std::size_t vertices = 3) {
@@ -143,9 +141,9 @@ TEST_CASE("64 concurrent connections with pipelined jobs of mixed sizes are all 
                 for (int k = 0; k < per_client; ++k) {
                     const response r = c.receive(io_timeout);
                     const auto it = sent.find(r.id);
-                    std::vector<std::uint8_t> ill;
-                    const bool ok = r.ok && it != sent.end() && r.colors &&
-                                    compare(run_reference(it->second, &ill), *r.colors, &ill).within(color_tolerance);
+                    const bool ok =
+                        r.ok && it != sent.end() && r.colors &&
+                        compare_to_reference(it->second, *r.colors, color_tolerance).within(color_tolerance);
                     if (!ok) {
                         std::lock_guard lock(report);
                         std::cout << "client " << t << ": response " << r.id << " wrong: " << r.message << "\n";

@@ -279,6 +279,27 @@ void light_range(const job& j, const scene& s, lit_colors& out, std::size_t firs
 
 }  // namespace
 
+bool reference_ill_conditioned(const job& j, std::size_t v) {
+    const scene* s = &j.scene;
+    scene object_scene;
+    if (j.is_scene()) {
+        const auto o = std::find_if(j.objects.begin(), j.objects.end(), [v](const scene_object& x) {
+            return v >= x.first && v < x.first + x.vertex_count;
+        });
+        if (o == j.objects.end()) return false;
+        object_scene = o->scene_of(j.scene);
+        s = &object_scene;
+    }
+    const eye_space eye = make_eye_space(*s);
+    const float* P = j.mesh.position_data();
+    const float* N = j.mesh.normal_data();
+    const float* C = j.mesh.color_data();
+    const glm::vec3 position(P[3 * v], P[3 * v + 1], P[3 * v + 2]);
+    const glm::vec3 normal(N[3 * v], N[3 * v + 1], N[3 * v + 2]);
+    const glm::vec4 color = C ? glm::vec4(C[4 * v], C[4 * v + 1], C[4 * v + 2], C[4 * v + 3]) : glm::vec4(1.0f);
+    return is_ill_conditioned(*s, eye, position, normal, color, light_vertex(*s, eye, position, normal, color));
+}
+
 void reference_light_range(const job& j, lit_colors& out, std::size_t first, std::size_t count,
                            std::vector<std::uint8_t>* ill_conditioned) {
     if (!j.is_scene()) return light_range(j, j.scene, out, first, count, ill_conditioned);

@@ -32,6 +32,17 @@ struct color_difference {
 color_difference compare(const lit_colors& expected, const lit_colors& actual,
                          const std::vector<std::uint8_t>* ill_conditioned = nullptr);
 
+// `actual` against the reference's colors of `j` (`expected`, from
+// reference_light without ill_conditioned, or computed here): the vertices
+// off by more than `tolerance` that are ill-conditioned are left out and
+// counted in `skipped`. within(tolerance) decides exactly as compare() with
+// reference_light's ill_conditioned does, but the conditioning (twelve more
+// evaluations of a vertex) is computed only for the vertices that are off,
+// not for every vertex: the tests' oracle checks cost a thirteenth.
+color_difference compare_to_reference(const job& j, const lit_colors& actual, float tolerance);
+color_difference compare_to_reference(const job& j, const lit_colors& expected, const lit_colors& actual,
+                                      float tolerance);
+
 // Vertices [first, first + count) of `c` as colors of their own (one object
 // of a scene's colors).
 lit_colors colors_part(const lit_colors& c, std::size_t first, std::size_t count);

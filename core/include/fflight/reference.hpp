@@ -49,6 +49,12 @@ void reference_light(const job& j, lit_colors& out, std::vector<std::uint8_t>* i
 void reference_light_range(const job& j, lit_colors& out, std::size_t first, std::size_t count,
                            std::vector<std::uint8_t>* ill_conditioned = nullptr);
 
+// Whether reference_light would mark vertex `v` of `j` ill-conditioned (the
+// padding between a scene's objects is not: it is not lit). It relights the
+// vertex thirteen times; compare_to_reference (compare.hpp) asks it only of
+// the vertices that are off.
+bool reference_ill_conditioned(const job& j, std::size_t v);
+
 inline constexpr float discontinuity_margin = 1e-5f;
 inline constexpr float conditioning_limit = 2e-6f;
 
