@@ -14,6 +14,12 @@ option(FFLIGHT_BUILD_BENCH "Build the benchmarks (Google Benchmark)" ON)
 option(FFLIGHT_MESA_TESTS "Build the test against Mesa's OpenGL (OSMesa)" ON)
 option(FFLIGHT_FUZZ_REPLAYS "Build the tests that replay the fuzz corpora (test_fuzz_*)" ON)
 option(FFLIGHT_WERROR "Treat warnings as errors" OFF)
+# Precompiled headers for the files that parse the same big headers (the
+# daemon's Boost.Asio, the tests' Catch2): GCC only, where they were measured.
+option(FFLIGHT_PCH "Precompile the headers of the daemon's and the tests' files (GCC)" ON)
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(FFLIGHT_PCH OFF)
+endif()
 # Instrumented builds (scripts/sanitize.sh, scripts/fuzz.sh), each in its own
 # build directory: sanitizers for every target, e.g. "address,undefined" or
 # "thread"; FFLIGHT_FUZZ builds tests/fuzz's libFuzzer targets (clang only),

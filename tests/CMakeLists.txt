@@ -13,16 +13,40 @@ set(FFLIGHT_TEST_CODE_FLAGS "-O1;-g1" CACHE STRING "Compile flags of the tests' 
 add_library(fflight_test_code INTERFACE)
 target_compile_options(fflight_test_code INTERFACE "$<$<CONFIG:RelWithDebInfo,Release>:${FFLIGHT_TEST_CODE_FLAGS}>")
 
+# Catch2's single header, nlohmann-json, GLM and the standard headers, parsed
+# once for all the test files (GCC spent 4 s of each file's compile on them,
+# 60 files) instead of once per file; catch_main.cpp, which defines
+# CATCH_CONFIG_MAIN before it includes Catch2, parses its own.
+if(FFLIGHT_PCH)
+  add_library(fflight_test_pch OBJECT pch.cpp)
+  target_link_libraries(fflight_test_pch PRIVATE fflight_core Catch2::Catch2 nlohmann_json::nlohmann_json
+                                                 fflight_test_code fflight_warnings)
+  target_precompile_headers(fflight_test_pch PRIVATE
+    <catch2/catch.hpp> <nlohmann/json.hpp> <glm/glm.hpp>
+    <algorithm> <array> <atomic> <chrono> <cmath> <cstdint> <cstdio> <cstring> <functional> <iostream> <map>
+    <memory> <mutex> <optional> <random> <set> <sstream> <string> <string_view> <thread> <variant> <vector>)
+endif()
+# fflight_use_test_pch(TARGET...): the tests' precompiled headers in TARGET's files.
+function(fflight_use_test_pch)
+  if(FFLIGHT_PCH)
+    foreach(target ${ARGN})
+      target_precompile_headers(${target} REUSE_FROM fflight_test_pch)
+    endforeach()
+  endif()
+endfunction()
+
 add_library(fflight_test_main OBJECT catch_main.cpp)
 target_link_libraries(fflight_test_main PUBLIC Catch2::Catch2 PRIVATE fflight_test_code)
 
 add_library(fflight_test_support STATIC test_support.cpp)
 target_link_libraries(fflight_test_support PUBLIC fflight_core Catch2::Catch2 fflight_test_code PRIVATE fflight_warnings)
 target_include_directories(fflight_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+fflight_use_test_pch(fflight_test_support)
 
 # A real fflightd for the tests that talk to one (server_process.hpp), built once.
 add_library(fflight_test_server STATIC server_process.cpp)
 target_link_libraries(fflight_test_server PUBLIC fflight_test_support fflight_client_lib PRIVATE fflight_warnings)
+fflight_use_test_pch(fflight_test_server)
 
 # fflight_test(NAME sources... [LIBS libs...] [ENV VAR=VALUE...]): every test
 # gets FFLIGHTD and FFLIGHT_TEST_SOURCE_DIR, and ENV besides; its LABELS are
@@ -32,6 +56,7 @@ function(fflight_test name)
   cmake_parse_arguments(T "" "" "LIBS;ENV" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS} $<TARGET_OBJECTS:fflight_test_main>)
   target_link_libraries(${name} PRIVATE fflight_test_support Catch2::Catch2 fflight_warnings ${T_LIBS})
+  fflight_use_test_pch(${name})
   add_test(NAME ${name} COMMAND ${name} --use-colour no)
   set(labels)
   foreach(source ${T_UNPARSED_ARGUMENTS})

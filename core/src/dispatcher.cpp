@@ -47,7 +47,7 @@ dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion 
     e.owner = options.owner;
     e.stats.priority = options.priority;
     e.weight = std::max<std::uint64_t>(1, j->scene.lights.size());
-    const std::uint64_t work = vertices * e.weight;
+    const std::uint64_t vertex_lights = vertices * e.weight;
     e.j = std::move(j);
     e.done = std::move(done);
     {
@@ -58,7 +58,7 @@ dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion 
         const bool over_budget = pending_vertices_ + vertices > limits_.max_pending_vertices && pending_vertices_ != 0;
         const double devices = static_cast<double>(workers_.size());
         const double bound = std::chrono::duration<double>(limits_.max_queue_time).count();
-        const double after = rate_.seconds_for(static_cast<double>(queued_work_ + work), workers_.size());
+        const double after = rate_.seconds_for(static_cast<double>(queued_work_ + vertex_lights), workers_.size());
         const bool over_time = bound > 0 && queued_work_ != 0 && after > bound;
         if (queued_ >= limits_.max_queued_jobs || over_budget || over_time) {
             if (hint != nullptr) {
@@ -87,8 +87,8 @@ dispatcher::admission dispatcher::submit(std::unique_ptr<job> j, job_completion 
             return admission::busy;
         }
         pending_vertices_ += vertices;
-        pending_work_ += work;
-        queued_work_ += work;
+        pending_work_ += vertex_lights;
+        queued_work_ += vertex_lights;
         ++queued_;
         ++available_;
         const auto deadline = e.deadline;
@@ -248,10 +248,10 @@ void dispatcher::run_batch(std::size_t device, work& w) {
     }
     const auto end = clock_type::now();
     std::size_t vertices = 0;
-    std::uint64_t work = 0;
+    std::uint64_t vertex_lights = 0;
     for (entry& e : w.batch) {
         vertices += e.j->mesh.vertex_count;
-        work += e.j->mesh.vertex_count * e.weight;
+        vertex_lights += e.j->mesh.vertex_count * e.weight;
         e.stats.queue_us = elapsed_us(start - e.enqueued);
         e.stats.compute_us = elapsed_us(end - start);
         e.stats.batch_size = w.batch.size();
@@ -263,8 +263,9 @@ void dispatcher::run_batch(std::size_t device, work& w) {
         std::lock_guard lock(mutex_);
         completing_ += w.batch.size();
         pending_vertices_ -= vertices;
-        pending_work_ -= work;
-        if (!error) rate_.observe(static_cast<double>(work), std::chrono::duration<double>(end - start).count());
+        pending_work_ -= vertex_lights;
+        if (!error)
+            rate_.observe(static_cast<double>(vertex_lights), std::chrono::duration<double>(end - start).count());
         --running_;
     }
     deliver(w.batch);
