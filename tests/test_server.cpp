@@ -600,13 +600,33 @@ TEST_CASE("--max-receive-bytes: past the budget a message is answered busy and s
     REQUIRE(json_big.size() > 600000);
     REQUIRE(json_big.size() < 1000000);
 
+    // The server's bytes_in, which counts this connection's own stats requests too.
+    connection watcher = s.connect();
+    const std::string stats = encode_simple_request("\"s\"", op_kind::stats);
+    auto bytes_in = [&] {
+        watcher.send(stats, io_timeout);
+        const response st = watcher.receive(io_timeout);
+        REQUIRE(std::holds_alternative<stats_snapshot>(st.body));
+        for (const auto& [name, value] : std::get<stats_snapshot>(st.body).values) {
+            if (name == "bytes_in") return value;
+        }
+        FAIL("no bytes_in in stats");
+        return 0.0;
+    };
+
     for (const std::string* holder_message : {&binary_big, &json_big}) {
         INFO((holder_message == &binary_big ? "binary holds the budget" : "JSON holds the budget"));
         // A holds most of the budget: half its message sent, the rest withheld.
         connection a = s.connect();
         const std::size_t half = holder_message->size() / 2 + 100000;
+        const double before = bytes_in();
         a.send(std::string_view(*holder_message).substr(0, half), io_timeout);
-        std::this_thread::sleep_for(300ms);  // read and reserved by the server
+        // Until the server has read that half (and so reserved A's share):
+        // a fixed sleep was too short on a loaded machine.
+        for (int polls = 1; bytes_in() < before + static_cast<double>(half + polls * stats.size()); ++polls) {
+            REQUIRE(polls < 3000);
+            std::this_thread::sleep_for(10ms);
+        }
 
         // B's big messages do not fit: busy, with their ids; B's small job still runs.
         connection b = s.connect();
