@@ -13,7 +13,11 @@
 #      follow-up bench has no errors and sends it nothing;
 #   5. restarts the killed replica (PoCL's kernels come from the cache volume)
 #      and checks it is back in rotation;
-#   6. tears everything down (containers, network, volumes, and the engine if
+#   6. runs the stack again with TLS end to end (docker/compose.tls.yml,
+#      test certificates from scripts/make_test_certs.sh): the health checks
+#      over TLS, fflight verify and a bench through the balancer, and a
+#      plaintext client refused by the replicas behind it;
+#   7. tears everything down (containers, network, volumes, and the engine if
 #      this script started it), prints PASS or FAIL and the duration, and
 #      exits non-zero on any failure. The images stay in the engine, with
 #      fflight-build:latest (the build stage): the next run's build cache.
@@ -22,6 +26,8 @@
 # FFLIGHT_PORTS (7851-7866), the ports on 127.0.0.1 (not compose.yml's
 # defaults, so that a stack already running there is left alone);
 # FFLIGHT_TEST_NO_BUILD=1 uses the images as they are;
+# FFLIGHT_TEST_IMAGES_ONLY=1 only starts the engine (left running) and
+# builds the images;
 # FFLIGHT_DOCKER_BUILD_TREE=DIR puts the binaries of that build tree (built
 # on this Debian 12 machine) in the image instead of compiling them again
 # in it (docker/prebuilt.Dockerfile; .ci/run passes build/).
@@ -43,6 +49,7 @@ started=$SECONDS
 step_started=$SECONDS
 tmp="$(mktemp -d)"
 engine_started=0
+images_only=0
 compose=()
 step_name="setup"
 
@@ -79,8 +86,10 @@ cleanup() {
     "$shared/docker/local-engine.sh" stop || rc=1
   fi
   rm -rf "$tmp"
-  if ((rc == 0)); then
-    log "PASS: docker images, $FFLIGHT_REPLICAS replicas behind HAProxy, a replica killed under load ($((SECONDS - started)) s)"
+  if ((rc == 0 && images_only)); then
+    log "images built (FFLIGHT_TEST_IMAGES_ONLY=1; the engine is left running) in $((SECONDS - started)) s"
+  elif ((rc == 0)); then
+    log "PASS: docker images, $FFLIGHT_REPLICAS replicas behind HAProxy, a replica killed under load, TLS end to end ($((SECONDS - started)) s)"
   else
     log "FAIL at step '$step_name' ($((SECONDS - started)) s)"
   fi
@@ -197,6 +206,14 @@ else
   log "built in $((SECONDS - step_started)) s"
 fi
 log "images: $(docker image ls --format '{{.Repository}}:{{.Tag}} {{.Size}}' | grep -E '^fflight(-haproxy)?:latest' | tr '\n' ' ')"
+if [[ ${FFLIGHT_TEST_IMAGES_ONLY:-0} == 1 ]]; then
+  # The engine stays up for the run that uses these images (.ci/run starts
+  # this beside the sanitizer builds: the engine's base image and the
+  # images' package layers are mostly downloads and disk).
+  engine_started=0
+  images_only=1
+  exit 0
+fi
 
 step "start $FFLIGHT_REPLICAS replicas and HAProxy"
 "${compose[@]}" down --volumes --remove-orphans --timeout 5 >/dev/null 2>&1 || true
@@ -305,5 +322,39 @@ fflight bench --server "$lb" --duration 2 --warmup 0.2 --concurrency "$concurren
   >"$tmp/back.json" 2>"$tmp/back.err" || { cat "$tmp/back.err" "$tmp/back.json" >&2; fail "the bench after the restart failed"; }
 log "bench after the restart: $(summary_of "$tmp/back.json")"
 (($(server_field "$victim_server" 8) > sent_before)) || fail "HAProxy sent nothing to the restarted $victim_server"
+
+# ---- 6. the same stack with TLS end to end (docker/compose.tls.yml) ----------------------------
+step "TLS end to end"
+certs="$tmp/certs"
+"$root/scripts/make_test_certs.sh" "$certs" >/dev/null
+# Compose outside a swarm mounts file secrets with their host owner and mode:
+# the replicas' user (uid 10001) must own the key; the rest is public.
+if [[ $(id -u) -eq 0 ]]; then chown 10001 "$certs/server.key"; else sudo chown 10001 "$certs/server.key"; fi
+chmod 0644 "$certs/server.pem" "$certs/ca.pem"
+tls_compose=("${compose[@]}" -f "$here/compose.tls.yml")
+lb_id=""  # the balancer is recreated too
+FFLIGHT_CERTS="$certs" "${tls_compose[@]}" up -d --no-build >"$tmp/up-tls.log" 2>&1 ||
+  { cat "$tmp/up-tls.log" >&2; fail "compose up with compose.tls.yml failed"; }
+wait_healthy 120
+client=$(replicas | tail -n 1)
+lb_id=$(balancer)
+log "TLS: healthy in $((SECONDS - step_started)) s (the image's health check and HAProxy's over TLS); up: $(servers_up | tr '\n' ' ')"
+ca=(--tls-ca /run/secrets/fflight_ca)
+fflight verify --server "$lb" "${ca[@]}" --jobs 10 --vertices 2000 >"$tmp/verify-tls.txt" 2>&1 ||
+  { cat "$tmp/verify-tls.txt" >&2; fail "fflight verify over TLS through the balancer failed"; }
+log "TLS verify: $(tail -n 1 "$tmp/verify-tls.txt")"
+fflight bench --server "$lb" "${ca[@]}" --duration 2 --warmup 0.2 --concurrency "$concurrency" --vertices 1000 --json \
+  >"$tmp/tls.json" 2>"$tmp/tls.err" || { cat "$tmp/tls.err" "$tmp/tls.json" >&2; fail "the bench over TLS failed"; }
+log "TLS bench: $(summary_of "$tmp/tls.json")"
+[[ $(errors_of "$tmp/tls.json") == 0 ]] || fail "the bench over TLS had errors"
+# The session is end to end: through the balancer a plaintext client is
+# refused by the replica (HAProxy does not terminate TLS), quickly.
+plain_started=$SECONDS
+if fflight health --timeout 5 --server "$lb" >"$tmp/plain.txt" 2>&1; then
+  cat "$tmp/plain.txt" >&2
+  fail "a plaintext health request through the balancer was answered: TLS is not end to end"
+fi
+((SECONDS - plain_started <= 6)) || fail "the plaintext client took $((SECONDS - plain_started)) s to be refused"
+log "TLS: a plaintext client through the balancer is refused: $(tail -n 1 "$tmp/plain.txt")"
 
 step "tear down"
