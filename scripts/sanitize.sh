@@ -6,8 +6,8 @@
 #   build-tsan/  ThreadSanitizer: test_server, which drives a real fflightd
 #                with many connections and threads; test_tls, the same
 #                over TLS (handshakes, their timers, SIGHUP reloads beside
-#                live sessions). test_hostile_tls (the hostile battery over
-#                TLS) runs under ASan only: under TSan it cost CI 1.5 min.
+#                live sessions); test_hostile_tls, the hostile battery over
+#                TLS (43 s under TSan here since the tests' oracle got cheap).
 # Every instrumented process, the fflightd servers the tests start included,
 # writes its reports to build-*/sanitizer-logs/; the run fails on any test
 # failure and on any report there, so "passed" means zero reports.
@@ -117,7 +117,7 @@ run_asan() {
 run_tsan() {
   local dir="$root/build-tsan" logs="$root/build-tsan/sanitizer-logs"
   local start=$SECONDS
-  configure_and_build "$dir" thread "-O2 -g1" --target test_server test_tls fflightd fflight || return 1
+  configure_and_build "$dir" thread "-O2 -g1" --target test_server test_tls test_hostile_tls fflightd fflight || return 1
   rm -rf "$logs" && mkdir -p "$logs"
   export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4:suppressions=$supp/tsan.supp:log_exe_name=1:log_path=$logs/tsan"
   local status=0
@@ -131,6 +131,7 @@ run_tsan() {
   # SIGHUP swaps the context while other threads accept with it.
   local tls_start=$SECONDS
   "$dir/tests/test_tls" --use-colour no || status=$?
+  "$dir/tests/test_hostile_tls" --use-colour no || status=$?
   echo "sanitize: tsan's TLS tests took $((SECONDS - tls_start))s"
   unset TSAN_OPTIONS FFLIGHTD FFLIGHT FFLIGHT_TEST_SOURCE_DIR
   check_logs "$logs" || status=1
