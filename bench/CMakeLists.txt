@@ -7,9 +7,10 @@ target_include_directories(fflight_machine_probe PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(fflight_machine_probe PUBLIC Threads::Threads PRIVATE fflight_warnings)
 
 # fflight_bench: the reference, the kernel (resident and with copies) and
-# engine.run, for 1k..4M vertices x 1, 8, 64 lights.
+# engine.run, for 1k..4M vertices x 1, 8, 64 lights; the coherent meshes
+# (fflight_client_lib for the demo mesh).
 add_executable(fflight_bench bench_lighting.cpp)
-target_link_libraries(fflight_bench PRIVATE fflight_machine_probe fflight_core benchmark::benchmark Threads::Threads
+target_link_libraries(fflight_bench PRIVATE fflight_machine_probe fflight_core fflight_client_lib benchmark::benchmark Threads::Threads
                                             fflight_warnings)
 
 # fflight_probe: prints the limits (--json for JSON).

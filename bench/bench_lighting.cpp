@@ -8,6 +8,14 @@
 //   BM_engine_run/V/L       opencl_engine::run as the server calls it (one job,
 //                           zero-copy host buffers wrapped per call)
 //
+// and, at 8 lights, the same scene on coherent meshes (issue 19):
+//
+//   BM_kernel_coherent/V/8       the kernel alone (resident) on the scanned-like
+//                                surface of fflight::coherent_benchmark_job, 64k and 1M
+//   BM_engine_run_coherent/V/8   engine.run on it, 1M
+//   BM_kernel_demo/V/8           the kernel alone on the client's demo mesh in its
+//                                own vertex order (V: its vertex count, ~155k)
+//
 // and the codec on the JSON path (64k and 1M vertices × 8 lights), each one
 // thread, with a bytes_per_s counter (the JSON text's size):
 //
@@ -35,11 +43,13 @@
 
 #include <benchmark/benchmark.h>
 
+#include "demo_mesh.hpp"
 #include "fflight/benchmark_scene.hpp"
 #include "fflight/job_codec.hpp"
 #include "fflight/opencl_engine.hpp"
 #include "fflight/reference.hpp"
 #include "fflight/scene.hpp"
+#include "job_builder.hpp"
 #include "machine_probe.hpp"
 
 namespace {
@@ -132,20 +142,46 @@ fflight::opencl_engine* engine(benchmark::State& state) {
     return e.get();
 }
 
-// The meshes, generated once per size (benchmark_job's mesh depends on the
+// Which mesh a row lights, always under benchmark_scene(lights): the
+// benchmark job's random vertices; the coherent "scanned-like" surface
+// (fflight::coherent_benchmark_job); the client's demo mesh in its own
+// vertex order (fflight::client::demo_mesh, its vertex count fixed).
+enum class mesh_kind { random, coherent, demo };
+
+// The demo mesh as a job under benchmark_scene(lights).
+fflight::job demo_job(std::size_t lights) {
+    return fflight::client::make_job(fflight::client::demo_mesh(), fflight::benchmark_scene(lights));
+}
+
+std::size_t demo_vertices() {
+    static const std::size_t n = fflight::client::demo_mesh().vertex_count();
+    return n;
+}
+
+// The meshes, generated once per kind and size (their meshes depend on the
 // vertex count only); the scene is set per lights count.
 struct work {
     fflight::job job;
     fflight::lit_colors out;
 };
 
-work& work_for(std::size_t vertices, std::size_t lights) {
-    static std::map<std::size_t, std::unique_ptr<work>> cache;
-    auto& w = cache[vertices];
+work& work_for(std::size_t vertices, std::size_t lights, mesh_kind kind = mesh_kind::random) {
+    static std::map<std::pair<mesh_kind, std::size_t>, std::unique_ptr<work>> cache;
+    auto& w = cache[{kind, vertices}];
     if (!w) {
         w = std::make_unique<work>();
-        w->job = fflight::benchmark_job(vertices, lights);
-        w->out = fflight::lit_colors::allocate(w->job.scene, vertices);
+        switch (kind) {
+            case mesh_kind::random:
+                w->job = fflight::benchmark_job(vertices, lights);
+                break;
+            case mesh_kind::coherent:
+                w->job = fflight::coherent_benchmark_job(vertices, lights);
+                break;
+            case mesh_kind::demo:
+                w->job = demo_job(lights);
+                break;
+        }
+        w->out = fflight::lit_colors::allocate(w->job.scene, w->job.mesh.vertex_count);
         std::memset(w->out.front.data(), 0, w->out.front.size());  // first touch outside the timing
     }
     if (w->job.scene.lights.size() != lights) w->job.scene = fflight::benchmark_scene(lights);
@@ -188,9 +224,9 @@ void BM_reference(benchmark::State& state) {
 // One iteration: `launches` launches timed by benchmark_kernel (its own
 // steady clock, excluding buffer creation and the warm launch), reported as
 // the iteration's manual time; Time is therefore per `launches` launches.
-void BM_kernel(benchmark::State& state, bool copy) {
+void BM_kernel(benchmark::State& state, bool copy, mesh_kind kind = mesh_kind::random) {
     const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
-    work& w = work_for(vertices, lights);
+    work& w = work_for(vertices, lights, kind);
     fflight::opencl_engine* e = engine(state);
     if (!e) return;
     const int launches = launches_for(vertices, lights);
@@ -205,10 +241,12 @@ void BM_kernel(benchmark::State& state, bool copy) {
 
 void BM_kernel_resident(benchmark::State& state) { BM_kernel(state, false); }
 void BM_kernel_copy(benchmark::State& state) { BM_kernel(state, true); }
+void BM_kernel_coherent(benchmark::State& state) { BM_kernel(state, false, mesh_kind::coherent); }
+void BM_kernel_demo(benchmark::State& state) { BM_kernel(state, false, mesh_kind::demo); }
 
-void BM_engine_run(benchmark::State& state) {
+void engine_run(benchmark::State& state, mesh_kind kind) {
     const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
-    work& w = work_for(vertices, lights);
+    work& w = work_for(vertices, lights, kind);
     fflight::opencl_engine* e = engine(state);
     if (!e) return;
     fflight::job* jobs[] = {&w.job};
@@ -225,6 +263,9 @@ void BM_engine_run(benchmark::State& state) {
     }
     set_counters(state, vertices, lights, 1.0, since(t0), true);
 }
+
+void BM_engine_run(benchmark::State& state) { engine_run(state, mesh_kind::random); }
+void BM_engine_run_coherent(benchmark::State& state) { engine_run(state, mesh_kind::coherent); }
 
 // ---- the JSON codec ---------------------------------------------------------
 
@@ -340,6 +381,20 @@ void register_benchmarks() {
                 b->Args({static_cast<long>(v), static_cast<long>(l)});
             }
         }
+    }
+    // The coherent meshes (issue 19): the scanned-like surface at 64k and 1M
+    // vertices and the demo mesh, 8 lights, kernel alone; engine.run on the
+    // coherent 1M.
+    {
+        auto* b = benchmark::RegisterBenchmark("BM_kernel_coherent", BM_kernel_coherent);
+        b->Unit(benchmark::kMicrosecond)->UseManualTime();
+        for (long v : {long{64} << 10, long{1} << 20}) b->Args({v, 8});
+        b = benchmark::RegisterBenchmark("BM_kernel_demo", BM_kernel_demo);
+        b->Unit(benchmark::kMicrosecond)->UseManualTime();
+        b->Args({static_cast<long>(demo_vertices()), 8});
+        b = benchmark::RegisterBenchmark("BM_engine_run_coherent", BM_engine_run_coherent);
+        b->Unit(benchmark::kMicrosecond)->UseRealTime();
+        b->Args({long{1} << 20, 8});
     }
     const std::pair<const char*, fn> codec[] = {{"BM_json_decode_request", BM_json_decode_request},
                                                 {"BM_json_encode_response", BM_json_encode_response},

@@ -78,6 +78,7 @@ function(fflight_test name)
 endfunction()
 
 fflight_test(test_reference test_reference.cpp)
+fflight_test(test_benchmark_scene test_benchmark_scene.cpp)
 fflight_test(test_opencl test_opencl.cpp test_opencl_slices.cpp LIBS fflight_kernel_layout)
 fflight_test(test_validation test_validation.cpp)
 fflight_test(test_scenes test_scenes.cpp LIBS fflight_kernel_layout)

@@ -69,6 +69,43 @@ job benchmark_job(std::size_t vertices, std::size_t lights, std::uint64_t seed) 
     return j;
 }
 
+job coherent_benchmark_job(std::size_t vertices, std::size_t lights, std::uint64_t seed) {
+    job j;
+    j.scene = benchmark_scene(lights);
+    j.mesh = mesh::allocate(vertices, false);
+    if (vertices == 0) return j;
+    const std::size_t rows = std::max<std::size_t>(
+        1, static_cast<std::size_t>(std::llround(std::sqrt(static_cast<double>(vertices) / 2.0))));
+    const std::size_t columns = (vertices + rows - 1) / rows;
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> phase(0.0, 2.0 * std::numbers::pi), noise(-0.002, 0.002);
+    const double p0 = phase(rng), p1 = phase(rng), p2 = phase(rng), p3 = phase(rng);
+    // The smooth surface at latitude t (0 at +y, pi at -y) and longitude f.
+    const auto surface = [&](double t, double f) {
+        const double bumps = 0.6 * std::sin(6.0 * t + p0) * std::cos(5.0 * f + p1) +
+                             0.4 * std::sin(11.0 * t + p2) * std::sin(9.0 * f + p3);
+        const double r = 1.0 + 0.03 * bumps;
+        return glm::dvec3(2.5 * std::sin(t) * std::cos(f), 2.25 * std::cos(t), 2.4 * std::sin(t) * std::sin(f)) * r;
+    };
+    const double h = 1e-5;
+    for (std::size_t v = 0; v < vertices; ++v) {
+        const std::size_t row = v / columns, column = v % columns;
+        const double t = std::numbers::pi * (static_cast<double>(row) + 0.5) / static_cast<double>(rows);
+        const double f = 2.0 * std::numbers::pi * static_cast<double>(column) / static_cast<double>(columns);
+        const glm::dvec3 p = surface(t, f);
+        const glm::dvec3 dt = surface(t + h, f) - surface(t - h, f);
+        const glm::dvec3 df = surface(t, f + h) - surface(t, f - h);
+        glm::dvec3 n = glm::normalize(glm::cross(dt, df));
+        if (glm::dot(n, p) < 0) n = -n;
+        const glm::dvec3 q = p + n * noise(rng);
+        for (int k = 0; k < 3; ++k) {
+            j.mesh.position_data()[3 * v + k] = static_cast<float>(q[k]);
+            j.mesh.normal_data()[3 * v + k] = static_cast<float>(n[k]);
+        }
+    }
+    return j;
+}
+
 job benchmark_scene_job(std::size_t vertices, std::size_t lights, std::size_t objects, std::uint64_t seed) {
     const job whole = benchmark_job(vertices, lights, seed);
     objects = std::max<std::size_t>(objects, 1);
