@@ -16,6 +16,21 @@
 //   BM_kernel_demo/V/8           the kernel alone on the client's demo mesh in its
 //                                own vertex order (V: its vertex count, ~155k)
 //
+// and the baselines the issue's targets are ratios to (64k and 1M vertices
+// x 8 lights, benchmark scene, wall time):
+//
+//   BM_scalar/V/8          the plain scalar loop (bench/scalar_loop.hpp: one
+//                          thread, float, glm); checked once against the
+//                          reference (max difference ≤ 1e-4, or fflight_bench aborts)
+//   BM_mesa/V/8            Mesa (OSMesa, llvmpipe): glRenderMode(GL_FEEDBACK),
+//                          glDrawArrays(GL_POINTS), glRenderMode(GL_RENDER), the
+//                          GL state set once outside the timing (bench/mesa_bench.hpp);
+//                          checked once against the reference (≤ 1e-3); every
+//                          vertex must come back (none clipped)
+//   BM_mesa_immediate/V/8  the same with glBegin/glNormal3fv/glVertex3fv/glEnd
+//                          (scripts/perf_report.py takes the faster of the two)
+//                          (only when OSMesa was found at configure time)
+//
 // and the codec on the JSON path (64k and 1M vertices × 8 lights), each one
 // thread, with a bytes_per_s counter (the JSON text's size):
 //
@@ -34,10 +49,14 @@
 // each probe runs (default 0.5).
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -51,6 +70,10 @@
 #include "fflight/scene.hpp"
 #include "job_builder.hpp"
 #include "machine_probe.hpp"
+#include "scalar_loop.hpp"
+#if FFLIGHT_BENCH_MESA
+#include "mesa_bench.hpp"
+#endif
 
 namespace {
 
@@ -267,6 +290,138 @@ void engine_run(benchmark::State& state, mesh_kind kind) {
 void BM_engine_run(benchmark::State& state) { engine_run(state, mesh_kind::random); }
 void BM_engine_run_coherent(benchmark::State& state) { engine_run(state, mesh_kind::coherent); }
 
+// ---- the baselines: the plain scalar loop and Mesa ---------------------------
+
+// The largest channel difference between `colors` (4 floats per vertex) and
+// the reference's colors of `j`, over the vertices the reference does not
+// mark ill-conditioned (a cone edge or a grazing highlight, where float32
+// rounding alone can flip a term); `skipped` counts those.
+float worst_difference(const fflight::job& j, const float* colors, std::size_t& skipped) {
+    fflight::lit_colors expected = fflight::lit_colors::allocate(j.scene, j.mesh.vertex_count);
+    std::vector<std::uint8_t> ill;
+    fflight::reference_light(j, expected, &ill);
+    const float* e = expected.front.as<float>();
+    float worst = 0;
+    skipped = 0;
+    for (std::size_t v = 0; v < j.mesh.vertex_count; ++v) {
+        if (ill[v]) {
+            ++skipped;
+            continue;
+        }
+        for (int c = 0; c < 4; ++c) {
+            const float d = std::fabs(colors[4 * v + c] - e[4 * v + c]);
+            worst = std::isnan(d) ? std::numeric_limits<float>::infinity() : std::max(worst, d);
+        }
+    }
+    return worst;
+}
+
+// The scalar loop's colors must agree with the reference's (checked once,
+// not timed, on 64k vertices x 8 lights of the benchmark scene).
+constexpr float SCALAR_TOLERANCE = 1e-4f;
+constexpr std::size_t CHECK_VERTICES = std::size_t{64} << 10;
+
+void check_scalar_once() {
+    static const bool checked = [] {
+        const fflight::job j = fflight::benchmark_job(CHECK_VERTICES, 8);
+        std::vector<float> colors(4 * CHECK_VERTICES);
+        fflight::bench::scalar_light(j, colors.data());
+        std::size_t skipped = 0;
+        const float worst = worst_difference(j, colors.data(), skipped);
+        std::fprintf(stderr,
+                     "scalar loop against the reference, %zu vertices x 8 lights: max difference %.3g "
+                     "(tolerance %.0e; %zu ill-conditioned vertices left out)\n",
+                     CHECK_VERTICES, static_cast<double>(worst), static_cast<double>(SCALAR_TOLERANCE), skipped);
+        if (!(worst <= SCALAR_TOLERANCE))
+            throw std::runtime_error("the scalar loop's colors disagree with the reference");
+        return true;
+    }();
+    (void)checked;
+}
+
+void BM_scalar(benchmark::State& state) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
+    check_scalar_once();
+    work& w = work_for(vertices, lights);
+    float* out = w.out.front.as<float>();
+    for (auto _ : state) {
+        fflight::bench::scalar_light(w.job, out);
+        benchmark::DoNotOptimize(out);
+        benchmark::ClobberMemory();
+    }
+    set_counters(state, vertices, lights, 1.0, 0.0, false);
+}
+
+#if FFLIGHT_BENCH_MESA
+// Mesa's colors against the reference's, once, on 4096 vertices x 8 lights
+// of the benchmark scene: a loose tolerance (Mesa computes in float32 its own
+// way; tests/test_mesa.cpp holds the reference to 1e-5 outside its
+// known-wrong cases, none of which the benchmark scene has).
+constexpr float MESA_TOLERANCE = 1e-3f;
+constexpr std::size_t MESA_CHECK_VERTICES = 4096;
+
+fflight::bench::mesa_lighting& mesa() {
+    static fflight::bench::mesa_lighting m;
+    static const bool checked = [] {
+        std::fprintf(stderr, "Mesa: %s\n", m.renderer().c_str());
+        const fflight::job j = fflight::benchmark_job(MESA_CHECK_VERTICES, 8);
+        m.set_job(j);
+        for (bool arrays : {true, false}) {
+            std::vector<float> buffer, colors;
+            const long used = m.feedback(j, buffer, arrays);
+            fflight::bench::mesa_point_colors(buffer, used, colors);
+            if (colors.size() != 4 * MESA_CHECK_VERTICES) {
+                throw std::runtime_error("Mesa's feedback returned " + std::to_string(colors.size() / 4) +
+                                         " points for " + std::to_string(MESA_CHECK_VERTICES) + " vertices");
+            }
+            std::size_t skipped = 0;
+            const float worst = worst_difference(j, colors.data(), skipped);
+            std::fprintf(stderr,
+                         "Mesa (%s) against the reference, %zu vertices x 8 lights: max difference %.3g "
+                         "(tolerance %.0e; %zu ill-conditioned vertices left out)\n",
+                         arrays ? "glDrawArrays" : "glBegin/glEnd", MESA_CHECK_VERTICES, static_cast<double>(worst),
+                         static_cast<double>(MESA_TOLERANCE), skipped);
+            if (!(worst <= MESA_TOLERANCE)) throw std::runtime_error("Mesa's colors disagree with the reference");
+        }
+        return true;
+    }();
+    (void)checked;
+    return m;
+}
+
+// One iteration: glRenderMode(GL_FEEDBACK), all the vertices as GL_POINTS
+// (glDrawArrays, or glBegin/glEnd with `immediate`), glRenderMode(GL_RENDER);
+// the state set once before. Every vertex must come back as a point (none
+// clipped): the floats written are counted each iteration.
+void mesa_rows(benchmark::State& state, bool arrays) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
+    fflight::bench::mesa_lighting* m = nullptr;
+    try {
+        m = &mesa();
+    } catch (const std::runtime_error& e) {
+        if (std::string(e.what()).find("OSMesa") == std::string::npos) throw;  // a disagreement: abort
+        state.SkipWithError(e.what());
+        return;
+    }
+    work& w = work_for(vertices, lights);
+    m->set_job(w.job);
+    std::vector<float> buffer;
+    const long expected = static_cast<long>(vertices * fflight::bench::mesa_floats_per_point);
+    if (m->feedback(w.job, buffer, arrays) < expected) {  // warm, and sizes the buffer
+        throw std::runtime_error("Mesa's feedback holds fewer points than vertices (clipped?)");
+    }
+    long short_runs = 0;
+    for (auto _ : state) {
+        if (m->feedback(w.job, buffer, arrays) < expected) ++short_runs;
+    }
+    if (short_runs) throw std::runtime_error("Mesa's feedback held fewer points than vertices (clipped?)");
+    set_counters(state, vertices, lights, 1.0, 0.0, false);
+}
+
+void BM_mesa(benchmark::State& state) { mesa_rows(state, true); }
+void BM_mesa_immediate(benchmark::State& state) { mesa_rows(state, false); }
+#endif
+
 // ---- the JSON codec ---------------------------------------------------------
 
 // A JSON job and the JSON response to it, for the codec benchmarks.
@@ -395,6 +550,20 @@ void register_benchmarks() {
         b = benchmark::RegisterBenchmark("BM_engine_run_coherent", BM_engine_run_coherent);
         b->Unit(benchmark::kMicrosecond)->UseRealTime();
         b->Args({long{1} << 20, 8});
+    }
+    // The baselines (issue 19): the plain scalar loop and Mesa (glDrawArrays,
+    // and glBegin/glEnd), 8 lights, 64k and 1M vertices, wall time.
+    {
+        std::vector<std::pair<const char*, fn>> baselines = {{"BM_scalar", BM_scalar}};
+#if FFLIGHT_BENCH_MESA
+        baselines.push_back({"BM_mesa", BM_mesa});
+        baselines.push_back({"BM_mesa_immediate", BM_mesa_immediate});
+#endif
+        for (const auto& [name, run] : baselines) {
+            auto* b = benchmark::RegisterBenchmark(name, run);
+            b->Unit(benchmark::kMillisecond)->UseRealTime();
+            for (long v : {long{64} << 10, long{1} << 20}) b->Args({v, 8});
+        }
     }
     const std::pair<const char*, fn> codec[] = {{"BM_json_decode_request", BM_json_decode_request},
                                                 {"BM_json_encode_response", BM_json_encode_response},
