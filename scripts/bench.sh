@@ -22,9 +22,12 @@
 #                        an existing build, e.g. build-bench/)
 #   BENCH_SKIP_SETUP=1   do not run scripts/setup.sh
 #   BENCH_ONLY=LIST      only these sections, comma-separated: kernels, e2e, small,
-#                        curve, mixed, scenes, tls (curve and mixed run small too, for the
-#                        capacity); writes out/perf-only/ (report included) and
-#                        leaves docs/ alone
+#                        curve, mixed, scenes, tls, targets (curve and mixed run small too, for the
+#                        capacity; targets: issue 19's ratios, i.e. fflight_bench's 8-light rows
+#                        they need (kernel on the benchmark scene and the coherent meshes, the
+#                        scalar loop, Mesa) and the end-to-end JSON and binary runs at 1M x 8,
+#                        each unless kernels or e2e runs anyway); writes out/perf-only/
+#                        (report included) and leaves docs/ alone
 #   BENCH_OUT=DIR        where the JSON reports go (default out/perf, quick: out/perf-quick)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -88,7 +91,7 @@ for b in "$bench_bin" "$server_bin" "$client_bin"; do
 done
 
 mkdir -p "$out"
-rm -f "$out"/*.json "$out"/*.server "$out/commands.txt"
+rm -f "$out"/*.json "$out"/*.server "$out/commands.txt" "$out/cpu.txt"
 # Every command that produces a figure, as run, for the report.
 record() {
   local line="" a
@@ -106,6 +109,21 @@ if want kernels; then
   record "${cmd[@]}"
   echo "bench: ${cmd[*]}" >&2
   "${cmd[@]}"
+fi
+# Issue 19's targets without the whole kernels section: only the rows its
+# ratios need (8 lights; the kernel alone on the benchmark scene and on the
+# coherent meshes, engine.run on both, the scalar loop, Mesa).
+if want targets && ! want kernels; then
+  cmd=("$bench_bin" --benchmark_out="$out/targets.json" --benchmark_out_format=json
+       --benchmark_filter='^BM_((kernel_resident|engine_run)/1048576|(kernel_coherent|kernel_demo|engine_run_coherent|scalar|mesa|mesa_immediate)/[0-9]+)/8/')
+  [[ $quick != 1 ]] || cmd+=(--benchmark_min_time=0.05 --probe_seconds=0.2)
+  record "${cmd[@]}"
+  echo "bench: ${cmd[*]}" >&2
+  "${cmd[@]}"
+fi
+# Which CPU the figures are from (for the report).
+if want kernels || want targets; then
+  grep -m1 '^model name' /proc/cpuinfo 2>/dev/null | sed 's/^[^:]*: *//' >"$out/cpu.txt" || true
 fi
 
 # ---- 2. end to end: fflightd on 127.0.0.1, `fflight bench` ------------------
@@ -174,6 +192,15 @@ if want e2e; then
     if [[ $quick != 1 ]]; then
       for l in 1 64; do e2e "e2e_${encoding}_1048576x${l}" "$encoding" 1048576 "$l" 2; done
     fi
+  done
+fi
+# Issue 19's end-to-end ratios: JSON and binary 1M x 8 (the e2e section's own
+# runs when it runs).
+if want targets && ! want e2e; then
+  target_vertices=1048576
+  [[ $quick == 1 ]] && target_vertices=65536
+  for encoding in json binary; do
+    e2e "e2e_${encoding}_${target_vertices}x8" "$encoding" "$target_vertices" 8 "$(concurrency_for "$target_vertices")"
   done
 fi
 # The small-jobs target: 1k vertices x 8 lights, 64 connections, binary; the

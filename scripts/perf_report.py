@@ -38,6 +38,9 @@ PATHS = [
     ("BM_kernel_resident", "kernel, buffers resident"),
     ("BM_kernel_copy", "kernel, with host copies"),
     ("BM_engine_run", "engine.run (zero-copy)"),
+    ("BM_kernel_coherent", "kernel, resident, coherent mesh"),
+    ("BM_scalar", "plain scalar loop, 1 thread"),
+    ("BM_mesa", "Mesa llvmpipe (feedback, glDrawArrays)"),
     ("e2e_json", "end to end, JSON"),
     ("e2e_binary", "end to end, binary"),
 ]
@@ -51,6 +54,13 @@ TARGET_BINARY_V = 40e6         # binary end to end 1M x 8: vertices/s
 TARGET_JSON_V = 5e6            # JSON end to end 1M x 8: vertices/s
 TARGET_SMALL_JOBS = 10000.0    # 1k x 8, 64 clients, binary: jobs/s
 TARGET_SMALL_P99_MS = 5.0      # ... with p99 below
+
+# Issue 19's targets: ratios within one run.
+TARGET_VL_PER_GFLOPS = 5e6     # kernel 1M x 8: vertex-lights/s per GFLOP/s of the probe's FMA peak
+TARGET_KERNEL_OVER_MESA = 12.0  # kernel 1M x 8 / Mesa's llvmpipe 1M x 8, vertex-lights/s
+TARGET_COHERENT_OVER_SCENE = 1.5  # kernel on the coherent 1M mesh / on the benchmark scene
+TARGET_BINARY_OVER_SCALAR = 12.0  # binary end to end 1M x 8 / the plain scalar loop 1M x 8
+TARGET_JSON_OVER_SCALAR = 1.5     # JSON end to end 1M x 8 / the plain scalar loop 1M x 8
 
 
 def size_label(v):
@@ -290,6 +300,9 @@ def build(perf_dir, doc_path, png_path, mode):
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
 
+    # -- issue 19's targets: ratios in one run
+    lines.extend(ratio_targets(rows, limits, perf_dir, mode))
+
     # -- targets
     lines.append("### The issue's targets")
     lines.append("")
@@ -400,6 +413,85 @@ def build(perf_dir, doc_path, png_path, mode):
         lines.append("")
 
     write_doc(doc_path, "\n".join(lines))
+
+
+def ratio_targets(rows, limits, perf_dir, mode):
+    """Issue 19's targets, each a ratio of two figures measured in this run (at 1M x 8; 64k x 8 in a
+    quick run)."""
+    V = 65536 if mode == "quick" else 1 << 20
+    n = size_label(V)
+    cpu = ""
+    try:
+        with open(os.path.join(perf_dir, "cpu.txt"), encoding="utf-8") as f:
+            cpu = f.read().strip()
+    except OSError:
+        pass
+    lines = ["### Issue 19's targets: ratios measured in the same run", ""]
+    lines.append(f"Each target is the ratio of two figures from this run{f' on {cpu}' if cpu else ''}; "
+                 f"{n} vertices × 8 lights. Kernel rows: `fflight_bench`, buffers resident; Mesa: the faster of "
+                 "`BM_mesa` (glDrawArrays) and `BM_mesa_immediate` (glBegin/glEnd), feedback mode; end to end: "
+                 "`fflight bench`, closed loop, 2 connections.")
+    lines.append("")
+    lines.append("| target | ratio | | figures |")
+    lines.append("|---|---:|---|---|")
+
+    def vl(key):
+        r = rows.get((key, V, 8))
+        return r["vl"] if r else None
+
+    def G(x):
+        return f"{x / 1e9:.3g} G" if x >= 1e9 else f"{x / 1e6:.3g} M"
+
+    def row(label, ratio, target, figures):
+        if ratio is None:
+            lines.append(f"| {label} | not measured | — | {figures} |")
+        else:
+            shown = f"{ratio / 1e6:.3g} M" if "GFLOP" in label else f"{ratio:.3g}×"
+            lines.append(f"| {label} | {shown} | "
+                         f"{'**PASS**' if ratio >= target else '**FAIL**'} | {figures} |")
+
+    kernel = vl("BM_kernel_resident")
+    peak = limits["fma_gflops"] if limits else None
+    row(f"kernel alone, benchmark scene: ≥ {TARGET_VL_PER_GFLOPS / 1e6:g} M vertex-lights/s per GFLOP/s of peak",
+        kernel / peak if kernel and peak else None, TARGET_VL_PER_GFLOPS,
+        (f"{G(kernel) if kernel else '—'} vertex-lights/s ÷ {f'{peak:.1f}' if peak else '—'} GFLOP/s probe peak"
+         + (f" = {kernel / peak / 1e6:.3g} M per GFLOP/s" if kernel and peak else "")))
+    mesa_rows = [(vl(k), k) for k in ("BM_mesa", "BM_mesa_immediate") if vl(k)]
+    mesa, mesa_key = max(mesa_rows) if mesa_rows else (None, None)
+    row(f"kernel alone, benchmark scene: ≥ {TARGET_KERNEL_OVER_MESA:g}× Mesa's llvmpipe",
+        kernel / mesa if kernel and mesa else None, TARGET_KERNEL_OVER_MESA,
+        f"{G(kernel) if kernel else '—'} ÷ {G(mesa) if mesa else '—'} vertex-lights/s"
+        + (f" (`{mesa_key}`)" if mesa_key else ""))
+    coherent = vl("BM_kernel_coherent")
+    row(f"kernel alone, coherent mesh ÷ benchmark scene: ≥ {TARGET_COHERENT_OVER_SCENE:g}×",
+        coherent / kernel if coherent and kernel else None, TARGET_COHERENT_OVER_SCENE,
+        f"{G(coherent) if coherent else '—'} ÷ {G(kernel) if kernel else '—'} vertex-lights/s")
+    scalar = vl("BM_scalar")
+    binary, json_ = vl("e2e_binary"), vl("e2e_json")
+    row(f"end to end, binary ÷ the plain scalar loop: ≥ {TARGET_BINARY_OVER_SCALAR:g}×",
+        binary / scalar if binary and scalar else None, TARGET_BINARY_OVER_SCALAR,
+        f"{G(binary) if binary else '—'} ÷ {G(scalar) if scalar else '—'} vertex-lights/s")
+    row(f"end to end, JSON ÷ the plain scalar loop: ≥ {TARGET_JSON_OVER_SCALAR:g}×",
+        json_ / scalar if json_ and scalar else None, TARGET_JSON_OVER_SCALAR,
+        f"{G(json_) if json_ else '—'} ÷ {G(scalar) if scalar else '—'} vertex-lights/s")
+    lines.append("")
+    # The figures beside them, without a target.
+    info = []
+    demo = [(v, r) for (p, v, l), r in rows.items() if p == "BM_kernel_demo" and l == 8]
+    for v, r in demo:
+        info.append(f"the kernel on the client's demo mesh ({v:,} vertices, its own order) × 8: {G(r['vl'])} "
+                    "vertex-lights/s" + (f", {r['vl'] / kernel:.3g}× the benchmark scene's at {n}" if kernel else ""))
+    er, ec = vl("BM_engine_run"), vl("BM_engine_run_coherent")
+    if er and ec:
+        info.append(f"engine.run, coherent ÷ benchmark scene: {G(ec)} ÷ {G(er)} = {ec / er:.3g}×")
+    if kernel and scalar:
+        info.append(f"kernel alone ÷ the plain scalar loop: {kernel / scalar:.3g}×")
+    if mesa and scalar:
+        info.append(f"Mesa ÷ the plain scalar loop: {mesa / scalar:.3g}×")
+    if info:
+        lines.append("Beside them (no target): " + "; ".join(info) + ".")
+        lines.append("")
+    return lines
 
 
 def curve_points(curve):
