@@ -1,6 +1,6 @@
 // fflight::coherent_benchmark_job (benchmark_scene.hpp): the scanned-like
 // mesh the coherent-mesh benchmarks light. Its promises: the vertex count
-// asked, deterministic per seed, inside [-2.6,2.6]³, unit outward normals of
+// asked, deterministic per seed, inside [-2.1,2.1]³, unit outward normals of
 // the surface the vertices lie on, consecutive vertices close together, the
 // benchmark scene's lights.
 #include <catch2/catch.hpp>
@@ -63,7 +63,7 @@ TEST_CASE("coherent_benchmark_job: a coherent closed surface under the benchmark
             }
         }
     }
-    CHECK(worst_extent <= 2.6);
+    CHECK(worst_extent <= 2.1);
     CHECK(worst_length <= 1e-6);
     CHECK(inward == 0);
     // Almost every step is along a row (one jump per row of ~360 vertices).
@@ -74,6 +74,37 @@ TEST_CASE("coherent_benchmark_job: a coherent closed surface under the benchmark
     CHECK(mean_step < 0.05);
     CHECK(mean_step < random_step_sum / double(n - 1) / 50);
     CHECK(off_surface == 0);
+}
+
+// What the mesh is for: under the benchmark scene's 8 lights, part of it
+// lit (the header's ~11% of vertex-lights inside the cone and facing the
+// light), and whole runs of 16 consecutive vertices outside a light's cone.
+TEST_CASE("coherent_benchmark_job: the lights light part of it, and whole vectors are dark", "[bench_scene]") {
+    const std::size_t n = std::size_t{1} << 18, lanes = 16;
+    const job j = coherent_benchmark_job(n, 8);
+    std::size_t lit = 0, outside_vectors = 0, vectors = 0;
+    for (const light& l : j.scene.lights) {
+        const glm::vec3 p(l.position), s = glm::normalize(l.spot_direction);
+        const float cutoff = std::cos(glm::radians(l.spot_cutoff));
+        for (std::size_t v0 = 0; v0 < n; v0 += lanes) {
+            bool any_inside = false;
+            for (std::size_t v = v0; v < v0 + lanes; ++v) {
+                const glm::vec3 to_light = glm::normalize(p - at(j.mesh.position_data(), v));
+                const bool inside = glm::dot(-to_light, s) >= cutoff;
+                any_inside |= inside;
+                lit += inside && glm::dot(at(j.mesh.normal_data(), v), to_light) > 0;
+            }
+            ++vectors;
+            outside_vectors += !any_inside;
+        }
+    }
+    const double lit_fraction = double(lit) / double(8 * n),
+                 outside_fraction = double(outside_vectors) / double(vectors);
+    INFO("lit " << lit_fraction << ", vectors wholly outside a cone " << outside_fraction);
+    CHECK(lit_fraction > 0.08);
+    CHECK(lit_fraction < 0.15);
+    CHECK(outside_fraction > 0.05);
+    CHECK(outside_fraction < 0.5);
 }
 
 TEST_CASE("coherent_benchmark_job: deterministic per seed, any vertex count", "[bench_scene]") {

@@ -85,7 +85,7 @@ job coherent_benchmark_job(std::size_t vertices, std::size_t lights, std::uint64
         const double bumps = 0.6 * std::sin(6.0 * t + p0) * std::cos(5.0 * f + p1) +
                              0.4 * std::sin(11.0 * t + p2) * std::sin(9.0 * f + p3);
         const double r = 1.0 + 0.03 * bumps;
-        return glm::dvec3(2.5 * std::sin(t) * std::cos(f), 2.25 * std::cos(t), 2.4 * std::sin(t) * std::sin(f)) * r;
+        return glm::dvec3(2.0 * std::sin(t) * std::cos(f), 1.8 * std::cos(t), 1.92 * std::sin(t) * std::sin(f)) * r;
     };
     const double h = 1e-5;
     for (std::size_t v = 0; v < vertices; ++v) {

@@ -26,8 +26,8 @@ job benchmark_job(std::size_t vertices, std::size_t lights, std::uint64_t seed =
 // modelview and its material), each other turned about y by its own angle
 // and moved a little, with its own diffuse color and shininess.
 // The benchmark scene's lights and material (benchmark_scene(lights)) on a
-// coherent surface of `vertices` vertices: an ellipsoid of semi-axes 2.5,
-// 2.25, 2.4 (x, y, z) centered at the origin, its radius modulated by ±3%
+// coherent surface of `vertices` vertices: an ellipsoid of semi-axes 2.0,
+// 1.8, 1.92 (x, y, z) centered at the origin, its radius modulated by ±3%
 // smooth bumps (two products of sines in latitude and longitude, phases from
 // `seed`), sampled on a latitude/longitude grid of R rows × C columns
 // (R = round(sqrt(vertices / 2)), C = ceil(vertices / R); the last row may be
@@ -35,10 +35,14 @@ job benchmark_job(std::size_t vertices, std::size_t lights, std::uint64_t seed =
 // displaced along its normal by deterministic noise of at most ±0.002 (a
 // scanner's noise; seeded by `seed`). Normals are those of the smooth surface
 // (central differences of the parametrization, in double), unit length,
-// outward. Every vertex lies inside [-2.6,2.6]³ (so inside the benchmark
-// scene's [-3,3]³); the lights at the cube corners (±1.5)³ sit just outside
-// the surface, aimed at the origin, so each lights the cap of the surface
-// near it and most vertices face away from most lights.
+// outward. Every vertex lies inside [-2.1,2.1]³ (so inside the benchmark
+// scene's [-3,3]³). With 8 lights (the cube corners (±1.5)³, 2.6 from the
+// origin, aimed at it) about 11% of the vertex-lights are lit (inside the
+// cone and facing the light; the random benchmark mesh: 25%), and about 11%
+// of the light × 16-consecutive-vertex pairs lie wholly outside the cone:
+// a mesh on which skipping whole vectors (outside a cone, or facing away)
+// can pay, as on a real one. (At semi-axes 2.5, 2.25, 2.4 the lights would
+// sit just outside the surface and light only 0.5% of it.)
 job coherent_benchmark_job(std::size_t vertices, std::size_t lights, std::uint64_t seed = 1);
 job benchmark_scene_job(std::size_t vertices, std::size_t lights, std::size_t objects, std::uint64_t seed = 1);
 
