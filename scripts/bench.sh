@@ -115,7 +115,7 @@ fi
 # coherent meshes, engine.run on both, the scalar loop, Mesa).
 if want targets && ! want kernels; then
   cmd=("$bench_bin" --benchmark_out="$out/targets.json" --benchmark_out_format=json
-       --benchmark_filter='^BM_((kernel_resident|engine_run)/1048576|(kernel_coherent|kernel_demo|engine_run_coherent|scalar|mesa|mesa_immediate)/[0-9]+)/8/')
+       --benchmark_filter='^BM_((kernel_resident|engine_run)/(65536|1048576)|(kernel_coherent|kernel_demo|engine_run_coherent|scalar|mesa|mesa_immediate)/[0-9]+)/8/')
   [[ $quick != 1 ]] || cmd+=(--benchmark_min_time=0.05 --probe_seconds=0.2)
   record "${cmd[@]}"
   echo "bench: ${cmd[*]}" >&2
