@@ -561,7 +561,9 @@ void register_benchmarks() {
 #endif
         for (const auto& [name, run] : baselines) {
             auto* b = benchmark::RegisterBenchmark(name, run);
-            b->Unit(benchmark::kMillisecond)->UseRealTime();
+            // At least 1.5 s a row: a 1M-vertex iteration takes 0.2-0.8 s here,
+            // and one iteration on a shared machine is a noisy figure.
+            b->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.5);
             for (long v : {long{64} << 10, long{1} << 20}) b->Args({v, 8});
         }
     }
