@@ -17,7 +17,9 @@
  * any material property per vertex, and costs the same.
  *
  * Build options (-D): FFL_WIDTH (1, 4, 8, 16), FFL_FEATURES (FFL_FEATURE_*
- * bits; a feature off is compiled out), FFL_UNORM8 (0: float32 colors, 1: 8-bit).
+ * bits; a feature off is compiled out), FFL_UNORM8 (0: float32 colors, 1: 8-bit),
+ * and where every record of a launch shares them, FFL_SPOT_EXPONENT,
+ * FFL_SHININESS_FRONT, FFL_SHININESS_BACK (integers: the powers then unroll).
  */
 
 /* ---- one light ------------------------------------------------------------ */
@@ -76,7 +78,11 @@ static inline light_reach reach(__global const float4* L, const int lflags, cons
             /* x = P_pliV ⊙ ŝ_dli; the cone test uses the unclamped cosine,
              * the power x^e takes x² = 1 − |d × ŝ|² / (|d|²|ŝ|²). */
             const float4 spot_dir = L[FFL_L_SPOT];
+#ifdef FFL_SPOT_EXPONENT
+            const float e = (float)FFL_SPOT_EXPONENT; /* every positional spotlight of the launch has it */
+#else
             const float e = L[FFL_L_PARAMS].x;
+#endif
             const real x = -dot3u(r.VP, spot_dir.xyz);
             const real c2 = x * x * L[FFL_L_SPOT_NORM].x; /* cos²: ŝ need not be exactly unit; 0 at the light */
             real power;
@@ -102,12 +108,13 @@ static inline light_reach reach(__global const float4* L, const int lflags, cons
     return r;
 }
 
-/* The ambient, diffuse and specular weights of a light that reaches the vertex. */
-static inline light_weights shade(__global const float4* L, const int lflags, light_reach r, const vertex_state* v,
-                                  const int two_side, const int local_viewer, const int guarded) {
+/* The ambient, diffuse and specular weights of a light that reaches the
+ * vertex; n_dot_VP = n · VP_pli. */
+static inline light_weights shade(__global const float4* L, const int lflags, light_reach r, real n_dot_VP,
+                                  const vertex_state* v, const int two_side, const int local_viewer,
+                                  const int guarded) {
     light_weights w;
     w.ambient = r.att_spot;
-    const real n_dot_VP = dot3(v->n, r.VP);
     w.diffuse = guarded ? times(r.att_spot, fmax(n_dot_VP, 0.0f)) : r.att_spot * fmax(n_dot_VP, 0.0f);
     w.diffuse_back = guarded ? times(r.att_spot, fmax(-n_dot_VP, 0.0f)) : r.att_spot * fmax(-n_dot_VP, 0.0f);
     w.specular = w.specular_back = (real)0.0f;
@@ -155,7 +162,16 @@ static inline void add_light(light_sums* s, light_weights w, __global const floa
     }
 }
 
-/* Lights [begin, end): the sums of their weighted colors. */
+/* Lights [begin, end): the sums of their weighted colors.
+ *
+ * Two exact shortcuts for a whole vector of vertices (real meshes are
+ * spatially coherent, so neighbours mostly agree): where att_i·spot_i is 0 in
+ * every lane (outside a spotlight's cone), every weight of the light is 0
+ * (times() makes an unbounded attenuation's 0·inf 0 too), and the light is
+ * skipped; where one-sided and n ⊙ VP_pli ≤ 0 in every lane (facing away),
+ * the diffuse and specular weights are 0 (f_i = 0) and only the ambient term
+ * is added. Adding a 0 weight leaves a sum unchanged, so the colors are the
+ * same bits with or without the shortcuts. */
 static inline void light_loop(light_sums* s, __global const float4* lights, int begin, int end, const vertex_state* v,
                               const int two_side, const int local_viewer) {
     for (int i = begin; i < end; ++i) {
@@ -163,7 +179,13 @@ static inline void light_loop(light_sums* s, __global const float4* lights, int 
         const int lflags = as_int(L[FFL_L_POSITION].w);
         const int guarded = HAS(FFL_FEATURE_UNBOUNDED) && (lflags & FFL_LIGHT_UNBOUNDED);
         const light_reach r = reach(L, lflags, v, guarded);
-        add_light(s, shade(L, lflags, r, v, two_side, local_viewer, guarded), L, two_side, guarded);
+        if (!ANY(r.att_spot != 0.0f)) continue; /* no lane is reached */
+        const real n_dot_VP = dot3(v->n, r.VP);
+        if (!two_side && !ANY(n_dot_VP > 0.0f)) { /* every lane faces away: a_cli only */
+            accumulate(&s->A, r.att_spot, L[FFL_L_AMBIENT].xyz, guarded);
+            continue;
+        }
+        add_light(s, shade(L, lflags, r, n_dot_VP, v, two_side, local_viewer, guarded), L, two_side, guarded);
     }
 }
 
@@ -296,8 +318,17 @@ static inline void eye_normal(vertex_state* v, __global const float4* J, vec3r n
 static inline vertex_state vertex_of(__global const float4* J, vec3r Vo, vec3r no, const int flags, const int two_side,
                                      const int local_viewer) {
     vertex_state v;
+    /* s_rm, a constant where every record of the launch has the same */
+#ifdef FFL_SHININESS_FRONT
+    v.shininess_front = (float)FFL_SHININESS_FRONT;
+#else
     v.shininess_front = J[FFL_J_SHININESS].x;
+#endif
+#ifdef FFL_SHININESS_BACK
+    v.shininess_back = (float)FFL_SHININESS_BACK;
+#else
     v.shininess_back = J[FFL_J_SHININESS].y;
+#endif
     eye_position(&v, J, Vo, local_viewer);
     eye_normal(&v, J, no, flags);
     v.inv_n2 = 1.0f / dot3(v.n, v.n);

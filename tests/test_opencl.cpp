@@ -9,6 +9,7 @@
 #include <random>
 #include <thread>
 
+#include "fflight/benchmark_scene.hpp"
 #include "fflight/dispatcher.hpp"
 #include "fflight/kernel_records.hpp"
 #include "fflight/random_scene.hpp"
@@ -290,5 +291,142 @@ TEST_CASE("the default vector width is twice the device's preferred float width,
     REQUIRE(preferred > 0);
     for (std::size_t d = 0; d < e.device_count(); ++d) {
         CHECK(e.device(d).vector_width == default_vector_width(preferred));
+    }
+}
+
+TEST_CASE("kernel records: the exponents every record of a launch shares", "[opencl][exponents]") {
+    const auto spot = [](float e) {
+        light l = light::gl_default(1);
+        l.position = glm::vec4(1.0f, 2.0f, 3.0f, 1.0f);
+        l.spot_cutoff = 40.0f;
+        l.spot_exponent = e;
+        return l;
+    };
+    const auto scene_of = [](std::vector<light> lights, float front, float back, bool two_side) {
+        scene s;
+        s.lights = std::move(lights);
+        s.front.shininess = front;
+        s.back.shininess = back;
+        s.light_model.two_side = two_side;
+        return s;
+    };
+    kernel_records r;
+    CHECK(r.spot_exponent == kernel_records::exponent_unused);
+    CHECK(r.shininess_front == kernel_records::exponent_unused);
+    r.append(scene_of({spot(8.0f), spot(8.0f)}, 32.0f, 5.0f, false));
+    CHECK(r.spot_exponent == 8);
+    CHECK(r.shininess_front == 32);
+    CHECK(r.shininess_back == kernel_records::exponent_unused);  // one-sided: the back is not lit
+    r.append(scene_of({spot(8.0f)}, 32.0f, 7.0f, true));
+    CHECK(r.spot_exponent == 8);
+    CHECK(r.shininess_front == 32);
+    CHECK(r.shininess_back == 7);
+    r.append(scene_of({spot(9.0f)}, 32.0f, 7.0f, true));  // another spot exponent
+    CHECK(r.spot_exponent == kernel_records::exponent_mixed);
+    CHECK(r.shininess_front == 32);
+    r.append(scene_of({spot(8.0f)}, 32.0f, 7.0f, true));  // mixed stays mixed
+    CHECK(r.spot_exponent == kernel_records::exponent_mixed);
+
+    r.clear();
+    CHECK(r.spot_exponent == kernel_records::exponent_unused);
+    CHECK(r.shininess_back == kernel_records::exponent_unused);
+    light directional = spot(3.0f);
+    directional.position.w = 0.0f;  // no spot factor per vertex: its exponent is not read
+    r.append(scene_of({directional, spot(0.0f)}, 32.5f, 128.0f, true));
+    CHECK(r.spot_exponent == 0);
+    CHECK(r.shininess_front == kernel_records::exponent_mixed);  // not an integer
+    CHECK(r.shininess_back == 128);
+}
+
+TEST_CASE("variants with a launch's exponents as constants match the reference", "[opencl][exponents]") {
+    // Spot exponent, front and back shininess (two-sided where the back has
+    // one): on each side of the powers' thresholds (FFL_DIRECT_POWER_MAX 16,
+    // FFL_PLAIN_POWER_MAX 32), odd and even, 0 and 128; the first is the
+    // benchmark scene's.
+    struct exponents {
+        float spot, front, back;
+        bool two_side;
+    };
+    const exponents cases[] = {
+        {8, 32, 1, false}, {0, 128, 1, true}, {7, 16, 17, true}, {33, 0, 32, true}, {128, 33, 7, true}};
+    opencl_options options = opencl_options::from_environment();
+    options.specialize = true;
+    opencl_engine e(options);  // its own: the shared one may have reached its bound
+    random_scene_options o;
+    o.min_lights = 1;
+    std::vector<job> jobs;
+    for (const exponents& c : cases) {
+        std::mt19937_64 rng(base_seed + 8000 + jobs.size());
+        job j = random_job(rng, o);
+        for (light& l : j.scene.lights) l.spot_exponent = c.spot;
+        j.scene.front.shininess = c.front;
+        j.scene.back.shininess = c.back;
+        j.scene.light_model.two_side = c.two_side;
+        jobs.push_back(std::move(j));
+    }
+    for (job& j : jobs) run_engine(e, j);  // asks for their variants
+    e.wait_for_builds();
+    const std::size_t built = e.exponent_program_count();
+    CHECK(built > 0);
+    for (job& j : jobs) {
+        INFO("spot exponent " << j.scene.lights.front().spot_exponent << ", shininess " << j.scene.front.shininess
+                              << " / " << j.scene.back.shininess);
+        const color_difference d = compare_to_reference(j, run_engine(e, j), color_tolerance);  // now on their own
+        INFO(d.describe());
+        CHECK(d.within(color_tolerance));
+    }
+
+    // A job with exponents not seen before asks for one more variant, and
+    // the same job again for none.
+    std::mt19937_64 rng(base_seed + 8000);
+    job fresh = random_job(rng, o);
+    fresh.scene.light_model.two_side = false;
+    for (light& l : fresh.scene.lights) l.spot_exponent = 3.0f;
+    fresh.scene.front.shininess = 5.0f;
+    run_engine(e, fresh);
+    e.wait_for_builds();
+    CHECK(e.exponent_program_count() == built + 1);
+    const color_difference d = compare_to_reference(fresh, run_engine(e, fresh), color_tolerance);
+    INFO(d.describe());
+    CHECK(d.within(color_tolerance));
+    CHECK(e.exponent_program_count() == built + 1);
+}
+
+TEST_CASE("exponent variants are bounded: past the bound, launches use the features' variant", "[opencl][exponents]") {
+    opencl_options options = opencl_options::from_environment();
+    options.specialize = true;
+    options.exponent_variants = 1;
+    opencl_engine e(options);
+    random_scene_options o;
+    o.min_lights = 1;
+    for (float s : {3.0f, 4.0f, 5.0f}) {
+        std::mt19937_64 rng(base_seed + 8100);
+        job j = random_job(rng, o);
+        for (light& l : j.scene.lights) l.spot_exponent = 2.0f;
+        j.scene.front.shininess = j.scene.back.shininess = s;
+        run_engine(e, j);
+        e.wait_for_builds();
+        CHECK(e.exponent_program_count() == 1);
+        const color_difference d = compare_to_reference(j, run_engine(e, j), color_tolerance);
+        INFO("shininess " << s << ": " << d.describe());
+        CHECK(d.within(color_tolerance));
+    }
+}
+
+TEST_CASE("the whole-vector shortcuts (outside the cone, facing away) match the reference on a coherent mesh",
+          "[opencl]") {
+    // Random vertices almost never put a whole vector outside a cone or
+    // facing away; the coherent mesh does (test_benchmark_scene counts how
+    // often), one-sided, and two-sided where only the cone's applies.
+    opencl_engine& e = engine(0, variants::specialized);
+    for (const bool two_side : {false, true}) {
+        job j = coherent_benchmark_job(65536, 8);
+        j.scene.light_model.two_side = two_side;
+        j.scene.back.shininess = 12.0f;
+        run_engine(e, j);
+        e.wait_for_builds();
+        const color_difference d = compare_to_reference(j, run_engine(e, j), color_tolerance);
+        INFO((two_side ? "two-sided: " : "one-sided: ") << d.describe());
+        CHECK(d.within(color_tolerance));
     }
 }

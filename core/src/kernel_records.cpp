@@ -1,6 +1,7 @@
 #include "fflight/kernel_records.hpp"
 
 #include <bit>
+#include <cmath>
 #include <cstdint>
 
 #include "fflight/geometry.hpp"
@@ -108,15 +109,40 @@ unsigned kernel_features(const scene& s) {
     return f;
 }
 
+namespace {
+
+// One more record's exponent into what the records share.
+void share_exponent(int& common, float e) {
+    if (common == kernel_records::exponent_mixed) return;
+    const bool integer = e == std::rint(e) && e >= 0.0f && e <= 128.0f;
+    const int value = integer ? static_cast<int>(e) : kernel_records::exponent_mixed;
+    if (common == kernel_records::exponent_unused) {
+        common = value;
+    } else if (common != value) {
+        common = kernel_records::exponent_mixed;
+    }
+}
+
+}  // namespace
+
+void kernel_records::note_lights(const scene& s) {
+    for (const light& l : s.lights) {
+        const int lf = light_flags(l);  // the kernel reads e only for positional spotlights
+        if ((lf & FFL_LIGHT_SPOT) && (lf & FFL_LIGHT_POSITIONAL)) share_exponent(spot_exponent, l.spot_exponent);
+    }
+}
+
 void kernel_records::append(const scene& s) {
     const std::size_t first_light = lights.size() / FFL_LIGHT_FLOAT4S;
     for (const light& l : s.lights) append_light(lights, l);
+    note_lights(s);
     append_record(s, first_light, s.lights.size());  // its features, the lights' included
 }
 
 std::size_t kernel_records::append_lights(const scene& shared) {
     const std::size_t first_light = lights.size() / FFL_LIGHT_FLOAT4S;
     for (const light& l : shared.lights) append_light(lights, l);
+    note_lights(shared);
     features |= kernel_features(shared);  // the lights' (the objects' records carry none)
     return first_light;
 }
@@ -148,6 +174,8 @@ void kernel_records::append_record(const scene& s, std::size_t first_light, std:
     put_material(J + FFL_J_FRONT, s.front);
     put_material(J + FFL_J_BACK, s.back);
     J[FFL_J_SHININESS] = glm::vec4(s.front.shininess, s.back.shininess, 0.0f, 0.0f);
+    share_exponent(shininess_front, s.front.shininess);
+    if (s.light_model.two_side) share_exponent(shininess_back, s.back.shininess);
 
     int flags = 0;
     if (s.light_model.two_side) flags |= FFL_JOB_TWO_SIDE;
@@ -172,6 +200,7 @@ void kernel_records::clear() {
     jobs.clear();
     lights.clear();
     features = 0;
+    spot_exponent = shininess_front = shininess_back = exponent_unused;
 }
 
 }  // namespace fflight

@@ -70,10 +70,29 @@ cl_kernel opencl_device::kernel_for(program_key key, program_cache& programs) {
     return kernels_.emplace(key, std::move(k)).first->second.get();
 }
 
+namespace {
+
+// The variant made for `records`: their features, and the exponents they all
+// share as constants.
+program_key exact_key(const kernel_records& records, bool unorm8) {
+    program_key k{records.features, unorm8};
+    const auto constant = [](int e) { return e >= 0 ? e : -1; };
+    k.spot_exponent = constant(records.spot_exponent);
+    k.shininess_front = constant(records.shininess_front);
+    k.shininess_back = constant(records.shininess_back);
+    return k;
+}
+
+}  // namespace
+
+// The variant with the batch's exponents, else the one with its features
+// (each built in the background when first asked for), else the generic one.
 cl_kernel opencl_device::kernel_for_batch(bool unorm8, program_cache& programs) {
-    const program_key exact{records_.features, unorm8};
-    const bool use_exact = settings_.specialize && programs.ready(exact);
-    return kernel_for(use_exact ? exact : program_key{FFL_FEATURE_ALL, unorm8}, programs);
+    const program_key generic{FFL_FEATURE_ALL, unorm8};
+    if (!settings_.specialize) return kernel_for(generic, programs);
+    const program_key exact = exact_key(records_, unorm8), features{records_.features, unorm8};
+    if (exact.has_exponents() && programs.ready(exact)) return kernel_for(exact, programs);
+    return kernel_for(programs.ready(features) ? features : generic, programs);
 }
 
 // Items of scene jobs become one piece per object they overlap (each piece
@@ -336,7 +355,7 @@ double opencl_device::benchmark(job& j, lit_colors& out, int launches, bool copy
     const std::size_t chunks = chunks_of(j.mesh.vertex_count, settings_.width), vertices = chunks * settings_.width;
     if (chunks == 0) return 0.0;
     const bool unorm8 = j.scene.output.format == color_format::unorm8;
-    const program_key exact{records.features, unorm8};
+    const program_key exact = exact_key(records, unorm8);
     if (settings_.specialize) {
         programs.ready(exact);
         programs.wait();

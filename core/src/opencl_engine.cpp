@@ -25,7 +25,7 @@ opencl_engine::opencl_engine(const opencl_options& options)
     : selection_(options),
       context_(make_context(selection_)),
       programs_(std::make_unique<program_cache>(context_.get(), selection_.ids(), selection_.width(),
-                                                !options.defer_builds)) {
+                                                !options.defer_builds, options.exponent_variants)) {
     const launch_settings settings{selection_.width(), selection_.work_group(), options.specialize};
     for (opencl_devices::device& d : selection_.devices()) {
         devices_.push_back(std::make_unique<opencl_device>(context_.get(), std::move(d), settings));

@@ -9,8 +9,25 @@
 
 namespace fflight {
 
-program_cache::program_cache(cl_context context, std::vector<cl_device_id> devices, unsigned width, bool builds_open)
-    : context_(context), devices_(std::move(devices)), width_(width), builds_open_(builds_open) {}
+namespace {
+
+std::string exponent_options(const program_key& key) {
+    std::string o;
+    if (key.spot_exponent >= 0) o += " -DFFL_SPOT_EXPONENT=" + std::to_string(key.spot_exponent);
+    if (key.shininess_front >= 0) o += " -DFFL_SHININESS_FRONT=" + std::to_string(key.shininess_front);
+    if (key.shininess_back >= 0) o += " -DFFL_SHININESS_BACK=" + std::to_string(key.shininess_back);
+    return o;
+}
+
+}  // namespace
+
+program_cache::program_cache(cl_context context, std::vector<cl_device_id> devices, unsigned width, bool builds_open,
+                             std::size_t max_exponent_variants)
+    : context_(context),
+      devices_(std::move(devices)),
+      width_(width),
+      builds_open_(builds_open),
+      max_exponent_variants_(max_exponent_variants) {}
 
 program_cache::~program_cache() { wait(); }
 
@@ -36,9 +53,10 @@ cl::handle<cl_program> program_cache::build(program_key key) const {
     // no ABI is crossed. PoCL refuses -Wno-psabi, so all warnings go, but not
     // for kernels read from FFLIGHT_KERNEL_DIR (kernel development).
     const bool quiet = kernel_dir().empty();
-    const std::string options =
-        std::string(quiet ? "-w " : "") + "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
-        " -DFFL_FEATURES=" + std::to_string(key.features) + " -DFFL_UNORM8=" + std::to_string(key.unorm8 ? 1 : 0);
+    const std::string options = std::string(quiet ? "-w " : "") +
+                                "-cl-std=CL1.2 -cl-denorms-are-zero -DFFL_WIDTH=" + std::to_string(width_) +
+                                " -DFFL_FEATURES=" + std::to_string(key.features) +
+                                " -DFFL_UNORM8=" + std::to_string(key.unorm8 ? 1 : 0) + exponent_options(key);
     status = clBuildProgram(program.get(), static_cast<cl_uint>(devices_.size()), devices_.data(), options.c_str(),
                             nullptr, nullptr);
     if (status != CL_SUCCESS) {
@@ -61,6 +79,7 @@ cl_program program_cache::get(program_key key) {
         if (it == programs_.end()) {
             entry = promise.get_future().share();
             programs_.emplace(key, entry);
+            if (key.has_exponents()) ++exponent_variants_;
             build_here = true;
         } else {
             entry = it->second;
@@ -81,6 +100,8 @@ bool program_cache::ready(program_key key) {
     auto it = programs_.find(key);
     if (it == programs_.end()) {
         if (!builds_open_) return false;  // deferred: asked again once they are open
+        if (key.has_exponents() && exponent_variants_ >= max_exponent_variants_) return false;
+        if (key.has_exponents()) ++exponent_variants_;
         auto promise = std::make_shared<std::promise<program_ptr>>();
         programs_.emplace(key, promise->get_future().share());
         // Built off the dispatch path; the generic variant serves meanwhile.
@@ -105,6 +126,11 @@ bool program_cache::ready(program_key key) {
 std::size_t program_cache::size() const {
     std::lock_guard lock(mutex_);
     return programs_.size();
+}
+
+std::size_t program_cache::exponent_variants() const {
+    std::lock_guard lock(mutex_);
+    return exponent_variants_;
 }
 
 void program_cache::wait() const {

@@ -36,6 +36,7 @@ class opencl_engine final : public compute_backend {
     unsigned work_group() const { return selection_.work_group(); }
     // Kernel variants built or being built (for info and tests).
     std::size_t program_count() const { return programs_->size(); }
+    std::size_t exponent_program_count() const { return programs_->exponent_variants(); }
     // Waits for the variants being built in the background.
     void wait_for_builds() const { programs_->wait(); }
 

@@ -18,6 +18,9 @@ struct opencl_options {
     unsigned vector_width = 0;  // vertices per work-item (1, 4, 8, 16); 0: twice the device's preferred width, up to 16
     unsigned work_group = 0;    // work-items per work-group; 0: default
     bool specialize = true;     // compile variants for the features batches use (else generic only)
+    // Of those, at most this many with a launch's shared exponents as
+    // constants (program_cache::ready); 0: none.
+    unsigned exponent_variants = 16;
     // Background builds (the 8-bit generic variant, specialized ones) wait
     // for ready(): a server's start then compiles only what its first job
     // needs, without them competing for the cores.
