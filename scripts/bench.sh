@@ -116,7 +116,13 @@ fi
 if want targets && ! want kernels; then
   cmd=("$bench_bin" --benchmark_out="$out/targets.json" --benchmark_out_format=json
        --benchmark_filter='^BM_((kernel_resident|engine_run)/(65536|1048576)|(kernel_coherent|kernel_demo|engine_run_coherent|scalar|mesa|mesa_immediate)/[0-9]+)/8/')
-  [[ $quick != 1 ]] || cmd+=(--benchmark_min_time=0.05 --probe_seconds=0.2)
+  # Ratios of rows run minutes apart on a shared machine swing by 20-40%:
+  # three repetitions of each, interleaved at random, and their medians.
+  if [[ $quick == 1 ]]; then
+    cmd+=(--benchmark_min_time=0.05 --probe_seconds=0.2)
+  else
+    cmd+=(--benchmark_repetitions=3 --benchmark_enable_random_interleaving=true)
+  fi
   record "${cmd[@]}"
   echo "bench: ${cmd[*]}" >&2
   "${cmd[@]}"
