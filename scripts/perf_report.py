@@ -364,7 +364,7 @@ def build(perf_dir, doc_path, png_path, mode):
     lines.append("")
 
     # -- the load-latency curve
-    lines.extend(curve_section(curve, doc_path, png_path))
+    lines.extend(curve_section(curve, doc_path, png_path, perf_dir))
 
     # -- mixed load and overload
     lines.extend(perf_sections.section(mixed))
@@ -531,7 +531,7 @@ def curve_targets(curve):
     return rows
 
 
-def curve_section(curve, doc_path, png_path):
+def curve_section(curve, doc_path, png_path, perf_dir):
     points = curve_points(curve)
     if not points:
         return []
@@ -558,7 +558,7 @@ def curve_section(curve, doc_path, png_path):
                      f"{errs} |")
     lines.append("")
     curve_png = os.path.join(os.path.dirname(os.path.abspath(png_path)), "latency-load.png")
-    if plot_curve(points, os.path.dirname(os.path.abspath(png_path)), curve_png):
+    if plot_curve(points, perf_dir, curve_png):  # its script and data in PERF_DIR, as the PNG's
         rel = os.path.relpath(curve_png, os.path.dirname(os.path.abspath(doc_path)))
         lines.append(f"![Latency against offered load]({rel})")
         lines.append("")
