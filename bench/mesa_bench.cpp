@@ -1,5 +1,7 @@
 #include "mesa_bench.hpp"
 
+#include "gl_fixed_function.hpp"
+
 #include <GL/gl.h>
 #include <GL/osmesa.h>
 
@@ -33,14 +35,6 @@ context& the_context() {
     return c;
 }
 
-void set_material(GLenum f, const material& m) {
-    glMaterialfv(f, GL_EMISSION, &m.emission[0]);
-    glMaterialfv(f, GL_AMBIENT, &m.ambient[0]);
-    glMaterialfv(f, GL_DIFFUSE, &m.diffuse[0]);
-    glMaterialfv(f, GL_SPECULAR, &m.specular[0]);
-    glMaterialf(f, GL_SHININESS, m.shininess);
-}
-
 }  // namespace
 
 mesa_lighting::mesa_lighting() { the_context(); }
@@ -62,25 +56,8 @@ void mesa_lighting::set_job(const job& j) {
     if (s.lights.size() > static_cast<std::size_t>(max_lights)) {
         throw std::invalid_argument("mesa_lighting: more lights than GL_MAX_LIGHTS");
     }
-    glMatrixMode(GL_MODELVIEW);
-    glLoadIdentity();  // the scene's lights are in eye coordinates already
-    for (GLint i = 0; i < max_lights; ++i) glDisable(static_cast<GLenum>(GL_LIGHT0 + i));
-    for (std::size_t i = 0; i < s.lights.size(); ++i) {
-        const light& l = s.lights[i];
-        const auto id = static_cast<GLenum>(GL_LIGHT0 + i);
-        glLightfv(id, GL_AMBIENT, &l.ambient[0]);
-        glLightfv(id, GL_DIFFUSE, &l.diffuse[0]);
-        glLightfv(id, GL_SPECULAR, &l.specular[0]);
-        glLightfv(id, GL_POSITION, &l.position[0]);
-        glLightfv(id, GL_SPOT_DIRECTION, &l.spot_direction[0]);
-        glLightf(id, GL_SPOT_EXPONENT, l.spot_exponent);
-        glLightf(id, GL_SPOT_CUTOFF, l.spot_cutoff);
-        glLightf(id, GL_CONSTANT_ATTENUATION, l.attenuation[0]);
-        glLightf(id, GL_LINEAR_ATTENUATION, l.attenuation[1]);
-        glLightf(id, GL_QUADRATIC_ATTENUATION, l.attenuation[2]);
-        glEnable(id);
-    }
-    set_material(GL_FRONT_AND_BACK, s.front);
+    gl::set_lights(s, max_lights);
+    gl::set_material(GL_FRONT_AND_BACK, s.front);
     glLightModelfv(GL_LIGHT_MODEL_AMBIENT, &s.light_model.ambient[0]);
     glLightModeli(GL_LIGHT_MODEL_LOCAL_VIEWER, s.light_model.local_viewer ? GL_TRUE : GL_FALSE);
     glLightModeli(GL_LIGHT_MODEL_TWO_SIDE, GL_FALSE);

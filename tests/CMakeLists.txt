@@ -97,6 +97,7 @@ if(FFLIGHT_MESA_TESTS)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
   fflight_test(test_mesa test_mesa.cpp LIBS PkgConfig::OSMESA)
+  target_include_directories(test_mesa PRIVATE ${PROJECT_SOURCE_DIR}/bench)  # gl_fixed_function.hpp, shared with BM_mesa
 endif()
 fflight_test(test_server test_server.cpp test_server_schedule.cpp test_session_sections.cpp LIBS fflight_test_server)
 add_dependencies(test_server fflightd)

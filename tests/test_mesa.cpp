@@ -26,6 +26,7 @@
 #include "fflight/compare.hpp"
 #include "fflight/random_scene.hpp"
 #include "fflight/reference.hpp"
+#include "gl_fixed_function.hpp"
 #include "test_support.hpp"
 
 using namespace fflight;
@@ -84,14 +85,6 @@ GLenum gl_mode(color_material_mode m) {
             return GL_AMBIENT_AND_DIFFUSE;
     }
     return GL_AMBIENT_AND_DIFFUSE;
-}
-
-void set_material(GLenum f, const material& m) {
-    glMaterialfv(f, GL_EMISSION, &m.emission[0]);
-    glMaterialfv(f, GL_AMBIENT, &m.ambient[0]);
-    glMaterialfv(f, GL_DIFFUSE, &m.diffuse[0]);
-    glMaterialfv(f, GL_SPECULAR, &m.specular[0]);
-    glMaterialf(f, GL_SHININESS, m.shininess);
 }
 
 // The eye-space position of vertex v (M · V, divided by its w).
@@ -156,27 +149,10 @@ void set_state(const scene& s, const mesa_input& in) {
     const mesa_context& m = mesa();
     REQUIRE(s.lights.size() <= static_cast<std::size_t>(m.max_lights));
 
-    glMatrixMode(GL_MODELVIEW);
-    glLoadIdentity();  // the scene's lights are already in eye coordinates
     glDisable(GL_COLOR_MATERIAL);
-    for (GLint i = 0; i < m.max_lights; ++i) glDisable(static_cast<GLenum>(GL_LIGHT0 + i));
-    for (std::size_t i = 0; i < s.lights.size(); ++i) {
-        const light& l = s.lights[i];
-        const GLenum id = static_cast<GLenum>(GL_LIGHT0 + i);
-        glLightfv(id, GL_AMBIENT, &l.ambient[0]);
-        glLightfv(id, GL_DIFFUSE, &l.diffuse[0]);
-        glLightfv(id, GL_SPECULAR, &l.specular[0]);
-        glLightfv(id, GL_POSITION, &l.position[0]);
-        glLightfv(id, GL_SPOT_DIRECTION, &l.spot_direction[0]);
-        glLightf(id, GL_SPOT_EXPONENT, l.spot_exponent);
-        glLightf(id, GL_SPOT_CUTOFF, l.spot_cutoff);
-        glLightf(id, GL_CONSTANT_ATTENUATION, l.attenuation[0]);
-        glLightf(id, GL_LINEAR_ATTENUATION, l.attenuation[1]);
-        glLightf(id, GL_QUADRATIC_ATTENUATION, l.attenuation[2]);
-        glEnable(id);
-    }
-    set_material(GL_FRONT, s.front);
-    set_material(GL_BACK, s.back);
+    gl::set_lights(s, m.max_lights);
+    gl::set_material(GL_FRONT, s.front);
+    gl::set_material(GL_BACK, s.back);
 
     glLightModelfv(GL_LIGHT_MODEL_AMBIENT, &s.light_model.ambient[0]);
     glLightModeli(GL_LIGHT_MODEL_LOCAL_VIEWER, s.light_model.local_viewer ? GL_TRUE : GL_FALSE);
