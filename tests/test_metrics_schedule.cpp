@@ -50,23 +50,25 @@ TEST_CASE("metrics: queue time by priority and slices per job", "[metrics][sched
             ++count;
             sum += static_cast<double>(s.queue_us) / 1e6;
         }
-        CHECK(sample(text, "fflight_priority_queue_seconds_count{" + label + "}") == count);
+        CHECK(sample(text, "fflight_priority_queue_seconds_count{" + label + "}") == static_cast<double>(count));
         CHECK(sample(text, "fflight_priority_queue_seconds_sum{" + label + "}") == Approx(sum));
-        CHECK(sample(text, "fflight_priority_queue_seconds_bucket{" + label + ",le=\"+Inf\"}") == count);
+        CHECK(sample(text, "fflight_priority_queue_seconds_bucket{" + label + ",le=\"+Inf\"}") ==
+              static_cast<double>(count));
         for (const auto& [le, bound] : std::vector<std::pair<std::string, double>>{
                  {"5e-05", 5e-5}, {"0.00025", 2.5e-4}, {"0.005", 5e-3}, {"0.01", 1e-2}}) {
             std::size_t below = 0;
             for (const job_stats& s : jobs)
                 below += static_cast<std::size_t>(s.priority) == p && static_cast<double>(s.queue_us) / 1e6 <= bound;
-            CHECK(sample(text, "fflight_priority_queue_seconds_bucket{" + label + ",le=\"" + le + "\"}") == below);
+            CHECK(sample(text, "fflight_priority_queue_seconds_bucket{" + label + ",le=\"" + le + "\"}") ==
+                  static_cast<double>(below));
         }
     }
     for (const double bound : {1.0, 4.0, 8.0, 32.0, 64.0}) {
         std::size_t below = 0;
         for (const job_stats& s : jobs) below += static_cast<double>(s.slices) <= bound;
         const std::string le = std::to_string(static_cast<int>(bound));
-        CHECK(sample(text, "fflight_job_slices_bucket{le=\"" + le + "\"}") == below);
+        CHECK(sample(text, "fflight_job_slices_bucket{le=\"" + le + "\"}") == static_cast<double>(below));
     }
-    CHECK(sample(text, "fflight_job_slices_count") == jobs.size());
+    CHECK(sample(text, "fflight_job_slices_count") == static_cast<double>(jobs.size()));
     CHECK(sample(text, "fflight_job_slices_sum") == 1 + 1 + 5 + 40);
 }
