@@ -13,6 +13,7 @@
 //   BM_kernel_coherent/V/8       the kernel alone (resident) on the scanned-like
 //                                surface of fflight::coherent_benchmark_job, 64k and 1M
 //   BM_engine_run_coherent/V/8   engine.run on it, 1M
+//   BM_engine_batch/1024/8/J     engine.run over J small jobs at once (a batch), us_per_job
 //   BM_kernel_demo/V/8           the kernel alone on the client's demo mesh in its
 //                                own vertex order (V: its vertex count, ~155k)
 //
@@ -290,6 +291,43 @@ void engine_run(benchmark::State& state, mesh_kind kind) {
 void BM_engine_run(benchmark::State& state) { engine_run(state, mesh_kind::random); }
 void BM_engine_run_coherent(benchmark::State& state) { engine_run(state, mesh_kind::coherent); }
 
+// BM_engine_batch/V/L/J: J jobs of V vertices in one run(), as the
+// dispatcher batches small jobs (staged side by side, one launch); the
+// counter us_per_job is what each job costs the device worker at that batch
+// size (the tail-latency issue: does a bigger batch cost more per job?).
+// Engine time alone, on a machine otherwise idle: no I/O threads beside it.
+void BM_engine_batch(benchmark::State& state) {
+    const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
+    const auto count = static_cast<std::size_t>(state.range(2));
+    fflight::opencl_engine* e = engine(state);
+    if (!e) return;
+    // J jobs of their own (their own memory, as a batch of clients' jobs has), one seed each.
+    std::vector<fflight::job> owned;
+    std::vector<fflight::lit_colors> colors;
+    owned.reserve(count);
+    colors.reserve(count);
+    std::vector<fflight::job*> jobs;
+    std::vector<fflight::lit_colors*> outputs;
+    for (std::size_t k = 0; k < count; ++k) {
+        owned.push_back(fflight::benchmark_job(vertices, lights, 1 + k));
+        colors.push_back(fflight::lit_colors::allocate(owned.back().scene, vertices));
+        jobs.push_back(&owned.back());
+        outputs.push_back(&colors.back());
+    }
+    e->run(0, jobs, outputs);
+    e->wait_for_builds();
+    e->run(0, jobs, outputs);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (auto _ : state) {
+        e->run(0, jobs, outputs);
+        benchmark::ClobberMemory();
+    }
+    const double seconds = since(t0);
+    set_counters(state, vertices * count, lights, 1.0, seconds, true);
+    state.counters["us_per_job"] =
+        seconds * 1e6 / (static_cast<double>(state.iterations()) * static_cast<double>(count));
+}
+
 // ---- the baselines: the plain scalar loop and Mesa ---------------------------
 
 // The largest channel difference between `colors` (4 floats per vertex) and
@@ -550,6 +588,12 @@ void register_benchmarks() {
         b = benchmark::RegisterBenchmark("BM_engine_run_coherent", BM_engine_run_coherent);
         b->Unit(benchmark::kMicrosecond)->UseRealTime();
         b->Args({long{1} << 20, 8});
+    }
+    // Batches of small jobs (the tail-latency issue): 1k vertices x 8 lights, 1 to 64 jobs a run().
+    {
+        auto* b = benchmark::RegisterBenchmark("BM_engine_batch", BM_engine_batch);
+        b->Unit(benchmark::kMicrosecond)->UseRealTime();
+        for (long j : {1, 4, 8, 16, 32, 64}) b->Args({1024, 8, j});
     }
     // The baselines (issue 19): the plain scalar loop and Mesa (glDrawArrays,
     // and glBegin/glEnd), 8 lights, 64k and 1M vertices, wall time.
