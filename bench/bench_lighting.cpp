@@ -57,6 +57,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -268,6 +269,22 @@ void BM_kernel_copy(benchmark::State& state) { BM_kernel(state, true); }
 void BM_kernel_coherent(benchmark::State& state) { BM_kernel(state, false, mesh_kind::coherent); }
 void BM_kernel_demo(benchmark::State& state) { BM_kernel(state, false, mesh_kind::demo); }
 
+// run() of `jobs` in every iteration, after a warm-up: the first run starts
+// building the jobs' specialized variant in the background (and uses the
+// generic one meanwhile); the steady state is timed. Returns its seconds.
+double timed_runs(benchmark::State& state, fflight::opencl_engine& e, std::span<fflight::job* const> jobs,
+                  std::span<fflight::lit_colors* const> outputs) {
+    e.run(0, jobs, outputs);
+    e.wait_for_builds();
+    e.run(0, jobs, outputs);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (auto _ : state) {
+        e.run(0, jobs, outputs);
+        benchmark::ClobberMemory();
+    }
+    return since(t0);
+}
+
 void engine_run(benchmark::State& state, mesh_kind kind) {
     const auto vertices = static_cast<std::size_t>(state.range(0)), lights = static_cast<std::size_t>(state.range(1));
     work& w = work_for(vertices, lights, kind);
@@ -275,17 +292,7 @@ void engine_run(benchmark::State& state, mesh_kind kind) {
     if (!e) return;
     fflight::job* jobs[] = {&w.job};
     fflight::lit_colors* outputs[] = {&w.out};
-    // Warm: the first run starts building the job's specialized variant in
-    // the background (and uses the generic one meanwhile); time the steady state.
-    e->run(0, jobs, outputs);
-    e->wait_for_builds();
-    e->run(0, jobs, outputs);
-    const auto t0 = std::chrono::steady_clock::now();
-    for (auto _ : state) {
-        e->run(0, jobs, outputs);
-        benchmark::ClobberMemory();
-    }
-    set_counters(state, vertices, lights, 1.0, since(t0), true);
+    set_counters(state, vertices, lights, 1.0, timed_runs(state, *e, jobs, outputs), true);
 }
 
 void BM_engine_run(benchmark::State& state) { engine_run(state, mesh_kind::random); }
@@ -314,15 +321,7 @@ void BM_engine_batch(benchmark::State& state) {
         jobs.push_back(&owned.back());
         outputs.push_back(&colors.back());
     }
-    e->run(0, jobs, outputs);
-    e->wait_for_builds();
-    e->run(0, jobs, outputs);
-    const auto t0 = std::chrono::steady_clock::now();
-    for (auto _ : state) {
-        e->run(0, jobs, outputs);
-        benchmark::ClobberMemory();
-    }
-    const double seconds = since(t0);
+    const double seconds = timed_runs(state, *e, jobs, outputs);
     set_counters(state, vertices * count, lights, 1.0, seconds, true);
     state.counters["us_per_job"] =
         seconds * 1e6 / (static_cast<double>(state.iterations()) * static_cast<double>(count));
