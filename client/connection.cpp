@@ -80,6 +80,7 @@ std::string server_address::to_string() const {
 connection::connection(connection&& other) noexcept
     : fd_(std::exchange(other.fd_, -1)),
       ssl_(std::exchange(other.ssl_, nullptr)),
+      ssl_lock_(std::move(other.ssl_lock_)),
       handshake_time_(other.handshake_time_),
       peer_(std::move(other.peer_)),
       buffer_(std::move(other.buffer_)),
@@ -91,6 +92,7 @@ connection& connection::operator=(connection&& other) noexcept {
         close();
         fd_ = std::exchange(other.fd_, -1);
         ssl_ = std::exchange(other.ssl_, nullptr);
+        ssl_lock_ = std::move(other.ssl_lock_);
         handshake_time_ = other.handshake_time_;
         peer_ = std::move(other.peer_);
         buffer_ = std::move(other.buffer_);
@@ -167,6 +169,7 @@ void connection::handshake(const tls_client_context& tls, const std::string& hos
     SSL* ssl = SSL_new(static_cast<SSL_CTX*>(tls.native()));
     if (!ssl) throw std::runtime_error("TLS: " + tls_error_text());
     ssl_ = ssl;
+    ssl_lock_ = std::make_unique<std::mutex>();
     SSL_set_fd(ssl, fd_);
     tls.prepare(ssl, host);
     for (;;) {
@@ -207,10 +210,14 @@ long connection::send_some(const void* data, std::size_t size, short& wait) {
         throw std::runtime_error(std::string("send: ") + std::strerror(errno));
     }
     auto* ssl = static_cast<SSL*>(ssl_);
-    ERR_clear_error();
-    const int n = SSL_write(ssl, data, static_cast<int>(std::min<std::size_t>(size, 1 << 30)));
-    if (n > 0) return n;
-    const int err = SSL_get_error(ssl, n);
+    int n = 0, err = 0;
+    {
+        const std::lock_guard hold(*ssl_lock_);
+        ERR_clear_error();
+        n = SSL_write(ssl, data, static_cast<int>(std::min<std::size_t>(size, 1 << 30)));
+        if (n > 0) return n;
+        err = SSL_get_error(ssl, n);
+    }
     if (err == SSL_ERROR_WANT_READ || err == SSL_ERROR_WANT_WRITE) {
         wait = err == SSL_ERROR_WANT_READ ? POLLIN : POLLOUT;
         return -1;
@@ -232,10 +239,14 @@ long connection::receive_some(void* data, std::size_t size, short& wait) {
         throw std::runtime_error(std::string("recv: ") + std::strerror(errno));
     }
     auto* ssl = static_cast<SSL*>(ssl_);
-    ERR_clear_error();
-    const int n = SSL_read(ssl, data, static_cast<int>(std::min<std::size_t>(size, 1 << 30)));
-    if (n > 0) return n;
-    const int err = SSL_get_error(ssl, n);
+    int n = 0, err = 0;
+    {
+        const std::lock_guard hold(*ssl_lock_);
+        ERR_clear_error();
+        n = SSL_read(ssl, data, static_cast<int>(std::min<std::size_t>(size, 1 << 30)));
+        if (n > 0) return n;
+        err = SSL_get_error(ssl, n);
+    }
     if (err == SSL_ERROR_ZERO_RETURN) return 0;
     if (err == SSL_ERROR_WANT_READ || err == SSL_ERROR_WANT_WRITE) {
         wait = err == SSL_ERROR_WANT_READ ? POLLIN : POLLOUT;

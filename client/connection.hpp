@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -36,6 +38,10 @@ struct raw_message {
     std::size_t bytes = 0;                  // on the wire
 };
 
+// One thread may send while another receives (a pipelining test does), in plaintext and over TLS:
+// the TLS record layer is one object for both directions, so its calls take a lock, held only
+// while a call runs, never while waiting for the socket. Two threads sending at once, or two
+// receiving, are not supported.
 class connection {
   public:
     using clock = std::chrono::steady_clock;
@@ -94,7 +100,8 @@ class connection {
                     std::size_t done = 0, std::size_t total = 0);
 
     int fd_ = -1;
-    void* ssl_ = nullptr;  // SSL*, over TLS
+    void* ssl_ = nullptr;                   // SSL*, over TLS
+    std::unique_ptr<std::mutex> ssl_lock_;  // over TLS: held for each SSL_read or SSL_write
     std::chrono::nanoseconds handshake_time_{0};
     std::string peer_;  // HOST:PORT, for messages
     std::vector<char> buffer_;

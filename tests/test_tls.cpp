@@ -9,10 +9,12 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 
+#include <charconv>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 #include <thread>
 
 #include <openssl/pem.h>
@@ -184,6 +186,31 @@ TEST_CASE("TLS: jobs in both encodings, with a client certificate", "[tls]") {
         run_job(c, wire_encoding::json, 10 + k);
         run_job(c, wire_encoding::binary, 20 + k);
     }
+}
+
+TEST_CASE("TLS: one thread sends while another receives on one connection", "[tls]") {
+    // One SSL object carries both directions: without the connection's lock, TSan sees
+    // SSL_write and SSL_read race on OpenSSL's buffers (and a plain build can crash).
+    connection c = connection::open(mutual_server().address(), io_timeout, client_tls("ca", "client"));
+    constexpr std::uint64_t jobs = 300;
+    std::string requests;
+    for (std::uint64_t k = 0; k < jobs; ++k)
+        requests += encode_json_request(client::request_id(k), small_job(1000 + k % 7));
+    std::thread sender([&] { c.send(requests, io_timeout); });
+    // Answers come in completion order (docs/PROTOCOL.md): each id once, each job's colors right.
+    std::set<std::string> good;
+    for (std::uint64_t k = 0; k < jobs; ++k) {
+        const response r = c.receive(io_timeout);
+        std::uint64_t id = jobs;
+        std::from_chars(r.id.data(), r.id.data() + r.id.size(), id);
+        if (r.ok && r.colors && id < jobs &&
+            compare(run_reference(small_job(1000 + id % 7)), *r.colors).worst <= color_tolerance)
+            good.insert(r.id);
+        else
+            UNSCOPED_INFO("answer " << k << ": id " << r.id << " " << to_string(r.code) << " " << r.message);
+    }
+    sender.join();
+    CHECK(good.size() == jobs);
 }
 
 TEST_CASE("TLS: AES-128-GCM comes first, the server's order winning over the client's", "[tls]") {
