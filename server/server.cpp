@@ -6,6 +6,8 @@
 // grace period, answer new ones with `unavailable`, exit 0.
 #include "server.hpp"
 
+#include <pthread.h>
+
 #include <csignal>
 #include <cstdio>
 #include <mutex>
@@ -124,7 +126,12 @@ class tcp_server {
         log_info(listening);
 
         std::vector<std::thread> extra;
-        for (std::size_t i = 1; i < threads(); ++i) extra.emplace_back([this] { ioc_.run(); });
+        for (std::size_t i = 1; i < threads(); ++i) {
+            extra.emplace_back([this] {
+                ::pthread_setname_np(::pthread_self(), "ffl-io");  // for top -H, perf and ps -L
+                ioc_.run();
+            });
+        }
         ioc_.run();
         for (auto& t : extra) t.join();
 

@@ -1,7 +1,10 @@
 // The dispatcher's public face and its workers; what a worker takes next is
 // in dispatcher_schedule.cpp.
+#include <pthread.h>
+
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "dispatcher_internal.hpp"
 
@@ -17,9 +20,15 @@ dispatcher::dispatcher(std::unique_ptr<compute_backend> backend, dispatch_limits
     // share a chunk of the kernel.
     slice_ = (std::max<std::size_t>(limits_.slice_vertices, 1) + width - 1) / width * width;
     for (std::size_t d = 0; d < backend_->device_count(); ++d) {
-        workers_.emplace_back([this, d] { work_loop(d); });
+        workers_.emplace_back([this, d] {
+            ::pthread_setname_np(::pthread_self(), ("ffl-device" + std::to_string(d)).substr(0, 15).c_str());
+            work_loop(d);
+        });
     }
-    watcher_ = std::thread([this] { watch_loop(); });
+    watcher_ = std::thread([this] {
+        ::pthread_setname_np(::pthread_self(), "ffl-deadlines");
+        watch_loop();
+    });
 }
 
 dispatcher::~dispatcher() {
