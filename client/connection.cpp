@@ -1,5 +1,7 @@
 #include "connection.hpp"
 
+#include "fflight/tls_socket_bio.hpp"
+
 #include <fcntl.h>
 #include <netdb.h>
 #include <netinet/in.h>
@@ -170,7 +172,8 @@ void connection::handshake(const tls_client_context& tls, const std::string& hos
     if (!ssl) throw std::runtime_error("TLS: " + tls_error_text());
     ssl_ = ssl;
     ssl_lock_ = std::make_unique<std::mutex>();
-    SSL_set_fd(ssl, fd_);
+    // Through fflight's socket BIO: OpenSSL's writes with write(2), and a server gone would raise SIGPIPE.
+    if (!attach_socket(ssl, fd_)) throw std::runtime_error("TLS: " + tls_error_text());
     tls.prepare(ssl, host);
     for (;;) {
         const int rc = SSL_connect(ssl);

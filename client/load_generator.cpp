@@ -11,7 +11,6 @@
 
 #include <openssl/ssl.h>
 #include <boost/asio.hpp>
-#include <boost/asio/ssl.hpp>
 
 #include "bench_progress.hpp"
 #include "reply_reader.hpp"
@@ -44,11 +43,6 @@ class load_generator::impl {
     impl(load_settings s, std::vector<request_template> t, std::function<std::size_t(std::uint64_t)> class_of)
         : s_(std::move(s)), t_(std::move(t)), class_of_(std::move(class_of)) {
         result_.classes.resize(t_.size());
-        if (s_.tls) {  // asio's context over the client's SSL_CTX (a reference of its own: asio frees it)
-            auto* native = static_cast<SSL_CTX*>(s_.tls->native());
-            SSL_CTX_up_ref(native);
-            tls_context_ = std::make_unique<asio::ssl::context>(native);
-        }
     }
 
     tally run(bool live) {
@@ -297,10 +291,10 @@ class load_generator::impl {
             co_return std::string();
         }
         // The handshake, timed apart from the jobs.
-        auto tls = std::make_unique<bench_stream::tls_stream>(std::move(*s), *tls_context_);
+        auto tls = std::make_shared<bench_stream::tls_stream>(std::move(*s), static_cast<SSL_CTX*>(s_.tls->native()));
         s_.tls->prepare(tls->native_handle(), c.address.host);
         const auto started = clock_type::now();
-        auto [hec] = co_await tls->async_handshake(asio::ssl::stream_base::client, use_tuple);
+        const auto hec = co_await tls->handshake(bench_stream::tls_stream::role::client);
         if (hec) co_return "TLS handshake with " + c.address.to_string() + ": " + hec.message();
         result_.handshakes.record(static_cast<std::uint64_t>((clock_type::now() - started).count()));
         socket = std::make_shared<bench_stream>(std::move(tls));
@@ -556,7 +550,6 @@ class load_generator::impl {
     std::vector<request_template> t_;  // by class
     std::function<std::size_t(std::uint64_t)> class_of_;
     asio::io_context io_{1};
-    std::unique_ptr<asio::ssl::context> tls_context_;  // with s_.tls
     asio::steady_timer progress_timer_{io_};
     asio::steady_timer interval_timer_{io_};
     bool intervals_on_ = false;

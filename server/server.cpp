@@ -21,7 +21,7 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
-#include <boost/asio/ssl/stream.hpp>
+#include <boost/asio/ssl/context.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/asio/use_awaitable.hpp>
@@ -207,7 +207,7 @@ class tcp_server {
         boost::system::error_code ec;
         const auto remote = socket.remote_endpoint(ec);
         const std::string peer = ec ? "?" : endpoint_text(remote);
-        auto tls = std::make_shared<connection_stream::tls_stream>(std::move(socket), *context);
+        auto tls = std::make_shared<connection_stream::tls_stream>(std::move(socket), context->native_handle());
         // handshaking, then expired when the timer closed the connection, or
         // refusing (a plaintext client: the timer ends the refusal).
         enum class phase { handshaking, expired, refusing };
@@ -257,7 +257,7 @@ class tcp_server {
         }
         boost::system::error_code handshake_ec = wait_ec ? wait_ec : ec;
         if (!handshake_ec && n == 1) {
-            std::tie(handshake_ec) = co_await tls->async_handshake(asio::ssl::stream_base::server, use_tuple);
+            handshake_ec = co_await tls->handshake(connection_stream::tls_stream::role::server);
         } else if (!handshake_ec) {
             handshake_ec = asio::error::eof;
         }
