@@ -39,8 +39,9 @@
 namespace fflight {
 
 // TLS over a TCP socket, OpenSSL reading and writing the descriptor itself
-// (attach_socket, fflight/tls_socket_bio.hpp): it reads ahead, many records a read (read_buffer_bytes), and
-// writes each record straight to the socket. When OpenSSL needs the socket
+// (attach_socket, fflight/tls_socket_bio.hpp): it reads ahead, many records
+// a read (read_buffer_bytes), and writes each record straight to the
+// socket. When OpenSSL needs the socket
 // readable or writable, the coroutine waits with the socket's async_wait.
 // As Asio's ssl::stream: at most one read and one write at a time, on one
 // strand, and the socket closed only on that strand (a call after the close
