@@ -104,7 +104,8 @@ run_asan() {
   export FFLIGHTD="$dir/server/fflightd" FFLIGHT="$dir/client/fflight" FFLIGHT_TEST_SOURCE_DIR="$root/tests"
   "$dir/tests/test_opencl" --use-colour no "${opencl_long_cases[@]}" >"$logs/../test_opencl.out" 2>&1 &
   local opencl_tests=$!
-  "$dir/tests/test_client" --use-colour no "${timing_cases[@]}" || status=$?
+  # Its output kept too (build-asan/test_client.out): a failure is named there when the log is cut.
+  "$dir/tests/test_client" --use-colour no "${timing_cases[@]}" 2>&1 | tee "$logs/../test_client.out" || status=$?
   wait "$opencl_tests" || status=$?
   cat "$logs/../test_opencl.out"
   unset FFLIGHTD FFLIGHT FFLIGHT_TEST_SOURCE_DIR
