@@ -87,7 +87,8 @@ connection::connection(connection&& other) noexcept
       peer_(std::move(other.peer_)),
       buffer_(std::move(other.buffer_)),
       begin_(std::exchange(other.begin_, 0)),
-      end_(std::exchange(other.end_, 0)) {}
+      end_(std::exchange(other.end_, 0)),
+      draining_(std::exchange(other.draining_, false)) {}
 
 connection& connection::operator=(connection&& other) noexcept {
     if (this != &other) {
@@ -100,6 +101,7 @@ connection& connection::operator=(connection&& other) noexcept {
         buffer_ = std::move(other.buffer_);
         begin_ = std::exchange(other.begin_, 0);
         end_ = std::exchange(other.end_, 0);
+        draining_ = std::exchange(other.draining_, false);
     }
     return *this;
 }
@@ -343,6 +345,25 @@ void connection::read_exact(std::byte* dst, std::size_t bytes, clock::time_point
 
 raw_message connection::receive_raw(std::chrono::milliseconds timeout, const progress& on_progress) {
     const auto deadline = clock::now() + timeout;
+    for (;;) {
+        raw_message m = receive_message(deadline, on_progress);
+        if (!is_draining_notice(m)) return m;
+        draining_ = true;  // not an answer: the one sent for is still due
+    }
+}
+
+bool connection::is_draining_notice(const raw_message& m) {
+    // The server writes it as `{"id":null,"ok":false,"error":{...,"notice":"draining"}}`; an
+    // answer of id null is an error of a request the server could not read: decode only those.
+    if (m.encoding != wire_encoding::json || !m.text.starts_with("{\"id\":null")) return false;
+    try {
+        return decode_json_response(m.text).notice == "draining";
+    } catch (const error&) {
+        return false;
+    }
+}
+
+raw_message connection::receive_message(clock::time_point deadline, const progress& on_progress) {
     raw_message m;
     if (!fill(1, deadline)) throw std::runtime_error("the server closed the connection");
     if (fill(4, deadline) && std::memcmp(buffer_.data() + begin_, binary::magic.data(), 4) == 0) {

@@ -65,7 +65,8 @@ class connection {
     void send(std::string_view bytes, std::chrono::milliseconds timeout, const progress& on_progress = {});
     void send(const binary_message& message, std::chrono::milliseconds timeout, const progress& on_progress = {});
 
-    // Reads one message; throws std::runtime_error on timeout or a closed stream.
+    // Reads one message; throws std::runtime_error on timeout or a closed stream. The server's
+    // draining notice is not a message: it is read past, and draining() says it came.
     raw_message receive_raw(std::chrono::milliseconds timeout, const progress& on_progress = {});
     // The same, decoded; an answer that is not fflight's throws std::runtime_error saying
     // "HOST:PORT does not speak fflight's protocol".
@@ -80,6 +81,11 @@ class connection {
     void close();
     int native_handle() const { return fd_; }
     bool tls() const { return ssl_ != nullptr; }
+    // Whether the server said it is draining (docs/PROTOCOL.md, "Graceful shutdown"): it computes
+    // nothing sent here since; what it had read is still answered.
+    bool draining() const { return draining_; }
+    // Whether `m` is that notice rather than an answer.
+    static bool is_draining_notice(const raw_message& m);
     // The TLS cipher suite negotiated ("TLS_AES_128_GCM_SHA256"; empty without TLS).
     std::string tls_cipher() const;
     // How long the TLS handshake took (zero without TLS).
@@ -92,6 +98,7 @@ class connection {
     // stream (receive), or -1 with `wait` set to what to poll for before trying again.
     long send_some(const void* data, std::size_t size, short& wait);
     long receive_some(void* data, std::size_t size, short& wait);
+    raw_message receive_message(clock::time_point deadline, const progress& on_progress);
     void send_all(const void* data, std::size_t size, clock::time_point deadline, const progress& on_progress = {},
                   std::size_t done = 0, std::size_t total = 0);
     // Waits for data; false at end of stream.
@@ -106,6 +113,7 @@ class connection {
     std::string peer_;  // HOST:PORT, for messages
     std::vector<char> buffer_;
     std::size_t begin_ = 0, end_ = 0;
+    bool draining_ = false;
 };
 
 // "HOST:PORT does not speak fflight's protocol (it answered "...")", the answer's start shown.

@@ -346,6 +346,7 @@ class tcp_server {
         ctx_.handler.set_state(service_state::draining);
         boost::system::error_code ec;
         acceptor_.close(ec);
+        for (const auto& s : live_sessions()) s->notice_draining();
         auto& d = ctx_.handler.jobs();
         const auto deadline = std::chrono::steady_clock::now() + cfg_.grace_period;
         asio::steady_timer timer(ioc_);

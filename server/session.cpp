@@ -72,6 +72,8 @@ void session::start() {
     asio::co_spawn(
         stream_.socket().get_executor(), [self]() -> asio::awaitable<void> { co_await self->write_loop(); },
         asio::detached);
+    // A connection whose TLS handshake ended after the drain began.
+    if (ctx_.handler.state() == service_state::draining) notice_draining();
     asio::co_spawn(
         stream_.socket().get_executor(),
         [self]() -> asio::awaitable<void> {
@@ -113,6 +115,23 @@ void session::finish(clock_type::time_point give_up) {
         const std::size_t waiting = self->stream_.socket().available(ec);
         self->drain_.finish(ec ? 0 : waiting, give_up);
         self->writer_.wake();
+    });
+}
+
+void session::notice_draining() {
+    asio::post(stream_.socket().get_executor(), [self = shared_from_this()] {
+        if (self->noticed_ || self->closed()) return;
+        self->noticed_ = true;
+        response r = response::failure(
+            "null", op_kind::light,
+            error(error_code::unavailable, "",
+                  "the server is draining: it computes no new job on this connection; every job it had "
+                  "read is answered, the others get unavailable or no answer and were not computed"));
+        r.notice = "draining";
+        // Written like an answer (the writer counts it out), but no request's: not in the metrics.
+        ++self->in_flight_;
+        self->writer_.encode(wire_encoding::json, std::make_shared<response>(std::move(r)), nullptr,
+                             [self](response_writer::outgoing&& m) { self->enqueue(std::move(m)); });
     });
 }
 

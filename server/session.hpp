@@ -54,6 +54,11 @@ class session : public std::enable_shared_from_this<session> {
     // at `give_up`, whatever is left (a client flooding a draining server
     // never lets its reader catch up).
     void finish(std::chrono::steady_clock::time_point give_up);
+    // For the start of a drain: tells the client, in a line of its own after the answers
+    // already due, that no new job will be computed on this connection (docs/PROTOCOL.md,
+    // "Graceful shutdown"): a client that knows the notice sends no more here, and sends the
+    // jobs left unanswered, or answered unavailable, elsewhere. Once per connection.
+    void notice_draining();
     // Requests read but not yet answered.
     std::size_t in_flight() const { return in_flight_.load(); }
 
@@ -128,6 +133,7 @@ class session : public std::enable_shared_from_this<session> {
     enum class input_state { reading, peer_ended, done };
     input_state input_ = input_state::reading;
     session_drain drain_;
+    bool noticed_ = false;    // the draining notice is written (on the strand)
     const std::uint64_t id_;  // the owner of its jobs in the dispatcher (cancel on close)
     // Finishing is done (see session_drain::finished).
     bool finished() const;

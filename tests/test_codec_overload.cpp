@@ -46,6 +46,25 @@ TEST_CASE("a busy answer's retry_after_ms round-trips through JSON and binary", 
     CHECK(decode_binary(none).retry_after_ms == 0);
 }
 
+TEST_CASE("a draining server's notice round-trips through JSON and binary, and only where set",
+          "[protocol][overload]") {
+    response r = response::failure("null", op_kind::light, error(error_code::unavailable, "", "draining"));
+    r.notice = "draining";
+    const std::string line = encode_json_response(r);
+    CHECK(line.starts_with("{\"id\":null,"));  // what the client's connection looks for first
+    CHECK(nlohmann::json::parse(line).at("error").at("notice") == "draining");
+    CHECK(decode_json_response(line).notice == "draining");
+    CHECK(decode_binary(r).notice == "draining");
+    response refused = response::failure("7", op_kind::light, error(error_code::unavailable, "", "shutting down"));
+    CHECK(!nlohmann::json::parse(encode_json_response(refused)).at("error").contains("notice"));
+    CHECK(decode_json_response(encode_json_response(refused)).notice.empty());
+    refused.notice = "draining";
+    const response j = decode_json_response(encode_json_response(refused));
+    CHECK(j.id == "7");
+    CHECK(j.notice == "draining");
+    CHECK(decode_binary(refused).notice == "draining");
+}
+
 TEST_CASE("a light answer's stats.slices round-trips through JSON and binary", "[protocol][overload]") {
     for (const std::size_t slices : {std::size_t{1}, std::size_t{31}}) {
         response r;

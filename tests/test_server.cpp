@@ -423,9 +423,47 @@ TEST_CASE("SIGTERM: accepted jobs are answered, new ones get unavailable, exit s
         const color_difference d = check(jobs[k], r);
         CHECK(d.within(color_tolerance));
     }
+    // Not computed, and none will be there: the refusal carries the notice (a client that knows
+    // it sends the job elsewhere).
     const response r = late.receive(io_timeout);
+    CHECK(r.id == "\"late\"");
     CHECK_FALSE(r.ok);
     CHECK(r.code == error_code::unavailable);
+    CHECK(r.notice == "draining");
+    CHECK(late.draining());
+    // The others' connections: the notice (before or after their answer), read past, then the close.
+    for (auto& c : clients) {
+        CHECK_THROWS(c.receive(io_timeout));
+        CHECK(c.draining());
+    }
+    CHECK(s.wait(60s) == 0);
+}
+
+TEST_CASE("SIGTERM: every open connection is told the server is draining", "[server]") {
+    server_process s = server_process::start();
+    connection idle = s.connect();
+    connection raw = s.connect();
+    for (connection* c : {&idle, &raw}) {  // each one's session is up
+        c->send(encode_simple_request("0", op_kind::health), io_timeout);
+        REQUIRE(c->receive(io_timeout).ok);
+        CHECK_FALSE(c->draining());
+    }
+    s.signal(SIGTERM);
+    // The notice as it is on the wire: a JSON line of id null, unavailable, "notice":"draining".
+    std::string seen;
+    CHECK(raw.wait_closed(io_timeout, &seen));
+    INFO("the connection got: " << seen);
+    const auto nl = seen.find('\n');
+    REQUIRE(nl != std::string::npos);
+    const response notice = decode_json_response(seen.substr(0, nl));
+    CHECK(notice.id == "null");
+    CHECK_FALSE(notice.ok);
+    CHECK(notice.code == error_code::unavailable);
+    CHECK(notice.notice == "draining");
+    CHECK(seen.substr(nl + 1).empty());  // nothing else: it had nothing in flight
+    // A client's connection reads past it, says so, and then sees the close.
+    CHECK_THROWS(idle.receive(io_timeout));
+    CHECK(idle.draining());
     CHECK(s.wait(60s) == 0);
 }
 

@@ -68,6 +68,7 @@ void read_error(element v, response& r) {
     if (!e["message"].get(x) && !x.get_string().get(s)) r.message = std::string(s);
     std::uint64_t u = 0;
     if (!e["retry_after_ms"].get(x) && !x.get_uint64().get(u)) r.retry_after_ms = u;
+    if (!e["notice"].get(x) && !x.get_string().get(s)) r.notice = std::string(s);
 }
 
 health_status read_health(object o, element live) {

@@ -97,6 +97,7 @@ std::string envelope(const response& r, bool with_colors) {
         nlohmann::json e = {{"code", to_string(r.code)}, {"message", r.message}};
         if (!r.field.empty()) e["field"] = r.field;
         if (r.retry_after_ms != 0) e["retry_after_ms"] = r.retry_after_ms;
+        if (!r.notice.empty()) e["notice"] = r.notice;
         out += ",\"error\":" + e.dump();
     } else if (r.op == op_kind::light) {
         if (r.colors && r.colors->format == color_format::unorm8) out += ",\"format\":\"unorm8\"";

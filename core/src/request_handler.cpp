@@ -84,10 +84,14 @@ void request_handler::handle(request&& r, reply done) {
 void request_handler::run_light(request&& r, reply done) {
     const service_state s = state();
     if (s != service_state::ready && !(s == service_state::draining && r.received_while_ready)) {
-        done(response::failure(r.id, r.op,
-                               error(error_code::unavailable, "",
-                                     s == service_state::starting ? "the server is starting: not ready yet"
-                                                                  : "the server is shutting down")));
+        response refused =
+            response::failure(r.id, r.op,
+                              error(error_code::unavailable, "",
+                                    s == service_state::starting ? "the server is starting: not ready yet"
+                                                                 : "the server is shutting down"));
+        // Not computed, and none will be on this connection: the drain's notice, with the job's id.
+        if (s == service_state::draining) refused.notice = "draining";
+        done(std::move(refused));
         return;
     }
     auto reply_ptr = std::make_shared<reply>(std::move(done));
@@ -152,8 +156,10 @@ void request_handler::run_light(request&& r, reply done) {
         busy.retry_after_ms = static_cast<std::uint64_t>(hint.retry_after.count());
         (*reply_ptr)(std::move(busy));
     } else if (admitted == fflight::dispatcher::admission::stopped) {
-        (*reply_ptr)(
-            response::failure(id, op_kind::light, error(error_code::unavailable, "", "the server is shutting down")));
+        response refused =
+            response::failure(id, op_kind::light, error(error_code::unavailable, "", "the server is shutting down"));
+        refused.notice = "draining";
+        (*reply_ptr)(std::move(refused));
     }
 }
 

@@ -74,6 +74,9 @@ struct response {
     std::string field;
     std::string message;
     std::uint64_t retry_after_ms = 0;  // busy: when the server expects to take the job (0: no hint)
+    // Not an answer but the server's notice on the connection (id null, unavailable): "draining"
+    // when its drain begins (docs/PROTOCOL.md, "Graceful shutdown"); empty for an answer.
+    std::string notice;
     // ok, by op:
     std::optional<lit_colors> colors;  // light
     std::size_t vertices = 0;          // light
