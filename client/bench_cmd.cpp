@@ -149,6 +149,11 @@ int bench_command(int argc, char** argv) {
          token_file_option()});
     cl.add_options(tls_option_specs());
     cl.set_notes(
+        "SIGINT or SIGTERM ends a run early: nothing more is sent, the answers due are awaited (up to\n"
+        "--timeout), and the report covers what was measured (\"interrupted\" in --json); a second one\n"
+        "kills. A server's draining notice (docs/PROTOCOL.md) is no error: bench sends no more on that\n"
+        "connection, reopens it once its answers are in, and sends again the jobs the server refused as\n"
+        "draining or left unanswered (not computed there); the report counts both (drained, resent).\n"
         "Exit status: 0 when jobs were measured without any error; 1 when nothing was measured, when any\n"
         "job or connection failed (connection_error counts connections refused or lost, at the start too;\n"
         "failures during the warm-up count as well), or when an open loop fell behind its rate (over 1% of\n"
@@ -250,6 +255,7 @@ int bench_command(int argc, char** argv) {
         hdr_out.open(cl.get("--hdr-out"), std::ios::binary);
         if (!hdr_out) throw std::runtime_error("cannot write " + cl.get("--hdr-out") + ": " + std::strerror(errno));
     }
+    report.settings.stop_on_signals = true;  // Ctrl-C: the report of what was measured
     load_generator load(report.settings, std::move(requests), class_of);
     // The measurement's start, for fflight report's union of spans (a warm-up by requests not counted).
     report.start_time = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count() +

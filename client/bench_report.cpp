@@ -93,6 +93,9 @@ bench_summary bench_report::summary() const {
     r.latency_uncorrected_ms = latency_of(t.uncorrected);
     r.errors = t.errors;
     r.reconnects = t.reconnects;
+    r.drained = t.drained;
+    r.resent = t.resent;
+    r.interrupted = t.interrupted;
     r.server_mean_queue_us = t.queue_us / n_ok;
     r.server_mean_compute_us = t.compute_us / n_ok;
     r.server_mean_batch = t.batch / n_ok;
@@ -154,11 +157,16 @@ void bench_report::print_text() const {
                       static_cast<unsigned long long>(settings.warmup_requests));
     else
         std::snprintf(warmup, sizeof warmup, "%.1f s warm-up", settings.warmup_s);
-    std::printf("  %.1f s measured after %s: %llu jobs, %llu errors, %llu reconnects\n", seconds, warmup,
-                static_cast<unsigned long long>(t.jobs), static_cast<unsigned long long>(errors),
-                static_cast<unsigned long long>(t.reconnects));
+    std::printf("  %.1f s measured after %s%s: %llu jobs, %llu errors, %llu reconnects\n", seconds, warmup,
+                t.interrupted ? " (interrupted)" : "", static_cast<unsigned long long>(t.jobs),
+                static_cast<unsigned long long>(errors), static_cast<unsigned long long>(t.reconnects));
     for (const auto& [code, n] : t.errors)
         std::printf("    %s: %llu\n", code.c_str(), static_cast<unsigned long long>(n));
+    if (t.drained > 0)
+        std::printf(
+            "  %llu connections told the server was draining, reopened; %llu jobs sent again "
+            "(not computed there)\n",
+            static_cast<unsigned long long>(t.drained), static_cast<unsigned long long>(t.resent));
     std::uint64_t warmup_errors = 0;
     for (const auto& [code, n] : t.warmup_errors) warmup_errors += n;
     if (warmup_errors > 0) {

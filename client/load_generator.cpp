@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <deque>
 #include <iostream>
@@ -60,6 +61,14 @@ class load_generator::impl {
         if (s_.open_loop) asio::co_spawn(io_, schedule(), asio::detached);
         if (s_.interval_s > 0 && !s_.warmup_requests) asio::co_spawn(io_, report_intervals(), asio::detached);
         asio::co_spawn(io_, report_progress(), asio::detached);
+        if (s_.stop_on_signals) {
+            signals_.add(SIGINT);
+            signals_.add(SIGTERM);
+            signals_.async_wait([this](const boost::system::error_code& ec, int) {
+                if (ec) return;
+                interrupt();
+            });
+        }
         rusage before{};
         getrusage(RUSAGE_SELF, &before);
         io_.run();
@@ -97,6 +106,9 @@ class load_generator::impl {
         server_address address;
         std::deque<std::pair<std::uint64_t, clock_type::time_point>> queue;  // open loop: id, intended time
         std::unordered_map<std::uint64_t, pending> in_flight;
+        // Jobs to send again, before any other: a draining server's (not computed there).
+        std::deque<std::pair<std::uint64_t, clock_type::time_point>> resend;
+        std::uint64_t draining = 0;    // the generation the server said it is draining on (0: none)
         bool alive = true;             // false once done or given up
         bool connected = false;        // `socket` is open
         std::uint64_t generation = 0;  // counts the connections opened
@@ -114,7 +126,7 @@ class load_generator::impl {
 
     // Whether a job due at `now` is to be sent: --requests counts the jobs after the warm-up.
     bool issuing(clock_type::time_point now) const {
-        if (stopping_) return false;
+        if (stopping_ || result_.interrupted) return false;
         if (s_.requests) return measured_issued_ < s_.requests;
         return now < stop_at_;
     }
@@ -153,6 +165,7 @@ class load_generator::impl {
     // Whether a channel has work that a new connection would carry.
     bool wants_connection(const channel& c) const {
         if (stopping_ || !c.alive) return false;
+        if (!c.resend.empty()) return true;
         if (s_.open_loop) return !c.queue.empty() || !stop_issuing_;
         return issuing(clock_type::now());
     }
@@ -204,9 +217,22 @@ class load_generator::impl {
 
     std::size_t class_of(std::uint64_t id) const { return t_.size() == 1 ? 0 : class_of_(id); }
 
+    // A signal: the measurement ends now; what was sent before is still awaited and counted.
+    void interrupt() {
+        boost::system::error_code ignored;
+        signals_.clear(ignored);  // a second one kills, as without
+        result_.interrupted = true;
+        stop_at_ = std::min(stop_at_, clock_type::now());
+        if (live_) std::fputs("\r\033[K", stderr);
+        std::cerr << "fflight bench: interrupted: sending no more; the report covers what was measured\n";
+        for (auto& c : channels_) c->wakeup.cancel();
+    }
+
     void stop() {
         if (stopping_) return;
         stopping_ = true;
+        boost::system::error_code ignored;
+        signals_.cancel(ignored);
         for (auto& c : channels_) c->wakeup.cancel();
         progress_timer_.cancel();  // not a second's idle before the run returns
         interval_timer_.cancel();
@@ -218,12 +244,24 @@ class load_generator::impl {
     void lose(channel& c, std::uint64_t generation, const std::string& why) {
         if (!c.connected || c.generation != generation) return;
         c.connected = false;
-        for (const auto& [id, p] : c.in_flight) fail(id, p.intended, why);
+        for (const auto& [id, p] : c.in_flight) {
+            if (c.draining == generation)  // the server said it would compute nothing more here
+                send_again(c, id, p.intended);
+            else
+                fail(id, p.intended, why);
+        }
         c.in_flight.clear();
         c.socket->close();
         c.socket.reset();
         c.wakeup.cancel();
         check_done();
+    }
+
+    // Job `id`, not computed by a draining server, goes out again first on the channel's next
+    // connection.
+    void send_again(channel& c, std::uint64_t id, clock_type::time_point intended) {
+        c.resend.emplace_back(id, intended);
+        if (measured(id, intended)) ++result_.resent;
     }
 
     // The channel is done: its jobs still queued (open loop) count as `why`.
@@ -233,6 +271,8 @@ class load_generator::impl {
         c.alive = false;
         for (const auto& [id, intended] : c.queue) fail(id, intended, why);
         c.queue.clear();
+        for (const auto& [id, intended] : c.resend) fail(id, intended, why);
+        c.resend.clear();
         c.wakeup.cancel();
         check_done();
         if (std::all_of(channels_.begin(), channels_.end(), [](const auto& ch) { return !ch->alive; })) stop();
@@ -354,6 +394,13 @@ class load_generator::impl {
                 recycled = true;
                 continue;
             }
+            if (how == sent::drained) {  // what is left unanswered goes out again on the next one
+                lose(*c, generation, "connection_error");
+                recycled = true;  // not a failure: no reconnect counted, no pause
+                unproductive_since = clock_type::now();
+                backoff = std::chrono::duration_cast<clock_type::duration>(first_backoff);
+                continue;
+            }
             // The connection failed. One that had answered is reopened at
             // once; one that failed before answering, after a growing pause.
             if (!wants_connection(*c)) break;
@@ -380,9 +427,10 @@ class load_generator::impl {
         retire(*c, "connection_error");
     }
 
-    // How send_jobs ended: nothing more to send, the connection failed, or
-    // --reconnect-every jobs were sent and answered on it.
-    enum class sent { all, failed, recycle };
+    // How send_jobs ended: nothing more to send, the connection failed,
+    // --reconnect-every jobs were sent and answered on it,
+    // or the server said it is draining on it and its answers are in (or it closed).
+    enum class sent { all, failed, recycle, drained };
 
     // Sends the channel's jobs on connection `generation`.
     asio::awaitable<sent> send_jobs(channel& c, bench_stream& socket, std::uint64_t generation) {
@@ -391,6 +439,11 @@ class load_generator::impl {
         std::vector<asio::const_buffer> buffers;
         const auto up = [&] { return c.connected && c.generation == generation; };
         while (up()) {
+            if (c.draining == generation) {  // nothing more here: its answers, then a new connection
+                const auto deadline = clock_type::now() + s_.timeout;
+                while (up() && !c.in_flight.empty() && clock_type::now() < deadline) co_await nap(c, deadline);
+                co_return sent::drained;
+            }
             if (s_.reconnect_every && sent_here >= s_.reconnect_every) {
                 const auto deadline = clock_type::now() + s_.timeout;
                 while (up() && !c.in_flight.empty() && clock_type::now() < deadline) co_await nap(c, deadline);
@@ -399,7 +452,10 @@ class load_generator::impl {
             }
             std::uint64_t id;
             clock_type::time_point intended;
-            if (s_.open_loop) {
+            if (!c.resend.empty()) {
+                std::tie(id, intended) = c.resend.front();
+                c.resend.pop_front();
+            } else if (s_.open_loop) {
                 if (c.queue.empty()) {
                     if (stop_issuing_ || stopping_) co_return sent::all;
                     co_await nap(c, clock_type::time_point::max());
@@ -453,6 +509,11 @@ class load_generator::impl {
             if (!up()) break;
             const auto now = clock_type::now();
             ++c->answered;
+            if (reply.readable && reply.r.notice == "draining" && c->draining != generation) {
+                c->draining = generation;  // the server computes nothing more sent here
+                ++result_.drained;
+                c->wakeup.cancel();
+            }
             if (!reply.readable) {  // not fflight's protocol: no use going on with this address
                 ++result_.errors["unreadable_response"];
                 if (!reported_unreadable_) {
@@ -463,6 +524,7 @@ class load_generator::impl {
                 retire(*c, "unreadable_response");
                 break;
             }
+            if (reply.r.id == "null" && reply.r.notice == "draining") continue;  // the notice itself
             const auto it = c->in_flight.find(request_template::id_number(reply.r.id));
             if (it == c->in_flight.end()) {
                 ++result_.errors["unmatched_response"];
@@ -471,6 +533,11 @@ class load_generator::impl {
             const std::uint64_t id = it->first;
             const pending p = it->second;
             c->in_flight.erase(it);
+            if (!reply.r.ok && reply.r.notice == "draining") {  // not computed: elsewhere
+                send_again(*c, id, p.intended);
+                c->wakeup.cancel();
+                continue;
+            }
             record(reply, id, p, now);
             c->wakeup.cancel();
         }
@@ -552,6 +619,7 @@ class load_generator::impl {
     asio::io_context io_{1};
     asio::steady_timer progress_timer_{io_};
     asio::steady_timer interval_timer_{io_};
+    asio::signal_set signals_{io_};  // stop_on_signals
     bool intervals_on_ = false;
     clock_type::time_point interval_start_;
     std::uint64_t interval_jobs_ = 0, interval_errors_ = 0;  // the tally's counts when the interval began

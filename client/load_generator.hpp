@@ -16,6 +16,13 @@
 // healthy server), and the run keeps its concurrency. The tally counts the
 // reconnections. A connection that cannot be opened at the start, or not
 // reopened within the timeout, is given up.
+//
+// A connection on which the server says it is draining (its notice) is not
+// a failure: nothing more is sent on it, and once its answers are in (or it
+// closes) it is reopened; its jobs answered unavailable, or left unanswered
+// at the close, were not computed and are sent again, their latency still
+// counted from their due time. Through a balancer, a rolling update of the
+// servers behind it then loses no job.
 #pragma once
 
 #include <array>
@@ -52,6 +59,10 @@ struct load_settings {
     bool interval_lines = true;                     // false: the time series kept without its lines (--plot's own)
     std::shared_ptr<const tls_client_context> tls;  // TLS (--tls...); nullptr: plain TCP
     std::uint64_t reconnect_every = 0;              // > 0: a new connection after this many jobs on one
+    // SIGINT or SIGTERM ends the run early: nothing new is sent, the answers in flight are awaited
+    // (up to the timeout), and the tally covers what was measured until then (a second signal
+    // kills as usual). Off for a load_generator inside another program's process.
+    bool stop_on_signals = false;
 };
 
 // One class of a mixed run (job_mix; the only one otherwise): its measured jobs, their latency
@@ -68,12 +79,15 @@ struct tally {
     histogram corrected, uncorrected;  // nanoseconds
     std::uint64_t jobs = 0, bytes_out = 0, bytes_in = 0;
     std::map<std::string, std::uint64_t> errors;
-    std::map<std::string, std::string> error_messages;   // by code: the server's first message (field: text)
-    double queue_us = 0, compute_us = 0, batch = 0;      // sums over ok jobs
-    std::uint64_t reconnects = 0;                        // connections reopened after one failed
-    std::uint64_t planned_reconnects = 0;                // connections reopened by --reconnect-every
-    histogram handshakes;                                // TLS handshake times (ns), every connection
-    std::uint64_t warmup_jobs = 0;                       // answered ok during the warm-up, not measured
+    std::map<std::string, std::string> error_messages;  // by code: the server's first message (field: text)
+    double queue_us = 0, compute_us = 0, batch = 0;     // sums over ok jobs
+    std::uint64_t reconnects = 0;                       // connections reopened after one failed
+    std::uint64_t planned_reconnects = 0;               // connections reopened by --reconnect-every
+    std::uint64_t drained = 0;                          // connections the server said it was draining on, reopened
+    std::uint64_t resent = 0;       // jobs sent again after a drain: answered unavailable, or not at all
+    bool interrupted = false;       // a signal ended the run early (stop_on_signals)
+    histogram handshakes;           // TLS handshake times (ns), every connection
+    std::uint64_t warmup_jobs = 0;  // answered ok during the warm-up, not measured
     std::map<std::string, std::uint64_t> warmup_errors;  // failed during the warm-up, not measured
     // The open loop's send lateness (ns) of the measured jobs: from each one's due time to its
     // send (the client's own delays, and a server's that does not take what was sent).

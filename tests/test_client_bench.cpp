@@ -520,6 +520,71 @@ TEST_CASE("fflight bench reconnects past a server killed and restarted on the sa
     CHECK(contains(r.err, "reconnecting"));
 }
 
+TEST_CASE("fflight bench loses no job past a server drained (SIGTERM) and restarted on the same port",
+          "[client][bench_drain]") {
+    // As through a load balancer during a rolling update: the server's notice says it computes
+    // nothing more on each connection; bench sends no more there, reopens it once its answers are
+    // in, and sends again what was refused (unavailable) or left unanswered. No job fails.
+    const std::string address = "127.0.0.1:" + std::to_string(free_port());
+    std::optional<server_process> first(server_process::start({"--listen", address}));
+    constexpr std::uint64_t requests = 4000;
+    constexpr int concurrency = 8;
+    auto running = std::async(std::launch::async, [&] {
+        return run_fflight(
+            {"bench", "--server", address, "--requests", std::to_string(requests), "--warmup", "0", "--concurrency",
+             std::to_string(concurrency), "--vertices", "200", "--timeout", "60", "--json"},
+            180s);
+    });
+    const auto give_up = std::chrono::steady_clock::now() + 30s;
+    while (server_jobs(*first) < 200.0 && std::chrono::steady_clock::now() < give_up) std::this_thread::sleep_for(10ms);
+    const double done_before = server_jobs(*first);
+    first->signal(SIGTERM);
+    CHECK(first->wait(30s) == 0);
+    first.reset();
+    server_process second = server_process::start({"--listen", address});
+    const run_result r = running.get();
+    INFO(r);
+    INFO("the first server had done " << done_before << " jobs at the signal");
+    REQUIRE(done_before < static_cast<double>(requests));
+    CHECK_FALSE(r.timed_out);
+    CHECK(r.status == 0);
+    json report;
+    REQUIRE_NOTHROW(report = json::parse(r.out));
+    INFO(report.dump(2));
+    CHECK(report.at("errors").empty());
+    CHECK(report.at("jobs").get<std::uint64_t>() == requests);
+    CHECK(report.at("drained").get<std::uint64_t>() >= 1);
+    CHECK(report.at("drained").get<std::uint64_t>() <= static_cast<std::uint64_t>(concurrency));
+    CHECK(report.at("resent").get<std::uint64_t>() <= static_cast<std::uint64_t>(concurrency));
+    CHECK(report.at("reconnects").get<std::uint64_t>() == 0);  // drained, not failed
+    CHECK(server_jobs(second) > 0.0);                          // the rest ran on the new server
+}
+
+TEST_CASE("fflight bench ended by SIGINT reports what it measured until then", "[client][bench_interrupt]") {
+    server_process s = server_process::start();
+    // A shell starts it, signals it 2 s in, and waits: its report is the shell's output.
+    const run_result r =
+        run_program("/bin/sh",
+                    {"-c",
+                     "\"$0\" bench --server \"$1\" --duration 120 --warmup 0.2 --concurrency 4 --vertices 500 --json & "
+                     "p=$!; sleep 2; kill -INT $p; wait $p",
+                     fflight_path(), s.address().to_string()},
+                    60s);
+    INFO(r);
+    CHECK_FALSE(r.timed_out);
+    CHECK(r.status == 0);
+    CHECK(contains(r.err, "interrupted"));
+    json report;
+    REQUIRE_NOTHROW(report = json::parse(r.out));
+    CHECK(report.at("interrupted") == true);
+    CHECK(report.at("errors").empty());
+    CHECK(report.at("jobs").get<std::uint64_t>() > 0);
+    CHECK(report.at("seconds").get<double>() > 0.5);
+    CHECK(report.at("seconds").get<double>() < 30.0);  // not the 120 asked for
+    CHECK(report.at("jobs").get<double>() ==
+          Approx(server_jobs(s) - report.at("warmup").at("jobs").get<double>()).margin(8));
+}
+
 TEST_CASE("fflight bench --token-file: load on a server that requires a token", "[client]") {
     temp_dir dir("fflight_client");
     const std::string secret = "bench-token-0123456789abcdef";

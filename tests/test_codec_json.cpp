@@ -428,6 +428,9 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
     b.latency_uncorrected_ms = {0.0625, 0.25, 0.5, 1.25, 2, 3, 0.375};
     b.errors = {{"busy", 7}, {"timeout", 1}};
     b.reconnects = 2;
+    b.drained = 3;
+    b.resent = 4;
+    b.interrupted = true;
     b.server_mean_queue_us = 12.5;
     b.server_mean_compute_us = 80.25;
     b.server_mean_batch = 1.5;
@@ -453,8 +456,11 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
     const std::string text = encode_bench_report(b);
     INFO(text);
     const nlohmann::json j = nlohmann::json::parse(text);
-    CHECK(j.size() == 34);
+    CHECK(j.size() == 37);
     CHECK(j.at("start_unix_s") == 1766023396.25);
+    CHECK(j.at("drained") == 3);
+    CHECK(j.at("resent") == 4);
+    CHECK(j.at("interrupted") == true);
     CHECK(
         j.at("histograms") ==
         nlohmann::json{
@@ -550,7 +556,7 @@ TEST_CASE("the bench report: every field under its key, counts as integers, in t
     std::vector<std::string> keys;
     for (std::size_t at = text.find("\n  \""); at != std::string::npos; at = text.find("\n  \"", at + 1))
         keys.push_back(text.substr(at + 4, text.find('"', at + 4) - at - 4));
-    CHECK(keys.size() == 34);
+    CHECK(keys.size() == 37);
     CHECK(std::is_sorted(keys.begin(), keys.end()));
 
     SECTION("a closed loop without errors or servers: mode closed, an empty object and array") {

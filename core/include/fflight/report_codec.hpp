@@ -69,6 +69,10 @@ struct bench_summary {
     latency_summary latency_uncorrected_ms;       // from the actual send
     std::map<std::string, std::uint64_t> errors;  // failed jobs by error code
     std::uint64_t reconnects = 0;
+    // Connections the server said it was draining on (reopened, not failed), and the jobs sent
+    // again because of it: answered unavailable there, or not answered before it closed.
+    std::uint64_t drained = 0, resent = 0;
+    bool interrupted = false;  // SIGINT or SIGTERM ended the run before its duration or requests
     double server_mean_queue_us = 0, server_mean_compute_us = 0, server_mean_batch = 0;  // over ok jobs
     double client_cpu_cores = 0;
     std::string arrival;            // the open loop's "constant" or "poisson"; "" (null) for the closed loop
