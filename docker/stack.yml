@@ -94,6 +94,11 @@ services:
     deploy:
       replicas: 1
       endpoint_mode: dnsrr
+      # On a manager: the address clients use stays put when a worker
+      # node goes away.
+      placement:
+        constraints:
+          - node.role == manager
       update_config:
         order: stop-first
         failure_action: rollback
