@@ -5,7 +5,8 @@
 #   docker secret create fflight_cert server.pem      # names the address clients dial (the balancer's)
 #   docker secret create fflight_key server.key
 #   docker secret create fflight_ca ca.pem
-#   docker stack deploy --resolve-image never -c docker/stack.yml -c docker/stack.tls.yml fflight
+#   FFLIGHT_TLS_SERVER_NAME=NAME \
+#     docker stack deploy --resolve-image never -c docker/stack.yml -c docker/stack.tls.yml fflight
 #   fflight bench --server NODE:7800 --token-file token.txt --tls-ca ca.pem
 #
 # New certificates: new secrets (`docker secret create fflight_cert_2 ...`)
@@ -21,8 +22,11 @@ services:
     environment:
       FFLIGHT_TLS_CERT: /run/secrets/fflight_cert
       FFLIGHT_TLS_KEY: /run/secrets/fflight_key
-      # The image's HEALTHCHECK (fflight health) over TLS too.
-      FFLIGHT_HEALTH_ARGS: --tls-ca /run/secrets/fflight_ca
+      # The image's HEALTHCHECK (fflight health) over TLS too. It dials the
+      # address fflightd listens on, 0.0.0.0, which no certificate names:
+      # it checks the name the certificate carries instead (the balancer's,
+      # FFLIGHT_TLS_SERVER_NAME; scripts/make_test_certs.sh's is localhost).
+      FFLIGHT_HEALTH_ARGS: --tls-ca /run/secrets/fflight_ca --tls-server-name ${FFLIGHT_TLS_SERVER_NAME:-localhost}
     secrets:
       - source: fflight_cert
         mode: 0444

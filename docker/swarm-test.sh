@@ -13,7 +13,9 @@
 #      health check fails);
 #   3. a swarm (the first node the manager), the token as a Docker secret,
 #      and the stack deployed; checks replicas on every node, HAProxy with
-#      every replica up, and fflight verify through it;
+#      every replica up, fflight verify through it, and one mesh lit in
+#      chunks over several connections through it (so on several replicas)
+#      equal to the mesh lit whole;
 #   4. under load from fflight bench through HAProxy (run in the first
 #      node's network namespace), step by step: scale 3 -> 5 -> 2; roll out
 #      fflight:v2 (start-first, the drain and bench's handling of the
@@ -22,8 +24,13 @@
 #      fflightd and then stop a whole node (the swarm replaces them; only
 #      jobs in flight on them may fail, as connection_error, and bench
 #      reconnects);
-#   5. removes the stack, leaves the swarm, stops the nodes and removes
-#      everything it made (namespaces, links, state), whatever failed.
+#   5. removes the stack; then (FFLIGHT_SWARM_TLS=1, the default) deploys it
+#      again with docker/stack.tls.yml (TLS end to end, test certificates
+#      as Docker secrets): verify over TLS through HAProxy, a plaintext
+#      client refused, and new certificates rolled out under load (no job
+#      may fail; the replicas then serve the new one);
+#   6. leaves the swarm, stops the nodes and removes everything it made
+#      (namespaces, links, state), whatever failed.
 # Each step prints its figures: jobs, errors, reconnects, drained
 # connections, jobs sent again, and the time the swarm took to converge.
 # Exits non-zero on any failure.
@@ -111,6 +118,8 @@ cleanup() {
   if ((rc != 0)) && [[ -S $dir/n1/docker.sock ]]; then
     log "the services' last states:"
     manager service ps --no-trunc "${stack}_fflightd" "${stack}_haproxy" 2>&1 | tail -20 >&2
+    log "fflightd's last log lines:"
+    manager service logs --no-trunc --tail 10 "${stack}_fflightd" 2>&1 | tail -20 >&2
     for n in $(seq "$nodes"); do
       log "node $n's dockerd log, last lines:"
       tail -n 15 "$dir/n$n/dockerd.log" >&2 2>/dev/null
@@ -168,6 +177,16 @@ docker save fflight:latest fflight:v2 fflight:unhealthy fflight-haproxy:latest >
 log "images saved: $(du -h "$dir/images.tar" | cut -f1)"
 
 step "$nodes nodes in namespaces of their own, on $net.0/24"
+# overlay2 where the kernel mounts overlayfs on this disk (image layers shared, not copied into
+# every container as vfs does: faster starts, and gigabytes less to remove), else vfs.
+driver=vfs
+probe="$dir/overlay-probe"
+mkdir -p "$probe"/{lower,upper,work,merged}
+if mount -t overlay overlay -o "lowerdir=$probe/lower,upperdir=$probe/upper,workdir=$probe/work" "$probe/merged" 2>/dev/null; then
+  umount "$probe/merged"
+  driver=overlay2
+fi
+rm -rf "$probe"
 ip netns add "${prefix}hub"
 ip -n "${prefix}hub" link add br0 type bridge
 ip -n "${prefix}hub" link set br0 up
@@ -185,17 +204,17 @@ for n in $(seq "$nodes"); do
   nsenter --net="/run/netns/$ns" unshare --mount --uts --pid --fork --mount-proc bash -c '
     hostname "$1"
     mkdir -p /run/containerd && mount -t tmpfs tmpfs /run/containerd
-    /usr/sbin/dockerd --bridge=none --iptables=false --ip6tables=false --storage-driver=vfs \
+    /usr/sbin/dockerd --bridge=none --iptables=false --ip6tables=false --storage-driver="$3" \
       --data-root="$2/data" --exec-root="$2/exec" --pidfile="$2/dockerd.pid" -H "unix://$2/docker.sock" \
       >"$2/dockerd.log" 2>&1 </dev/null &
-    wait' _ "ffl-node$n" "$dir/n$n" </dev/null >/dev/null 2>&1 &
+    wait' _ "ffl-node$n" "$dir/n$n" "$driver" </dev/null >/dev/null 2>&1 &
   echo $! >"$dir/n$n/unshare.pid"
 done
 for n in $(seq "$nodes"); do
   for _ in $(seq 60); do dk "$n" info >/dev/null 2>&1 && break; sleep 0.5; done
   dk "$n" info >/dev/null 2>&1 || fail "node $n's dockerd did not come up"
 done
-log "nodes up; loading the images into each"
+log "nodes up (storage driver $driver); loading the images into each"
 loads=()
 for n in $(seq "$nodes"); do
   dk "$n" load -q -i "$dir/images.tar" >"$tmp/load$n.log" 2>&1 &
@@ -216,6 +235,7 @@ FFLIGHT_LB_PORT=$lb_port manager stack deploy --resolve-image never -c "$here/st
   { cat "$tmp/deploy.log" >&2; fail "docker stack deploy"; }
 
 lb="127.0.0.1:$lb_port"  # in node 1's network namespace: HAProxy runs on the manager
+tls_args=()             # fflight's TLS options, for the TLS stack
 fflight() { in_node_net 1 "$fflight_bin" "$@"; }
 # HAProxy's `show stat`, through its stats socket in its container.
 haproxy_stat() {
@@ -267,6 +287,13 @@ spread_nodes=$(replicas_by_node | wc -w)
 fflight verify --server "$lb" --token-file "$tmp/token" --jobs 20 --vertices 2000 >"$tmp/verify.txt" 2>&1 ||
   { cat "$tmp/verify.txt" >&2; fail "fflight verify through HAProxy"; }
 log "verify: $(grep -m1 PASS "$tmp/verify.txt")"
+# One mesh (the demo's) lit in chunks over several connections through HAProxy, so on several
+# replicas at once: the same file as lit whole.
+fflight light --server "$lb" --token-file "$tmp/token" -o "$tmp/whole.ply" >"$tmp/light.txt" 2>&1 &&
+  fflight light --server "$lb" --token-file "$tmp/token" --chunk-vertices 20000 --connections 4 \
+    -o "$tmp/chunked.ply" >>"$tmp/light.txt" 2>&1 || { cat "$tmp/light.txt" >&2; fail "fflight light through HAProxy"; }
+cmp -s "$tmp/whole.ply" "$tmp/chunked.ply" || fail "the mesh lit in chunks through HAProxy differs from the mesh lit whole"
+log "fflight light in chunks of 20,000 over 4 connections through HAProxy: the same PLY as whole ($(grep -m1 -o 'chunk(s)[^;]*' "$tmp/light.txt" || true))"
 
 # ---- the steps, each under load ------------------------------------------------------------------
 # bench_start NAME: fflight bench through HAProxy until bench_stop (SIGINT: its report covers what
@@ -274,7 +301,7 @@ log "verify: $(grep -m1 PASS "$tmp/verify.txt")"
 bench_start() {
   bench_name=$1
   # nsenter execs fflight: $! is fflight's own PID, for the SIGINT.
-  nsenter --net="/run/netns/${prefix}1" "$fflight_bin" bench --server "$lb" --token-file "$tmp/token" \
+  nsenter --net="/run/netns/${prefix}1" "$fflight_bin" bench --server "$lb" --token-file "$tmp/token" "${tls_args[@]}" \
     --concurrency "$concurrency" --vertices 2000 --duration 600 --warmup 0.5 --timeout 30 --no-progress --json \
     >"$tmp/$1.json" 2>"$tmp/$1.err" &
   bench_pid=$!
@@ -420,4 +447,66 @@ for _ in $(seq 60); do
   sleep 1
 done
 [[ -z $(manager service ls -q --filter "label=com.docker.stack.namespace=$stack") ]] || fail "the stack's services are still there"
+
+if [[ ${FFLIGHT_SWARM_TLS:-1} == 1 ]]; then
+  step "the stack with TLS end to end (docker/stack.tls.yml), and new certificates rolled out"
+  # Another stack name and port: the first one's network and published port may still be going.
+  stack=fflighttls
+  lb_port=7801
+  lb="127.0.0.1:$lb_port"
+  "$root/scripts/make_test_certs.sh" "$tmp/certs" >/dev/null
+  # A second server certificate from the same CA: the rotation.
+  (
+    cd "$tmp/certs"
+    openssl genpkey -algorithm EC -pkeyopt ec_paramgen_curve:P-256 -out server2.key 2>/dev/null
+    openssl req -new -key server2.key -out server2.csr -subj /CN=localhost 2>/dev/null
+    printf 'basicConstraints=CA:FALSE\nkeyUsage=critical,digitalSignature\nextendedKeyUsage=serverAuth\nsubjectAltName=DNS:localhost,IP:127.0.0.1\n' >server2.ext
+    openssl x509 -req -in server2.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 30 -extfile server2.ext \
+      -out server2.pem 2>/dev/null
+  ) || fail "making the second certificate"
+  manager secret create fflight_cert "$tmp/certs/server.pem" >/dev/null
+  manager secret create fflight_key "$tmp/certs/server.key" >/dev/null
+  manager secret create fflight_ca "$tmp/certs/ca.pem" >/dev/null
+  manager secret create fflight_cert_2 "$tmp/certs/server2.pem" >/dev/null
+  manager secret create fflight_key_2 "$tmp/certs/server2.key" >/dev/null
+  t0=$SECONDS
+  FFLIGHT_LB_PORT=$lb_port manager stack deploy --resolve-image never -c "$here/stack.yml" -c "$here/stack.tls.yml" \
+    "$stack" >"$tmp/deploy.log" 2>&1 || { cat "$tmp/deploy.log" >&2; fail "docker stack deploy with TLS"; }
+  converge 3 240 >/dev/null || fail "the TLS stack did not come up (its health checks speak TLS)"
+  log "3 replicas healthy over TLS and up in HAProxy in $((SECONDS - t0)) s: $(replicas_by_node)"
+  tls_args=(--tls-ca "$tmp/certs/ca.pem")
+  fflight verify --server "$lb" --token-file "$tmp/token" "${tls_args[@]}" --jobs 10 --vertices 2000 >"$tmp/verify.txt" 2>&1 ||
+    { cat "$tmp/verify.txt" >&2; fail "fflight verify over TLS through HAProxy"; }
+  log "verify over TLS: $(grep -m1 PASS "$tmp/verify.txt")"
+  if fflight health --server "$lb" --timeout 5 >"$tmp/plain.txt" 2>&1; then
+    fail "a plaintext client got an answer through the TLS stack"
+  fi
+  log "a plaintext client is refused: $(tail -n 1 "$tmp/plain.txt" | cut -c1-120)"
+  serial() { openssl x509 -noout -serial -in "$1" | cut -d= -f2; }
+  served_serial() {
+    in_node_net 1 openssl s_client -connect "$lb" -CAfile "$tmp/certs/ca.pem" </dev/null 2>/dev/null |
+      openssl x509 -noout -serial | cut -d= -f2
+  }
+  [[ $(served_serial) == "$(serial "$tmp/certs/server.pem")" ]] || fail "the replicas do not serve the first certificate"
+  bench_start rotate
+  t0=$SECONDS
+  manager service update --detach=true \
+    --secret-rm fflight_cert --secret-add source=fflight_cert_2,target=fflight_cert,mode=0444 \
+    --secret-rm fflight_key --secret-add source=fflight_key_2,target=fflight_key,uid=10001,gid=10001,mode=0400 \
+    "${stack}_fflightd" >/dev/null 2>&1
+  for _ in $(seq 300); do
+    state=$(manager service inspect -f '{{if .UpdateStatus}}{{.UpdateStatus.State}}{{end}}' "${stack}_fflightd")
+    [[ $state == completed ]] && break
+    [[ $state == rollback_* || $state == paused ]] && fail "the certificate update did not complete: $state"
+    sleep 1
+  done
+  [[ $state == completed ]] || fail "the certificate update did not complete in 300 s: '$state'"
+  converge 3 60 >/dev/null || fail "not 3 healthy replicas after the certificate update"
+  t=$((SECONDS - t0))
+  bench_stop
+  lossless rotate "$t"
+  [[ $(served_serial) == "$(serial "$tmp/certs/server2.pem")" ]] || fail "the replicas do not serve the new certificate"
+  log "  the replicas serve the new certificate (serial $(serial "$tmp/certs/server2.pem"))"
+  manager stack rm "$stack" >/dev/null
+fi
 # The rest (leaving the swarm, the nodes, the namespaces, the state) is the cleanup's.
