@@ -327,61 +327,57 @@ lossless() {
   (($(errors "$1") == 0)) || { cat "$tmp/$1.err" >&2; fail "jobs failed: $(field "$1" 'dict(r["errors"])')"; }
 }
 
+# scale_step NAME N: scales fflightd to N under load; no job may fail.
+scale_step() {
+  bench_start "$1"
+  local t0=$SECONDS
+  manager service scale --detach=true "${stack}_fflightd=$2" >/dev/null 2>&1
+  converge "$2" 240 >/dev/null || fail "not $2 healthy replicas, all up in HAProxy"
+  local t=$((SECONDS - t0))
+  bench_stop
+  lossless "$1" "$t"
+  log "  replicas: $(replicas_by_node)"
+}
+# update_step NAME END N ARGS...: `docker service update ARGS` of fflightd under load, until its
+# update state is END (completed, or rollback_completed when the swarm is to roll it back), then N
+# healthy replicas; no job may fail.
+update_step() {
+  local name=$1 end=$2 n=$3 state=""
+  shift 3
+  bench_start "$name"
+  local t0=$SECONDS
+  manager service update --detach=true "$@" "${stack}_fflightd" >/dev/null 2>&1 || fail "docker service update $*"
+  for _ in $(seq 300); do
+    state=$(manager service inspect -f '{{if .UpdateStatus}}{{.UpdateStatus.State}}{{end}}' "${stack}_fflightd")
+    [[ $state == "$end" ]] && break
+    case $state in
+      completed | paused | rollback_completed | rollback_paused) fail "the update ended '$state', not '$end'" ;;
+    esac
+    sleep 1
+  done
+  [[ $state == "$end" ]] || fail "the update was not '$end' after 300 s: '$state'"
+  converge "$n" 60 >/dev/null || fail "not $n healthy replicas after the update"
+  local t=$((SECONDS - t0))
+  bench_stop
+  lossless "$name" "$t"
+}
+running_images() {
+  manager service ps --filter desired-state=running --format '{{.Image}}' "${stack}_fflightd" | sort -u | tr '\n' ' '
+}
+
 step "scale 3 -> 5"
-bench_start scale5
-t0=$SECONDS
-manager service scale --detach=true "${stack}_fflightd=5" >/dev/null 2>&1
-converge 5 240 >/dev/null || fail "5 replicas did not come up"
-t=$((SECONDS - t0))
-bench_stop
-lossless scale5 "$t"
-log "  replicas: $(replicas_by_node)"
+scale_step scale5 5
 
 step "scale 5 -> 2 (three replicas drained)"
-bench_start scale2
-t0=$SECONDS
-manager service scale --detach=true "${stack}_fflightd=2" >/dev/null 2>&1
-converge 2 120 >/dev/null || fail "not down to 2 replicas"
-t=$((SECONDS - t0))
-bench_stop
-lossless scale2 "$t"
-log "  replicas: $(replicas_by_node)"
+scale_step scale2 2
 
 step "roll out fflight:v2 (start-first, one at a time)"
-bench_start update
-t0=$SECONDS
-manager service update --detach=true --image fflight:v2 "${stack}_fflightd" >/dev/null 2>&1
-for _ in $(seq 300); do
-  state=$(manager service inspect -f '{{if .UpdateStatus}}{{.UpdateStatus.State}}{{end}}' "${stack}_fflightd")
-  [[ $state == completed ]] && break
-  [[ $state == rollback_* || $state == paused ]] && fail "the update did not complete: $state"
-  sleep 1
-done
-[[ $state == completed ]] || fail "the update did not complete in 300 s: '$state'"
-converge 2 60 >/dev/null || fail "not 2 healthy replicas after the update"
-t=$((SECONDS - t0))
-bench_stop
-lossless update "$t"
-images=$(manager service ps --filter desired-state=running --format '{{.Image}}' "${stack}_fflightd" | sort -u | tr '\n' ' ')
-[[ $images == "fflight:v2 " ]] || fail "the running replicas are $images, not fflight:v2"
+update_step update completed 2 --image fflight:v2
+[[ $(running_images) == "fflight:v2 " ]] || fail "the running replicas are $(running_images), not fflight:v2"
 
 step "roll out fflight:unhealthy: the swarm rolls back by itself"
-bench_start rollback
-t0=$SECONDS
-manager service update --detach=true --image fflight:unhealthy "${stack}_fflightd" >/dev/null 2>&1
-for _ in $(seq 300); do
-  state=$(manager service inspect -f '{{if .UpdateStatus}}{{.UpdateStatus.State}}{{end}}' "${stack}_fflightd")
-  [[ $state == rollback_completed ]] && break
-  [[ $state == completed ]] && fail "the unhealthy image was rolled out"
-  sleep 1
-done
-[[ $state == rollback_completed ]] || fail "no rollback in 300 s: '$state'"
-converge 2 60 >/dev/null || fail "not 2 healthy replicas after the rollback"
-t=$((SECONDS - t0))
-bench_stop
-lossless rollback "$t"
-images=$(manager service ps --filter desired-state=running --format '{{.Image}}' "${stack}_fflightd" | sort -u | tr '\n' ' ')
-[[ $images == "fflight:v2 " ]] || fail "after the rollback the running replicas are $images, not fflight:v2"
+update_step rollback rollback_completed 2 --image fflight:unhealthy
+[[ $(running_images) == "fflight:v2 " ]] || fail "after the rollback the running replicas are $(running_images), not fflight:v2"
 
 # A step that may lose the jobs in flight on what was killed, each a connection_error: at most one a
 # bench connection (each has one job in flight).
@@ -488,23 +484,9 @@ if [[ ${FFLIGHT_SWARM_TLS:-1} == 1 ]]; then
       openssl x509 -noout -serial | cut -d= -f2
   }
   [[ $(served_serial) == "$(serial "$tmp/certs/server.pem")" ]] || fail "the replicas do not serve the first certificate"
-  bench_start rotate
-  t0=$SECONDS
-  manager service update --detach=true \
+  update_step rotate completed 3 \
     --secret-rm fflight_cert --secret-add source=fflight_cert_2,target=fflight_cert,mode=0444 \
-    --secret-rm fflight_key --secret-add source=fflight_key_2,target=fflight_key,uid=10001,gid=10001,mode=0400 \
-    "${stack}_fflightd" >/dev/null 2>&1
-  for _ in $(seq 300); do
-    state=$(manager service inspect -f '{{if .UpdateStatus}}{{.UpdateStatus.State}}{{end}}' "${stack}_fflightd")
-    [[ $state == completed ]] && break
-    [[ $state == rollback_* || $state == paused ]] && fail "the certificate update did not complete: $state"
-    sleep 1
-  done
-  [[ $state == completed ]] || fail "the certificate update did not complete in 300 s: '$state'"
-  converge 3 60 >/dev/null || fail "not 3 healthy replicas after the certificate update"
-  t=$((SECONDS - t0))
-  bench_stop
-  lossless rotate "$t"
+    --secret-rm fflight_key --secret-add source=fflight_key_2,target=fflight_key,uid=10001,gid=10001,mode=0400
   [[ $(served_serial) == "$(serial "$tmp/certs/server2.pem")" ]] || fail "the replicas do not serve the new certificate"
   log "  the replicas serve the new certificate (serial $(serial "$tmp/certs/server2.pem"))"
   manager stack rm "$stack" >/dev/null
