@@ -78,7 +78,10 @@ TEST_CASE("a job whose deadline_ms passes behind a heavy job is answered deadlin
 }
 
 TEST_CASE("a connection closed with queued work has it dropped, and counted", "[server][schedule]") {
-    server_process s = server_process::start({"--max-batch", "1"});
+    // The reference device: a job takes long enough that some of the connection's are still queued
+    // or running when it is reset. (On OpenCL a job took 12 ms: a TSan run once saw the server
+    // finish all six between the watcher's poll and the reset, and nothing was left to cancel.)
+    server_process s = server_process::start({"--max-batch", "1", "--device", "reference"});
     const job heavy = benchmark_job(200000, 64);
     const binary_message request = encode_binary_request("0", heavy);
     {
